@@ -1,0 +1,64 @@
+cmake_minimum_required(VERSION 3.22)
+project(scenic VERSION 0.1.0 LANGUAGES CXX)
+
+# ---------------------------------------------------------------------------
+# Build settings
+# ---------------------------------------------------------------------------
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SCENIC_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+set(SCENIC_SANITIZE "" CACHE STRING "Comma-separated sanitizers, e.g. address,undefined")
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+# Warnings apply to our targets only (third-party headers are included as SYSTEM).
+set(SCENIC_WARNINGS -Wall -Wextra -Wpedantic)
+set(SCENIC_OPT_FLAGS "")
+if(SCENIC_NATIVE)
+  list(APPEND SCENIC_OPT_FLAGS -march=native)
+endif()
+if(SCENIC_SANITIZE)
+  add_compile_options(-fsanitize=${SCENIC_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${SCENIC_SANITIZE})
+endif()
+
+# ---------------------------------------------------------------------------
+# Dependencies: Debian 12 packages only (scripts/setup installs them)
+# ---------------------------------------------------------------------------
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(CGAL REQUIRED)
+find_package(octomap REQUIRED)
+find_package(TBB REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+find_package(Threads REQUIRED)
+
+# ---------------------------------------------------------------------------
+# Stages. Each folder is one library; a stage links only the stages before it
+# in the data flow, so a dependency against the order fails to link:
+#   geometry -> raycast -> planning -> server ;  recon -> geometry (+ raycast for tests)
+# ---------------------------------------------------------------------------
+function(scenic_stage_options target)
+  target_compile_options(${target} PRIVATE ${SCENIC_WARNINGS} ${SCENIC_OPT_FLAGS})
+  target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR})
+endfunction()
+
+add_subdirectory(geometry)
+add_subdirectory(cli)
+
+enable_testing()
+add_subdirectory(tests)
+add_subdirectory(benchmarks)

@@ -1,0 +1,5 @@
+function(scenic_benchmark name)
+  add_executable(${name} ${name}.cpp)
+  scenic_stage_options(${name})
+  target_link_libraries(${name} PRIVATE ${ARGN} benchmark::benchmark)
+endfunction()

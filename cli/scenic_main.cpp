@@ -1,0 +1,48 @@
+// `scenic`: one executable with subcommands, like `git` or `colmap`.
+#include <exception>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "cli/commands.h"
+
+namespace {
+
+constexpr const char* kVersion = "0.1.0";
+
+void PrintUsage(std::ostream& out) {
+  out << "usage: scenic <command> [options]\n\n"
+         "commands:\n"
+         "  demo      build a map from scans of the built-in room and print its statistics\n"
+         "  version   print the version\n"
+         "  help      print this message\n\n"
+         "Run `scenic <command> --help` for the options of a command.\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    PrintUsage(std::cerr);
+    return 2;
+  }
+  const std::string command = argv[1];
+  const std::vector<std::string> args(argv + 2, argv + argc);
+  try {
+    if (command == "demo") return scenic::cli::RunDemo(args);
+    if (command == "version" || command == "--version") {
+      std::cout << "scenic " << kVersion << "\n";
+      return 0;
+    }
+    if (command == "help" || command == "--help" || command == "-h") {
+      PrintUsage(std::cout);
+      return 0;
+    }
+    std::cerr << "scenic: unknown command '" << command << "'\n\n";
+    PrintUsage(std::cerr);
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "scenic " << command << ": error: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,16 @@
+# geometry/: types, the voxel map, spatial queries, meshes and metrics.
+# Depends on third-party libraries only.
+add_library(scenic_geometry
+  types.cpp
+  point_fusion.cpp
+  voxel_map.cpp
+  voxel_index.cpp
+  navigability.cpp
+  map_io.cpp
+  mesh.cpp
+  metrics.cpp
+  scenes.cpp
+)
+scenic_stage_options(scenic_geometry)
+target_include_directories(scenic_geometry SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
+target_link_libraries(scenic_geometry PUBLIC Eigen3::Eigen CGAL::CGAL TBB::tbb ${OCTOMAP_LIBRARIES})

@@ -1,0 +1,197 @@
+#include "geometry/navigability.h"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace scenic {
+
+void NavigabilityOptions::Check() const {
+  if (!std::isfinite(robot_radius) || robot_radius < 0) {
+    std::ostringstream message;
+    message << "NavigabilityOptions.robot_radius must be finite and >= 0, got " << robot_radius;
+    throw std::invalid_argument(message.str());
+  }
+}
+
+Navigability::Navigability(const VoxelMap& map, const NavigabilityOptions& options)
+    : map_(map), options_(options) {
+  options_.Check();
+  clearance_ = options_.robot_radius + map.resolution() * std::sqrt(3.0) / 2.0;
+}
+
+bool Navigability::IsFreeWithClearance(const Eigen::Vector3d& position, double clearance) const {
+  const std::optional<VoxelKey> key = map_.KeyOf(position);
+  if (!key) return false;
+  const VoxelState state = map_.StateOf(*key);
+  if (state == VoxelState::kOccupied) return false;
+  if (options_.unobserved_is_obstacle && state == VoxelState::kUnobserved) return false;
+  if (map_.occupied_index().AnyWithinRadius(position, clearance)) return false;
+  if (options_.unobserved_is_obstacle && map_.frontier_index().AnyWithinRadius(position, clearance))
+    return false;
+  return true;
+}
+
+bool Navigability::IsPositionFree(const Eigen::Vector3d& position) const {
+  return IsFreeWithClearance(position, clearance_);
+}
+
+bool Navigability::IsMotionFree(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const {
+  if (!from.allFinite() || !to.allFinite()) return false;
+  const double length = (to - from).norm();
+  const double max_step = map_.resolution() / 2.0;
+  const int steps = std::max(1, int(std::ceil(length / max_step)));
+  const double step = length / steps;
+  // Every point of the segment lies within step / 2 of a sample.
+  const double inflated = clearance_ + step / 2.0;
+  for (int i = 0; i <= steps; ++i) {
+    const double t = double(i) / steps;
+    if (!IsFreeWithClearance(from + t * (to - from), inflated)) return false;
+  }
+  return true;
+}
+
+bool Navigability::Reachable::Contains(const VoxelKey& key) const {
+  return std::binary_search(voxels.begin(), voxels.end(), PackKey(key));
+}
+
+void SquaredDistanceTransform3d(std::vector<float>* grid, int nx, int ny, int nz) {
+  const int n_max = std::max({nx, ny, nz});
+  const auto line = std::size_t(n_max);
+  std::vector<float> f(line), d(line), z(line + 1);
+  std::vector<int> v(line);
+  const float inf = std::numeric_limits<float>::infinity();
+  // One pass of the 1D lower-envelope-of-parabolas transform along a strided line.
+  auto transform_line = [&](float* data, int n, std::ptrdiff_t stride) {
+    for (int q = 0; q < n; ++q) f[q] = data[q * stride];
+    // Lower envelope of the parabolas (x - q)^2 + f[q] over the cells with a finite f[q].
+    int k = -1;
+    for (int q = 0; q < n; ++q) {
+      if (f[q] == inf) continue;
+      if (k < 0) {
+        k = 0;
+        v[0] = q;
+        z[0] = -inf;
+        z[1] = inf;
+        continue;
+      }
+      float s;
+      while (true) {
+        const int p = v[k];
+        s = ((f[q] + float(q) * float(q)) - (f[p] + float(p) * float(p))) / (2.0f * float(q - p));
+        if (s > z[k]) break;
+        --k;  // terminates: z[0] = -inf
+      }
+      ++k;
+      v[k] = q;
+      z[k] = s;
+      z[k + 1] = inf;
+    }
+    if (k < 0) return;  // no obstacle on this line: stays +inf
+    k = 0;
+    for (int q = 0; q < n; ++q) {
+      while (z[k + 1] < float(q)) ++k;
+      const float diff = float(q - v[k]);
+      d[q] = diff * diff + f[v[k]];
+    }
+    for (int q = 0; q < n; ++q) data[q * stride] = d[q];
+  };
+  float* data = grid->data();
+  const std::ptrdiff_t sx = 1, sy = nx, sz = std::ptrdiff_t(nx) * ny;
+  for (int zi = 0; zi < nz; ++zi)
+    for (int yi = 0; yi < ny; ++yi) transform_line(data + yi * sy + zi * sz, nx, sx);
+  for (int zi = 0; zi < nz; ++zi)
+    for (int xi = 0; xi < nx; ++xi) transform_line(data + xi * sx + zi * sz, ny, sy);
+  for (int yi = 0; yi < ny; ++yi)
+    for (int xi = 0; xi < nx; ++xi) transform_line(data + xi * sx + yi * sy, nz, sz);
+}
+
+Navigability::Reachable Navigability::ReachableFrom(const Eigen::Vector3d& start) const {
+  Reachable result;
+  const std::optional<VoxelKey> start_key = map_.KeyOf(start);
+  const std::optional<AlignedBox> bounds = map_.KnownBounds();
+  if (!start_key || !bounds) {
+    result.status = ReachStatus::kStartOutsideMap;
+    return result;
+  }
+  // Dense grid over the known voxels plus a margin wide enough that obstacles just outside the
+  // known bounds (frontier voxels) are inside the grid.
+  const std::optional<VoxelKey> lo_key = map_.KeyOf(bounds->min + Eigen::Vector3d::Constant(map_.resolution() / 2));
+  const std::optional<VoxelKey> hi_key = map_.KeyOf(bounds->max - Eigen::Vector3d::Constant(map_.resolution() / 2));
+  if (!lo_key || !hi_key) {
+    result.status = ReachStatus::kStartOutsideMap;
+    return result;
+  }
+  const int margin = 1;
+  int lo[3], dims[3];
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = int((*lo_key)[a]) - margin;
+    dims[a] = int((*hi_key)[a]) - int((*lo_key)[a]) + 1 + 2 * margin;
+  }
+  auto inside = [&](const VoxelKey& k) {
+    for (int a = 0; a < 3; ++a)
+      if (int(k[a]) < lo[a] || int(k[a]) >= lo[a] + dims[a]) return false;
+    return true;
+  };
+  if (!inside(*start_key)) {
+    result.status = ReachStatus::kStartOutsideMap;
+    return result;
+  }
+  const std::size_t n = std::size_t(dims[0]) * dims[1] * dims[2];
+  auto index = [&](const VoxelKey& k) {
+    return std::size_t(int(k[0]) - lo[0]) +
+           std::size_t(dims[0]) * (std::size_t(int(k[1]) - lo[1]) + std::size_t(dims[1]) * std::size_t(int(k[2]) - lo[2]));
+  };
+  const float inf = std::numeric_limits<float>::infinity();
+  std::vector<float> distance(n, inf);
+  std::vector<std::uint8_t> empty(n, 0);
+  map_.ForEachVoxel(VoxelState::kOccupied, [&](const VoxelKey& k) { distance[index(k)] = 0.0f; });
+  map_.ForEachVoxel(VoxelState::kEmpty, [&](const VoxelKey& k) { empty[index(k)] = 1; });
+  if (options_.unobserved_is_obstacle) {
+    for (std::uint64_t packed : map_.frontier()) {
+      const VoxelKey k = UnpackKey(packed);
+      if (inside(k)) distance[index(k)] = 0.0f;
+    }
+  }
+  SquaredDistanceTransform3d(&distance, dims[0], dims[1], dims[2]);
+  const double clearance_cells = clearance_ / map_.resolution();
+  const float threshold = float(clearance_cells * clearance_cells);
+  // Free iff no obstacle centre within the clearance (inclusive), as IsPositionFree.
+  auto navigable = [&](std::size_t i) { return empty[i] && distance[i] > threshold; };
+
+  const std::size_t start_index = index(*start_key);
+  if (!navigable(start_index)) {
+    result.status = ReachStatus::kStartBlocked;
+    return result;
+  }
+  std::vector<std::uint8_t> seen(n, 0);
+  std::deque<std::size_t> queue{start_index};
+  seen[start_index] = 1;
+  const std::ptrdiff_t strides[3] = {1, dims[0], std::ptrdiff_t(dims[0]) * dims[1]};
+  while (!queue.empty()) {
+    const std::size_t i = queue.front();
+    queue.pop_front();
+    const int c[3] = {int(i % std::size_t(dims[0])), int((i / std::size_t(dims[0])) % std::size_t(dims[1])),
+                      int(i / (std::size_t(dims[0]) * dims[1]))};
+    result.voxels.push_back(PackKey(VoxelKey(std::uint16_t(c[0] + lo[0]), std::uint16_t(c[1] + lo[1]),
+                                             std::uint16_t(c[2] + lo[2]))));
+    for (int a = 0; a < 3; ++a) {
+      for (int s : {-1, 1}) {
+        const int na = c[a] + s;
+        if (na < 0 || na >= dims[a]) continue;
+        const std::size_t j = std::size_t(std::ptrdiff_t(i) + s * strides[a]);
+        if (!seen[j] && navigable(j)) {
+          seen[j] = 1;
+          queue.push_back(j);
+        }
+      }
+    }
+  }
+  std::sort(result.voxels.begin(), result.voxels.end());
+  return result;
+}
+
+}  // namespace scenic

@@ -1,0 +1,72 @@
+// Navigability of the map for a spherical robot: collision checks for positions and straight
+// motions, and the set of empty voxels reachable from a start.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "geometry/types.h"
+#include "geometry/voxel_map.h"
+
+namespace scenic {
+
+struct NavigabilityOptions {
+  double robot_radius = 0.2;  // metres: radius of the sphere that must stay clear
+  // Treat unobserved space as an obstacle. Unobserved space is seen from free space through its
+  // frontier, so the frontier voxels become obstacles and unobserved voxels are never free.
+  bool unobserved_is_obstacle = false;
+
+  void Check() const;  // throws std::invalid_argument naming the field
+};
+
+// Collision model. A voxel counts as its circumscribed ball (radius h = resolution * sqrt(3) / 2)
+// so that every test is conservative: position p is free iff
+//   (1) p's voxel is not occupied (and, with unobserved_is_obstacle, not unobserved), and
+//   (2) no obstacle voxel centre lies within clearance = robot_radius + h of p,
+// where obstacle voxels are the occupied ones (plus the frontier, if unobserved_is_obstacle).
+// A straight motion is free iff positions sampled every resolution / 2 along it are free with
+// the clearance inflated by half the step, which guarantees every point in between is free.
+//
+// Holds a reference to the map: it must outlive this object and not change while it is used.
+// Thread safety: every method is const and safe to call concurrently.
+class Navigability {
+ public:
+  Navigability(const VoxelMap& map, const NavigabilityOptions& options);
+
+  const NavigabilityOptions& options() const { return options_; }
+  double clearance() const { return clearance_; }
+
+  bool IsPositionFree(const Eigen::Vector3d& position) const;
+  bool IsMotionFree(const Eigen::Vector3d& from, const Eigen::Vector3d& to) const;
+  bool IsMotionFree(const Pose& from, const Pose& to) const {
+    return IsMotionFree(from.position, to.position);
+  }
+
+  enum class ReachStatus { kOk, kStartOutsideMap, kStartBlocked };
+  struct Reachable {
+    ReachStatus status = ReachStatus::kOk;
+    std::vector<std::uint64_t> voxels;  // packed keys, sorted: empty voxels with a free centre
+    bool Contains(const VoxelKey& key) const;
+  };
+  // Empty voxels whose centres are free and that connect to the start voxel through chains of
+  // face-adjacent such voxels (breadth-first search on a dense grid over the known bounds, with
+  // an exact Euclidean distance transform for the clearance). The start voxel itself must be
+  // such a voxel, otherwise the status says why and the set is empty.
+  Reachable ReachableFrom(const Eigen::Vector3d& start) const;
+
+ private:
+  bool IsFreeWithClearance(const Eigen::Vector3d& position, double clearance) const;
+
+  const VoxelMap& map_;
+  NavigabilityOptions options_;
+  double clearance_ = 0;
+};
+
+// Exact squared Euclidean distance transform (Felzenszwalb & Huttenlocher 2012) of a dense 3D
+// grid, in place: on input 0 at obstacle cells and +inf elsewhere, on output the squared
+// distance in cells to the nearest obstacle cell centre. Index = x + nx * (y + ny * z).
+void SquaredDistanceTransform3d(std::vector<float>* grid, int nx, int ny, int nz);
+
+}  // namespace scenic

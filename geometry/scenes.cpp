@@ -1,0 +1,33 @@
+#include "geometry/scenes.h"
+
+namespace scenic {
+
+TriangleMesh MakeDefaultRoom() {
+  const double lx = 6.0, ly = 5.0, lz = 2.7, t = 0.1;
+  TriangleMesh room;
+  auto box = [&](double x0, double y0, double z0, double x1, double y1, double z1) {
+    room.Append(MakeBox({x0, y0, z0}, {x1, y1, z1}));
+  };
+  box(-t, -t, -t, lx + t, ly + t, 0);        // floor
+  box(-t, -t, lz, lx + t, ly + t, lz + t);   // ceiling
+  box(-t, -t, 0, 0, ly + t, lz);             // wall x = 0
+  box(lx, -t, 0, lx + t, ly + t, lz);        // wall x = 6
+  box(0, -t, 0, lx, 0, lz);                  // wall y = 0
+  box(0, ly, 0, lx, ly + t, lz);             // wall y = 5
+  // Table: top and four legs.
+  box(1.0, 3.0, 0.72, 2.2, 3.8, 0.76);
+  for (double x : {1.05, 2.11})
+    for (double y : {3.05, 3.71}) box(x, y, 0, x + 0.04, y + 0.04, 0.72);
+  // Shelf against the y = 5 wall: two sides and four boards (depth 0.35 m).
+  box(3.5, 4.6, 0, 3.53, 4.95, 1.8);
+  box(4.77, 4.6, 0, 4.8, 4.95, 1.8);
+  for (double z : {0.1, 0.6, 1.1, 1.6}) box(3.53, 4.6, z, 4.77, 4.95, z + 0.025);
+  // Cabinet in a corner and a pillar that hides part of the x = 6 wall.
+  box(5.2, 0.2, 0, 5.8, 1.0, 1.2);
+  box(4.3, 2.2, 0, 4.7, 2.6, lz);
+  // A thin pole (something thin).
+  box(2.8, 1.2, 0, 2.83, 1.23, 1.9);
+  return room;
+}
+
+}  // namespace scenic

@@ -1,0 +1,419 @@
+#include "geometry/voxel_map.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iterator>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/Eigenvalues>
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
+
+namespace scenic {
+namespace {
+
+double MaxEigenvalue(const MapPoint& p) { return double(p.lambda_e.norm()); }
+
+std::vector<std::uint64_t> SortedUnique(std::vector<std::uint64_t> keys) {
+  tbb::parallel_sort(keys.begin(), keys.end());
+  keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+  return keys;
+}
+
+}  // namespace
+
+const char* ToString(VoxelState state) {
+  switch (state) {
+    case VoxelState::kUnobserved: return "unobserved";
+    case VoxelState::kEmpty: return "empty";
+    case VoxelState::kOccupied: return "occupied";
+  }
+  return "?";
+}
+
+void VoxelMapOptions::Check() const {
+  auto fail = [](const char* field, double value, const char* rule) {
+    std::ostringstream message;
+    message << "VoxelMapOptions." << field << " " << rule << ", got " << value;
+    throw std::invalid_argument(message.str());
+  };
+  if (!std::isfinite(resolution) || resolution <= 1e-4 || resolution > 10)
+    fail("resolution", resolution, "must be in (1e-4, 10] metres");
+  if (!(probability_hit > 0.5 && probability_hit < 1)) fail("probability_hit", probability_hit, "must be in (0.5, 1)");
+  if (!(probability_miss > 0 && probability_miss < 0.5)) fail("probability_miss", probability_miss, "must be in (0, 0.5)");
+  if (!(clamp_min > 0 && clamp_min < 0.5)) fail("clamp_min", clamp_min, "must be in (0, 0.5)");
+  if (!(clamp_max > 0.5 && clamp_max < 1)) fail("clamp_max", clamp_max, "must be in (0.5, 1)");
+  if (!(association_gate >= 0) || !std::isfinite(association_gate)) fail("association_gate", association_gate, "must be finite and >= 0");
+  if (max_points_per_voxel < 1) fail("max_points_per_voxel", max_points_per_voxel, "must be >= 1");
+}
+
+VoxelMap::VoxelMap(const VoxelMapOptions& options) : options_(options) {
+  options_.Check();
+  tree_ = std::make_unique<octomap::OcTree>(options_.resolution);
+  tree_->setProbHit(options_.probability_hit);
+  tree_->setProbMiss(options_.probability_miss);
+  tree_->setClampingThresMin(options_.clamp_min);
+  tree_->setClampingThresMax(options_.clamp_max);
+  tree_->setOccupancyThres(0.5);
+}
+
+VoxelMap::~VoxelMap() = default;
+VoxelMap::VoxelMap(VoxelMap&&) noexcept = default;
+VoxelMap& VoxelMap::operator=(VoxelMap&&) noexcept = default;
+
+std::optional<VoxelKey> VoxelMap::KeyOf(const Eigen::Vector3d& position) const {
+  if (!position.allFinite()) return std::nullopt;
+  VoxelKey key;
+  if (!tree_->coordToKeyChecked(position.x(), position.y(), position.z(), key)) return std::nullopt;
+  return key;
+}
+
+Eigen::Vector3d VoxelMap::CentreOf(const VoxelKey& key) const {
+  const octomap::point3d c = tree_->keyToCoord(key);
+  return {c.x(), c.y(), c.z()};
+}
+
+VoxelState VoxelMap::StateOfNode(const octomap::OcTreeNode* node) const {
+  if (node == nullptr) return VoxelState::kUnobserved;
+  return tree_->isNodeOccupied(node) ? VoxelState::kOccupied : VoxelState::kEmpty;
+}
+
+VoxelState VoxelMap::StateOf(const VoxelKey& key) const { return StateOfNode(tree_->search(key)); }
+
+VoxelState VoxelMap::StateAt(const Eigen::Vector3d& position) const {
+  const std::optional<VoxelKey> key = KeyOf(position);
+  return key ? StateOf(*key) : VoxelState::kUnobserved;
+}
+
+std::span<const MapPoint> VoxelMap::PointsIn(const VoxelKey& key) const {
+  const auto it = points_.find(PackKey(key));
+  if (it == points_.end()) return {};
+  return it->second;
+}
+
+std::size_t VoxelMap::NumEmpty() const {
+  std::size_t count = 0;
+  if (tree_->getRoot() == nullptr) return 0;
+  const unsigned max_depth = tree_->getTreeDepth();
+  for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
+    if (StateOfNode(&*it) != VoxelState::kEmpty) continue;
+    const std::size_t size = std::size_t(1) << (max_depth - it.getDepth());
+    count += size * size * size;
+  }
+  return count;
+}
+
+std::optional<AlignedBox> VoxelMap::KnownBounds() const {
+  if (tree_->size() == 0) return std::nullopt;
+  double x0, y0, z0, x1, y1, z1;
+  tree_->getMetricMin(x0, y0, z0);
+  tree_->getMetricMax(x1, y1, z1);
+  return AlignedBox{{x0, y0, z0}, {x1, y1, z1}};
+}
+
+std::vector<VoxelKey> FaceNeighbours(const VoxelKey& key) {
+  std::vector<VoxelKey> neighbours;
+  neighbours.reserve(6);
+  for (int axis = 0; axis < 3; ++axis) {
+    if (key[axis] > 0) {
+      VoxelKey k = key;
+      k[axis] = std::uint16_t(k[axis] - 1);
+      neighbours.push_back(k);
+    }
+    if (key[axis] < 0xffff) {
+      VoxelKey k = key;
+      k[axis] = std::uint16_t(k[axis] + 1);
+      neighbours.push_back(k);
+    }
+  }
+  return neighbours;
+}
+
+bool VoxelMap::ComputeIsFrontier(const VoxelKey& key) const {
+  if (StateOf(key) != VoxelState::kUnobserved) return false;
+  for (const VoxelKey& n : FaceNeighbours(key)) {
+    if (StateOf(n) == VoxelState::kEmpty) return true;
+  }
+  return false;
+}
+
+IntegrationReport VoxelMap::Integrate(std::span<const Eigen::Vector3d> points,
+                                      std::span<const Eigen::Matrix3d> covariances,
+                                      std::span<const Eigen::Vector3d> sensor_origins) {
+  if (points.size() != covariances.size()) {
+    std::ostringstream message;
+    message << "Integrate: " << points.size() << " points but " << covariances.size()
+            << " covariances";
+    throw std::invalid_argument(message.str());
+  }
+  for (std::size_t i = 0; i < sensor_origins.size(); ++i) {
+    if (!KeyOf(sensor_origins[i])) {
+      std::ostringstream message;
+      message << "Integrate: sensor origin " << i << " is not finite or out of the map's range";
+      throw std::invalid_argument(message.str());
+    }
+  }
+
+  IntegrationReport report;
+  report.points_in = points.size();
+
+  // Phase 1a: validate points.
+  std::vector<std::uint32_t> accepted;
+  std::vector<std::uint64_t> end_keys;  // parallel to `accepted`
+  accepted.reserve(points.size());
+  end_keys.reserve(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (!points[i].allFinite() || !covariances[i].allFinite()) {
+      ++report.rejected_non_finite;
+    } else if (!IsSymmetricPositiveDefinite(covariances[i])) {
+      ++report.rejected_not_spd;
+    } else if (const auto key = KeyOf(points[i]); !key) {
+      ++report.rejected_out_of_bounds;
+    } else {
+      accepted.push_back(std::uint32_t(i));
+      end_keys.push_back(PackKey(*key));
+    }
+  }
+  report.points_accepted = accepted.size();
+
+  // Phase 1b: compute the update (free keys along rays, occupied end keys), in parallel.
+  std::vector<std::uint64_t> occupied_keys = SortedUnique(end_keys);
+  std::vector<std::uint64_t> free_keys;
+  if (!sensor_origins.empty() && !accepted.empty()) {
+    tbb::enumerable_thread_specific<std::vector<std::uint64_t>> local_free;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, accepted.size(), 256),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+                        std::vector<std::uint64_t>& out = local_free.local();
+                        octomap::KeyRay ray;
+                        for (std::size_t j = range.begin(); j != range.end(); ++j) {
+                          const Eigen::Vector3d& p = points[accepted[j]];
+                          for (const Eigen::Vector3d& o : sensor_origins) {
+                            if (!tree_->computeRayKeys(octomap::point3d(o.x(), o.y(), o.z()),
+                                                       octomap::point3d(p.x(), p.y(), p.z()), ray))
+                              continue;
+                            for (const VoxelKey& k : ray) out.push_back(PackKey(k));
+                          }
+                        }
+                      });
+    std::size_t total = 0;
+    for (const auto& v : local_free) total += v.size();
+    free_keys.reserve(total);
+    for (const auto& v : local_free) free_keys.insert(free_keys.end(), v.begin(), v.end());
+    free_keys = SortedUnique(std::move(free_keys));
+    // Occupied wins: a voxel that ends a ray is not also carved in the same update.
+    std::vector<std::uint64_t> difference;
+    difference.reserve(free_keys.size());
+    std::set_difference(free_keys.begin(), free_keys.end(), occupied_keys.begin(),
+                        occupied_keys.end(), std::back_inserter(difference));
+    free_keys.swap(difference);
+  }
+
+  std::vector<std::uint64_t> touched;
+  touched.reserve(free_keys.size() + occupied_keys.size());
+  std::set_union(free_keys.begin(), free_keys.end(), occupied_keys.begin(), occupied_keys.end(),
+                 std::back_inserter(touched));
+  std::vector<VoxelState> before(touched.size());
+  for (std::size_t i = 0; i < touched.size(); ++i) before[i] = StateOf(UnpackKey(touched[i]));
+
+  // Phase 2: apply.
+  for (std::uint64_t k : free_keys) tree_->updateNode(UnpackKey(k), false);
+  for (std::uint64_t k : occupied_keys) tree_->updateNode(UnpackKey(k), true);
+  report.voxels_updated = touched.size();
+  FinishUpdate(touched, before, &report);
+
+  // Point store: data association against the points of each (still) occupied end voxel.
+  std::vector<std::uint64_t> points_changed;
+  for (std::size_t j = 0; j < accepted.size(); ++j) {
+    const std::uint64_t packed = end_keys[j];
+    if (StateOf(UnpackKey(packed)) != VoxelState::kOccupied) {
+      ++report.points_in_unoccupied_voxel;
+      continue;
+    }
+    const MapPoint incoming = MakeMapPoint(points[accepted[j]], covariances[accepted[j]]);
+    std::vector<MapPoint>& stored = points_[packed];
+    int best = -1;
+    double best_distance = options_.association_gate;
+    for (std::size_t i = 0; i < stored.size(); ++i) {
+      const double d2 = MahalanobisSquared(incoming.mean, incoming.covariance, stored[i].mean,
+                                           stored[i].covariance);
+      if (d2 < best_distance) {
+        best_distance = d2;
+        best = int(i);
+      }
+    }
+    if (best >= 0) {
+      stored[std::size_t(best)] = FusePoints(stored[std::size_t(best)], incoming);
+      ++report.points_fused;
+    } else {
+      stored.push_back(incoming);
+      ++num_points_;
+      ++report.points_added;
+      if (stored.size() > std::size_t(options_.max_points_per_voxel)) {
+        const auto least_certain = std::max_element(
+            stored.begin(), stored.end(),
+            [](const MapPoint& a, const MapPoint& b) { return MaxEigenvalue(a) < MaxEigenvalue(b); });
+        stored.erase(least_certain);
+        --num_points_;
+        ++report.points_dropped_by_cap;
+      }
+    }
+    points_changed.push_back(packed);
+  }
+  for (std::uint64_t k : SortedUnique(std::move(points_changed))) report.points_changed.push_back(UnpackKey(k));
+  return report;
+}
+
+IntegrationReport VoxelMap::SetVoxelStates(std::span<const Eigen::Vector3d> positions,
+                                           VoxelState state) {
+  std::vector<std::uint64_t> keys;
+  keys.reserve(positions.size());
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    const std::optional<VoxelKey> key = KeyOf(positions[i]);
+    if (!key) {
+      std::ostringstream message;
+      message << "SetVoxelStates: position " << i << " is not finite or out of the map's range";
+      throw std::invalid_argument(message.str());
+    }
+    keys.push_back(PackKey(*key));
+  }
+  keys = SortedUnique(std::move(keys));
+  std::vector<VoxelState> before(keys.size());
+  for (std::size_t i = 0; i < keys.size(); ++i) before[i] = StateOf(UnpackKey(keys[i]));
+
+  const float occupied_value = octomap::logodds(options_.clamp_max);
+  const float empty_value = octomap::logodds(options_.clamp_min);
+  if (state == VoxelState::kUnobserved) {
+    RebuildTreeWithout(keys);
+  } else {
+    for (std::uint64_t k : keys)
+      tree_->setNodeValue(UnpackKey(k), state == VoxelState::kOccupied ? occupied_value : empty_value);
+  }
+  IntegrationReport report;
+  report.voxels_updated = keys.size();
+  FinishUpdate(keys, before, &report);
+  return report;
+}
+
+void VoxelMap::RebuildTreeWithout(const std::vector<std::uint64_t>& sorted_keys) {
+  // OctoMap 1.9.7's deleteNode deletes an inner node whose children were all deleted without
+  // freeing its child array (an assertion in its debug builds, a leak otherwise), so deleting
+  // voxels rebuilds the tree from the leaves that stay. O(map size); only hand-built maps use it.
+  auto rebuilt = std::make_unique<octomap::OcTree>(options_.resolution);
+  rebuilt->setProbHit(options_.probability_hit);
+  rebuilt->setProbMiss(options_.probability_miss);
+  rebuilt->setClampingThresMin(options_.clamp_min);
+  rebuilt->setClampingThresMax(options_.clamp_max);
+  rebuilt->setOccupancyThres(0.5);
+  if (tree_->getRoot() != nullptr) {
+    const unsigned max_depth = tree_->getTreeDepth();
+    for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
+      const unsigned size = 1u << (max_depth - it.getDepth());
+      const VoxelKey base = it.getIndexKey();
+      const float value = it->getLogOdds();
+      for (unsigned dz = 0; dz < size; ++dz)
+        for (unsigned dy = 0; dy < size; ++dy)
+          for (unsigned dx = 0; dx < size; ++dx) {
+            const VoxelKey key(std::uint16_t(base[0] + dx), std::uint16_t(base[1] + dy),
+                               std::uint16_t(base[2] + dz));
+            if (!std::binary_search(sorted_keys.begin(), sorted_keys.end(), PackKey(key)))
+              rebuilt->setNodeValue(key, value, true);
+          }
+    }
+    rebuilt->updateInnerOccupancy();
+    rebuilt->prune();
+  }
+  tree_ = std::move(rebuilt);
+}
+
+void VoxelMap::FinishUpdate(const std::vector<std::uint64_t>& touched,
+                            const std::vector<VoxelState>& before, IntegrationReport* report) {
+  std::vector<VoxelIndex::Entry> occupied_added;
+  std::vector<std::uint64_t> occupied_removed;
+  std::vector<std::uint64_t> frontier_candidates;
+  for (std::size_t i = 0; i < touched.size(); ++i) {
+    const VoxelKey key = UnpackKey(touched[i]);
+    const VoxelState after = StateOf(key);
+    if (after == before[i]) continue;
+    report->state_changes.push_back({key, before[i], after});
+    if (after == VoxelState::kOccupied) occupied_added.push_back({CentreOf(key), touched[i]});
+    if (before[i] == VoxelState::kOccupied) {
+      occupied_removed.push_back(touched[i]);
+      if (const auto it = points_.find(touched[i]); it != points_.end()) {
+        report->points_removed_with_voxel += it->second.size();
+        num_points_ -= it->second.size();
+        points_.erase(it);
+      }
+    }
+    frontier_candidates.push_back(touched[i]);
+    for (const VoxelKey& n : FaceNeighbours(key)) frontier_candidates.push_back(PackKey(n));
+  }
+  occupied_index_.Update(occupied_added, occupied_removed);
+
+  std::vector<VoxelIndex::Entry> frontier_added;
+  std::vector<std::uint64_t> frontier_removed;
+  for (std::uint64_t k : SortedUnique(std::move(frontier_candidates))) {
+    const VoxelKey key = UnpackKey(k);
+    const bool is_frontier = ComputeIsFrontier(key);
+    const bool was_frontier = frontier_.count(k) != 0;
+    if (is_frontier && !was_frontier) {
+      frontier_.insert(k);
+      frontier_added.push_back({CentreOf(key), k});
+      report->frontier_added.push_back(key);
+    } else if (!is_frontier && was_frontier) {
+      frontier_.erase(k);
+      frontier_removed.push_back(k);
+      report->frontier_removed.push_back(key);
+    }
+  }
+  frontier_index_.Update(frontier_added, frontier_removed);
+}
+
+void VoxelMap::RebuildDerivedState() {
+  frontier_.clear();
+  occupied_index_.Clear();
+  frontier_index_.Clear();
+  std::vector<VoxelIndex::Entry> occupied;
+  ForEachVoxel(VoxelState::kOccupied, [&](const VoxelKey& key) {
+    occupied.push_back({CentreOf(key), PackKey(key)});
+  });
+  occupied_index_.Update(occupied, {});
+
+  // Frontier candidates: unobserved face neighbours of empty voxels. Only the faces of pruned
+  // empty blocks can border unobserved space, so only their outer neighbours are checked.
+  std::vector<std::uint64_t> candidates;
+  if (tree_->getRoot() != nullptr) {
+    const unsigned max_depth = tree_->getTreeDepth();
+    for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
+      if (StateOfNode(&*it) != VoxelState::kEmpty) continue;
+      const int size = 1 << (max_depth - it.getDepth());
+      const VoxelKey base = it.getIndexKey();
+      for (int axis = 0; axis < 3; ++axis) {
+        const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+        for (int a = 0; a < size; ++a) {
+          for (int b = 0; b < size; ++b) {
+            for (int side : {-1, size}) {
+              int k[3];
+              k[axis] = int(base[axis]) + side;
+              k[u] = int(base[u]) + a;
+              k[v] = int(base[v]) + b;
+              if (k[axis] < 0 || k[axis] > 0xffff) continue;
+              const VoxelKey n{std::uint16_t(k[0]), std::uint16_t(k[1]), std::uint16_t(k[2])};
+              if (StateOf(n) == VoxelState::kUnobserved) candidates.push_back(PackKey(n));
+            }
+          }
+        }
+      }
+    }
+  }
+  std::vector<VoxelIndex::Entry> frontier;
+  for (std::uint64_t k : SortedUnique(std::move(candidates))) {
+    frontier_.insert(k);
+    frontier.push_back({CentreOf(UnpackKey(k)), k});
+  }
+  frontier_index_.Update(frontier, {});
+}
+
+}  // namespace scenic

@@ -1,0 +1,201 @@
+// The map of section 3.1: an OctoMap occupancy octree with three voxel states (occupied, empty,
+// unobserved), a store of reconstructed points with covariances per occupied voxel, the frontier
+// (unobserved voxels bordering empty space) and CGAL indices over occupied and frontier voxels.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <unordered_map>
+#include <unordered_set>
+#include <vector>
+
+#include <Eigen/Core>
+#include <octomap/OcTree.h>
+
+#include "geometry/point_fusion.h"
+#include "geometry/types.h"
+#include "geometry/voxel_index.h"
+
+namespace scenic {
+
+enum class VoxelState : std::uint8_t { kUnobserved = 0, kEmpty = 1, kOccupied = 2 };
+const char* ToString(VoxelState state);
+
+using VoxelKey = octomap::OcTreeKey;
+// A voxel key packed into 48 bits (k0 | k1 << 16 | k2 << 32): a total order and a cheap hash.
+inline std::uint64_t PackKey(const VoxelKey& key) {
+  return std::uint64_t(key[0]) | (std::uint64_t(key[1]) << 16) | (std::uint64_t(key[2]) << 32);
+}
+inline VoxelKey UnpackKey(std::uint64_t packed) {
+  return VoxelKey(std::uint16_t(packed & 0xffff), std::uint16_t((packed >> 16) & 0xffff),
+                  std::uint16_t((packed >> 32) & 0xffff));
+}
+
+struct VoxelMapOptions {
+  double resolution = 0.05;  // voxel edge, metres
+  // Occupancy update (OctoMap's log-odds model): probability of occupancy after a hit / a miss,
+  // clamped to [clamp_min, clamp_max] so the map stays responsive.
+  double probability_hit = 0.7;
+  double probability_miss = 0.4;
+  double clamp_min = 0.1192;
+  double clamp_max = 0.971;
+  // Data association (section 3.1): a new point fuses with the closest point of its voxel when
+  // their squared Mahalanobis distance under the combined covariance is below this gate.
+  // Default: the 99 % quantile of chi-square with 3 degrees of freedom.
+  double association_gate = 11.345;
+  // At most this many points per voxel; beyond it the least certain (largest covariance
+  // eigenvalue) is dropped.
+  int max_points_per_voxel = 8;
+
+  // Throws std::invalid_argument naming the field when a value is impossible.
+  void Check() const;
+};
+
+struct VoxelChange {
+  VoxelKey key;
+  VoxelState before = VoxelState::kUnobserved;
+  VoxelState after = VoxelState::kUnobserved;
+};
+
+// What an Integrate (or SetVoxelStates) call did. The change lists are what the ray-casting scene
+// and the planners need to follow the map incrementally; each list is sorted by PackKey.
+struct IntegrationReport {
+  std::size_t points_in = 0;
+  std::size_t points_accepted = 0;
+  std::size_t rejected_non_finite = 0;      // NaN/inf coordinate or covariance entry
+  std::size_t rejected_not_spd = 0;         // covariance not symmetric positive definite
+  std::size_t rejected_out_of_bounds = 0;   // outside the octree's addressable range
+  std::size_t points_fused = 0;             // associated with a stored point and fused
+  std::size_t points_added = 0;             // stored as a new point
+  std::size_t points_dropped_by_cap = 0;    // least certain points dropped by the per-voxel cap
+  std::size_t points_in_unoccupied_voxel = 0;  // end voxel not occupied after the update
+  std::size_t points_removed_with_voxel = 0;   // stored points of voxels that stopped being occupied
+  std::size_t voxels_updated = 0;           // voxels whose occupancy was updated (hit or miss)
+  std::vector<VoxelChange> state_changes;   // voxels whose state changed
+  std::vector<VoxelKey> points_changed;     // occupied voxels whose point set changed
+  std::vector<VoxelKey> frontier_added;
+  std::vector<VoxelKey> frontier_removed;
+};
+
+// Thread safety: const methods may run concurrently with each other; Integrate, SetVoxelStates
+// and Load must not run concurrently with anything (build, then query).
+class VoxelMap {
+ public:
+  explicit VoxelMap(const VoxelMapOptions& options = {});
+  ~VoxelMap();
+  VoxelMap(VoxelMap&&) noexcept;
+  VoxelMap& operator=(VoxelMap&&) noexcept;
+  VoxelMap(const VoxelMap&) = delete;
+  VoxelMap& operator=(const VoxelMap&) = delete;
+
+  const VoxelMapOptions& options() const { return options_; }
+  double resolution() const { return options_.resolution; }
+
+  // Integrates reconstructed points with 3x3 covariances (m^2) seen from one or more sensor
+  // origins (e.g. both camera centres of a stereo pair). In two phases, as OctoMap's
+  // insertPointCloud: first the update is computed (free space along every ray from every origin
+  // to every accepted point, the point's own voxel occupied, occupied winning over free), then it
+  // is applied. With no origins, only the end voxels are updated (no free space is carved).
+  // Bad points (NaN/inf, covariance not SPD, out of range) are counted and skipped, never
+  // inserted. Throws std::invalid_argument, before changing anything, when the two spans differ
+  // in size or an origin is not finite.
+  IntegrationReport Integrate(std::span<const Eigen::Vector3d> points,
+                              std::span<const Eigen::Matrix3d> covariances,
+                              std::span<const Eigen::Vector3d> sensor_origins);
+
+  // Forces the voxels containing `positions` into `state` (occupied at the upper clamp, empty at
+  // the lower clamp, unobserved by deleting the node; deleting rebuilds the octree, O(map size)), for hand-built maps, priors and tests.
+  // Throws std::invalid_argument, before changing anything, for a non-finite or out-of-range
+  // position.
+  IntegrationReport SetVoxelStates(std::span<const Eigen::Vector3d> positions, VoxelState state);
+
+  // Voxel addressing. KeyOf returns nullopt outside the addressable range (or for NaN).
+  std::optional<VoxelKey> KeyOf(const Eigen::Vector3d& position) const;
+  Eigen::Vector3d CentreOf(const VoxelKey& key) const;
+  VoxelState StateOf(const VoxelKey& key) const;
+  VoxelState StateAt(const Eigen::Vector3d& position) const;  // unobserved outside the range
+
+  // Points stored in an occupied voxel (empty span if none).
+  std::span<const MapPoint> PointsIn(const VoxelKey& key) const;
+  std::size_t NumPoints() const { return num_points_; }
+  // Every occupied voxel with points, keyed by PackKey.
+  const std::unordered_map<std::uint64_t, std::vector<MapPoint>>& point_store() const {
+    return points_;
+  }
+
+  std::size_t NumOccupied() const { return occupied_index_.size(); }
+  std::size_t NumFrontier() const { return frontier_.size(); }
+  std::size_t NumEmpty() const;  // walks the tree
+
+  // Unobserved voxels with at least one empty 6-neighbour, as packed keys.
+  const std::unordered_set<std::uint64_t>& frontier() const { return frontier_; }
+  bool IsFrontier(const VoxelKey& key) const { return frontier_.count(PackKey(key)) != 0; }
+
+  // Spatial indices (CGAL) over occupied and frontier voxel centres; kept up to date by every
+  // update. OccupiedIndex().FindNearest(I) is eq. 8's G.
+  const VoxelIndex& occupied_index() const { return occupied_index_; }
+  const VoxelIndex& frontier_index() const { return frontier_index_; }
+
+  // Calls fn(key) for every voxel (expanded from pruned octree leaves) in the given state
+  // (occupied or empty), in a deterministic order.
+  template <typename Fn>
+  void ForEachVoxel(VoxelState state, Fn&& fn) const;
+
+  // Bounding box of every known (occupied or empty) voxel; nullopt for an empty map.
+  std::optional<AlignedBox> KnownBounds() const;
+
+  // The underlying octree, read-only (e.g. for OctoMap's castRay in reference evaluators).
+  const octomap::OcTree& octree() const { return *tree_; }
+
+  // Persistence (map_io.cpp). Save writes a temporary file next to `path` and renames it, so a
+  // crash never leaves half a map. Load replaces this map only if the whole file is valid; a
+  // truncated, corrupted or foreign file throws std::runtime_error and leaves the map unchanged.
+  void Save(const std::filesystem::path& path) const;
+  void Load(const std::filesystem::path& path);
+  // The same, to and from bytes.
+  std::string Serialize() const;
+  static VoxelMap Deserialize(const std::string& bytes);
+
+ private:
+  VoxelState StateOfNode(const octomap::OcTreeNode* node) const;
+  // Applies occupancy changes already written to the tree: diff states, update frontier,
+  // indices and the point store. `before` maps packed key -> state before the update.
+  void FinishUpdate(const std::vector<std::uint64_t>& touched,
+                    const std::vector<VoxelState>& before, IntegrationReport* report);
+  void RebuildDerivedState();
+  void RebuildTreeWithout(const std::vector<std::uint64_t>& sorted_keys);  // frontier and indices from the tree (after Load)
+  bool ComputeIsFrontier(const VoxelKey& key) const;
+
+  VoxelMapOptions options_;
+  std::unique_ptr<octomap::OcTree> tree_;
+  std::unordered_map<std::uint64_t, std::vector<MapPoint>> points_;
+  std::size_t num_points_ = 0;
+  std::unordered_set<std::uint64_t> frontier_;
+  VoxelIndex occupied_index_;
+  VoxelIndex frontier_index_;
+};
+
+// The six face neighbours of a key (fewer at the edge of the addressable range).
+std::vector<VoxelKey> FaceNeighbours(const VoxelKey& key);
+
+template <typename Fn>
+void VoxelMap::ForEachVoxel(VoxelState state, Fn&& fn) const {
+  if (tree_->getRoot() == nullptr) return;
+  const unsigned max_depth = tree_->getTreeDepth();
+  for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
+    if (StateOfNode(&*it) != state) continue;
+    const unsigned size = 1u << (max_depth - it.getDepth());
+    const VoxelKey base = it.getIndexKey();
+    for (unsigned dz = 0; dz < size; ++dz)
+      for (unsigned dy = 0; dy < size; ++dy)
+        for (unsigned dx = 0; dx < size; ++dx)
+          fn(VoxelKey(std::uint16_t(base[0] + dx), std::uint16_t(base[1] + dy),
+                      std::uint16_t(base[2] + dz)));
+  }
+}
+
+}  // namespace scenic

@@ -1,0 +1,16 @@
+# Tests mirror the stages; each test executable is one ctest named <stage>/<name>.
+function(scenic_test stage name)
+  add_executable(${name} ${stage}/${name}.cpp)
+  scenic_stage_options(${name})
+  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  add_test(NAME ${stage}/${name} COMMAND ${name})
+endfunction()
+
+scenic_test(geometry types_test scenic_geometry)
+scenic_test(geometry point_fusion_test scenic_geometry)
+scenic_test(geometry voxel_map_test scenic_geometry)
+scenic_test(geometry voxel_index_test scenic_geometry)
+scenic_test(geometry navigability_test scenic_geometry)
+scenic_test(geometry map_io_test scenic_geometry)
+scenic_test(geometry mesh_test scenic_geometry)
+scenic_test(geometry metrics_test scenic_geometry)

@@ -1,0 +1,79 @@
+#include "geometry/types.h"
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <gtest/gtest.h>
+
+namespace scenic {
+namespace {
+
+TEST(PoseTest, YawZeroLooksAlongWorldXWithImageDownBeingWorldDown) {
+  const Pose pose = Pose::FromPositionYawPitch({1, 2, 3}, 0.0);
+  EXPECT_TRUE(pose.OpticalAxis().isApprox(Eigen::Vector3d(1, 0, 0), 1e-12));
+  // Camera +X (image right) is world -Y when looking along +X with Z up; +Y (image down) is -Z.
+  EXPECT_TRUE((pose.rotation * Eigen::Vector3d::UnitX()).isApprox(Eigen::Vector3d(0, -1, 0), 1e-12));
+  EXPECT_TRUE((pose.rotation * Eigen::Vector3d::UnitY()).isApprox(Eigen::Vector3d(0, 0, -1), 1e-12));
+  EXPECT_TRUE(pose.CameraToWorld(Eigen::Vector3d(0, 0, 2)).isApprox(Eigen::Vector3d(3, 2, 3), 1e-12));
+}
+
+TEST(PoseTest, YawPitchRoundTrip) {
+  for (double yaw : {-3.0, -1.0, 0.0, 0.5, 2.0, 3.1}) {
+    for (double pitch : {-1.2, -0.3, 0.0, 0.7, 1.4}) {
+      const Pose pose = Pose::FromPositionYawPitch({0, 0, 0}, yaw, pitch);
+      EXPECT_NEAR(pose.Yaw(), yaw, 1e-9);
+      EXPECT_NEAR(pose.Pitch(), pitch, 1e-9);
+      const Eigen::Vector3d expected(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw),
+                                     std::sin(pitch));
+      EXPECT_TRUE(pose.OpticalAxis().isApprox(expected, 1e-12));
+      // Roll 0: image right stays horizontal.
+      EXPECT_NEAR((pose.rotation * Eigen::Vector3d::UnitX()).z(), 0.0, 1e-12);
+    }
+  }
+}
+
+TEST(PoseTest, QuaternionRoundTripAndWorldCameraInverse) {
+  const Pose a = Pose::FromPositionYawPitch({1, -2, 0.5}, 0.8, -0.2);
+  const Eigen::Vector4d q = a.QuaternionWxyz();
+  const Pose b = Pose::FromPositionQuaternion(a.position, q(0), q(1), q(2), q(3));
+  EXPECT_TRUE(b.rotation.isApprox(a.rotation, 1e-12));
+  const Eigen::Vector3d x(0.3, -0.1, 2.0);
+  EXPECT_TRUE(b.WorldToCamera(b.CameraToWorld(x)).isApprox(x, 1e-12));
+  EXPECT_TRUE((b.WorldFromCamera() * x).isApprox(b.CameraToWorld(x), 1e-12));
+}
+
+TEST(PoseTest, RejectsNonUnitAndNonFiniteInput) {
+  EXPECT_THROW(Pose::FromPositionQuaternion({0, 0, 0}, 1.0 + 1e-5, 0, 0, 0), std::invalid_argument);
+  EXPECT_NO_THROW(Pose::FromPositionQuaternion({0, 0, 0}, 1.0 + 1e-7, 0, 0, 0));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(Pose::FromPositionQuaternion({nan, 0, 0}, 1, 0, 0, 0), std::invalid_argument);
+  EXPECT_THROW(Pose::FromPositionYawPitch({0, 0, 0}, nan), std::invalid_argument);
+}
+
+TEST(PinholeCameraTest, CheckNamesTheField) {
+  PinholeCamera camera;
+  EXPECT_NO_THROW(camera.Check());
+  EXPECT_NEAR(camera.HorizontalFov(), M_PI / 3, 1e-3);
+  camera.fx = -1;
+  try {
+    camera.Check();
+    FAIL() << "expected an exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("fx"), std::string::npos);
+  }
+  camera = PinholeCamera{};
+  camera.far = camera.near;
+  EXPECT_THROW(camera.Check(), std::invalid_argument);
+}
+
+TEST(PinholeCameraTest, ProjectInvertsPixelToRay) {
+  const PinholeCamera camera;
+  const Eigen::Vector3d ray = camera.PixelToRay(100.0, 400.0);
+  const Eigen::Vector2d pixel = camera.Project(3.0 * ray);
+  EXPECT_NEAR(pixel.x(), 100.0, 1e-9);
+  EXPECT_NEAR(pixel.y(), 400.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace scenic

@@ -1,0 +1,251 @@
+#include "geometry/voxel_map.h"
+
+#include <algorithm>
+#include <limits>
+#include <random>
+#include <cmath>
+#include <set>
+
+#include <gtest/gtest.h>
+
+namespace scenic {
+namespace {
+
+const Eigen::Matrix3d kSmall = Eigen::Matrix3d::Identity() * 1e-6;  // 1 mm standard deviation
+
+// Centre of voxel (i, j, k) at the default 5 cm resolution (voxel i spans [0.05 i, 0.05 (i+1))).
+Eigen::Vector3d Cell(int i, int j, int k) { return {0.05 * i + 0.025, 0.05 * j + 0.025, 0.05 * k + 0.025}; }
+
+IntegrationReport Observe(VoxelMap* map, const Eigen::Vector3d& point, const Eigen::Vector3d& origin,
+                          const Eigen::Matrix3d& covariance = kSmall) {
+  const Eigen::Vector3d points[1] = {point};
+  const Eigen::Matrix3d covariances[1] = {covariance};
+  const Eigen::Vector3d origins[1] = {origin};
+  return map->Integrate(points, covariances, origins);
+}
+
+bool Changed(const IntegrationReport& report, const VoxelKey& key, VoxelState before, VoxelState after) {
+  return std::any_of(report.state_changes.begin(), report.state_changes.end(), [&](const VoxelChange& c) {
+    return c.key == key && c.before == before && c.after == after;
+  });
+}
+
+TEST(VoxelMapTest, RayCarvesFreeSpaceAndOccupiesEndVoxel) {
+  VoxelMap map;
+  const IntegrationReport report = Observe(&map, Cell(10, 0, 0), Cell(0, 0, 0));
+  EXPECT_EQ(map.StateAt(Cell(10, 0, 0)), VoxelState::kOccupied);
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(map.StateAt(Cell(i, 0, 0)), VoxelState::kEmpty) << i;
+  EXPECT_EQ(map.StateAt(Cell(11, 0, 0)), VoxelState::kUnobserved);
+  EXPECT_EQ(map.StateAt(Cell(5, 1, 0)), VoxelState::kUnobserved);
+  EXPECT_EQ(report.state_changes.size(), 11u);
+  EXPECT_TRUE(Changed(report, *map.KeyOf(Cell(10, 0, 0)), VoxelState::kUnobserved, VoxelState::kOccupied));
+  EXPECT_TRUE(Changed(report, *map.KeyOf(Cell(3, 0, 0)), VoxelState::kUnobserved, VoxelState::kEmpty));
+  ASSERT_EQ(report.points_changed.size(), 1u);
+  EXPECT_EQ(report.points_changed[0], *map.KeyOf(Cell(10, 0, 0)));
+  EXPECT_EQ(map.NumOccupied(), 1u);
+  EXPECT_EQ(map.NumEmpty(), 10u);
+  EXPECT_EQ(map.NumPoints(), 1u);
+  EXPECT_EQ(map.PointsIn(*map.KeyOf(Cell(10, 0, 0))).size(), 1u);
+}
+
+TEST(VoxelMapTest, OccupiedVoxelBecomesEmptyAfterEnoughMissesAndLosesItsPoints) {
+  VoxelMap map;
+  Observe(&map, Cell(5, 0, 0), Cell(0, 0, 0));  // log-odds +0.85
+  const VoxelKey key = *map.KeyOf(Cell(5, 0, 0));
+  ASSERT_EQ(map.StateOf(key), VoxelState::kOccupied);
+  // Each ray to (10, 0, 0) passes through (5, 0, 0): a miss of -0.41. Two misses leave it
+  // occupied (+0.03), the third makes it empty.
+  for (int miss = 1; miss <= 3; ++miss) {
+    const IntegrationReport report = Observe(&map, Cell(10, 0, 0), Cell(0, 0, 0));
+    if (miss < 3) {
+      EXPECT_EQ(map.StateOf(key), VoxelState::kOccupied) << miss;
+      EXPECT_FALSE(Changed(report, key, VoxelState::kOccupied, VoxelState::kEmpty));
+    } else {
+      EXPECT_EQ(map.StateOf(key), VoxelState::kEmpty);
+      EXPECT_TRUE(Changed(report, key, VoxelState::kOccupied, VoxelState::kEmpty));
+      EXPECT_EQ(report.points_removed_with_voxel, 1u);
+    }
+  }
+  EXPECT_TRUE(map.PointsIn(key).empty());
+  EXPECT_EQ(map.NumOccupied(), 1u);  // only (10, 0, 0)
+  EXPECT_FALSE(map.occupied_index().Contains(PackKey(key)));
+}
+
+TEST(VoxelMapTest, EmptyVoxelBecomesOccupiedWhenHit) {
+  VoxelMap map;
+  Observe(&map, Cell(10, 0, 0), Cell(0, 0, 0));  // (5, 0, 0) carved: -0.41
+  const VoxelKey key = *map.KeyOf(Cell(5, 0, 0));
+  ASSERT_EQ(map.StateOf(key), VoxelState::kEmpty);
+  const IntegrationReport report = Observe(&map, Cell(5, 0, 0), Cell(0, 0, 0));  // +0.85
+  EXPECT_EQ(map.StateOf(key), VoxelState::kOccupied);
+  EXPECT_TRUE(Changed(report, key, VoxelState::kEmpty, VoxelState::kOccupied));
+  EXPECT_TRUE(map.occupied_index().Contains(PackKey(key)));
+}
+
+TEST(VoxelMapTest, SetVoxelStatesCoversEveryTransition) {
+  VoxelMap map;
+  const Eigen::Vector3d p[1] = {Cell(2, 2, 2)};
+  const VoxelKey key = *map.KeyOf(p[0]);
+  const VoxelState sequence[] = {VoxelState::kEmpty, VoxelState::kOccupied, VoxelState::kUnobserved,
+                                 VoxelState::kOccupied, VoxelState::kEmpty, VoxelState::kUnobserved};
+  VoxelState previous = VoxelState::kUnobserved;
+  for (VoxelState state : sequence) {
+    const IntegrationReport report = map.SetVoxelStates(p, state);
+    EXPECT_EQ(map.StateOf(key), state);
+    ASSERT_EQ(report.state_changes.size(), 1u);
+    EXPECT_EQ(report.state_changes[0].before, previous);
+    EXPECT_EQ(report.state_changes[0].after, state);
+    EXPECT_EQ(map.NumOccupied(), state == VoxelState::kOccupied ? 1u : 0u);
+    // An empty voxel makes its six unobserved neighbours frontier voxels.
+    EXPECT_EQ(map.NumFrontier(), state == VoxelState::kEmpty ? 6u : 0u);
+    previous = state;
+  }
+}
+
+TEST(VoxelMapTest, OccupiedWinsOverFreeInOneUpdate) {
+  VoxelMap map;
+  // The ray to (8, 0, 0) passes through (4, 0, 0), which another point of the same update hits.
+  const Eigen::Vector3d points[2] = {Cell(8, 0, 0), Cell(4, 0, 0)};
+  const Eigen::Matrix3d covariances[2] = {kSmall, kSmall};
+  const Eigen::Vector3d origins[1] = {Cell(0, 0, 0)};
+  map.Integrate(points, covariances, origins);
+  EXPECT_EQ(map.StateAt(Cell(4, 0, 0)), VoxelState::kOccupied);
+  EXPECT_EQ(map.StateAt(Cell(6, 0, 0)), VoxelState::kEmpty);
+}
+
+TEST(VoxelMapTest, NoOriginsOnlyUpdatesEndVoxels) {
+  VoxelMap map;
+  const Eigen::Vector3d points[1] = {Cell(8, 0, 0)};
+  const Eigen::Matrix3d covariances[1] = {kSmall};
+  const IntegrationReport report = map.Integrate(points, covariances, {});
+  EXPECT_EQ(report.state_changes.size(), 1u);
+  EXPECT_EQ(map.StateAt(Cell(4, 0, 0)), VoxelState::kUnobserved);
+}
+
+TEST(VoxelMapTest, SecondObservationFusesInInformationForm) {
+  VoxelMap map;
+  const Eigen::Matrix3d c1 = Eigen::Vector3d(4e-6, 1e-6, 1e-6).asDiagonal();
+  const Eigen::Matrix3d c2 = Eigen::Vector3d(1e-6, 4e-6, 1e-6).asDiagonal();
+  const Eigen::Vector3d p1 = Cell(5, 5, 5), p2 = Cell(5, 5, 5) + Eigen::Vector3d(0.002, -0.001, 0.0);
+  Observe(&map, p1, Cell(5, 5, 0), c1);
+  const IntegrationReport report = Observe(&map, p2, Cell(5, 5, 0), c2);
+  EXPECT_EQ(report.points_fused, 1u);
+  const auto points = map.PointsIn(*map.KeyOf(p1));
+  ASSERT_EQ(points.size(), 1u);
+  // By hand, per axis: var = 1/(1/a + 1/b), mean = var (m1/a + m2/b).
+  const double vx = 1.0 / (1.0 / 4e-6 + 1.0 / 1e-6), vy = vx, vz = 0.5e-6;
+  EXPECT_NEAR(points[0].covariance(0, 0), vx, 1e-15);
+  EXPECT_NEAR(points[0].covariance(1, 1), vy, 1e-15);
+  EXPECT_NEAR(points[0].covariance(2, 2), vz, 1e-15);
+  EXPECT_NEAR(points[0].mean.x(), vx * (p1.x() / 4e-6 + p2.x() / 1e-6), 1e-12);
+  EXPECT_NEAR(points[0].mean.y(), vy * (p1.y() / 1e-6 + p2.y() / 4e-6), 1e-12);
+  EXPECT_EQ(points[0].observations, 2u);
+
+  // Far outside the gate (2 cm with 1 mm sigmas) in the same voxel: a second point.
+  const IntegrationReport far = Observe(&map, p1 + Eigen::Vector3d(0, 0, 0.02), Cell(5, 5, 0));
+  EXPECT_EQ(far.points_added, 1u);
+  EXPECT_EQ(map.PointsIn(*map.KeyOf(p1)).size(), 2u);
+}
+
+TEST(VoxelMapTest, CapKeepsTheMostCertainPoints) {
+  VoxelMapOptions options;
+  options.max_points_per_voxel = 3;
+  VoxelMap map(options);
+  // Five well-separated points (corners of one voxel, inset 5 mm) with sigmas 1..5 mm, in a
+  // scrambled order; the three with the smallest sigma must stay.
+  const double sigmas_mm[5] = {4, 1, 5, 3, 2};
+  const Eigen::Vector3d corner(0.005, 0.005, 0.005);
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Matrix3d> covariances;
+  for (int i = 0; i < 5; ++i) {
+    points.push_back(corner + 0.04 * Eigen::Vector3d(i & 1, (i >> 1) & 1, (i >> 2) & 1));
+    covariances.push_back(Eigen::Matrix3d::Identity() * std::pow(sigmas_mm[i] * 1e-3, 2));
+  }
+  const IntegrationReport report = map.Integrate(points, covariances, {});
+  EXPECT_EQ(report.points_dropped_by_cap, 2u);
+  const auto stored = map.PointsIn(*map.KeyOf(corner));
+  ASSERT_EQ(stored.size(), 3u);
+  std::multiset<long> kept_sigmas_um;
+  for (const MapPoint& p : stored) kept_sigmas_um.insert(std::lround(std::sqrt(p.covariance(0, 0)) * 1e6));
+  EXPECT_EQ(kept_sigmas_um, (std::multiset<long>{1000, 2000, 3000}));
+  EXPECT_EQ(map.NumPoints(), 3u);
+}
+
+TEST(VoxelMapTest, BadPointsAreCountedAndNeverInserted) {
+  VoxelMap map;
+  Observe(&map, Cell(3, 3, 3), Cell(0, 0, 0));
+  const std::string before = map.Serialize();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  Eigen::Matrix3d asymmetric = kSmall;
+  asymmetric(0, 1) = 1e-7;
+  Eigen::Matrix3d infinite = kSmall;
+  infinite(1, 1) = std::numeric_limits<double>::infinity();
+  const Eigen::Vector3d points[5] = {{nan, 0, 0}, Cell(1, 1, 1), Cell(2, 2, 2), Cell(4, 4, 4), {1e7, 0, 0}};
+  const Eigen::Matrix3d covariances[5] = {kSmall, infinite, asymmetric, -kSmall, kSmall};
+  const Eigen::Vector3d origins[1] = {Cell(0, 0, 0)};
+  const IntegrationReport report = map.Integrate(points, covariances, origins);
+  EXPECT_EQ(report.points_in, 5u);
+  EXPECT_EQ(report.points_accepted, 0u);
+  EXPECT_EQ(report.rejected_non_finite, 2u);
+  EXPECT_EQ(report.rejected_not_spd, 2u);
+  EXPECT_EQ(report.rejected_out_of_bounds, 1u);
+  EXPECT_EQ(map.Serialize(), before);
+}
+
+TEST(VoxelMapTest, BrokenContractThrowsAndChangesNothing) {
+  VoxelMap map;
+  Observe(&map, Cell(3, 3, 3), Cell(0, 0, 0));
+  const std::string before = map.Serialize();
+  const Eigen::Vector3d points[1] = {Cell(6, 6, 6)};
+  const Eigen::Matrix3d covariances[1] = {kSmall};
+  const Eigen::Vector3d nan_origin[1] = {{0, std::numeric_limits<double>::quiet_NaN(), 0}};
+  EXPECT_THROW(map.Integrate(points, covariances, nan_origin), std::invalid_argument);
+  const Eigen::Vector3d origins[1] = {Cell(0, 0, 0)};
+  EXPECT_THROW(map.Integrate(points, std::span<const Eigen::Matrix3d>(), origins), std::invalid_argument);
+  const Eigen::Vector3d bad_positions[2] = {Cell(1, 1, 1), {INFINITY, 0, 0}};
+  EXPECT_THROW(map.SetVoxelStates(bad_positions, VoxelState::kOccupied), std::invalid_argument);
+  EXPECT_EQ(map.Serialize(), before);
+  VoxelMapOptions bad;
+  bad.resolution = -1;
+  EXPECT_THROW(VoxelMap{bad}, std::invalid_argument);
+}
+
+// Frontier and indices must equal what a from-scratch scan of the tree gives, after many
+// incremental updates of every kind.
+TEST(VoxelMapTest, IncrementalFrontierAndIndexMatchBruteForce) {
+  VoxelMap map;
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> cell(0, 19);
+  for (int round = 0; round < 30; ++round) {
+    std::vector<Eigen::Vector3d> points;
+    std::vector<Eigen::Matrix3d> covariances;
+    for (int i = 0; i < 40; ++i) {
+      points.push_back(Cell(cell(rng), cell(rng), cell(rng)));
+      covariances.push_back(kSmall);
+    }
+    const Eigen::Vector3d origins[2] = {Cell(cell(rng), cell(rng), cell(rng)), Cell(10, 10, 10)};
+    map.Integrate(points, covariances, origins);
+    if (round % 5 == 4) {
+      const Eigen::Vector3d forced[3] = {Cell(cell(rng), cell(rng), cell(rng)), Cell(cell(rng), cell(rng), cell(rng)),
+                                         Cell(cell(rng), cell(rng), cell(rng))};
+      map.SetVoxelStates(forced, VoxelState(round % 3));
+    }
+  }
+  std::set<std::uint64_t> expected_frontier, expected_occupied;
+  map.ForEachVoxel(VoxelState::kEmpty, [&](const VoxelKey& key) {
+    for (const VoxelKey& n : FaceNeighbours(key))
+      if (map.StateOf(n) == VoxelState::kUnobserved) expected_frontier.insert(PackKey(n));
+  });
+  map.ForEachVoxel(VoxelState::kOccupied, [&](const VoxelKey& key) { expected_occupied.insert(PackKey(key)); });
+  EXPECT_EQ(std::set<std::uint64_t>(map.frontier().begin(), map.frontier().end()), expected_frontier);
+  EXPECT_EQ(map.NumOccupied(), expected_occupied.size());
+  for (std::uint64_t k : expected_occupied) EXPECT_TRUE(map.occupied_index().Contains(k));
+  EXPECT_EQ(map.frontier_index().size(), expected_frontier.size());
+  for (const auto& [key, points] : map.point_store()) {
+    EXPECT_EQ(map.StateOf(UnpackKey(key)), VoxelState::kOccupied);
+    EXPECT_FALSE(points.empty());
+  }
+}
+
+}  // namespace
+}  // namespace scenic
