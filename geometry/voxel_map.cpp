@@ -1,6 +1,9 @@
 #include "geometry/voxel_map.h"
 
 #include <algorithm>
+#include <array>
+#include <atomic>
+#include <bit>
 #include <cmath>
 #include <iterator>
 #include <sstream>
@@ -21,6 +24,75 @@ std::vector<std::uint64_t> SortedUnique(std::vector<std::uint64_t> keys) {
   tbb::parallel_sort(keys.begin(), keys.end());
   keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
   return keys;
+}
+
+// A set of voxel keys inside a key bounding box, as a dense bitmap: concurrent insertion without
+// locks or hashing, and iteration in PackKey order (z, then y, then x) without sorting.
+class KeyBitmap {
+ public:
+  static constexpr std::size_t kMaxCells = std::size_t(1) << 31;  // 256 MiB of bits
+
+  KeyBitmap(const std::array<int, 3>& lo, const std::array<int, 3>& hi) : lo_(lo) {
+    for (std::size_t a = 0; a < 3; ++a) dims_[a] = std::size_t(std::max(0, hi[a] - lo[a] + 1));
+    words_.assign((Cells() + 63) / 64, 0);
+  }
+  std::size_t Cells() const { return dims_[0] * dims_[1] * dims_[2]; }
+  bool Contains(const VoxelKey& k) const {
+    for (std::size_t a = 0; a < 3; ++a)
+      if (int(k[int(a)]) < lo_[a] || std::size_t(int(k[int(a)]) - lo_[a]) >= dims_[a]) return false;
+    return true;
+  }
+  // Thread safe. Precondition: Contains(k).
+  void Insert(const VoxelKey& k) {
+    const std::size_t cell = Cell(k);
+    const std::uint64_t bit = std::uint64_t(1) << (cell & 63);
+    std::atomic_ref<std::uint64_t> word(words_[cell >> 6]);
+    if (!(word.load(std::memory_order_relaxed) & bit)) word.fetch_or(bit, std::memory_order_relaxed);
+  }
+  std::vector<std::uint64_t> SortedKeys() const {
+    std::vector<std::uint64_t> keys;
+    for (std::size_t w = 0; w < words_.size(); ++w) {
+      for (std::uint64_t bits = words_[w]; bits != 0; bits &= bits - 1) {
+        const std::size_t cell = (w << 6) + std::size_t(std::countr_zero(bits));
+        const std::size_t x = cell % dims_[0], y = (cell / dims_[0]) % dims_[1], z = cell / (dims_[0] * dims_[1]);
+        keys.push_back(PackKey(VoxelKey(std::uint16_t(lo_[0] + int(x)), std::uint16_t(lo_[1] + int(y)),
+                                        std::uint16_t(lo_[2] + int(z)))));
+      }
+    }
+    return keys;
+  }
+
+ private:
+  std::size_t Cell(const VoxelKey& k) const {
+    return std::size_t(int(k[0]) - lo_[0]) +
+           dims_[0] * (std::size_t(int(k[1]) - lo_[1]) + dims_[1] * std::size_t(int(k[2]) - lo_[2]));
+  }
+  std::array<int, 3> lo_;
+  std::array<std::size_t, 3> dims_{};
+  std::vector<std::uint64_t> words_;
+};
+
+// Key bounding box of packed keys, grown by `margin` (clamped to the key range).
+std::pair<std::array<int, 3>, std::array<int, 3>> KeyBounds(const std::vector<std::uint64_t>& keys, int margin) {
+  std::array<int, 3> lo{0xffff, 0xffff, 0xffff}, hi{0, 0, 0};
+  for (std::uint64_t packed : keys) {
+    const VoxelKey k = UnpackKey(packed);
+    for (std::size_t a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], int(k[int(a)]));
+      hi[a] = std::max(hi[a], int(k[int(a)]));
+    }
+  }
+  for (std::size_t a = 0; a < 3; ++a) {
+    lo[a] = std::max(0, lo[a] - margin);
+    hi[a] = std::min(0xffff, hi[a] + margin);
+  }
+  return {lo, hi};
+}
+
+std::size_t BoxCells(const std::array<int, 3>& lo, const std::array<int, 3>& hi) {
+  std::size_t cells = 1;
+  for (std::size_t a = 0; a < 3; ++a) cells *= std::size_t(std::max(0, hi[a] - lo[a] + 1));
+  return cells;
 }
 
 }  // namespace
@@ -114,9 +186,8 @@ std::optional<AlignedBox> VoxelMap::KnownBounds() const {
   return AlignedBox{{x0, y0, z0}, {x1, y1, z1}};
 }
 
-std::vector<VoxelKey> FaceNeighbours(const VoxelKey& key) {
-  std::vector<VoxelKey> neighbours;
-  neighbours.reserve(6);
+FaceNeighbourList FaceNeighbours(const VoxelKey& key) {
+  FaceNeighbourList neighbours;
   for (int axis = 0; axis < 3; ++axis) {
     if (key[axis] > 0) {
       VoxelKey k = key;
@@ -138,6 +209,41 @@ bool VoxelMap::ComputeIsFrontier(const VoxelKey& key) const {
     if (StateOf(n) == VoxelState::kEmpty) return true;
   }
   return false;
+}
+
+std::vector<std::uint64_t> VoxelMap::ComputeFreeKeys(std::span<const Eigen::Vector3d> points,
+                                                    const std::vector<std::uint32_t>& accepted,
+                                                    const std::vector<std::uint64_t>& end_keys,
+                                                    std::span<const Eigen::Vector3d> origins) const {
+  // Every key of a ray lies in the key bounding box of its two ends, so the union of all rays'
+  // keys fits a bitmap over the bounding box of all ends (unless that box is huge: then sort).
+  std::vector<std::uint64_t> ends = end_keys;
+  for (const Eigen::Vector3d& o : origins) ends.push_back(PackKey(*KeyOf(o)));
+  const auto [lo, hi] = KeyBounds(ends, 0);
+  const bool use_bitmap = BoxCells(lo, hi) <= KeyBitmap::kMaxCells;
+  KeyBitmap bitmap(use_bitmap ? lo : std::array<int, 3>{0, 0, 0}, use_bitmap ? hi : std::array<int, 3>{-1, -1, -1});
+  tbb::enumerable_thread_specific<std::vector<std::uint64_t>> local_keys;  // fallback only
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, accepted.size(), 256),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      octomap::KeyRay ray;
+                      std::vector<std::uint64_t>* out = use_bitmap ? nullptr : &local_keys.local();
+                      for (std::size_t j = range.begin(); j != range.end(); ++j) {
+                        const Eigen::Vector3d& p = points[accepted[j]];
+                        for (const Eigen::Vector3d& o : origins) {
+                          if (!tree_->computeRayKeys(octomap::point3d(o.x(), o.y(), o.z()),
+                                                     octomap::point3d(p.x(), p.y(), p.z()), ray))
+                            continue;
+                          for (const VoxelKey& k : ray) {
+                            if (out) out->push_back(PackKey(k));
+                            else bitmap.Insert(k);
+                          }
+                        }
+                      }
+                    });
+  if (use_bitmap) return bitmap.SortedKeys();
+  std::vector<std::uint64_t> keys;
+  for (const auto& v : local_keys) keys.insert(keys.end(), v.begin(), v.end());
+  return SortedUnique(std::move(keys));
 }
 
 IntegrationReport VoxelMap::Integrate(std::span<const Eigen::Vector3d> points,
@@ -183,26 +289,7 @@ IntegrationReport VoxelMap::Integrate(std::span<const Eigen::Vector3d> points,
   std::vector<std::uint64_t> occupied_keys = SortedUnique(end_keys);
   std::vector<std::uint64_t> free_keys;
   if (!sensor_origins.empty() && !accepted.empty()) {
-    tbb::enumerable_thread_specific<std::vector<std::uint64_t>> local_free;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, accepted.size(), 256),
-                      [&](const tbb::blocked_range<std::size_t>& range) {
-                        std::vector<std::uint64_t>& out = local_free.local();
-                        octomap::KeyRay ray;
-                        for (std::size_t j = range.begin(); j != range.end(); ++j) {
-                          const Eigen::Vector3d& p = points[accepted[j]];
-                          for (const Eigen::Vector3d& o : sensor_origins) {
-                            if (!tree_->computeRayKeys(octomap::point3d(o.x(), o.y(), o.z()),
-                                                       octomap::point3d(p.x(), p.y(), p.z()), ray))
-                              continue;
-                            for (const VoxelKey& k : ray) out.push_back(PackKey(k));
-                          }
-                        }
-                      });
-    std::size_t total = 0;
-    for (const auto& v : local_free) total += v.size();
-    free_keys.reserve(total);
-    for (const auto& v : local_free) free_keys.insert(free_keys.end(), v.begin(), v.end());
-    free_keys = SortedUnique(std::move(free_keys));
+    free_keys = ComputeFreeKeys(points, accepted, end_keys, sensor_origins);
     // Occupied wins: a voxel that ends a ray is not also carved in the same update.
     std::vector<std::uint64_t> difference;
     difference.reserve(free_keys.size());
@@ -332,12 +419,18 @@ void VoxelMap::FinishUpdate(const std::vector<std::uint64_t>& touched,
                             const std::vector<VoxelState>& before, IntegrationReport* report) {
   std::vector<VoxelIndex::Entry> occupied_added;
   std::vector<std::uint64_t> occupied_removed;
-  std::vector<std::uint64_t> frontier_candidates;
+  // Frontier status depends on a voxel's own state and on whether its face neighbours are
+  // empty, so the candidates are the changed voxels and, where emptiness changed, their
+  // neighbours.
+  std::vector<std::uint64_t> changed;
+  std::vector<std::uint64_t> emptiness_changed;
   for (std::size_t i = 0; i < touched.size(); ++i) {
     const VoxelKey key = UnpackKey(touched[i]);
     const VoxelState after = StateOf(key);
     if (after == before[i]) continue;
     report->state_changes.push_back({key, before[i], after});
+    changed.push_back(touched[i]);
+    if ((after == VoxelState::kEmpty) != (before[i] == VoxelState::kEmpty)) emptiness_changed.push_back(touched[i]);
     if (after == VoxelState::kOccupied) occupied_added.push_back({CentreOf(key), touched[i]});
     if (before[i] == VoxelState::kOccupied) {
       occupied_removed.push_back(touched[i]);
@@ -347,14 +440,26 @@ void VoxelMap::FinishUpdate(const std::vector<std::uint64_t>& touched,
         points_.erase(it);
       }
     }
-    frontier_candidates.push_back(touched[i]);
-    for (const VoxelKey& n : FaceNeighbours(key)) frontier_candidates.push_back(PackKey(n));
   }
   occupied_index_.Update(occupied_added, occupied_removed);
 
+  std::vector<std::uint64_t> frontier_candidates;
+  const auto [lo, hi] = KeyBounds(changed, 1);
+  if (!changed.empty() && BoxCells(lo, hi) <= KeyBitmap::kMaxCells) {
+    KeyBitmap candidates(lo, hi);
+    for (std::uint64_t k : changed) candidates.Insert(UnpackKey(k));
+    for (std::uint64_t k : emptiness_changed)
+      for (const VoxelKey& n : FaceNeighbours(UnpackKey(k))) candidates.Insert(n);
+    frontier_candidates = candidates.SortedKeys();
+  } else {
+    frontier_candidates = changed;
+    for (std::uint64_t k : emptiness_changed)
+      for (const VoxelKey& n : FaceNeighbours(UnpackKey(k))) frontier_candidates.push_back(PackKey(n));
+    frontier_candidates = SortedUnique(std::move(frontier_candidates));
+  }
   std::vector<VoxelIndex::Entry> frontier_added;
   std::vector<std::uint64_t> frontier_removed;
-  for (std::uint64_t k : SortedUnique(std::move(frontier_candidates))) {
+  for (std::uint64_t k : frontier_candidates) {
     const VoxelKey key = UnpackKey(k);
     const bool is_frontier = ComputeIsFrontier(key);
     const bool was_frontier = frontier_.count(k) != 0;

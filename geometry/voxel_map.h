@@ -3,6 +3,7 @@
 // (unobserved voxels bordering empty space) and CGAL indices over occupied and frontier voxels.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -167,6 +168,12 @@ class VoxelMap {
   void FinishUpdate(const std::vector<std::uint64_t>& touched,
                     const std::vector<VoxelState>& before, IntegrationReport* report);
   void RebuildDerivedState();
+  // Phase 1 of Integrate: the sorted, unique keys traversed by the rays from every origin to
+  // every accepted point (end voxels excluded), computed in parallel.
+  std::vector<std::uint64_t> ComputeFreeKeys(std::span<const Eigen::Vector3d> points,
+                                             const std::vector<std::uint32_t>& accepted,
+                                             const std::vector<std::uint64_t>& end_keys,
+                                             std::span<const Eigen::Vector3d> origins) const;
   void RebuildTreeWithout(const std::vector<std::uint64_t>& sorted_keys);  // frontier and indices from the tree (after Load)
   bool ComputeIsFrontier(const VoxelKey& key) const;
 
@@ -179,8 +186,16 @@ class VoxelMap {
   VoxelIndex frontier_index_;
 };
 
-// The six face neighbours of a key (fewer at the edge of the addressable range).
-std::vector<VoxelKey> FaceNeighbours(const VoxelKey& key);
+// The six face neighbours of a key (fewer at the edge of the addressable range), without
+// allocating.
+struct FaceNeighbourList {
+  std::array<VoxelKey, 6> keys;
+  std::size_t count = 0;
+  void push_back(const VoxelKey& k) { keys[count++] = k; }
+  const VoxelKey* begin() const { return keys.data(); }
+  const VoxelKey* end() const { return keys.data() + count; }
+};
+FaceNeighbourList FaceNeighbours(const VoxelKey& key);
 
 template <typename Fn>
 void VoxelMap::ForEachVoxel(VoxelState state, Fn&& fn) const {
