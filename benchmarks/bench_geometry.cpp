@@ -1,6 +1,8 @@
 // Micro-benchmarks of the geometry stage. Run with --benchmark_format=json for a machine-readable
 // record. Scenes are generated here, deterministically (fixed seeds).
+#include <algorithm>
 #include <cmath>
+#include <deque>
 #include <memory>
 #include <random>
 #include <vector>
@@ -143,37 +145,73 @@ void BM_OccupiedWithinRadius(benchmark::State& state) {
 }
 BENCHMARK(BM_OccupiedWithinRadius);
 
-// The index's two update paths at 1 M voxels: an incremental update of `changes` voxels (half
-// added, half removed) versus the full rebuild that a merge costs.
-void BM_IndexUpdate(benchmark::State& state) {
-  const auto changes = std::size_t(state.range(0));
+// The index's two update paths at 1 M voxels. BM_IndexIncrementalUpdate: steady state, each
+// update adds `changes / 2` voxels and removes as many (those added two updates before);
+// BM_IndexFullRebuild: what rebuilding the whole index costs.
+std::vector<VoxelIndex::Entry> MillionIndexEntries() {
   std::mt19937_64 rng(9);
   std::vector<VoxelIndex::Entry> base;
   for (int i = 0; i < 1000000; ++i) {
-    const std::uint64_t key = PackKey(VoxelKey(std::uint16_t(rng() % 1000), std::uint16_t(rng() % 1000), std::uint16_t(i % 60000)));
-    base.push_back({Eigen::Vector3d(0.05 * (key & 0xffff), 0.05 * ((key >> 16) & 0xffff), 0.05 * (key >> 32)), key});
+    const VoxelKey key(std::uint16_t(rng() % 1000), std::uint16_t(rng() % 1000), std::uint16_t(i % 60000));
+    base.push_back({Eigen::Vector3d(0.05 * key[0], 0.05 * key[1], 0.05 * key[2]), PackKey(key)});
   }
   std::sort(base.begin(), base.end(), [](const auto& a, const auto& b) { return a.key < b.key; });
   base.erase(std::unique(base.begin(), base.end(), [](const auto& a, const auto& b) { return a.key == b.key; }), base.end());
+  return base;
+}
+
+void BM_IndexIncrementalUpdate(benchmark::State& state) {
+  const auto half = std::size_t(state.range(0) / 2);
+  VoxelIndex index;
+  index.Update(MillionIndexEntries(), {});
+  const std::size_t rebuilds_before = index.rebuild_count();
+  std::deque<std::vector<VoxelIndex::Entry>> recent;
+  std::uint32_t next = 0;
+  auto batch = [&]() {
+    std::vector<VoxelIndex::Entry> added;
+    for (std::size_t i = 0; i < half; ++i, ++next) {
+      const VoxelKey key(std::uint16_t(2000 + next % 1000), std::uint16_t((next / 1000) % 1000), std::uint16_t(next / 1000000));
+      added.push_back({Eigen::Vector3d(0.05 * key[0], 0.05 * key[1], 0.05 * key[2]), PackKey(key)});
+    }
+    return added;
+  };
+  // Warm up: two batches in, so that every timed update both adds and removes.
+  for (int i = 0; i < 2; ++i) {
+    recent.push_back(batch());
+    index.Update(recent.back(), {});
+  }
   for (auto _ : state) {
     state.PauseTiming();
-    VoxelIndex index;
-    index.Update(base, {});
-    std::vector<VoxelIndex::Entry> added;
+    std::vector<VoxelIndex::Entry> added = batch();
     std::vector<std::uint64_t> removed;
-    for (std::size_t i = 0; i < changes / 2; ++i) {
-      removed.push_back(base[i * 3].key);
-      const std::uint64_t key = PackKey(VoxelKey(std::uint16_t(2000 + i % 1000), std::uint16_t(i / 1000), 0));
-      added.push_back({Eigen::Vector3d(0.05 * double(2000 + i % 1000), 0.05 * double(i / 1000), 0), key});
-    }
+    for (const auto& e : recent.front()) removed.push_back(e.key);
+    recent.pop_front();
     state.ResumeTiming();
     index.Update(added, removed);
     state.PauseTiming();
-    state.counters["rebuilds_during_update"] = double(index.rebuild_count() - 1);
+    recent.push_back(std::move(added));
     state.ResumeTiming();
   }
+  state.counters["indexed_voxels"] = double(index.size());
+  state.counters["full_rebuilds"] = double(index.rebuild_count() - rebuilds_before);
+  state.SetItemsProcessed(state.iterations() * state.range(0));
 }
-BENCHMARK(BM_IndexUpdate)->ArgName("changes")->Arg(2000)->Arg(20000)->Arg(300000)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_IndexIncrementalUpdate)->ArgName("changes")->Arg(2000)->Arg(20000)->Unit(benchmark::kMillisecond);
+
+void BM_IndexFullRebuild(benchmark::State& state) {
+  const std::vector<VoxelIndex::Entry> entries = MillionIndexEntries();
+  for (auto _ : state) {
+    state.PauseTiming();
+    auto index = std::make_unique<VoxelIndex>();
+    state.ResumeTiming();
+    index->Update(entries, {});
+    state.PauseTiming();
+    index.reset();
+    state.ResumeTiming();
+  }
+  state.counters["indexed_voxels"] = double(entries.size());
+}
+BENCHMARK(BM_IndexFullRebuild)->Unit(benchmark::kMillisecond)->Iterations(2);
 
 // Reachability for a 0.2 m robot in the 10 x 8 x 3 m room after one 100 k-point observation.
 void BM_Reachability(benchmark::State& state) {
@@ -242,7 +280,10 @@ void BM_Metrics(benchmark::State& state) {
   ReconstructionMetrics metrics;
   for (auto _ : state) {
     metrics = ComputeMetrics(fixture.reconstructed, surface, fixture.truth);
-    benchmark::DoNotOptimize(metrics.coverage);
+    // A const reference: benchmark 1.7.1's non-const DoNotOptimize ("+m,r") corrupts doubles
+    // under GCC 12 (seen here: garbage coverage counters).
+    const double coverage = metrics.coverage;
+    benchmark::DoNotOptimize(coverage);
   }
   state.counters["points"] = double(fixture.reconstructed.size());
   state.counters["ground_truth_samples"] = double(fixture.truth.size());

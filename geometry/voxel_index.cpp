@@ -139,6 +139,9 @@ void VoxelIndex::MergeIntoLarge() {
             [](const PointWithKey& a, const PointWithKey& b) { return std::get<1>(a) < std::get<1>(b); });
   trees_->large.clear();
   trees_->large.insert(points.begin(), points.end());
+  // Headroom so that the additions before the next merge never rehash a million-entry table.
+  centres_.reserve(2 * centres_.size());
+  in_small_.reserve(std::max(kMinMergeSize, centres_.size() / 8) + 1);
   BuildIfNeeded(&trees_->large);
   trees_->small.clear();
   in_small_.clear();

@@ -112,3 +112,36 @@ TEST(SampleSurfaceTest, UniformOverAreaAndOnTheSurface) {
 
 }  // namespace
 }  // namespace scenic
+
+namespace scenic {
+namespace {
+
+// Every OBJ, PLY and OFF file of Debian's assimp-testmodels either loads into a valid mesh or
+// fails with a runtime_error (never a crash or another exception); the plain cubes load exactly.
+TEST(AssimpTestModelsTest, EveryFileLoadsOrFailsClearly) {
+  const std::filesystem::path root = "/usr/share/assimp/models";
+  if (!std::filesystem::is_directory(root)) GTEST_SKIP() << "assimp-testmodels is not installed";
+  std::size_t loaded = 0, rejected = 0;
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(root)) {
+    std::string extension = entry.path().extension().string();
+    for (char& c : extension) c = char(std::tolower(c));
+    if (extension != ".obj" && extension != ".ply" && extension != ".off") continue;
+    try {
+      const TriangleMesh mesh = LoadMesh(entry.path());
+      EXPECT_NO_THROW(mesh.Check()) << entry.path();
+      ++loaded;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(entry.path().filename().string()), std::string::npos) << e.what();
+      ++rejected;
+    }
+  }
+  EXPECT_GE(loaded, 20u);
+  EXPECT_GE(rejected, 5u);  // the files of models/invalid, point clouds, line sets
+  EXPECT_EQ(LoadMesh(root / "OBJ/box.obj").triangles.size(), 12u);
+  EXPECT_EQ(LoadMesh(root / "PLY/cube_binary.ply").triangles.size(), 12u);
+  EXPECT_EQ(LoadMesh(root / "OFF/Cube.off").triangles.size(), 12u);
+  EXPECT_EQ(LoadMesh(root / "OFF/Wuson.off").triangles.size(), LoadMesh(root / "PLY/Wuson.ply").triangles.size());
+}
+
+}  // namespace
+}  // namespace scenic

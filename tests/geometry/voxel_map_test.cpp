@@ -245,6 +245,26 @@ TEST(VoxelMapTest, IncrementalFrontierAndIndexMatchBruteForce) {
     EXPECT_EQ(map.StateOf(UnpackKey(key)), VoxelState::kOccupied);
     EXPECT_FALSE(points.empty());
   }
+
+  // Closest occupied voxel and radius queries of the map against a linear scan.
+  std::vector<Eigen::Vector3d> occupied_centres;
+  for (std::uint64_t k : expected_occupied) occupied_centres.push_back(map.CentreOf(UnpackKey(k)));
+  ASSERT_FALSE(occupied_centres.empty());
+  std::uniform_real_distribution<double> coordinate(-0.2, 1.2);
+  for (int q = 0; q < 300; ++q) {
+    const Eigen::Vector3d p(coordinate(rng), coordinate(rng), coordinate(rng));
+    double best = INFINITY;
+    std::size_t within = 0;
+    for (const auto& c : occupied_centres) {
+      best = std::min(best, (c - p).norm());
+      if ((c - p).norm() <= 0.15) ++within;
+    }
+    const auto nearest = map.occupied_index().FindNearest(p);
+    ASSERT_TRUE(nearest.has_value());
+    EXPECT_NEAR(nearest->distance, best, 1e-12);
+    EXPECT_EQ(map.StateOf(UnpackKey(nearest->entry.key)), VoxelState::kOccupied);
+    EXPECT_EQ(map.occupied_index().FindWithinRadius(p, 0.15).size(), within);
+  }
 }
 
 }  // namespace
