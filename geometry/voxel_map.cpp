@@ -144,8 +144,10 @@ std::optional<VoxelKey> VoxelMap::KeyOf(const Eigen::Vector3d& position) const {
 }
 
 Eigen::Vector3d VoxelMap::CentreOf(const VoxelKey& key) const {
-  const octomap::point3d c = tree_->keyToCoord(key);
-  return {c.x(), c.y(), c.z()};
+  // In double precision, per axis: OctoMap's OcTreeKey overload rounds to float (point3d), and
+  // GCC 12 -O3 -march=native vectorises that round trip away in some inlined copies but not in
+  // others (seen here), which made the same centre differ by 1e-8 between call sites.
+  return {tree_->keyToCoord(key[0]), tree_->keyToCoord(key[1]), tree_->keyToCoord(key[2])};
 }
 
 VoxelState VoxelMap::StateOfNode(const octomap::OcTreeNode* node) const {
