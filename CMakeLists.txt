@@ -45,6 +45,9 @@ find_package(TBB REQUIRED)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(Threads REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
+find_package(nlohmann_json 3 REQUIRED)
 
 # ---------------------------------------------------------------------------
 # Stages. Each folder is one library; a stage links only the stages before it
@@ -57,6 +60,7 @@ function(scenic_stage_options target)
 endfunction()
 
 add_subdirectory(geometry)
+add_subdirectory(raycast)
 add_subdirectory(cli)
 
 enable_testing()

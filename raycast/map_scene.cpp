@@ -1,0 +1,183 @@
+#include "raycast/map_scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace scenic {
+namespace {
+
+void BoxBounds(const RTCBoundsFunctionArguments* args) {
+  const auto* scene = static_cast<const MapScene*>(args->geometryUserPtr);
+  const float* lo = scene->box_min(args->primID);
+  const float size = scene->box_size();
+  RTCBounds* b = args->bounds_o;
+  b->lower_x = lo[0];
+  b->lower_y = lo[1];
+  b->lower_z = lo[2];
+  b->upper_x = lo[0] + size;
+  b->upper_y = lo[1] + size;
+  b->upper_z = lo[2] + size;
+}
+
+// Slab test of one ray against one box. A ray whose origin (at tnear) is inside the box hits it
+// at tnear. Ties in t go to the lower primitive ID, so the first hit does not depend on the BVH.
+inline void IntersectOne(const MapScene& scene, unsigned prim, unsigned geom_id, RTCRay& ray, RTCHit& hit) {
+  const float* lo = scene.box_min(prim);
+  const float size = scene.box_size();
+  const float org[3] = {ray.org_x, ray.org_y, ray.org_z};
+  const float dir[3] = {ray.dir_x, ray.dir_y, ray.dir_z};
+  float t0 = ray.tnear, t1 = ray.tfar;
+  int entry_axis = -1;
+  for (int a = 0; a < 3; ++a) {
+    const float inv = 1.0f / dir[a];  // +-inf for an axis-parallel ray: the comparisons still work
+    float near_t = (lo[a] - org[a]) * inv, far_t = (lo[a] + size - org[a]) * inv;
+    if (near_t > far_t) std::swap(near_t, far_t);
+    if (std::isnan(near_t)) return;  // origin exactly on a slab plane of an axis-parallel ray
+    if (near_t > t0) {
+      t0 = near_t;
+      entry_axis = a;
+    }
+    t1 = std::min(t1, far_t);
+  }
+  if (t0 > t1) return;
+  if (t0 > ray.tfar || (t0 == ray.tfar && hit.geomID != RTC_INVALID_GEOMETRY_ID && prim >= hit.primID)) return;
+  ray.tfar = t0;
+  hit.geomID = geom_id;
+  hit.primID = prim;
+  hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  hit.u = hit.v = 0.0f;
+  hit.Ng_x = hit.Ng_y = hit.Ng_z = 0.0f;
+  if (entry_axis >= 0) (&hit.Ng_x)[entry_axis] = dir[entry_axis] > 0 ? -1.0f : 1.0f;
+}
+
+void BoxIntersect(const RTCIntersectFunctionNArguments* args) {
+  const auto* scene = static_cast<const MapScene*>(args->geometryUserPtr);
+  if (args->N == 1) {
+    if (!args->valid[0]) return;
+    auto* rayhit = reinterpret_cast<RTCRayHit*>(args->rayhit);
+    IntersectOne(*scene, args->primID, args->geomID, rayhit->ray, rayhit->hit);
+    return;
+  }
+  // Packets (not used by Scenic, supported for completeness): gather, intersect, scatter.
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (!args->valid[i]) continue;
+    RTCRayN* rays = RTCRayHitN_RayN(args->rayhit, args->N);
+    RTCHitN* hits = RTCRayHitN_HitN(args->rayhit, args->N);
+    RTCRay ray;
+    ray.org_x = RTCRayN_org_x(rays, args->N, i);
+    ray.org_y = RTCRayN_org_y(rays, args->N, i);
+    ray.org_z = RTCRayN_org_z(rays, args->N, i);
+    ray.dir_x = RTCRayN_dir_x(rays, args->N, i);
+    ray.dir_y = RTCRayN_dir_y(rays, args->N, i);
+    ray.dir_z = RTCRayN_dir_z(rays, args->N, i);
+    ray.tnear = RTCRayN_tnear(rays, args->N, i);
+    ray.tfar = RTCRayN_tfar(rays, args->N, i);
+    RTCHit hit;
+    hit.geomID = RTCHitN_geomID(hits, args->N, i);
+    hit.primID = RTCHitN_primID(hits, args->N, i);
+    IntersectOne(*scene, args->primID, args->geomID, ray, hit);
+    if (hit.geomID == args->geomID && hit.primID == args->primID) {
+      RTCRayN_tfar(rays, args->N, i) = ray.tfar;
+      RTCHitN_geomID(hits, args->N, i) = hit.geomID;
+      RTCHitN_primID(hits, args->N, i) = hit.primID;
+      RTCHitN_instID(hits, args->N, i, 0) = RTC_INVALID_GEOMETRY_ID;
+      RTCHitN_Ng_x(hits, args->N, i) = hit.Ng_x;
+      RTCHitN_Ng_y(hits, args->N, i) = hit.Ng_y;
+      RTCHitN_Ng_z(hits, args->N, i) = hit.Ng_z;
+      RTCHitN_u(hits, args->N, i) = 0.0f;
+      RTCHitN_v(hits, args->N, i) = 0.0f;
+    }
+  }
+}
+
+}  // namespace
+
+void MapSceneOptions::Check() const {
+  if (!std::isfinite(lambda_unit) || lambda_unit < 0) {
+    std::ostringstream message;
+    message << "MapSceneOptions.lambda_unit must be finite and >= 0 (0: squared voxel size), got "
+            << lambda_unit;
+    throw std::invalid_argument(message.str());
+  }
+}
+
+MapScene::MapScene(const EmbreeDevice& device, const VoxelMap& map, const MapSceneOptions& options)
+    : device_(device), options_(options) {
+  options_.Check();
+  Rebuild(map);
+}
+
+MapScene::~MapScene() = default;
+
+void MapScene::Rebuild(const VoxelMap& map) {
+  resolution_ = map.resolution();
+  lambda_unit_ = options_.lambda_unit > 0 ? options_.lambda_unit : resolution_ * resolution_;
+  // Boxes in key order (occupied, then frontier) so that primitive IDs are deterministic.
+  std::vector<std::uint64_t> occupied;
+  occupied.reserve(map.NumOccupied());
+  map.ForEachVoxel(VoxelState::kOccupied, [&](const VoxelKey& key) { occupied.push_back(PackKey(key)); });
+  std::sort(occupied.begin(), occupied.end());
+  std::vector<std::uint64_t> frontier(map.frontier().begin(), map.frontier().end());
+  std::sort(frontier.begin(), frontier.end());
+  if (occupied.size() + frontier.size() > std::numeric_limits<std::uint32_t>::max() / 2)
+    throw std::length_error("MapScene: too many voxels for 32-bit primitive IDs");
+
+  std::vector<float> box_min;
+  std::vector<std::uint8_t> kinds;
+  std::vector<std::uint64_t> keys;
+  std::vector<std::uint32_t> offsets{0};
+  std::vector<float> lx, ly, lz;
+  const std::size_t n = occupied.size() + frontier.size();
+  box_min.reserve(3 * n);
+  kinds.reserve(n);
+  keys.reserve(n);
+  offsets.reserve(n + 1);
+  const double half = resolution_ / 2;
+  const double scale = 1.0 / lambda_unit_;
+  auto add = [&](std::uint64_t packed, HitKind kind) {
+    const Eigen::Vector3d c = map.CentreOf(UnpackKey(packed));
+    for (int a = 0; a < 3; ++a) box_min.push_back(float(c(a) - half));
+    kinds.push_back(std::uint8_t(kind));
+    keys.push_back(packed);
+    if (kind == HitKind::kOccupied) {
+      for (const MapPoint& p : map.PointsIn(UnpackKey(packed))) {
+        lx.push_back(float(p.lambda_e.x() * scale));
+        ly.push_back(float(p.lambda_e.y() * scale));
+        lz.push_back(float(p.lambda_e.z() * scale));
+      }
+    }
+    offsets.push_back(std::uint32_t(lx.size()));
+  };
+  for (std::uint64_t k : occupied) add(k, HitKind::kOccupied);
+  for (std::uint64_t k : frontier) add(k, HitKind::kFrontier);
+
+  SceneHandle scene(rtcNewScene(device_.get()));
+  ThrowOnEmbreeError(device_.get(), "rtcNewScene");
+  box_min_.swap(box_min);
+  kinds_.swap(kinds);
+  keys_.swap(keys);
+  point_offsets_.swap(offsets);
+  lambda_x_.swap(lx);
+  lambda_y_.swap(ly);
+  lambda_z_.swap(lz);
+  if (n > 0) {
+    RTCGeometry geometry = rtcNewGeometry(device_.get(), RTC_GEOMETRY_TYPE_USER);
+    rtcSetGeometryUserPrimitiveCount(geometry, unsigned(n));
+    rtcSetGeometryUserData(geometry, this);
+    rtcSetGeometryBoundsFunction(geometry, BoxBounds, nullptr);
+    rtcSetGeometryIntersectFunction(geometry, BoxIntersect);
+    rtcCommitGeometry(geometry);
+    rtcAttachGeometry(scene.get(), geometry);
+    rtcReleaseGeometry(geometry);
+  }
+  rtcSetSceneFlags(scene.get(), RTC_SCENE_FLAG_NONE);
+  rtcSetSceneBuildQuality(scene.get(), RTC_BUILD_QUALITY_MEDIUM);
+  rtcCommitScene(scene.get());
+  ThrowOnEmbreeError(device_.get(), "rtcCommitScene (map scene)");
+  scene_ = std::move(scene);
+}
+
+}  // namespace scenic

@@ -1,0 +1,77 @@
+// The Embree scene of a VoxelMap for the NBV cost (section 3.2.2): one axis-aligned box per
+// occupied voxel and per frontier voxel, so that a ray from free space first hits the first voxel
+// along it that is not empty (design.md: free space is left either through an occupied voxel or
+// through an unobserved voxel bordering free space, a frontier voxel).
+//
+// Geometry choice: Embree user-geometry boxes with our own slab test. Measured on this machine
+// (Embree 3.13.5, 136 k-voxel room, first hits, 1 thread): boxes ~5.6 M rays/s, exposed faces as
+// quads ~5.0, 12 triangles per cube ~2.6. Boxes also build fastest (~31 ms vs 326 ms for
+// triangles) and carry the voxel identity directly as the primitive ID.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "geometry/voxel_map.h"
+#include "raycast/embree_device.h"
+
+namespace scenic {
+
+struct MapSceneOptions {
+  // Reference unit of lambda in eq. 2 (design.md): covariances are divided by this (m^2) before
+  // lambda e is formed, so that the cost can tell good views from bad. 0 means the squared voxel
+  // size: a point as uncertain as one voxel has lambda = 1.
+  double lambda_unit = 0.0;
+  void Check() const;  // throws std::invalid_argument naming the field
+};
+
+enum class HitKind : std::uint8_t { kNone = 0, kOccupied = 1, kFrontier = 2 };
+
+// Thread safety: build (constructor or Rebuild), then query from many threads; Rebuild must not
+// run concurrently with queries.
+class MapScene {
+ public:
+  MapScene(const EmbreeDevice& device, const VoxelMap& map, const MapSceneOptions& options = {});
+  ~MapScene();
+  MapScene(const MapScene&) = delete;
+  MapScene& operator=(const MapScene&) = delete;
+
+  // Follows the map after an Integrate. The scene is rebuilt from the map's occupied and frontier
+  // voxels: bench_raycast's BM_SceneUpdate shows this costs tens of milliseconds for the 136 k-voxel
+  // room, less than scoring one SMC iteration, and it keeps points, frontier and boxes consistent.
+  void Rebuild(const VoxelMap& map);
+
+  RTCScene scene() const { return scene_.get(); }
+  std::size_t num_boxes() const { return kinds_.size(); }
+  double resolution() const { return resolution_; }
+  double lambda_unit() const { return lambda_unit_; }
+
+  HitKind KindOf(std::uint32_t prim) const { return HitKind(kinds_[prim]); }
+  std::uint64_t KeyOf(std::uint32_t prim) const { return keys_[prim]; }
+  // Structure of arrays of the scaled lambda e of the points of box `prim`.
+  std::uint32_t PointsBegin(std::uint32_t prim) const { return point_offsets_[prim]; }
+  std::uint32_t PointsEnd(std::uint32_t prim) const { return point_offsets_[prim + 1]; }
+  const float* lambda_x() const { return lambda_x_.data(); }
+  const float* lambda_y() const { return lambda_y_.data(); }
+  const float* lambda_z() const { return lambda_z_.data(); }
+
+  // Box of primitive `prim` (min corner, edge = resolution). Used by the intersect callback.
+  const float* box_min(std::uint32_t prim) const { return &box_min_[3 * std::size_t(prim)]; }
+  float box_size() const { return float(resolution_); }
+
+ private:
+  const EmbreeDevice& device_;
+  MapSceneOptions options_;
+  double resolution_ = 0;
+  double lambda_unit_ = 0;
+  SceneHandle scene_;
+  std::vector<float> box_min_;
+  std::vector<std::uint8_t> kinds_;
+  std::vector<std::uint64_t> keys_;
+  std::vector<std::uint32_t> point_offsets_;
+  std::vector<float> lambda_x_, lambda_y_, lambda_z_;
+};
+
+}  // namespace scenic

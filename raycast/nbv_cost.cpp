@@ -1,0 +1,304 @@
+#include "raycast/nbv_cost.h"
+
+#include <cmath>
+#include <cstring>
+#include <sstream>
+#include <stdexcept>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/task_arena.h>
+
+namespace scenic {
+namespace {
+
+// exp(x) for x <= 0 in float, written so that a loop over it vectorises (Cephes' expf: range
+// reduction by ln 2, degree-5 polynomial; relative error below 2e-7 on [-87, 0]).
+inline float ExpNonPositive(float x) {
+  x = std::max(x, -87.0f);
+  const float n = std::floor(x * 1.44269504088896341f + 0.5f);
+  float r = x - n * 0.693359375f;
+  r = r + n * 2.12194440e-4f;
+  const float r2 = r * r;
+  float p = 1.9875691500e-4f;
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  const float y = p * r2 + r + 1.0f;
+  const std::int32_t bits = (std::int32_t(n) + 127) << 23;
+  float scale;
+  std::memcpy(&scale, &bits, sizeof(scale));
+  return y * scale;
+}
+
+// Eq. 3 on the scene's structure of arrays: mean over the voxel's points of eq. 2.
+inline float VoxelRayCostSoA(const MapScene& scene, std::uint32_t prim, float rx, float ry, float rz) {
+  const std::uint32_t begin = scene.PointsBegin(prim), end = scene.PointsEnd(prim);
+  if (begin == end) return 1.0f;
+  const float* lx = scene.lambda_x();
+  const float* ly = scene.lambda_y();
+  const float* lz = scene.lambda_z();
+  float sum = 0.0f;
+  for (std::uint32_t k = begin; k < end; ++k) {
+    const float cx = ly[k] * rz - lz[k] * ry;
+    const float cy = lz[k] * rx - lx[k] * rz;
+    const float cz = lx[k] * ry - ly[k] * rx;
+    sum += ExpNonPositive(-std::sqrt(cx * cx + cy * cy + cz * cz));
+  }
+  return sum / float(end - begin);
+}
+
+void CheckPoses(std::span<const Pose> poses) {
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    if (!poses[i].IsFinite() || std::abs(poses[i].rotation.norm() - 1.0) > 1e-6) {
+      std::ostringstream message;
+      message << "NBV cost: pose " << i << " is not finite or its quaternion is not unit";
+      throw std::invalid_argument(message.str());
+    }
+  }
+}
+
+template <typename Body>
+void ParallelOverPoses(int threads, std::size_t n, int grain, const Body& body) {
+  tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, std::size_t(grain)),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+                        for (std::size_t i = range.begin(); i != range.end(); ++i) body(i);
+                      });
+  });
+}
+
+}  // namespace
+
+double PointRayCost(const Eigen::Vector3d& lambda_e, const Eigen::Vector3d& unit_ray) {
+  return std::exp(-lambda_e.cross(unit_ray).norm());
+}
+
+double VoxelRayCost(std::span<const Eigen::Vector3d> lambda_es, const Eigen::Vector3d& unit_ray) {
+  if (lambda_es.empty()) return 1.0;
+  double sum = 0;
+  for (const Eigen::Vector3d& le : lambda_es) sum += PointRayCost(le, unit_ray);
+  return sum / double(lambda_es.size());
+}
+
+double ViewCost(std::span<const double> ray_costs) {
+  if (ray_costs.empty()) throw std::invalid_argument("ViewCost: no rays");
+  double sum = 0;
+  for (double c : ray_costs) sum += c;
+  return sum / double(ray_costs.size());
+}
+
+void NbvCostOptions::Check() const {
+  auto fail = [](const char* field, double value, const char* rule) {
+    std::ostringstream message;
+    message << "NbvCostOptions." << field << " " << rule << ", got " << value;
+    throw std::invalid_argument(message.str());
+  };
+  if (rays_x < 1 || rays_x > 4096) fail("rays_x", rays_x, "must be in [1, 4096]");
+  if (rays_y < 1 || rays_y > 4096) fail("rays_y", rays_y, "must be in [1, 4096]");
+  if (!(gamma >= 0 && gamma <= 1)) fail("gamma", gamma, "must be in [0, 1]");
+  if (threads < 0) fail("threads", threads, "must be >= 0 (0 = all)");
+  if (grain < 1) fail("grain", grain, "must be >= 1");
+}
+
+std::vector<Eigen::Vector3d> CameraRayGrid(const PinholeCamera& camera, int rays_x, int rays_y) {
+  camera.Check();
+  std::vector<Eigen::Vector3d> grid;
+  grid.reserve(std::size_t(rays_x) * std::size_t(rays_y));
+  for (int j = 0; j < rays_y; ++j) {
+    const double v = (j + 0.5) * camera.height / rays_y - 0.5;
+    for (int i = 0; i < rays_x; ++i) {
+      const double u = (i + 0.5) * camera.width / rays_x - 0.5;
+      grid.push_back(camera.PixelToRay(u, v));
+    }
+  }
+  return grid;
+}
+
+NbvCostEvaluator::NbvCostEvaluator(const MapScene& scene, const PinholeCamera& camera,
+                                   const NbvCostOptions& options)
+    : scene_(scene), camera_(camera), options_(options) {
+  options_.Check();
+  grid_ = CameraRayGrid(camera_, options_.rays_x, options_.rays_y);
+  for (const auto& d : grid_) grid_inverse_norm_.push_back(float(1.0 / d.norm()));
+}
+
+double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
+  const Eigen::Matrix3f rotation = pose.rotation.toRotationMatrix().cast<float>();
+  const Eigen::Vector3f origin = pose.position.cast<float>();
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+  double sum = 0;
+  for (std::size_t i = 0; i < grid_.size(); ++i) {
+    const Eigen::Vector3f d = rotation * grid_[i].cast<float>();
+    RTCRayHit rh;
+    rh.ray.org_x = origin.x();
+    rh.ray.org_y = origin.y();
+    rh.ray.org_z = origin.z();
+    rh.ray.dir_x = d.x();
+    rh.ray.dir_y = d.y();
+    rh.ray.dir_z = d.z();
+    rh.ray.tnear = float(camera_.near);
+    rh.ray.tfar = float(camera_.far);
+    rh.ray.time = 0;
+    rh.ray.mask = 0xffffffffu;
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(scene_.scene(), &context, &rh);
+    double cost = options_.gamma;
+    if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID && scene_.KindOf(rh.hit.primID) == HitKind::kOccupied) {
+      const float s = grid_inverse_norm_[i];
+      cost = double(VoxelRayCostSoA(scene_, rh.hit.primID, d.x() * s, d.y() * s, d.z() * s));
+    }
+    sum += cost;
+  }
+  return sum / double(grid_.size());  // eq. 4
+}
+
+std::vector<double> NbvCostEvaluator::Evaluate(std::span<const Pose> poses) const {
+  CheckPoses(poses);
+  std::vector<double> costs(poses.size());
+  ParallelOverPoses(options_.threads, poses.size(), options_.grain,
+                    [&](std::size_t i) { costs[i] = EvaluateOne(poses[i]); });
+  return costs;
+}
+
+std::uint64_t NbvCostEvaluator::CountHits(std::span<const Pose> poses) const {
+  CheckPoses(poses);
+  std::vector<std::uint32_t> hits(poses.size());
+  ParallelOverPoses(options_.threads, poses.size(), options_.grain, [&](std::size_t p) {
+    const Eigen::Matrix3f rotation = poses[p].rotation.toRotationMatrix().cast<float>();
+    const Eigen::Vector3f origin = poses[p].position.cast<float>();
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    context.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    std::uint32_t count = 0;
+    for (const Eigen::Vector3d& g : grid_) {
+      const Eigen::Vector3f d = rotation * g.cast<float>();
+      RTCRayHit rh;
+      rh.ray.org_x = origin.x();
+      rh.ray.org_y = origin.y();
+      rh.ray.org_z = origin.z();
+      rh.ray.dir_x = d.x();
+      rh.ray.dir_y = d.y();
+      rh.ray.dir_z = d.z();
+      rh.ray.tnear = float(camera_.near);
+      rh.ray.tfar = float(camera_.far);
+      rh.ray.time = 0;
+      rh.ray.mask = 0xffffffffu;
+      rh.ray.id = 0;
+      rh.ray.flags = 0;
+      rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+      rtcIntersect1(scene_.scene(), &context, &rh);
+      count += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+    }
+    hits[p] = count;
+  });
+  std::uint64_t total = 0;
+  for (std::uint32_t h : hits) total += h;
+  return total;
+}
+
+std::vector<RayResult> NbvCostEvaluator::CastView(const Pose& pose) const {
+  CheckPoses(std::span<const Pose>(&pose, 1));
+  const Eigen::Matrix3f rotation = pose.rotation.toRotationMatrix().cast<float>();
+  const Eigen::Vector3f origin = pose.position.cast<float>();
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  std::vector<RayResult> results;
+  for (std::size_t i = 0; i < grid_.size(); ++i) {
+    const Eigen::Vector3f d = rotation * grid_[i].cast<float>();
+    RTCRayHit rh;
+    rh.ray.org_x = origin.x();
+    rh.ray.org_y = origin.y();
+    rh.ray.org_z = origin.z();
+    rh.ray.dir_x = d.x();
+    rh.ray.dir_y = d.y();
+    rh.ray.dir_z = d.z();
+    rh.ray.tnear = float(camera_.near);
+    rh.ray.tfar = float(camera_.far);
+    rh.ray.time = 0;
+    rh.ray.mask = 0xffffffffu;
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(scene_.scene(), &context, &rh);
+    RayResult r;
+    r.cost = options_.gamma;
+    if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
+      r.kind = scene_.KindOf(rh.hit.primID);
+      r.key = scene_.KeyOf(rh.hit.primID);
+      if (r.kind == HitKind::kOccupied) {
+        const float s = grid_inverse_norm_[i];
+        r.cost = VoxelRayCostSoA(scene_, rh.hit.primID, d.x() * s, d.y() * s, d.z() * s);
+      }
+    }
+    results.push_back(r);
+  }
+  return results;
+}
+
+ReferenceNbvCost::ReferenceNbvCost(const VoxelMap& map, const PinholeCamera& camera,
+                                   const NbvCostOptions& options, const MapSceneOptions& scene_options)
+    : map_(map), camera_(camera), options_(options) {
+  options_.Check();
+  scene_options.Check();
+  lambda_unit_ = scene_options.lambda_unit > 0 ? scene_options.lambda_unit : map.resolution() * map.resolution();
+  grid_ = CameraRayGrid(camera_, options_.rays_x, options_.rays_y);
+}
+
+std::vector<RayResult> ReferenceNbvCost::CastView(const Pose& pose) const {
+  CheckPoses(std::span<const Pose>(&pose, 1));
+  const Eigen::Matrix3d rotation = pose.rotation.toRotationMatrix();
+  std::vector<RayResult> results;
+  results.reserve(grid_.size());
+  std::vector<Eigen::Vector3d> lambda_es;
+  for (const Eigen::Vector3d& g : grid_) {
+    const Eigen::Vector3d d = rotation * g;
+    const double length = d.norm();
+    const Eigen::Vector3d unit = d / length;
+    const Eigen::Vector3d start = pose.position + camera_.near * d;
+    octomap::point3d end;
+    const bool occupied = map_.octree().castRay(octomap::point3d(float(start.x()), float(start.y()), float(start.z())),
+                                                octomap::point3d(float(unit.x()), float(unit.y()), float(unit.z())),
+                                                end, /*ignoreUnknownCells=*/false,
+                                                (camera_.far - camera_.near) * length);
+    RayResult r;
+    r.cost = options_.gamma;
+    const std::optional<VoxelKey> key = map_.KeyOf(Eigen::Vector3d(end.x(), end.y(), end.z()));
+    if (occupied && key) {
+      r.kind = HitKind::kOccupied;
+      r.key = PackKey(*key);
+      lambda_es.clear();
+      for (const MapPoint& p : map_.PointsIn(*key)) lambda_es.push_back(p.lambda_e.cast<double>() / lambda_unit_);
+      r.cost = VoxelRayCost(lambda_es, unit);
+    } else if (key && map_.StateOf(*key) == VoxelState::kUnobserved) {
+      r.kind = HitKind::kFrontier;  // castRay stopped at an unobserved voxel
+      r.key = PackKey(*key);
+    }
+    results.push_back(r);
+  }
+  return results;
+}
+
+double ReferenceNbvCost::Evaluate(const Pose& pose) const {
+  std::vector<double> costs;
+  for (const RayResult& r : CastView(pose)) costs.push_back(r.cost);
+  return ViewCost(costs);
+}
+
+std::vector<double> ReferenceNbvCost::Evaluate(std::span<const Pose> poses) const {
+  CheckPoses(poses);
+  std::vector<double> costs(poses.size());
+  ParallelOverPoses(options_.threads, poses.size(), 1, [&](std::size_t i) { costs[i] = Evaluate(poses[i]); });
+  return costs;
+}
+
+}  // namespace scenic
