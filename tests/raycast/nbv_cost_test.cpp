@@ -179,7 +179,7 @@ TEST(NbvCostTest, GammaForRaysThatSeeNothing) {
   options.gamma = 0.3;
   const NbvCostEvaluator evaluator(scene, PinholeCamera{}, options);
   const Pose pose = Pose::FromPositionYawPitch({0, 0, 0}, 0.0);
-  EXPECT_DOUBLE_EQ(evaluator.Evaluate(std::vector<Pose>{pose})[0], 0.3);
+  EXPECT_NEAR(evaluator.Evaluate(std::vector<Pose>{pose})[0], 0.3, 1e-12);  // 768 x 0.3 / 768
 }
 
 TEST(NbvCostTest, BadPosesAndCameraInsideAnOccupiedVoxel) {
