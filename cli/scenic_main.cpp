@@ -14,6 +14,7 @@ void PrintUsage(std::ostream& out) {
   out << "usage: scenic <command> [options]\n\n"
          "commands:\n"
          "  demo      build a map from scans of the built-in room and print its statistics\n"
+         "  render    render what a simulated camera sees (PNG, optional float depth TIFF)\n"
          "  version   print the version\n"
          "  help      print this message\n\n"
          "Run `scenic <command> --help` for the options of a command.\n";
@@ -30,6 +31,7 @@ int main(int argc, char** argv) {
   const std::vector<std::string> args(argv + 2, argv + argc);
   try {
     if (command == "demo") return scenic::cli::RunDemo(args);
+    if (command == "render") return scenic::cli::RunRender(args);
     if (command == "version" || command == "--version") {
       std::cout << "scenic " << kVersion << "\n";
       return 0;

@@ -11,7 +11,7 @@ namespace {
 
 void BoxBounds(const RTCBoundsFunctionArguments* args) {
   const auto* scene = static_cast<const MapScene*>(args->geometryUserPtr);
-  const float* lo = scene->box_min(args->primID);
+  const float* lo = scene->box(args->primID).min;
   const float size = scene->box_size();
   RTCBounds* b = args->bounds_o;
   b->lower_x = lo[0];
@@ -24,8 +24,9 @@ void BoxBounds(const RTCBoundsFunctionArguments* args) {
 
 // Slab test of one ray against one box. A ray whose origin (at tnear) is inside the box hits it
 // at tnear. Ties in t go to the lower primitive ID, so the first hit does not depend on the BVH.
-inline void IntersectOne(const MapScene& scene, unsigned prim, unsigned geom_id, RTCRay& ray, RTCHit& hit) {
-  const float* lo = scene.box_min(prim);
+inline void IntersectOne(const MapScene& scene, unsigned prim, unsigned geom_id, bool prefetch, RTCRay& ray,
+                         RTCHit& hit) {
+  const float* lo = scene.box(prim).min;
   const float size = scene.box_size();
   const float org[3] = {ray.org_x, ray.org_y, ray.org_z};
   const float dir[3] = {ray.dir_x, ray.dir_y, ray.dir_z};
@@ -45,6 +46,14 @@ inline void IntersectOne(const MapScene& scene, unsigned prim, unsigned geom_id,
   if (t0 > t1) return;
   if (t0 > ray.tfar || (t0 == ray.tfar && hit.geomID != RTC_INVALID_GEOMETRY_ID && prim >= hit.primID)) return;
   ray.tfar = t0;
+  // The closest box so far is usually the final hit (Embree traverses front to back): start
+  // loading its points now, so the cost of the hit overlaps with the rest of the traversal.
+  const MapScene::Box& box = scene.box(prim);
+  if (prefetch && box.point_count > 0) {
+    const char* block = reinterpret_cast<const char*>(scene.blocks() + box.first_block);
+    __builtin_prefetch(block);
+    __builtin_prefetch(block + 64);
+  }
   hit.geomID = geom_id;
   hit.primID = prim;
   hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
@@ -55,10 +64,11 @@ inline void IntersectOne(const MapScene& scene, unsigned prim, unsigned geom_id,
 
 void BoxIntersect(const RTCIntersectFunctionNArguments* args) {
   const auto* scene = static_cast<const MapScene*>(args->geometryUserPtr);
+  const bool prefetch = reinterpret_cast<const MapIntersectContext*>(args->context)->prefetch_points;
   if (args->N == 1) {
     if (!args->valid[0]) return;
     auto* rayhit = reinterpret_cast<RTCRayHit*>(args->rayhit);
-    IntersectOne(*scene, args->primID, args->geomID, rayhit->ray, rayhit->hit);
+    IntersectOne(*scene, args->primID, args->geomID, prefetch, rayhit->ray, rayhit->hit);
     return;
   }
   // Packets (not used by Scenic, supported for completeness): gather, intersect, scatter.
@@ -78,7 +88,7 @@ void BoxIntersect(const RTCIntersectFunctionNArguments* args) {
     RTCHit hit;
     hit.geomID = RTCHitN_geomID(hits, args->N, i);
     hit.primID = RTCHitN_primID(hits, args->N, i);
-    IntersectOne(*scene, args->primID, args->geomID, ray, hit);
+    IntersectOne(*scene, args->primID, args->geomID, prefetch, ray, hit);
     if (hit.geomID == args->geomID && hit.primID == args->primID) {
       RTCRayN_tfar(rays, args->N, i) = ray.tfar;
       RTCHitN_geomID(hits, args->N, i) = hit.geomID;
@@ -94,6 +104,12 @@ void BoxIntersect(const RTCIntersectFunctionNArguments* args) {
 }
 
 }  // namespace
+
+void InitMapIntersectContext(MapIntersectContext* context, bool prefetch_points) {
+  rtcInitIntersectContext(&context->embree);
+  context->embree.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+  context->prefetch_points = prefetch_points;
+}
 
 void MapSceneOptions::Check() const {
   if (!std::isfinite(lambda_unit) || lambda_unit < 0) {
@@ -125,44 +141,40 @@ void MapScene::Rebuild(const VoxelMap& map) {
   if (occupied.size() + frontier.size() > std::numeric_limits<std::uint32_t>::max() / 2)
     throw std::length_error("MapScene: too many voxels for 32-bit primitive IDs");
 
-  std::vector<float> box_min;
-  std::vector<std::uint8_t> kinds;
-  std::vector<std::uint64_t> keys;
-  std::vector<std::uint32_t> offsets{0};
-  std::vector<float> lx, ly, lz;
   const std::size_t n = occupied.size() + frontier.size();
-  box_min.reserve(3 * n);
-  kinds.reserve(n);
-  keys.reserve(n);
-  offsets.reserve(n + 1);
+  std::vector<Box> boxes;
+  std::vector<PointBlock> blocks;
+  boxes.reserve(n);
   const double half = resolution_ / 2;
   const double scale = 1.0 / lambda_unit_;
   auto add = [&](std::uint64_t packed, HitKind kind) {
     const Eigen::Vector3d c = map.CentreOf(UnpackKey(packed));
-    for (int a = 0; a < 3; ++a) box_min.push_back(float(c(a) - half));
-    kinds.push_back(std::uint8_t(kind));
-    keys.push_back(packed);
+    Box box{};
+    for (int a = 0; a < 3; ++a) box.min[a] = float(c(a) - half);
+    box.key = packed;
+    box.kind = std::uint8_t(kind);
+    box.first_block = std::uint32_t(blocks.size());
     if (kind == HitKind::kOccupied) {
+      std::uint32_t count = 0;
       for (const MapPoint& p : map.PointsIn(UnpackKey(packed))) {
-        lx.push_back(float(p.lambda_e.x() * scale));
-        ly.push_back(float(p.lambda_e.y() * scale));
-        lz.push_back(float(p.lambda_e.z() * scale));
+        if (count % kPointLanes == 0) blocks.push_back(PointBlock{});
+        PointBlock& block = blocks.back();
+        block.x[count % kPointLanes] = float(p.lambda_e.x() * scale);
+        block.y[count % kPointLanes] = float(p.lambda_e.y() * scale);
+        block.z[count % kPointLanes] = float(p.lambda_e.z() * scale);
+        ++count;
       }
+      box.point_count = count;
     }
-    offsets.push_back(std::uint32_t(lx.size()));
+    boxes.push_back(box);
   };
   for (std::uint64_t k : occupied) add(k, HitKind::kOccupied);
   for (std::uint64_t k : frontier) add(k, HitKind::kFrontier);
 
   SceneHandle scene(rtcNewScene(device_.get()));
   ThrowOnEmbreeError(device_.get(), "rtcNewScene");
-  box_min_.swap(box_min);
-  kinds_.swap(kinds);
-  keys_.swap(keys);
-  point_offsets_.swap(offsets);
-  lambda_x_.swap(lx);
-  lambda_y_.swap(ly);
-  lambda_z_.swap(lz);
+  boxes_.swap(boxes);
+  blocks_.swap(blocks);
   if (n > 0) {
     RTCGeometry geometry = rtcNewGeometry(device_.get(), RTC_GEOMETRY_TYPE_USER);
     rtcSetGeometryUserPrimitiveCount(geometry, unsigned(n));

@@ -29,6 +29,14 @@ struct MapSceneOptions {
 
 enum class HitKind : std::uint8_t { kNone = 0, kOccupied = 1, kFrontier = 2 };
 
+// Embree intersect context extended with what the box callback needs to know: whether the
+// caller will read the hit's points (then the callback prefetches them).
+struct MapIntersectContext {
+  RTCIntersectContext embree;  // first member: Embree passes a pointer to it to the callback
+  bool prefetch_points = false;
+};
+void InitMapIntersectContext(MapIntersectContext* context, bool prefetch_points);
+
 // Thread safety: build (constructor or Rebuild), then query from many threads; Rebuild must not
 // run concurrently with queries.
 class MapScene {
@@ -44,21 +52,32 @@ class MapScene {
   void Rebuild(const VoxelMap& map);
 
   RTCScene scene() const { return scene_.get(); }
-  std::size_t num_boxes() const { return kinds_.size(); }
+  std::size_t num_boxes() const { return boxes_.size(); }
   double resolution() const { return resolution_; }
   double lambda_unit() const { return lambda_unit_; }
 
-  HitKind KindOf(std::uint32_t prim) const { return HitKind(kinds_[prim]); }
-  std::uint64_t KeyOf(std::uint32_t prim) const { return keys_[prim]; }
-  // Structure of arrays of the scaled lambda e of the points of box `prim`.
-  std::uint32_t PointsBegin(std::uint32_t prim) const { return point_offsets_[prim]; }
-  std::uint32_t PointsEnd(std::uint32_t prim) const { return point_offsets_[prim + 1]; }
-  const float* lambda_x() const { return lambda_x_.data(); }
-  const float* lambda_y() const { return lambda_y_.data(); }
-  const float* lambda_z() const { return lambda_z_.data(); }
+  // One record per box, 32 bytes, so that the intersect callback and the cost of a hit read one
+  // cache line: the box, its kind and key, and where its points are.
+  struct alignas(32) Box {
+    float min[3];                 // min corner; edge = resolution
+    std::uint32_t first_block;    // index of its first point block
+    std::uint64_t key;            // packed voxel key
+    std::uint32_t point_count;
+    std::uint8_t kind;            // HitKind
+  };
+  // The scaled lambda e of up to kPointLanes points as a structure of arrays (x[8], y[8], z[8]),
+  // zero-padded: eq. 3 runs over whole SIMD-width blocks.
+  static constexpr std::uint32_t kPointLanes = 8;
+  struct alignas(32) PointBlock {
+    float x[kPointLanes];
+    float y[kPointLanes];
+    float z[kPointLanes];
+  };
 
-  // Box of primitive `prim` (min corner, edge = resolution). Used by the intersect callback.
-  const float* box_min(std::uint32_t prim) const { return &box_min_[3 * std::size_t(prim)]; }
+  const Box& box(std::uint32_t prim) const { return boxes_[prim]; }
+  HitKind KindOf(std::uint32_t prim) const { return HitKind(boxes_[prim].kind); }
+  std::uint64_t KeyOf(std::uint32_t prim) const { return boxes_[prim].key; }
+  const PointBlock* blocks() const { return blocks_.data(); }
   float box_size() const { return float(resolution_); }
 
  private:
@@ -67,11 +86,8 @@ class MapScene {
   double resolution_ = 0;
   double lambda_unit_ = 0;
   SceneHandle scene_;
-  std::vector<float> box_min_;
-  std::vector<std::uint8_t> kinds_;
-  std::vector<std::uint64_t> keys_;
-  std::vector<std::uint32_t> point_offsets_;
-  std::vector<float> lambda_x_, lambda_y_, lambda_z_;
+  std::vector<Box> boxes_;
+  std::vector<PointBlock> blocks_;
 };
 
 }  // namespace scenic

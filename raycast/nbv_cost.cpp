@@ -1,6 +1,7 @@
 #include "raycast/nbv_cost.h"
 
 #include <cmath>
+#include <bit>
 #include <cstring>
 #include <sstream>
 #include <stdexcept>
@@ -16,7 +17,7 @@ namespace {
 // exp(x) for x <= 0 in float, written so that a loop over it vectorises (Cephes' expf: range
 // reduction by ln 2, degree-5 polynomial; relative error below 2e-7 on [-87, 0]).
 inline float ExpNonPositive(float x) {
-  x = std::max(x, -87.0f);
+  x = x < -87.0f ? -87.0f : x;
   const float n = std::floor(x * 1.44269504088896341f + 0.5f);
   float r = x - n * 0.693359375f;
   r = r + n * 2.12194440e-4f;
@@ -28,27 +29,31 @@ inline float ExpNonPositive(float x) {
   p = p * r + 1.6666665459e-1f;
   p = p * r + 5.0000001201e-1f;
   const float y = p * r2 + r + 1.0f;
-  const std::int32_t bits = (std::int32_t(n) + 127) << 23;
-  float scale;
-  std::memcpy(&scale, &bits, sizeof(scale));
+  const float scale = std::bit_cast<float>((std::int32_t(n) + 127) << 23);
   return y * scale;
 }
 
-// Eq. 3 on the scene's structure of arrays: mean over the voxel's points of eq. 2.
+// Eq. 3 on the scene's structure of arrays: mean over the voxel's points of eq. 2, in blocks of
+// kPointLanes (the arrays are zero-padded), with the lanes beyond the point count weighted 0 and
+// the lanes summed in a fixed order, so that the loop vectorises and the result is deterministic.
 inline float VoxelRayCostSoA(const MapScene& scene, std::uint32_t prim, float rx, float ry, float rz) {
-  const std::uint32_t begin = scene.PointsBegin(prim), end = scene.PointsEnd(prim);
-  if (begin == end) return 1.0f;
-  const float* lx = scene.lambda_x();
-  const float* ly = scene.lambda_y();
-  const float* lz = scene.lambda_z();
+  constexpr std::uint32_t kLanes = MapScene::kPointLanes;
+  const MapScene::Box& box = scene.box(prim);
+  const std::uint32_t count = box.point_count;
+  if (count == 0) return 1.0f;
   float sum = 0.0f;
-  for (std::uint32_t k = begin; k < end; ++k) {
-    const float cx = ly[k] * rz - lz[k] * ry;
-    const float cy = lz[k] * rx - lx[k] * rz;
-    const float cz = lx[k] * ry - ly[k] * rx;
-    sum += ExpNonPositive(-std::sqrt(cx * cx + cy * cy + cz * cz));
+  for (std::uint32_t block = 0; block * kLanes < count; ++block) {
+    const MapScene::PointBlock& b = scene.blocks()[box.first_block + block];
+    float phi[kLanes];
+    for (std::uint32_t j = 0; j < kLanes; ++j) {  // vectorised: one SIMD block of points
+      const float cx = b.y[j] * rz - b.z[j] * ry;
+      const float cy = b.z[j] * rx - b.x[j] * rz;
+      const float cz = b.x[j] * ry - b.y[j] * rx;
+      phi[j] = ExpNonPositive(-std::sqrt(cx * cx + cy * cy + cz * cz));  // eq. 2
+    }
+    for (std::uint32_t j = 0; j < kLanes; ++j) sum += block * kLanes + j < count ? phi[j] : 0.0f;
   }
-  return sum / float(end - begin);
+  return sum / float(count);
 }
 
 void CheckPoses(std::span<const Pose> poses) {
@@ -130,9 +135,8 @@ NbvCostEvaluator::NbvCostEvaluator(const MapScene& scene, const PinholeCamera& c
 double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
   const Eigen::Matrix3f rotation = pose.rotation.toRotationMatrix().cast<float>();
   const Eigen::Vector3f origin = pose.position.cast<float>();
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  context.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+  MapIntersectContext context;
+  InitMapIntersectContext(&context, /*prefetch_points=*/true);
   double sum = 0;
   for (std::size_t i = 0; i < grid_.size(); ++i) {
     const Eigen::Vector3f d = rotation * grid_[i].cast<float>();
@@ -151,7 +155,7 @@ double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
     rh.ray.flags = 0;
     rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
     rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(scene_.scene(), &context, &rh);
+    rtcIntersect1(scene_.scene(), &context.embree, &rh);
     double cost = options_.gamma;
     if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID && scene_.KindOf(rh.hit.primID) == HitKind::kOccupied) {
       const float s = grid_inverse_norm_[i];
@@ -176,9 +180,8 @@ std::uint64_t NbvCostEvaluator::CountHits(std::span<const Pose> poses) const {
   ParallelOverPoses(options_.threads, poses.size(), options_.grain, [&](std::size_t p) {
     const Eigen::Matrix3f rotation = poses[p].rotation.toRotationMatrix().cast<float>();
     const Eigen::Vector3f origin = poses[p].position.cast<float>();
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
-    context.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    MapIntersectContext context;
+    InitMapIntersectContext(&context, /*prefetch_points=*/false);  // traversal only
     std::uint32_t count = 0;
     for (const Eigen::Vector3d& g : grid_) {
       const Eigen::Vector3f d = rotation * g.cast<float>();
@@ -196,7 +199,7 @@ std::uint64_t NbvCostEvaluator::CountHits(std::span<const Pose> poses) const {
       rh.ray.id = 0;
       rh.ray.flags = 0;
       rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-      rtcIntersect1(scene_.scene(), &context, &rh);
+      rtcIntersect1(scene_.scene(), &context.embree, &rh);
       count += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
     }
     hits[p] = count;
@@ -210,8 +213,8 @@ std::vector<RayResult> NbvCostEvaluator::CastView(const Pose& pose) const {
   CheckPoses(std::span<const Pose>(&pose, 1));
   const Eigen::Matrix3f rotation = pose.rotation.toRotationMatrix().cast<float>();
   const Eigen::Vector3f origin = pose.position.cast<float>();
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
+  MapIntersectContext context;
+  InitMapIntersectContext(&context, /*prefetch_points=*/true);
   std::vector<RayResult> results;
   for (std::size_t i = 0; i < grid_.size(); ++i) {
     const Eigen::Vector3f d = rotation * grid_[i].cast<float>();
@@ -229,7 +232,7 @@ std::vector<RayResult> NbvCostEvaluator::CastView(const Pose& pose) const {
     rh.ray.id = 0;
     rh.ray.flags = 0;
     rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(scene_.scene(), &context, &rh);
+    rtcIntersect1(scene_.scene(), &context.embree, &rh);
     RayResult r;
     r.cost = options_.gamma;
     if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {

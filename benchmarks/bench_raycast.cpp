@@ -1,0 +1,179 @@
+// Benchmarks of the ray-casting core on the benchmark room: a 10 x 8 x 3 m box room (floor,
+// walls, ceiling) with 20 random boxes (seed 42), voxelised at 0.05 m, surfaces only (~136 k
+// occupied voxels), 8 points with random covariances per voxel; poses with random yaw in free
+// space (0.2 m clearance), pitch 0; 60 degree FOV, 32 x 24 = 768 rays per pose, 8 m range.
+// items_per_second = rays per second. Ratios of the same run go to stderr (ratio_summary.h).
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <random>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "benchmarks/bench_room.h"
+#include "benchmarks/ratio_summary.h"
+#include "geometry/navigability.h"
+#include "raycast/nbv_cost.h"
+#include "raycast/renderer.h"
+
+namespace scenic {
+namespace {
+
+struct Fixture {
+  BenchRoom room = MakeBenchRoom();
+  EmbreeDevice device;
+  std::unique_ptr<MapScene> scene;
+  std::vector<Pose> poses;
+  PinholeCamera camera;
+  Fixture() {
+    scene = std::make_unique<MapScene>(device, room.map);
+    camera.far = 8.0;
+    poses = RandomFreePoses(room.map, 5000, 42);
+  }
+};
+
+Fixture& Get() {
+  static Fixture fixture;
+  return fixture;
+}
+
+NbvCostOptions Options(int threads) {
+  NbvCostOptions options;
+  options.threads = threads;
+  return options;
+}
+
+void BM_NbvCost_Embree(benchmark::State& state) {
+  Fixture& f = Get();
+  const std::span<const Pose> poses(f.poses.data(), std::size_t(state.range(0)));
+  const NbvCostEvaluator evaluator(*f.scene, f.camera, Options(int(state.range(1))));
+  double checksum = 0;
+  for (auto _ : state) {
+    const std::vector<double> costs = evaluator.Evaluate(poses);
+    checksum = costs[0];
+    benchmark::DoNotOptimize(costs.data());
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(poses.size() * evaluator.rays_per_view()));
+  state.counters["first_cost"] = checksum;
+  state.counters["occupied_voxels"] = double(f.room.map.NumOccupied());
+}
+BENCHMARK(BM_NbvCost_Embree)
+    ->ArgNames({"particles", "threads"})
+    ->ArgsProduct({{1000, 2000, 5000}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+void BM_FirstHit_Embree(benchmark::State& state) {
+  Fixture& f = Get();
+  const std::span<const Pose> poses(f.poses.data(), std::size_t(state.range(0)));
+  const NbvCostEvaluator evaluator(*f.scene, f.camera, Options(int(state.range(1))));
+  std::uint64_t hits = 0;
+  for (auto _ : state) {
+    hits = evaluator.CountHits(poses);
+    benchmark::DoNotOptimize(hits);
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(poses.size() * evaluator.rays_per_view()));
+  state.counters["hit_fraction"] = double(hits) / double(poses.size() * evaluator.rays_per_view());
+}
+BENCHMARK(BM_FirstHit_Embree)
+    ->ArgNames({"particles", "threads"})
+    ->ArgsProduct({{5000}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+void BM_NbvCost_OctoMap(benchmark::State& state) {
+  Fixture& f = Get();
+  const std::span<const Pose> poses(f.poses.data(), std::size_t(state.range(0)));
+  const ReferenceNbvCost reference(f.room.map, f.camera, Options(int(state.range(1))));
+  for (auto _ : state) {
+    const std::vector<double> costs = reference.Evaluate(poses);
+    benchmark::DoNotOptimize(costs.data());
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(poses.size() * 768));
+}
+BENCHMARK(BM_NbvCost_OctoMap)
+    ->ArgNames({"particles", "threads"})
+    ->ArgsProduct({{1000}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(2);
+
+// The TBB grain (poses per task) at 2 threads: the measurement behind NbvCostOptions::grain.
+void BM_NbvCost_Grain(benchmark::State& state) {
+  Fixture& f = Get();
+  const std::span<const Pose> poses(f.poses.data(), 2000);
+  NbvCostOptions options = Options(2);
+  options.grain = int(state.range(0));
+  const NbvCostEvaluator evaluator(*f.scene, f.camera, options);
+  for (auto _ : state) {
+    const std::vector<double> costs = evaluator.Evaluate(poses);
+    benchmark::DoNotOptimize(costs.data());
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(poses.size() * evaluator.rays_per_view()));
+}
+BENCHMARK(BM_NbvCost_Grain)->ArgName("grain")->Arg(1)->Arg(8)->Arg(64)->Arg(500)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Rebuilding the scene after integrating a 20 k-point observation of one wall into the room map
+// (only the rebuild is timed; the integration is the map's cost, in bench_geometry).
+void BM_SceneUpdate(benchmark::State& state) {
+  static BenchRoom room = MakeBenchRoom();
+  static const bool integrated = [] {
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> uy(0.5, 7.5), uz(0.2, 2.8);
+    std::normal_distribution<double> noise(0.0, 0.01);
+    std::vector<Eigen::Vector3d> points;
+    std::vector<Eigen::Matrix3d> covariances;
+    for (int i = 0; i < 20000; ++i) {
+      points.emplace_back(9.975 + noise(rng), uy(rng), uz(rng));
+      covariances.push_back(Eigen::Matrix3d::Identity() * 1e-4);
+    }
+    const Eigen::Vector3d origin[1] = {{5.0, 4.0, 1.5}};
+    room.map.Integrate(points, covariances, origin);
+    return true;
+  }();
+  benchmark::DoNotOptimize(integrated);
+  const EmbreeDevice device;
+  MapScene scene(device, room.map);
+  for (auto _ : state) {
+    scene.Rebuild(room.map);
+  }
+  state.counters["boxes"] = double(scene.num_boxes());
+}
+BENCHMARK(BM_SceneUpdate)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_Render(benchmark::State& state) {
+  static const EmbreeDevice device;
+  static const MeshScene scene(device, BenchRoomMesh());
+  const PinholeCamera camera;  // 640 x 480
+  const Pose pose = Pose::FromPositionYawPitch({2.0, 2.0, 1.5}, 0.7, -0.1);
+  std::size_t hit = 0;
+  for (auto _ : state) {
+    const RenderedImage image = Render(scene, pose, camera);
+    hit = std::size_t(std::count_if(image.depth.begin(), image.depth.end(), [](float d) { return d > 0; }));
+    benchmark::DoNotOptimize(hit);
+  }
+  state.counters["hit_pixels"] = double(hit);
+}
+BENCHMARK(BM_Render)->Name("BM_Render/640x480")->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace scenic
+
+int main(int argc, char** argv) {
+  using scenic::bench::Ratio;
+  const std::string e2 = "BM_NbvCost_Embree/particles:1000/threads:2/real_time";
+  return scenic::bench::RunWithRatios(
+      argc, argv,
+      {Ratio{"embree_vs_octomap_2_threads", e2, "BM_NbvCost_OctoMap/particles:1000/threads:2/iterations:2/real_time", "items_per_second", 12.0},
+       Ratio{"embree_vs_octomap_1_thread", "BM_NbvCost_Embree/particles:1000/threads:1/real_time",
+             "BM_NbvCost_OctoMap/particles:1000/threads:1/iterations:2/real_time"},
+       Ratio{"embree_2_vs_1_thread_5000", "BM_NbvCost_Embree/particles:5000/threads:2/real_time",
+             "BM_NbvCost_Embree/particles:5000/threads:1/real_time", "items_per_second", 1.8},
+       Ratio{"embree_2_vs_1_thread_2000", "BM_NbvCost_Embree/particles:2000/threads:2/real_time",
+             "BM_NbvCost_Embree/particles:2000/threads:1/real_time", "items_per_second", 1.8},
+       Ratio{"full_cost_vs_first_hit_2_threads", "BM_NbvCost_Embree/particles:5000/threads:2/real_time",
+             "BM_FirstHit_Embree/particles:5000/threads:2/real_time", "items_per_second", 0.8},
+       Ratio{"full_cost_vs_first_hit_1_thread", "BM_NbvCost_Embree/particles:5000/threads:1/real_time",
+             "BM_FirstHit_Embree/particles:5000/threads:1/real_time", "items_per_second", 0.8}});
+}

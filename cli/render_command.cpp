@@ -1,0 +1,90 @@
+// `scenic render --scene MESH --camera CAMERA.json --pose POSE.json --out IMAGE.png
+//                [--depth DEPTH.tiff] [--scale S] [--up y|z] [--seed N]`
+// Renders what a simulated camera sees. Without --scene, the built-in room. Files are written
+// to a temporary name and renamed, so a failure leaves nothing behind.
+#include <filesystem>
+#include <iostream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "cli/commands.h"
+#include "cli/json_io.h"
+#include "geometry/scenes.h"
+#include "raycast/renderer.h"
+
+namespace scenic::cli {
+namespace {
+
+void WriteImageAtomically(const cv::Mat& image, const std::filesystem::path& path) {
+  const std::string extension = path.extension().string();
+  const std::filesystem::path temporary =
+      path.parent_path() / (path.stem().string() + ".tmp-" + std::to_string(::getpid()) + extension);
+  bool ok = false;
+  try {
+    ok = cv::imwrite(temporary.string(), image);
+  } catch (const cv::Exception& e) {
+    std::filesystem::remove(temporary);
+    throw std::runtime_error("cannot write " + path.string() + ": " + e.what());
+  }
+  if (!ok) {
+    std::filesystem::remove(temporary);
+    throw std::runtime_error("cannot write " + path.string() + " (unsupported extension or unwritable place)");
+  }
+  std::filesystem::rename(temporary, path);
+}
+
+}  // namespace
+
+int RunRender(const std::vector<std::string>& args) {
+  std::string scene_path, camera_path, pose_path, out_path, depth_path;
+  MeshLoadOptions mesh_options;
+  RenderOptions render_options;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    auto value = [&]() -> const std::string& {
+      if (i + 1 >= args.size()) throw std::invalid_argument(args[i] + " needs a value");
+      return args[++i];
+    };
+    if (args[i] == "--scene") scene_path = value();
+    else if (args[i] == "--camera") camera_path = value();
+    else if (args[i] == "--pose") pose_path = value();
+    else if (args[i] == "--out") out_path = value();
+    else if (args[i] == "--depth") depth_path = value();
+    else if (args[i] == "--scale") mesh_options.scale = std::stod(value());
+    else if (args[i] == "--up") mesh_options.up = value().empty() ? '?' : value()[0];
+    else if (args[i] == "--seed") render_options.texture_seed = std::stoull(value());
+    else if (args[i] == "--help") {
+      std::cout << "usage: scenic render [--scene MESH] --camera CAMERA.json --pose POSE.json --out IMAGE.png\n"
+                   "                     [--depth DEPTH.tiff] [--scale S] [--up y|z] [--seed N]\n";
+      return 0;
+    } else {
+      throw std::invalid_argument("unknown option " + args[i]);
+    }
+  }
+  if (camera_path.empty()) throw std::invalid_argument("--camera is required");
+  if (pose_path.empty()) throw std::invalid_argument("--pose is required");
+  if (out_path.empty()) throw std::invalid_argument("--out is required");
+  // Everything is read and checked before anything is written.
+  const PinholeCamera camera = CameraFromJson(ReadJsonFile(camera_path), camera_path);
+  const Pose pose = PoseFromJson(ReadJsonFile(pose_path), pose_path);
+  const TriangleMesh mesh = scene_path.empty() ? MakeDefaultRoom() : LoadMesh(scene_path, mesh_options);
+  const EmbreeDevice device;
+  const MeshScene scene(device, mesh);
+  const RenderedImage image = Render(scene, pose, camera, render_options);
+  const cv::Mat gray(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.gray.data()));
+  WriteImageAtomically(gray, out_path);
+  std::cout << "wrote " << out_path << " (" << image.width << " x " << image.height << ")\n";
+  if (!depth_path.empty()) {
+    const cv::Mat depth(image.height, image.width, CV_32FC1, const_cast<float*>(image.depth.data()));
+    WriteImageAtomically(depth, depth_path);
+    std::cout << "wrote " << depth_path << " (float depth in metres, 0 = no surface in range)\n";
+  }
+  return 0;
+}
+
+}  // namespace scenic::cli
