@@ -25,9 +25,10 @@ inline std::uint64_t Mix(std::uint64_t x) {  // splitmix64 finaliser
 }
 
 inline double LatticeValue(std::int64_t x, std::int64_t y, std::int64_t z, std::uint64_t seed) {
-  const std::uint64_t h = Mix(seed ^ Mix(std::uint64_t(x) * 0x9e3779b97f4a7c15ull ^
-                                         Mix(std::uint64_t(y) * 0xc2b2ae3d27d4eb4full ^
-                                             std::uint64_t(z) * 0x165667b19e3779f9ull)));
+  // One finaliser over a linear combination: enough decorrelation for texture, and cheap (the
+  // texture is most of the render time).
+  const std::uint64_t h = Mix(seed ^ (std::uint64_t(x) * 0x9e3779b97f4a7c15ull) ^
+                              (std::uint64_t(y) * 0xc2b2ae3d27d4eb4full) ^ (std::uint64_t(z) * 0x165667b19e3779f9ull));
   return double(h >> 11) * (1.0 / 9007199254740992.0);  // [0, 1)
 }
 
@@ -76,7 +77,8 @@ void RenderOptions::Check() const {
 }
 
 double TextureAlbedo(const Eigen::Vector3d& world, double footprint, const RenderOptions& options) {
-  // Octaves of equal amplitude, so that every scale down to the pixel has texture; an octave
+  // Octaves of equal amplitude (the coarsest at 0.6, so that it does not drown local contrast),
+  // so that every scale down to the pixel has texture; an octave
   // fades from full weight at 3 pixels per wavelength to zero at 1.5. The weighted sum is
   // normalised by the root of the summed squared weights, which keeps its spread the same
   // however many octaves are visible.
@@ -84,7 +86,7 @@ double TextureAlbedo(const Eigen::Vector3d& world, double footprint, const Rende
   double wavelength = options.coarsest_wavelength;
   for (int o = 0; o < options.octaves; ++o) {
     const double pixels_per_wavelength = wavelength / std::max(footprint, 1e-9);
-    const double w = o == 0 ? 1.0 : std::clamp((pixels_per_wavelength - 1.5) / 1.5, 0.0, 1.0);
+    const double w = o == 0 ? 0.6 : std::clamp((pixels_per_wavelength - 1.5) / 1.5, 0.0, 1.0);
     if (w <= 0) break;  // finer octaves are smaller still
     // Each octave's lattice is rotated differently so that no axis-aligned blockiness shows on
     // axis-aligned walls.
@@ -93,9 +95,11 @@ double TextureAlbedo(const Eigen::Vector3d& world, double footprint, const Rende
     weight_squares += w * w;
     wavelength /= 2.7;
   }
-  // One octave of value noise has a standard deviation of about 0.12. A tanh rather than a clamp
-  // keeps some gradient in the brightest and darkest patches (no flat, saturated areas).
-  return 0.5 + 0.42 * std::tanh(4.0 * value / std::sqrt(weight_squares));
+  // One octave of value noise has a standard deviation of about 0.12. A soft sigmoid x/sqrt(1+x^2)
+  // rather than a clamp keeps some gradient in the brightest and darkest patches (no flat,
+  // saturated areas), and costs far less than tanh.
+  const double x = 2.5 * value / std::sqrt(weight_squares);
+  return 0.5 + 0.42 * x / std::sqrt(1.0 + x * x);
 }
 
 RenderedImage Render(const MeshScene& scene, const Pose& pose, const PinholeCamera& camera,
