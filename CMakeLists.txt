@@ -46,7 +46,7 @@ find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(Threads REQUIRED)
 find_package(embree 3 REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video)
 find_package(nlohmann_json 3 REQUIRED)
 
 # ---------------------------------------------------------------------------
@@ -61,6 +61,7 @@ endfunction()
 
 add_subdirectory(geometry)
 add_subdirectory(raycast)
+add_subdirectory(recon)
 add_subdirectory(cli)
 
 enable_testing()

@@ -1,0 +1,10 @@
+# recon/: image pairs to points with covariances (section 3.1). Depends on geometry/ only; its
+# tests render pairs with raycast/.
+add_library(scenic_recon
+  triangulation.cpp
+  pair_reconstruction.cpp
+  synthetic_sensor.cpp
+)
+scenic_stage_options(scenic_recon)
+target_include_directories(scenic_recon SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(scenic_recon PUBLIC scenic_geometry PRIVATE ${OpenCV_LIBS})

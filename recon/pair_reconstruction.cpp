@@ -1,0 +1,217 @@
+#include "recon/pair_reconstruction.h"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "recon/triangulation.h"
+
+namespace scenic {
+namespace {
+
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+cv::Mat ToMat(const GrayImage& image) {
+  return cv::Mat(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.pixels.data()));
+}
+
+// Bilinear sample of a 2-channel float flow field; false outside the image.
+bool SampleFlow(const cv::Mat& flow, double u, double v, Eigen::Vector2d* out) {
+  if (!(u >= 0 && v >= 0 && u <= flow.cols - 1 && v <= flow.rows - 1)) return false;
+  const int u0 = std::min(int(u), flow.cols - 2), v0 = std::min(int(v), flow.rows - 2);
+  const double fu = u - u0, fv = v - v0;
+  Eigen::Vector2d result = Eigen::Vector2d::Zero();
+  for (int dv = 0; dv < 2; ++dv)
+    for (int du = 0; du < 2; ++du) {
+      const cv::Vec2f f = flow.at<cv::Vec2f>(v0 + dv, u0 + du);
+      const double w = (du ? fu : 1 - fu) * (dv ? fv : 1 - fv);
+      result += w * Eigen::Vector2d(f[0], f[1]);
+    }
+  *out = result;
+  return true;
+}
+
+}  // namespace
+
+void ReconstructionOptions::Check() const {
+  auto fail = [](const char* field, double value, const char* rule) {
+    std::ostringstream message;
+    message << "ReconstructionOptions." << field << " " << rule << ", got " << value;
+    throw std::invalid_argument(message.str());
+  };
+  if (dis_preset < 0 || dis_preset > 2) fail("dis_preset", dis_preset, "must be 0, 1 or 2");
+  if (dis_patch_size < 4 || dis_patch_size > 32) fail("dis_patch_size", dis_patch_size, "must be in [4, 32]");
+  if (dis_finest_scale < 0 || dis_finest_scale > 6) fail("dis_finest_scale", dis_finest_scale, "must be in [0, 6]");
+  if (dis_variational_iterations < 0) fail("dis_variational_iterations", dis_variational_iterations, "must be >= 0");
+  if (!(max_forward_backward_error > 0)) fail("max_forward_backward_error", max_forward_backward_error, "must be positive");
+  if (!(min_gradient >= 0)) fail("min_gradient", min_gradient, "must be >= 0");
+  if (!(max_reprojection_error > 0)) fail("max_reprojection_error", max_reprojection_error, "must be positive");
+  if (!(min_triangulation_angle >= 0 && min_triangulation_angle < M_PI)) fail("min_triangulation_angle", min_triangulation_angle, "must be in [0, pi)");
+  if (!(max_range >= 0) || !std::isfinite(max_range)) fail("max_range", max_range, "must be finite and >= 0");
+  if (!(pixel_sigma > 0) || !std::isfinite(pixel_sigma)) fail("pixel_sigma", pixel_sigma, "must be finite and positive");
+  if (point_budget < 1) fail("point_budget", point_budget, "must be >= 1");
+  if (!(min_baseline >= 0)) fail("min_baseline", min_baseline, "must be >= 0");
+}
+
+std::string ReconstructionReport::ToString() const {
+  std::ostringstream out;
+  if (!degenerate_reason.empty()) out << "degenerate pair: " << degenerate_reason << "\n";
+  out << "pixels sampled " << pixels_sampled << ", low texture " << rejected_low_texture
+      << ", forward-backward " << rejected_forward_backward << ", out of image " << rejected_out_of_image
+      << ", matched " << matched << "\n"
+      << "rejected: parallel " << rejected_parallel << ", behind camera " << rejected_behind_camera
+      << ", reprojection " << rejected_reprojection << ", small angle " << rejected_small_angle
+      << ", beyond range " << rejected_beyond_range << ", over budget " << dropped_by_budget << "\n"
+      << "kept " << kept << " points; matching " << seconds_matching * 1000 << " ms, triangulation "
+      << seconds_triangulation * 1000 << " ms";
+  return out.str();
+}
+
+void TriangulateMatches(const PinholeCamera& camera, const Pose& left, const Pose& right,
+                        const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>& matches,
+                        const ReconstructionOptions& options, ReconstructionResult* result) {
+  const auto start = std::chrono::steady_clock::now();
+  ReconstructionReport& report = result->report;
+  const double max_range = options.max_range > 0 ? options.max_range : camera.far;
+  // Budget: keep every k-th triangulated point when there are more than the budget.
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Matrix3d> covariances;
+  for (const auto& [a, b] : matches) {
+    const auto point = TriangulatePixels(camera, left, right, a, b);
+    if (!point) {
+      ++report.rejected_parallel;
+      continue;
+    }
+    const Eigen::Vector3d in_left = left.WorldToCamera(*point), in_right = right.WorldToCamera(*point);
+    if (in_left.z() <= 0 || in_right.z() <= 0) {
+      ++report.rejected_behind_camera;
+      continue;
+    }
+    if ((camera.Project(in_left) - a).norm() > options.max_reprojection_error ||
+        (camera.Project(in_right) - b).norm() > options.max_reprojection_error) {
+      ++report.rejected_reprojection;
+      continue;
+    }
+    if (TriangulationAngle(*point, left.position, right.position) < options.min_triangulation_angle) {
+      ++report.rejected_small_angle;
+      continue;
+    }
+    if ((*point - left.position).norm() > max_range) {
+      ++report.rejected_beyond_range;
+      continue;
+    }
+    const auto covariance = TriangulationCovariance(camera, left, right, a, b, options.pixel_sigma);
+    if (!covariance) {
+      ++report.rejected_parallel;
+      continue;
+    }
+    points.push_back(*point);
+    covariances.push_back(*covariance);
+  }
+  const std::size_t budget = std::size_t(options.point_budget);
+  if (points.size() > budget) {
+    // Evenly spaced subset, deterministic.
+    std::vector<Eigen::Vector3d> kept_points;
+    std::vector<Eigen::Matrix3d> kept_covariances;
+    for (std::size_t i = 0; i < budget; ++i) {
+      const std::size_t j = i * points.size() / budget;
+      kept_points.push_back(points[j]);
+      kept_covariances.push_back(covariances[j]);
+    }
+    report.dropped_by_budget = points.size() - budget;
+    points.swap(kept_points);
+    covariances.swap(kept_covariances);
+  }
+  result->points.insert(result->points.end(), points.begin(), points.end());
+  result->covariances.insert(result->covariances.end(), covariances.begin(), covariances.end());
+  report.kept = result->points.size();
+  report.seconds_triangulation += SecondsSince(start);
+}
+
+ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
+                                     const Pose& right_pose, const PinholeCamera& camera,
+                                     const ReconstructionOptions& options) {
+  options.Check();
+  camera.Check();
+  if (left.width <= 0 || left.height <= 0 || left.pixels.size() != std::size_t(left.width) * std::size_t(left.height))
+    throw std::invalid_argument("ReconstructPair: left image is empty or its size does not match its pixels");
+  if (right.width != left.width || right.height != left.height || right.pixels.size() != left.pixels.size())
+    throw std::invalid_argument("ReconstructPair: the two images differ in size");
+  if (left.width != camera.width || left.height != camera.height)
+    throw std::invalid_argument("ReconstructPair: image size differs from the camera's width and height");
+  if (left.width < 16 || left.height < 16) throw std::invalid_argument("ReconstructPair: images smaller than 16 x 16");
+  if (!left_pose.IsFinite() || !right_pose.IsFinite()) throw std::invalid_argument("ReconstructPair: pose is not finite");
+
+  ReconstructionResult result;
+  if ((left_pose.position - right_pose.position).norm() < options.min_baseline) {
+    result.report.degenerate_reason = "zero baseline (same camera centre: pure rotation or no motion); depth is unobservable";
+    return result;
+  }
+  const cv::Mat a = ToMat(left), b = ToMat(right);
+  for (const auto& [image, name] : {std::pair{a, "left"}, std::pair{b, "right"}}) {
+    cv::Scalar mean, stddev;
+    cv::meanStdDev(image, mean, stddev);
+    if (stddev[0] < 1.0) {
+      result.report.degenerate_reason = std::string(name) + " image has no texture (blank)";
+      return result;
+    }
+  }
+
+  const auto start = std::chrono::steady_clock::now();
+  cv::Ptr<cv::DISOpticalFlow> dis = cv::DISOpticalFlow::create(options.dis_preset);
+  dis->setPatchSize(options.dis_patch_size);
+  dis->setPatchStride(std::max(1, options.dis_patch_size / 3));
+  dis->setFinestScale(options.dis_finest_scale);
+  dis->setVariationalRefinementIterations(options.dis_variational_iterations);
+  cv::Mat forward, backward;
+  dis->calc(a, b, forward);
+  dis->calc(b, a, backward);
+  cv::Mat gx, gy;
+  cv::Sobel(a, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+  cv::Sobel(a, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+
+  // Pixel grid subsampled to about twice the budget (some matches are rejected).
+  const int stride = std::max(1, int(std::floor(std::sqrt(double(left.width) * left.height / (2.0 * options.point_budget)))));
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> matches;
+  ReconstructionReport& report = result.report;
+  for (int v = stride / 2; v < left.height; v += stride) {
+    for (int u = stride / 2; u < left.width; u += stride) {
+      ++report.pixels_sampled;
+      if (std::hypot(gx.at<float>(v, u), gy.at<float>(v, u)) < options.min_gradient) {
+        ++report.rejected_low_texture;
+        continue;
+      }
+      const cv::Vec2f f = forward.at<cv::Vec2f>(v, u);
+      const Eigen::Vector2d p(u, v), q = p + Eigen::Vector2d(f[0], f[1]);
+      Eigen::Vector2d back;
+      if (!SampleFlow(backward, q.x(), q.y(), &back)) {
+        ++report.rejected_out_of_image;
+        continue;
+      }
+      if ((q + back - p).norm() > options.max_forward_backward_error) {
+        ++report.rejected_forward_backward;
+        continue;
+      }
+      matches.emplace_back(p, q);
+    }
+  }
+  report.matched = matches.size();
+  report.seconds_matching = SecondsSince(start);
+  TriangulateMatches(camera, left_pose, right_pose, matches, options, &result);
+  return result;
+}
+
+IntegrationReport IntegrateReconstruction(VoxelMap* map, const ReconstructionResult& result,
+                                          const Pose& left_pose, const Pose& right_pose) {
+  const Eigen::Vector3d origins[2] = {left_pose.position, right_pose.position};
+  return map->Integrate(result.points, result.covariances, origins);
+}
+
+}  // namespace scenic

@@ -1,0 +1,90 @@
+// Reconstruction of an image pair (section 3.1): dense bidirectional matches, triangulation,
+// covariances. The pair may be a collaborative stereo pair or two views of one moving camera;
+// relative poses are arbitrary.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "geometry/types.h"
+#include "geometry/voxel_map.h"
+
+namespace scenic {
+
+// An 8-bit grayscale image, row-major (the core stays free of OpenCV types at its interface).
+struct GrayImage {
+  int width = 0;
+  int height = 0;
+  std::vector<std::uint8_t> pixels;
+  std::uint8_t At(int u, int v) const { return pixels[std::size_t(v) * std::size_t(width) + std::size_t(u)]; }
+};
+
+struct ReconstructionOptions {
+  // Matching: OpenCV DIS optical flow in both directions, from preset 0 = ultrafast, 1 = fast or
+  // 2 = medium, then these overrides. Measured on a rendered 640 x 480 plane pair at 2 m with a
+  // 0.3 m baseline (83 px disparity; README): medium with 8-px patches kept 37 % of the textured
+  // pixels through the forward-backward check, 12-px patches 74 % in 20 ms for both flows
+  // (16-px patches lose the large displacement); finest scale 1 keeps 87 % but takes 72 ms;
+  // variational refinement made the flow worse on this texture. The fast preset fails outright.
+  int dis_preset = 2;
+  int dis_patch_size = 12;
+  int dis_finest_scale = 2;
+  int dis_variational_iterations = 0;
+  double max_forward_backward_error = 1.0;  // pixels: the "bidirectional" consistency check
+  double min_gradient = 2.0;                 // gray levels per pixel (Sobel / 8) at a kept pixel
+  // Triangulation filters.
+  double max_reprojection_error = 1.0;       // pixels, in either image
+  double min_triangulation_angle = 1.0 * 3.14159265358979323846 / 180.0;  // radians
+  double max_range = 0.0;                    // metres from the left camera; 0 = the camera's far
+  double pixel_sigma = 0.5;                  // pixels: noise propagated into each covariance
+  int point_budget = 20000;                  // about this many points per pair at most
+  double min_baseline = 1e-6;                // metres: below, the pair is degenerate
+  void Check() const;                        // throws std::invalid_argument naming the field
+};
+
+struct ReconstructionReport {
+  std::string degenerate_reason;  // non-empty when the pair gave no points by construction
+  std::size_t pixels_sampled = 0;
+  std::size_t rejected_low_texture = 0;
+  std::size_t rejected_forward_backward = 0;
+  std::size_t rejected_out_of_image = 0;
+  std::size_t matched = 0;  // passed both matching checks
+  std::size_t rejected_parallel = 0;
+  std::size_t rejected_behind_camera = 0;
+  std::size_t rejected_reprojection = 0;
+  std::size_t rejected_small_angle = 0;
+  std::size_t rejected_beyond_range = 0;
+  std::size_t dropped_by_budget = 0;
+  std::size_t kept = 0;
+  double seconds_matching = 0;
+  double seconds_triangulation = 0;
+  std::string ToString() const;
+};
+
+struct ReconstructionResult {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Matrix3d> covariances;  // m^2
+  ReconstructionReport report;
+};
+
+// Pixel correspondences (left pixel, right pixel) to points: triangulation, the rejection rules
+// and covariances. Shared by the image path and the synthetic sensor.
+void TriangulateMatches(const PinholeCamera& camera, const Pose& left, const Pose& right,
+                        const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>& matches,
+                        const ReconstructionOptions& options, ReconstructionResult* result);
+
+// The whole image path. Bad input (different sizes, empty images, camera failing Check(),
+// non-finite poses) throws std::invalid_argument; a degenerate pair (zero baseline, pure
+// rotation, an image without texture) returns no points and says why in the report.
+ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
+                                     const Pose& right_pose, const PinholeCamera& camera,
+                                     const ReconstructionOptions& options = {});
+
+// Integrates a pair's points into the map, carving free space from both camera centres.
+IntegrationReport IntegrateReconstruction(VoxelMap* map, const ReconstructionResult& result,
+                                          const Pose& left_pose, const Pose& right_pose);
+
+}  // namespace scenic
