@@ -11,8 +11,10 @@ bool IsSymmetricPositiveDefinite(const Eigen::Matrix3d& covariance) {
   const double scale = covariance.cwiseAbs().maxCoeff();
   if (!(scale > 0)) return false;
   if ((covariance - covariance.transpose()).cwiseAbs().maxCoeff() > 1e-9 * scale) return false;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance,
-                                                              Eigen::EigenvaluesOnly);
+  // Closed-form 3 x 3 eigenvalues (computeDirect): an order of magnitude faster than the
+  // iterative solver, and this runs for every integrated point.
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+  solver.computeDirect(covariance, Eigen::EigenvaluesOnly);
   if (solver.info() != Eigen::Success) return false;
   // Positive definite with a sane condition number: a covariance whose smallest axis is below
   // 1e-12 of its largest cannot be inverted reliably for fusion.
@@ -20,7 +22,8 @@ bool IsSymmetricPositiveDefinite(const Eigen::Matrix3d& covariance) {
 }
 
 Eigen::Vector3d LargestAxis(const Eigen::Matrix3d& covariance) {
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+  solver.computeDirect(covariance);  // closed form for 3 x 3
   // Eigen sorts eigenvalues in increasing order.
   return solver.eigenvalues()(2) * solver.eigenvectors().col(2).normalized();
 }

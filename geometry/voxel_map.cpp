@@ -300,16 +300,38 @@ IntegrationReport VoxelMap::Integrate(std::span<const Eigen::Vector3d> points,
     free_keys.swap(difference);
   }
 
-  std::vector<std::uint64_t> touched;
-  touched.reserve(free_keys.size() + occupied_keys.size());
+  // Phase 2: apply. A voxel already clamped in the direction of its update cannot change (OctoMap
+  // would only look it up and return), so it is skipped with a single lookup: in a mapped area
+  // most carved voxels are already fully empty.
+  std::vector<std::uint64_t> all_touched;
+  all_touched.reserve(free_keys.size() + occupied_keys.size());
   std::set_union(free_keys.begin(), free_keys.end(), occupied_keys.begin(), occupied_keys.end(),
-                 std::back_inserter(touched));
-  std::vector<VoxelState> before(touched.size());
-  for (std::size_t i = 0; i < touched.size(); ++i) before[i] = StateOf(UnpackKey(touched[i]));
-
-  // Phase 2: apply.
-  for (std::uint64_t k : free_keys) tree_->updateNode(UnpackKey(k), false);
-  for (std::uint64_t k : occupied_keys) tree_->updateNode(UnpackKey(k), true);
+                 std::back_inserter(all_touched));
+  const float clamp_min = tree_->getClampingThresMinLog(), clamp_max = tree_->getClampingThresMaxLog();
+  // Lookups in parallel (the tree is only read here), then the updates in key order.
+  constexpr std::uint8_t kSkip = 0xff;
+  std::vector<std::uint8_t> prior(all_touched.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, all_touched.size(), 4096),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                        const std::uint64_t k = all_touched[i];
+                        const bool hit = std::binary_search(occupied_keys.begin(), occupied_keys.end(), k);
+                        const octomap::OcTreeNode* node = tree_->search(UnpackKey(k));
+                        const bool clamped = node != nullptr && (hit ? node->getLogOdds() >= clamp_max
+                                                                     : node->getLogOdds() <= clamp_min);
+                        prior[i] = clamped ? kSkip : std::uint8_t(StateOfNode(node)) | std::uint8_t(hit ? 0x10 : 0);
+                      }
+                    });
+  std::vector<std::uint64_t> touched;
+  std::vector<VoxelState> before;
+  touched.reserve(all_touched.size());
+  before.reserve(all_touched.size());
+  for (std::size_t i = 0; i < all_touched.size(); ++i) {
+    if (prior[i] == kSkip) continue;
+    touched.push_back(all_touched[i]);
+    before.push_back(VoxelState(prior[i] & 0x0f));
+    tree_->updateNode(UnpackKey(all_touched[i]), (prior[i] & 0x10) != 0);
+  }
   report.voxels_updated = touched.size();
   FinishUpdate(touched, before, &report);
 
@@ -426,9 +448,15 @@ void VoxelMap::FinishUpdate(const std::vector<std::uint64_t>& touched,
   // neighbours.
   std::vector<std::uint64_t> changed;
   std::vector<std::uint64_t> emptiness_changed;
+  std::vector<VoxelState> after_states(touched.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, touched.size(), 4096),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      for (std::size_t i = range.begin(); i != range.end(); ++i)
+                        after_states[i] = StateOf(UnpackKey(touched[i]));
+                    });
   for (std::size_t i = 0; i < touched.size(); ++i) {
     const VoxelKey key = UnpackKey(touched[i]);
-    const VoxelState after = StateOf(key);
+    const VoxelState after = after_states[i];
     if (after == before[i]) continue;
     report->state_changes.push_back({key, before[i], after});
     changed.push_back(touched[i]);
@@ -461,9 +489,16 @@ void VoxelMap::FinishUpdate(const std::vector<std::uint64_t>& touched,
   }
   std::vector<VoxelIndex::Entry> frontier_added;
   std::vector<std::uint64_t> frontier_removed;
-  for (std::uint64_t k : frontier_candidates) {
+  std::vector<std::uint8_t> is_frontier_flags(frontier_candidates.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, frontier_candidates.size(), 4096),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      for (std::size_t i = range.begin(); i != range.end(); ++i)
+                        is_frontier_flags[i] = ComputeIsFrontier(UnpackKey(frontier_candidates[i]));
+                    });
+  for (std::size_t c = 0; c < frontier_candidates.size(); ++c) {
+    const std::uint64_t k = frontier_candidates[c];
     const VoxelKey key = UnpackKey(k);
-    const bool is_frontier = ComputeIsFrontier(key);
+    const bool is_frontier = is_frontier_flags[c] != 0;
     const bool was_frontier = frontier_.count(k) != 0;
     if (is_frontier && !was_frontier) {
       frontier_.insert(k);

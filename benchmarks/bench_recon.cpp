@@ -1,0 +1,88 @@
+// One 640 x 480 pair of the built-in room end to end: DIS matching both ways, triangulation with
+// covariances, and integration of the points into a map. Target: under 150 ms on 2 cores.
+#include <chrono>
+
+#include <benchmark/benchmark.h>
+
+#include "geometry/scenes.h"
+#include "raycast/renderer.h"
+#include "recon/pair_reconstruction.h"
+#include "recon/synthetic_sensor.h"
+
+namespace scenic {
+namespace {
+
+struct RoomPair {
+  GrayImage left, right;
+  DepthImage left_depth, right_depth;
+  Pose left_pose = Pose::FromPositionYawPitch({1.2, 1.0, 1.4}, 0.6, -0.15);
+  Pose right_pose = Pose::FromPositionYawPitch({1.35, 0.8, 1.4}, 0.62, -0.15);  // 0.25 m baseline
+  PinholeCamera camera;
+  RoomPair() {
+    const EmbreeDevice device;
+    const MeshScene scene(device, MakeDefaultRoom());
+    const RenderedImage l = Render(scene, left_pose, camera), r = Render(scene, right_pose, camera);
+    left = {l.width, l.height, l.gray};
+    right = {r.width, r.height, r.gray};
+    left_depth = {l.width, l.height, l.depth};
+    right_depth = {r.width, r.height, r.depth};
+  }
+};
+
+const RoomPair& Pair() {
+  static const RoomPair pair;
+  return pair;
+}
+
+// populated:0 integrates into an empty map (the first pair of a run: every carved voxel is new);
+// populated:1 into a map that already holds an earlier pair from nearby (the steady state).
+void BM_ReconstructPair(benchmark::State& state) {
+  const RoomPair& p = Pair();
+  const bool populated = state.range(0) == 1;
+  VoxelMap earlier;
+  if (populated) {
+    const ReconstructionResult first = SimulatePair(p.left_depth, p.right_depth, p.left_pose, p.right_pose, p.camera,
+                                                    ReconstructionOptions{}, 3);
+    IntegrateReconstruction(&earlier, first, p.left_pose, p.right_pose);
+  }
+  const std::string earlier_bytes = earlier.Serialize();
+  ReconstructionReport report;
+  double integrate_seconds = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    VoxelMap map = VoxelMap::Deserialize(earlier_bytes);
+    state.ResumeTiming();
+    const ReconstructionResult result = ReconstructPair(p.left, p.right, p.left_pose, p.right_pose, p.camera);
+    const auto start = std::chrono::steady_clock::now();
+    IntegrateReconstruction(&map, result, p.left_pose, p.right_pose);
+    integrate_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    report = result.report;
+    state.PauseTiming();
+    map = VoxelMap();  // free outside the timed region
+    state.ResumeTiming();
+  }
+  state.counters["points"] = double(report.kept);
+  state.counters["matched"] = double(report.matched);
+  state.counters["matching_ms"] = report.seconds_matching * 1000;
+  state.counters["triangulation_ms"] = report.seconds_triangulation * 1000;
+  state.counters["integration_ms"] = integrate_seconds * 1000;
+}
+BENCHMARK(BM_ReconstructPair)->ArgName("populated")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_SimulatePair(benchmark::State& state) {
+  const RoomPair& p = Pair();
+  std::size_t points = 0;
+  for (auto _ : state) {
+    const ReconstructionResult result =
+        SimulatePair(p.left_depth, p.right_depth, p.left_pose, p.right_pose, p.camera, ReconstructionOptions{}, 1);
+    points = result.points.size();
+    benchmark::DoNotOptimize(result.points.data());
+  }
+  state.counters["points"] = double(points);
+}
+BENCHMARK(BM_SimulatePair)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace scenic
+
+BENCHMARK_MAIN();
