@@ -14,6 +14,7 @@ void PrintUsage(std::ostream& out) {
   out << "usage: scenic <command> [options]\n\n"
          "commands:\n"
          "  demo      build a map from scans of the built-in room and print its statistics\n"
+         "  recon     reconstruct an image pair: points with covariances (PLY), optionally into a map\n"
          "  render    render what a simulated camera sees (PNG, optional float depth TIFF)\n"
          "  version   print the version\n"
          "  help      print this message\n\n"
@@ -32,6 +33,7 @@ int main(int argc, char** argv) {
   try {
     if (command == "demo") return scenic::cli::RunDemo(args);
     if (command == "render") return scenic::cli::RunRender(args);
+    if (command == "recon") return scenic::cli::RunRecon(args);
     if (command == "version" || command == "--version") {
       std::cout << "scenic " << kVersion << "\n";
       return 0;
