@@ -55,6 +55,7 @@ TEST(TriangulationTest, PropagatedCovarianceIsCalibrated) {
     ASSERT_TRUE(y.has_value());
     sum += (*y - x).dot(information * (*y - x));
   }
+  RecordProperty("monte_carlo_mean_mahalanobis_squared", std::to_string(sum / n));
   EXPECT_NEAR(sum / n, 3.0, 0.15);
 }
 
