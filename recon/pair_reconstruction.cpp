@@ -74,6 +74,16 @@ std::string ReconstructionReport::ToString() const {
   return out.str();
 }
 
+int SamplingStride(const PinholeCamera& camera, int point_budget) {
+  return std::max(1, int(std::floor(std::sqrt(double(camera.width) * camera.height / (2.0 * point_budget)))));
+}
+
+std::string DegenerateGeometryReason(const Pose& left, const Pose& right, const ReconstructionOptions& options) {
+  if ((left.position - right.position).norm() < options.min_baseline)
+    return "zero baseline (same camera centre: pure rotation or no motion); depth is unobservable";
+  return "";
+}
+
 void TriangulateMatches(const PinholeCamera& camera, const Pose& left, const Pose& right,
                         const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>& matches,
                         const ReconstructionOptions& options, ReconstructionResult* result) {
@@ -150,10 +160,8 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
   if (!left_pose.IsFinite() || !right_pose.IsFinite()) throw std::invalid_argument("ReconstructPair: pose is not finite");
 
   ReconstructionResult result;
-  if ((left_pose.position - right_pose.position).norm() < options.min_baseline) {
-    result.report.degenerate_reason = "zero baseline (same camera centre: pure rotation or no motion); depth is unobservable";
-    return result;
-  }
+  result.report.degenerate_reason = DegenerateGeometryReason(left_pose, right_pose, options);
+  if (!result.report.degenerate_reason.empty()) return result;
   const cv::Mat a = ToMat(left), b = ToMat(right);
   for (const auto& [image, name] : {std::pair{a, "left"}, std::pair{b, "right"}}) {
     cv::Scalar mean, stddev;
@@ -178,7 +186,7 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
   cv::Sobel(a, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
 
   // Pixel grid subsampled to about twice the budget (some matches are rejected).
-  const int stride = std::max(1, int(std::floor(std::sqrt(double(left.width) * left.height / (2.0 * options.point_budget)))));
+  const int stride = SamplingStride(camera, options.point_budget);
   std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> matches;
   ReconstructionReport& report = result.report;
   for (int v = stride / 2; v < left.height; v += stride) {

@@ -70,6 +70,14 @@ struct ReconstructionResult {
   ReconstructionReport report;
 };
 
+// Stride of the pixel grid that is sampled for a pair: about twice the point budget of pixels
+// (matching and the triangulation rules reject some).
+int SamplingStride(const PinholeCamera& camera, int point_budget);
+
+// Why a pair cannot give depth before looking at its pixels ("" if it can): a baseline under
+// options.min_baseline (the same centre: no motion or pure rotation).
+std::string DegenerateGeometryReason(const Pose& left, const Pose& right, const ReconstructionOptions& options);
+
 // Pixel correspondences (left pixel, right pixel) to points: triangulation, the rejection rules
 // and covariances. Shared by the image path and the synthetic sensor.
 void TriangulateMatches(const PinholeCamera& camera, const Pose& left, const Pose& right,

@@ -21,11 +21,9 @@ ReconstructionResult SimulatePair(const DepthImage& left_depth, const DepthImage
   }
   if (!left_pose.IsFinite() || !right_pose.IsFinite()) throw std::invalid_argument("SimulatePair: pose is not finite");
   ReconstructionResult result;
-  if ((left_pose.position - right_pose.position).norm() < options.min_baseline) {
-    result.report.degenerate_reason = "zero baseline (same camera centre: pure rotation or no motion); depth is unobservable";
-    return result;
-  }
-  const int stride = std::max(1, int(std::floor(std::sqrt(double(camera.width) * camera.height / (2.0 * options.point_budget)))));
+  result.report.degenerate_reason = DegenerateGeometryReason(left_pose, right_pose, options);
+  if (!result.report.degenerate_reason.empty()) return result;
+  const int stride = SamplingStride(camera, options.point_budget);
   std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> matches;
   ReconstructionReport& report = result.report;
   for (int v = stride / 2; v < camera.height; v += stride) {

@@ -57,7 +57,7 @@ TEST_F(PlanePairTest, DepthAccuracyAndMatchedFraction) {
   // Sampled pixels whose surface point the right camera sees (u + disparity inside the image).
   const double disparity = camera.fx * 0.3 / 2.0;
   std::size_t visible = 0;
-  const int stride = std::max(1, int(std::floor(std::sqrt(double(camera.width) * camera.height / (2.0 * options.point_budget)))));
+  const int stride = SamplingStride(camera, options.point_budget);
   for (int v = stride / 2; v < camera.height; v += stride)
     for (int u = stride / 2; u < camera.width; u += stride)
       if (u - disparity >= 0) ++visible;
