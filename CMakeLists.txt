@@ -62,6 +62,7 @@ endfunction()
 add_subdirectory(geometry)
 add_subdirectory(raycast)
 add_subdirectory(recon)
+add_subdirectory(planning)
 add_subdirectory(cli)
 
 enable_testing()

@@ -72,6 +72,7 @@ class NbvCostEvaluator {
   std::vector<RayResult> CastView(const Pose& pose) const;
 
   std::size_t rays_per_view() const { return grid_.size(); }
+  const PinholeCamera& camera() const { return camera_; }
   const NbvCostOptions& options() const { return options_; }
 
  private:

@@ -20,3 +20,4 @@ add_test(NAME cli/render_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/r
 scenic_test(recon triangulation_test scenic_recon)
 scenic_test(recon pair_reconstruction_test scenic_recon scenic_raycast)
 add_test(NAME cli/recon_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/recon_cli_test.sh $<TARGET_FILE:scenic>)
+scenic_test(planning smc_goal_test scenic_planning)

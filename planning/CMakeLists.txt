@@ -1,0 +1,8 @@
+# planning/: SMC NBV goal (section 3.2.1); later the stereo cost, scenic planner, collaboration
+# and OMPL baselines. Depends on geometry/ and raycast/.
+add_library(scenic_planning
+  state_space.cpp
+  smc_goal.cpp
+)
+scenic_stage_options(scenic_planning)
+target_link_libraries(scenic_planning PUBLIC scenic_geometry scenic_raycast)

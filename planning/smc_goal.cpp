@@ -1,0 +1,294 @@
+#include "planning/smc_goal.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+#include <stdexcept>
+#include <unordered_set>
+
+namespace scenic {
+namespace {
+
+// OctoMap's key of a coordinate (OcTreeBaseImpl::coordToKey), so that particles can be checked
+// against the reachable voxel set without holding on to the map.
+std::optional<VoxelKey> KeyAt(double resolution, const Eigen::Vector3d& p) {
+  if (!p.allFinite()) return std::nullopt;
+  const double factor = 1.0 / resolution;
+  std::uint16_t k[3];
+  for (int a = 0; a < 3; ++a) {
+    const double scaled = std::floor(factor * p(a));
+    if (scaled < -32768 || scaled > 32767) return std::nullopt;
+    k[a] = std::uint16_t(int(scaled) + 32768);
+  }
+  return VoxelKey(k[0], k[1], k[2]);
+}
+
+}  // namespace
+
+void SmcOptions::Check() const {
+  auto fail = [](const char* field, double value, const char* rule) {
+    std::ostringstream message;
+    message << "SmcOptions." << field << " " << rule << ", got " << value;
+    throw std::invalid_argument(message.str());
+  };
+  if (particles < 1 || particles > 10000000) fail("particles", particles, "must be in [1, 1e7]");
+  if (!(keep_best_fraction >= 0 && keep_best_fraction <= 1)) fail("keep_best_fraction", keep_best_fraction, "must be in [0, 1]");
+  if (!(resample_fraction >= 0 && resample_fraction <= 1)) fail("resample_fraction", resample_fraction, "must be in [0, 1]");
+  if (keep_best_fraction + resample_fraction > 1 + 1e-12)
+    fail("keep_best_fraction + resample_fraction", keep_best_fraction + resample_fraction, "must be <= 1");
+  if (!(position_sigma >= 0) || !std::isfinite(position_sigma)) fail("position_sigma", position_sigma, "must be finite and >= 0");
+  if (!(yaw_sigma >= 0) || !std::isfinite(yaw_sigma)) fail("yaw_sigma", yaw_sigma, "must be finite and >= 0");
+  if (!(pitch_sigma >= 0) || !std::isfinite(pitch_sigma)) fail("pitch_sigma", pitch_sigma, "must be finite and >= 0");
+  if (max_redraws < 0) fail("max_redraws", max_redraws, "must be >= 0");
+  if (!(planner_jitter_position >= 0)) fail("planner_jitter_position", planner_jitter_position, "must be >= 0");
+  if (!(planner_jitter_yaw >= 0)) fail("planner_jitter_yaw", planner_jitter_yaw, "must be >= 0");
+  state_space.Check();
+  navigability.Check();
+}
+
+SmcGoalEstimator::SmcGoalEstimator(const SmcOptions& options) : options_(options), rng_(options.seed) {
+  options_.Check();
+}
+
+bool SmcGoalEstimator::Reachable(const Eigen::Vector3d& position) const {
+  if (resolution_ <= 0) return false;
+  const std::optional<VoxelKey> key = KeyAt(resolution_, position);
+  return key && reachable_.Contains(*key);
+}
+
+bool SmcGoalEstimator::Valid(const Pose& pose) const { return Reachable(pose.position); }
+
+Pose SmcGoalEstimator::UniformPose() {
+  std::uniform_int_distribution<std::size_t> pick(0, sample_voxels_.size() - 1);
+  std::uniform_real_distribution<double> offset(-0.5, 0.5);
+  const VoxelKey key = UnpackKey(sample_voxels_[pick(rng_)]);
+  Eigen::Vector3d centre;
+  for (int a = 0; a < 3; ++a) centre(a) = (double(int(key[a]) - 32768) + 0.5) * resolution_;
+  Eigen::Vector3d position = centre;
+  for (int a = 0; a < 3; ++a) position(a) += 0.999 * resolution_ * offset(rng_);  // stay inside the voxel
+  return RandomPose(options_.state_space, position, &rng_);
+}
+
+void SmcGoalEstimator::Score(const NbvCostEvaluator& evaluator, const std::vector<std::size_t>& indices,
+                             SmcIterationReport* report) {
+  if (indices.empty()) return;
+  std::vector<Pose> poses;
+  poses.reserve(indices.size());
+  for (std::size_t i : indices) poses.push_back(particles_[i].pose);
+  const std::vector<double> costs = evaluator.Evaluate(poses);
+  for (std::size_t j = 0; j < indices.size(); ++j) particles_[indices[j]].cost = costs[j];
+  report->rays_cast += indices.size() * evaluator.rays_per_view();
+}
+
+void SmcGoalEstimator::UpdateWeightsAndGoal() {
+  std::size_t best = 0;
+  for (std::size_t i = 0; i < particles_.size(); ++i) {
+    particles_[i].weight = ParticleWeight(particles_[i].cost);  // eq. 1
+    if (particles_[i].weight > particles_[best].weight) best = i;
+  }
+  goal_ = particles_.empty() ? std::nullopt : std::optional<Particle>(particles_[best]);
+}
+
+std::vector<std::size_t> SmcGoalEstimator::AffectedParticles(const VoxelMap& map, const NbvCostEvaluator& evaluator,
+                                                              const IntegrationReport& changes) const {
+  // Changed voxels grouped into blocks of 8^3 voxels; each block is tested as its bounding sphere
+  // against each particle's view frustum, conservatively (a sphere touching the frustum planes
+  // counts), so no particle whose rays could see a change is missed.
+  std::unordered_set<std::uint64_t> blocks;
+  auto add = [&](const VoxelKey& k) {
+    blocks.insert(PackKey(VoxelKey(std::uint16_t(k[0] >> 3), std::uint16_t(k[1] >> 3), std::uint16_t(k[2] >> 3))));
+  };
+  for (const VoxelChange& c : changes.state_changes) add(c.key);
+  for (const VoxelKey& k : changes.points_changed) add(k);
+  for (const VoxelKey& k : changes.frontier_added) add(k);
+  for (const VoxelKey& k : changes.frontier_removed) add(k);
+  std::vector<Eigen::Vector3d> centres;
+  std::vector<std::uint64_t> sorted(blocks.begin(), blocks.end());
+  std::sort(sorted.begin(), sorted.end());
+  const double block = 8 * map.resolution();
+  for (std::uint64_t b : sorted) {
+    const VoxelKey k = UnpackKey(b);
+    // Block b covers keys [8 k, 8 k + 8): its centre is the mean of its first and last voxel.
+    const VoxelKey first(std::uint16_t(k[0] << 3), std::uint16_t(k[1] << 3), std::uint16_t(k[2] << 3));
+    centres.push_back(map.CentreOf(first) + Eigen::Vector3d::Constant(3.5 * map.resolution()));
+  }
+  const double radius = block * std::sqrt(3.0) / 2.0;
+  const PinholeCamera& camera = evaluator.camera();
+  const double x_min = (-0.5 - camera.cx) / camera.fx, x_max = (camera.width - 0.5 - camera.cx) / camera.fx;
+  const double y_min = (-0.5 - camera.cy) / camera.fy, y_max = (camera.height - 0.5 - camera.cy) / camera.fy;
+  const double nx_min = std::sqrt(1 + x_min * x_min), nx_max = std::sqrt(1 + x_max * x_max);
+  const double ny_min = std::sqrt(1 + y_min * y_min), ny_max = std::sqrt(1 + y_max * y_max);
+  std::vector<std::size_t> affected;
+  for (std::size_t i = 0; i < particles_.size(); ++i) {
+    const Pose& pose = particles_[i].pose;
+    const Eigen::Matrix3d to_camera = pose.rotation.conjugate().toRotationMatrix();
+    for (const Eigen::Vector3d& c : centres) {
+      const Eigen::Vector3d p = to_camera * (c - pose.position);
+      if (p.z() < camera.near - radius || p.z() > camera.far + radius) continue;
+      // Signed distances to the four side planes (positive outside).
+      if ((p.x() - x_max * p.z()) / nx_max > radius) continue;
+      if ((x_min * p.z() - p.x()) / nx_min > radius) continue;
+      if ((p.y() - y_max * p.z()) / ny_max > radius) continue;
+      if ((y_min * p.z() - p.y()) / ny_min > radius) continue;
+      affected.push_back(i);
+      break;
+    }
+  }
+  return affected;
+}
+
+SmcIterationReport SmcGoalEstimator::Iterate(const VoxelMap& map, const NbvCostEvaluator& evaluator,
+                                             const Eigen::Vector3d& agent_position, bool map_changed,
+                                             const IntegrationReport* changes) {
+  SmcIterationReport report;
+  const bool first = particles_.empty() || resolution_ != map.resolution();
+  if (first || map_changed) {
+    const Navigability navigability(map, options_.navigability);
+    Navigability::Reachable reachable = navigability.ReachableFrom(agent_position);
+    if (reachable.status != Navigability::ReachStatus::kOk) {
+      report.status = reachable.status == Navigability::ReachStatus::kStartBlocked
+                          ? SmcIterationReport::Status::kAgentBlocked
+                          : SmcIterationReport::Status::kAgentOutsideMap;
+      return report;  // nothing changed
+    }
+    std::vector<std::uint64_t> eligible;
+    if (options_.state_space.space == StateSpace::kSe2) {
+      const std::optional<VoxelKey> layer = map.KeyOf({0, 0, options_.state_space.se2_height});
+      for (std::uint64_t k : reachable.voxels)
+        if (layer && UnpackKey(k)[2] == (*layer)[2]) eligible.push_back(k);
+    } else {
+      eligible = reachable.voxels;
+    }
+    if (eligible.empty()) {
+      report.status = SmcIterationReport::Status::kNoReachableSpace;
+      return report;
+    }
+    reachable_ = std::move(reachable);
+    sample_voxels_ = std::move(eligible);
+    resolution_ = map.resolution();
+  }
+  report.reachable_voxels = reachable_.voxels.size();
+  const std::size_t n = std::size_t(options_.particles);
+  const std::size_t rays = evaluator.rays_per_view();
+
+  // 1. Costs of the current set.
+  if (first) {
+    particles_.assign(n, Particle{});
+    for (Particle& p : particles_) p.pose = UniformPose();
+    std::vector<std::size_t> all(n);
+    std::iota(all.begin(), all.end(), 0);
+    Score(evaluator, all, &report);
+    report.new_particles_scored = n;
+  } else if (map_changed) {
+    // Particles that the map change made invalid are replaced by fresh uniform ones.
+    std::vector<std::size_t> rescore;
+    std::vector<bool> marked(n, false);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!Valid(particles_[i].pose)) {
+        particles_[i].pose = UniformPose();
+        marked[i] = true;
+        ++report.redrawn;
+      }
+    }
+    if (changes != nullptr) {
+      for (std::size_t i : AffectedParticles(map, evaluator, *changes)) marked[i] = true;
+    } else {
+      std::fill(marked.begin(), marked.end(), true);
+    }
+    for (std::size_t i = 0; i < n; ++i)
+      if (marked[i]) rescore.push_back(i);
+    Score(evaluator, rescore, &report);
+    report.rescored_particles = rescore.size();
+    report.kept_scores = n - rescore.size();
+    report.rays_saved = report.kept_scores * rays;
+  } else {
+    report.kept_scores = n;
+    report.rays_saved = n * rays;
+  }
+  UpdateWeightsAndGoal();
+
+  // 2. Resampling: I_p best kept, I_q by weight plus noise, I_u uniform.
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return particles_[a].weight > particles_[b].weight; });
+  const auto n_p = std::size_t(std::llround(options_.keep_best_fraction * double(n)));
+  const auto n_q = std::min(n - n_p, std::size_t(std::llround(options_.resample_fraction * double(n))));
+  const std::size_t n_u = n - n_p - n_q;
+  std::vector<Particle> next;
+  next.reserve(n);
+  for (std::size_t i = 0; i < n_p; ++i) next.push_back(particles_[order[i]]);
+  // Systematic resampling over the normalised weights (uniform if every weight is 0).
+  double total = 0;
+  for (const Particle& p : particles_) total += std::max(0.0, p.weight);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const double start = unit(rng_);
+  double cumulative = 0;
+  std::size_t j = 0;
+  for (std::size_t k = 0; k < n_q; ++k) {
+    const double target = (double(k) + start) / double(n_q);
+    std::size_t chosen;
+    if (total <= 0) {
+      chosen = std::min(n - 1, std::size_t(target * double(n)));
+    } else {
+      while (j < n && cumulative + std::max(0.0, particles_[j].weight) / total < target) {
+        cumulative += std::max(0.0, particles_[j].weight) / total;
+        ++j;
+      }
+      chosen = std::min(j, n - 1);
+    }
+    Pose moved;
+    bool valid = false;
+    for (int attempt = 0; attempt <= options_.max_redraws && !valid; ++attempt) {
+      moved = PerturbPose(options_.state_space, particles_[chosen].pose, options_.position_sigma, options_.yaw_sigma,
+                          options_.pitch_sigma, &rng_);
+      valid = Valid(moved);
+      if (!valid) ++report.redrawn;
+    }
+    next.push_back(Particle{valid ? moved : UniformPose(), 0, 0});
+  }
+  for (std::size_t k = 0; k < n_u; ++k) next.push_back(Particle{UniformPose(), 0, 0});
+  particles_.swap(next);
+  std::vector<std::size_t> fresh(n - n_p);
+  std::iota(fresh.begin(), fresh.end(), n_p);
+  Score(evaluator, fresh, &report);
+  report.new_particles_scored += fresh.size();
+  report.kept_best = n_p;
+  report.resampled = n_q;
+  report.uniform = n_u;
+  UpdateWeightsAndGoal();
+
+  // Spread of the set (it must not collapse: the planner samples from all of it).
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Particle& p : particles_) mean += p.pose.position;
+  mean /= double(n);
+  double squares = 0;
+  std::size_t near_goal = 0;
+  for (const Particle& p : particles_) {
+    squares += (p.pose.position - mean).squaredNorm();
+    if ((p.pose.position - goal_->pose.position).norm() < 0.5) ++near_goal;
+  }
+  report.spread = std::sqrt(squares / double(n));
+  report.fraction_near_goal = double(near_goal) / double(n);
+  return report;
+}
+
+Pose SmcGoalEstimator::SampleForPlanner(std::mt19937_64* rng) const {
+  if (particles_.empty()) throw std::logic_error("SampleForPlanner: no particles (call Iterate first)");
+  std::vector<double> weights;
+  weights.reserve(particles_.size());
+  double total = 0;
+  for (const Particle& p : particles_) {
+    weights.push_back(std::max(0.0, p.weight));
+    total += weights.back();
+  }
+  if (total <= 0) std::fill(weights.begin(), weights.end(), 1.0);
+  std::discrete_distribution<std::size_t> pick(weights.begin(), weights.end());
+  const Pose& base = particles_[pick(*rng)].pose;
+  const Pose jittered = PerturbPose(options_.state_space, base, options_.planner_jitter_position,
+                                    options_.planner_jitter_yaw, options_.planner_jitter_yaw, rng);
+  return Valid(jittered) ? jittered : base;
+}
+
+}  // namespace scenic

@@ -1,0 +1,106 @@
+// Next-Best-View goal estimation by Sequential Monte-Carlo (section 3.2.1): a weighted particle
+// set approximating the NBV cost space, whose best particle is the goal and from which the
+// scenic planner draws its samples (SAMPLENBVCOSTSPACE of Algorithm 1).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <random>
+#include <vector>
+
+#include "geometry/navigability.h"
+#include "geometry/voxel_map.h"
+#include "planning/state_space.h"
+#include "raycast/nbv_cost.h"
+
+namespace scenic {
+
+struct SmcOptions {
+  int particles = 2000;
+  // Resampling in three parts (section 3.2.1); the uniform part I_u is what remains.
+  double keep_best_fraction = 0.05;   // I_p: the best particles, kept as they are
+  double resample_fraction = 0.75;    // I_q: drawn by weight, then moved by gaussian noise
+  //                                     I_u: 1 - both = 0.20, fresh uniform samples (new peaks)
+  double position_sigma = 0.15;       // metres, noise of I_q
+  double yaw_sigma = 0.25;            // radians, noise of I_q
+  double pitch_sigma = 0.1;           // radians, noise of I_q in SE(3)
+  int max_redraws = 10;               // invalid noisy draws retried, then a uniform sample instead
+  double planner_jitter_position = 0.05;  // SampleForPlanner: jitter on a drawn particle
+  double planner_jitter_yaw = 0.05;
+  StateSpaceOptions state_space;
+  NavigabilityOptions navigability;   // which voxels are navigable (robot radius, unobserved)
+  std::uint64_t seed = 1;
+  void Check() const;                 // throws std::invalid_argument naming the field
+};
+
+struct Particle {
+  Pose pose;
+  double cost = 0;    // C_view (eq. 4)
+  double weight = 0;  // w = 1 - C_view (eq. 1)
+};
+
+// Eq. 1: the particle weight from its NBV cost.
+inline double ParticleWeight(double view_cost) { return 1.0 - view_cost; }
+
+struct SmcIterationReport {
+  enum class Status { kOk, kAgentOutsideMap, kAgentBlocked, kNoReachableSpace };
+  Status status = Status::kOk;
+  std::size_t reachable_voxels = 0;
+  std::size_t rescored_particles = 0;   // old particles whose view saw a change
+  std::size_t kept_scores = 0;          // old particles whose cost was still valid
+  std::size_t new_particles_scored = 0; // particles created by resampling, scored this iteration
+  std::size_t rays_cast = 0;
+  std::size_t rays_saved = 0;           // rays that a full re-scoring would have cast in addition
+  std::size_t kept_best = 0, resampled = 0, uniform = 0;  // sizes of I_p, I_q, I_u
+  std::size_t redrawn = 0;              // noisy draws that landed outside reachable space
+  double spread = 0;                    // RMS distance of particle positions from their mean (m)
+  double fraction_near_goal = 0;        // particles within 0.5 m of the goal
+};
+
+// Thread safety: one thread per estimator (the cost evaluation inside runs in parallel).
+class SmcGoalEstimator {
+ public:
+  explicit SmcGoalEstimator(const SmcOptions& options = {});
+
+  // One iteration on the current map for an agent at `agent_position`:
+  //  1. reachable space (recomputed when `map_changed` or on the first call);
+  //  2. costs: the first time, uniform particles are drawn and scored; afterwards, when
+  //     `changes` is given, only particles whose view frustum (to the far range) touches a changed
+  //     voxel are re-scored (the others keep their cost, which is exactly what a full re-scoring
+  //     would give); without `changes` and with map_changed, all are re-scored;
+  //  3. weights (eq. 1) and the goal: the particle of greatest weight;
+  //  4. resampling into I_p, I_q, I_u, and scoring of the new particles, so that the set is
+  //     always fully weighted for the planner.
+  // `evaluator` must be built on a scene of the current map.
+  SmcIterationReport Iterate(const VoxelMap& map, const NbvCostEvaluator& evaluator,
+                             const Eigen::Vector3d& agent_position, bool map_changed,
+                             const IntegrationReport* changes = nullptr);
+
+  const std::vector<Particle>& particles() const { return particles_; }
+  // The goal (the best particle after the last Iterate); nullopt before any successful one.
+  std::optional<Particle> goal() const { return goal_; }
+  // A pose drawn by weight from the particle set with a small jitter (kept only if the jittered
+  // pose stays in reachable space).
+  Pose SampleForPlanner(std::mt19937_64* rng) const;
+  bool Reachable(const Eigen::Vector3d& position) const;
+
+  const SmcOptions& options() const { return options_; }
+
+ private:
+  Pose UniformPose();
+  bool Valid(const Pose& pose) const;
+  void Score(const NbvCostEvaluator& evaluator, const std::vector<std::size_t>& indices, SmcIterationReport* report);
+  void UpdateWeightsAndGoal();
+  std::vector<std::size_t> AffectedParticles(const VoxelMap& map, const NbvCostEvaluator& evaluator,
+                                             const IntegrationReport& changes) const;
+
+  SmcOptions options_;
+  std::mt19937_64 rng_;
+  Navigability::Reachable reachable_;
+  std::vector<std::uint64_t> sample_voxels_;  // reachable voxels eligible for sampling
+  double resolution_ = 0;
+  std::vector<Particle> particles_;
+  std::optional<Particle> goal_;
+};
+
+}  // namespace scenic

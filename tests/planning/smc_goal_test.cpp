@@ -1,0 +1,212 @@
+#include "planning/smc_goal.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+namespace scenic {
+namespace {
+
+constexpr double kRes = 0.05;
+Eigen::Vector3d Cell(int i, int j, int k) { return {kRes * i + kRes / 2, kRes * j + kRes / 2, kRes * k + kRes / 2}; }
+
+// A closed box room of nx x ny x nz cells (shell occupied, inside empty). Each occupied voxel
+// gets one point whose covariance is chosen by `covariance_of(i, j, k)`. Cells for which
+// `unobserved(i, j, k)` holds are left unobserved (inside and shell).
+template <typename CovarianceOf, typename Unobserved>
+VoxelMap MakeRoom(int nx, int ny, int nz, CovarianceOf covariance_of, Unobserved unobserved) {
+  VoxelMap map;
+  std::vector<Eigen::Vector3d> empty, occupied, points;
+  std::vector<Eigen::Matrix3d> covariances;
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j)
+      for (int k = 0; k < nz; ++k) {
+        if (unobserved(i, j, k)) continue;
+        const bool shell = i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1;
+        if (shell) {
+          occupied.push_back(Cell(i, j, k));
+          points.push_back(Cell(i, j, k));
+          covariances.push_back(covariance_of(i, j, k));
+        } else {
+          empty.push_back(Cell(i, j, k));
+        }
+      }
+  map.SetVoxelStates(empty, VoxelState::kEmpty);
+  map.SetVoxelStates(occupied, VoxelState::kOccupied);
+  map.Integrate(points, covariances, {});
+  return map;
+}
+
+Eigen::Matrix3d Diagonal(double sx, double sy, double sz) { return Eigen::Vector3d(sx * sx, sy * sy, sz * sz).asDiagonal(); }
+
+SmcOptions SmallOptions(int particles = 600) {
+  SmcOptions options;
+  options.particles = particles;
+  options.navigability.robot_radius = 0.1;
+  return options;
+}
+
+struct Scene {
+  EmbreeDevice device;
+  std::unique_ptr<MapScene> scene;
+  std::unique_ptr<NbvCostEvaluator> evaluator;
+  Scene(const VoxelMap& map, double gamma) {
+    scene = std::make_unique<MapScene>(device, map);
+    NbvCostOptions options;
+    options.gamma = gamma;
+    options.rays_x = 16;
+    options.rays_y = 12;
+    evaluator = std::make_unique<NbvCostEvaluator>(*scene, PinholeCamera{}, options);
+  }
+};
+
+// One wall (x = max) holds points uncertain along y, in the wall's plane (as after oblique
+// views); the rest is certain. The goal looks at that wall, along a direction near perpendicular
+// to the points' major axis (eq. 2's minimum).
+TEST(SmcGoalTest, GoalLooksAtTheUncertainWallPerpendicularToTheMajorAxis) {
+  const int nx = 60, ny = 60, nz = 40;
+  const VoxelMap map = MakeRoom(nx, ny, nz,
+      [&](int i, int, int) { return i == nx - 1 ? Diagonal(0.005, 0.1, 0.005) : Diagonal(0.005, 0.005, 0.006); },
+      [](int, int, int) { return false; });
+  Scene scene(map, 0.7);
+  SmcGoalEstimator smc(SmallOptions());
+  for (int iteration = 0; iteration < 4; ++iteration) {
+    const SmcIterationReport report = smc.Iterate(map, *scene.evaluator, Cell(30, 30, 20), iteration == 0);
+    ASSERT_EQ(report.status, SmcIterationReport::Status::kOk);
+  }
+  const Particle goal = *smc.goal();
+  const Eigen::Vector3d axis = goal.pose.OpticalAxis();
+  EXPECT_GT(axis.x(), std::cos(30.0 * M_PI / 180)) << "goal looks along " << axis.transpose();
+  EXPECT_LT(std::abs(axis.y()), std::sin(30.0 * M_PI / 180));  // near perpendicular to e = y
+  EXPECT_LT(goal.cost, 0.6);
+}
+
+// Half of the room (x >= 1.5 m) is unobserved; the known walls hold points of moderate
+// uncertainty (lambda = 1 along z). gamma = 0 pulls the goal towards unobserved space, gamma = 1
+// towards re-observing known geometry (figure 7).
+TEST(SmcGoalTest, GammaTradesExplorationForRefinement) {
+  const int nx = 60, ny = 60, nz = 40;
+  const VoxelMap map = MakeRoom(nx, ny, nz, [](int, int, int) { return Diagonal(0.02, 0.02, 0.05); },
+                                [](int i, int, int) { return i >= 30; });
+  ASSERT_GT(map.NumFrontier(), 100u);
+  for (double gamma : {0.0, 1.0}) {
+    Scene scene(map, gamma);
+    SmcGoalEstimator smc(SmallOptions());
+    for (int iteration = 0; iteration < 4; ++iteration)
+      ASSERT_EQ(smc.Iterate(map, *scene.evaluator, Cell(15, 30, 20), iteration == 0).status, SmcIterationReport::Status::kOk);
+    const Eigen::Vector3d axis = smc.goal()->pose.OpticalAxis();
+    if (gamma == 0.0) {
+      EXPECT_GT(axis.x(), 0.5) << "gamma 0: should look into the unobserved half, looks along " << axis.transpose();
+    } else {
+      EXPECT_LT(axis.x(), -0.5) << "gamma 1: should look at known geometry, looks along " << axis.transpose();
+    }
+  }
+}
+
+// A room split by a wall: the far side is sealed off. No particle is ever in an occupied voxel or
+// in the sealed part; the three parts have the configured sizes; the set keeps its spread.
+TEST(SmcGoalTest, ParticlesStayInReachableSpaceAndPartsHaveTheirSizes) {
+  const int nx = 60, ny = 40, nz = 30;
+  VoxelMap map = MakeRoom(nx, ny, nz, [](int, int, int) { return Diagonal(0.01, 0.01, 0.02); },
+                          [](int, int, int) { return false; });
+  std::vector<Eigen::Vector3d> wall;
+  for (int j = 0; j < ny; ++j)
+    for (int k = 0; k < nz; ++k) wall.push_back(Cell(40, j, k));
+  map.SetVoxelStates(wall, VoxelState::kOccupied);
+  Scene scene(map, 0.7);
+  SmcOptions options = SmallOptions(1000);
+  options.keep_best_fraction = 0.1;
+  options.resample_fraction = 0.6;
+  SmcGoalEstimator smc(options);
+  for (int iteration = 0; iteration < 5; ++iteration) {
+    const SmcIterationReport report = smc.Iterate(map, *scene.evaluator, Cell(20, 20, 15), iteration == 0);
+    ASSERT_EQ(report.status, SmcIterationReport::Status::kOk);
+    EXPECT_EQ(report.kept_best, 100u);
+    EXPECT_EQ(report.resampled, 600u);
+    EXPECT_EQ(report.uniform, 300u);
+    EXPECT_GT(report.spread, 0.4) << "the set collapsed";
+    for (const Particle& p : smc.particles()) {
+      ASSERT_EQ(map.StateAt(p.pose.position), VoxelState::kEmpty);
+      ASSERT_LT(p.pose.position.x(), 40 * kRes) << "particle in the sealed part";
+      ASSERT_NEAR(p.pose.Pitch(), 0.0, 1e-9);  // yaw space
+      ASSERT_NEAR(p.weight, 1.0 - p.cost, 1e-15);
+    }
+  }
+  std::mt19937_64 rng(3);
+  for (int s = 0; s < 200; ++s) EXPECT_TRUE(smc.Reachable(smc.SampleForPlanner(&rng).position));
+}
+
+// After an observation changes the map, re-scoring only the particles whose frustum touches a
+// changed voxel gives exactly what a full re-scoring gives, and saves rays.
+TEST(SmcGoalTest, IncrementalRescoringEqualsFullRescoring) {
+  const int nx = 60, ny = 60, nz = 40;
+  VoxelMap map_a = MakeRoom(nx, ny, nz, [](int, int, int) { return Diagonal(0.01, 0.01, 0.03); },
+                            [](int, int, int) { return false; });
+  VoxelMap map_b = VoxelMap::Deserialize(map_a.Serialize());
+  Scene scene_a(map_a, 0.7), scene_b(map_b, 0.7);
+  SmcGoalEstimator incremental(SmallOptions(800)), full(SmallOptions(800));
+  incremental.Iterate(map_a, *scene_a.evaluator, Cell(30, 30, 20), true);
+  full.Iterate(map_b, *scene_b.evaluator, Cell(30, 30, 20), true);
+  // New, more certain points on a patch of the y = 0 wall.
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Matrix3d> covariances;
+  for (int i = 5; i < 20; ++i)
+    for (int k = 5; k < 15; ++k) {
+      points.push_back(Cell(i, 0, k) + Eigen::Vector3d(0.004, 0.003, -0.002));
+      covariances.push_back(Diagonal(0.002, 0.002, 0.002));
+    }
+  const Eigen::Vector3d origin[1] = {Cell(12, 20, 10)};
+  const IntegrationReport change = map_a.Integrate(points, covariances, origin);
+  map_b.Integrate(points, covariances, origin);
+  ASSERT_FALSE(change.points_changed.empty());
+  scene_a.scene->Rebuild(map_a);
+  scene_b.scene->Rebuild(map_b);
+  const SmcIterationReport a = incremental.Iterate(map_a, *scene_a.evaluator, Cell(30, 30, 20), true, &change);
+  const SmcIterationReport b = full.Iterate(map_b, *scene_b.evaluator, Cell(30, 30, 20), true, nullptr);
+  RecordProperty("incremental_rescored", std::to_string(a.rescored_particles));
+  EXPECT_EQ(b.rescored_particles, 800u);
+  EXPECT_LT(a.rescored_particles, 800u);
+  EXPECT_GT(a.rays_saved, 0u);
+  ASSERT_EQ(incremental.particles().size(), full.particles().size());
+  for (std::size_t i = 0; i < full.particles().size(); ++i) {
+    EXPECT_EQ(incremental.particles()[i].cost, full.particles()[i].cost) << i;
+    EXPECT_EQ(incremental.particles()[i].pose.position, full.particles()[i].pose.position) << i;
+  }
+}
+
+TEST(SmcGoalTest, StateSpacesAndBadInput) {
+  const VoxelMap map = MakeRoom(40, 40, 40, [](int, int, int) { return Diagonal(0.01, 0.01, 0.02); },
+                                [](int, int, int) { return false; });
+  Scene scene(map, 0.7);
+  SmcOptions se2 = SmallOptions(300);
+  se2.state_space.space = StateSpace::kSe2;
+  se2.state_space.se2_height = Cell(0, 0, 20).z();
+  SmcGoalEstimator ground(se2);
+  ASSERT_EQ(ground.Iterate(map, *scene.evaluator, Cell(20, 20, 20), true).status, SmcIterationReport::Status::kOk);
+  for (const Particle& p : ground.particles()) EXPECT_DOUBLE_EQ(p.pose.position.z(), se2.state_space.se2_height);
+  SmcOptions se3 = SmallOptions(300);
+  se3.state_space.space = StateSpace::kSe3;
+  se3.state_space.max_pitch = 0.5;
+  SmcGoalEstimator flying(se3);
+  ASSERT_EQ(flying.Iterate(map, *scene.evaluator, Cell(20, 20, 20), true).status, SmcIterationReport::Status::kOk);
+  double largest_pitch = 0;
+  for (const Particle& p : flying.particles()) largest_pitch = std::max(largest_pitch, std::abs(p.pose.Pitch()));
+  EXPECT_LE(largest_pitch, 0.5 + 1e-9);
+  EXPECT_GT(largest_pitch, 0.3);
+  // An agent inside a wall: a status, and nothing changes.
+  SmcGoalEstimator blocked(SmallOptions(100));
+  EXPECT_EQ(blocked.Iterate(map, *scene.evaluator, Cell(0, 20, 20), true).status, SmcIterationReport::Status::kAgentBlocked);
+  EXPECT_TRUE(blocked.particles().empty());
+  SmcOptions bad = SmallOptions();
+  bad.keep_best_fraction = 0.6;
+  bad.resample_fraction = 0.6;
+  EXPECT_THROW(SmcGoalEstimator{bad}, std::invalid_argument);
+  // Deterministic for a seed.
+  SmcGoalEstimator again(se3);
+  again.Iterate(map, *scene.evaluator, Cell(20, 20, 20), true);
+  for (std::size_t i = 0; i < again.particles().size(); ++i)
+    EXPECT_EQ(again.particles()[i].pose.position, flying.particles()[i].pose.position);
+}
+
+}  // namespace
+}  // namespace scenic
