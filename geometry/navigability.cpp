@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <deque>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -167,17 +166,18 @@ Navigability::Reachable Navigability::ReachableFrom(const Eigen::Vector3d& start
     result.status = ReachStatus::kStartBlocked;
     return result;
   }
+  // Breadth-first search with a plain vector as the queue; the result is then read off the
+  // visited grid in index order, which is PackKey order (z, then y, then x): no sort needed.
   std::vector<std::uint8_t> seen(n, 0);
-  std::deque<std::size_t> queue{start_index};
+  std::vector<std::size_t> queue;
+  queue.reserve(1024);
+  queue.push_back(start_index);
   seen[start_index] = 1;
   const std::ptrdiff_t strides[3] = {1, dims[0], std::ptrdiff_t(dims[0]) * dims[1]};
-  while (!queue.empty()) {
-    const std::size_t i = queue.front();
-    queue.pop_front();
+  for (std::size_t head = 0; head < queue.size(); ++head) {
+    const std::size_t i = queue[head];
     const int c[3] = {int(i % std::size_t(dims[0])), int((i / std::size_t(dims[0])) % std::size_t(dims[1])),
                       int(i / (std::size_t(dims[0]) * dims[1]))};
-    result.voxels.push_back(PackKey(VoxelKey(std::uint16_t(c[0] + lo[0]), std::uint16_t(c[1] + lo[1]),
-                                             std::uint16_t(c[2] + lo[2]))));
     for (int a = 0; a < 3; ++a) {
       for (int s : {-1, 1}) {
         const int na = c[a] + s;
@@ -190,7 +190,14 @@ Navigability::Reachable Navigability::ReachableFrom(const Eigen::Vector3d& start
       }
     }
   }
-  std::sort(result.voxels.begin(), result.voxels.end());
+  result.voxels.reserve(queue.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!seen[i]) continue;
+    const std::size_t x = i % std::size_t(dims[0]), y = (i / std::size_t(dims[0])) % std::size_t(dims[1]),
+                      z = i / (std::size_t(dims[0]) * dims[1]);
+    result.voxels.push_back(PackKey(VoxelKey(std::uint16_t(int(x) + lo[0]), std::uint16_t(int(y) + lo[1]),
+                                             std::uint16_t(int(z) + lo[2]))));
+  }
   return result;
 }
 

@@ -143,7 +143,9 @@ SmcIterationReport SmcGoalEstimator::Iterate(const VoxelMap& map, const NbvCostE
                                              const IntegrationReport* changes) {
   SmcIterationReport report;
   const bool first = particles_.empty() || resolution_ != map.resolution();
-  if (first || map_changed) {
+  // Reachable space depends only on voxel states: a change of points alone keeps it.
+  const bool states_changed = map_changed && (changes == nullptr || !changes->state_changes.empty());
+  if (first || states_changed) {
     const Navigability navigability(map, options_.navigability);
     Navigability::Reachable reachable = navigability.ReachableFrom(agent_position);
     if (reachable.status != Navigability::ReachStatus::kOk) {

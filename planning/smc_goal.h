@@ -63,12 +63,15 @@ class SmcGoalEstimator {
   explicit SmcGoalEstimator(const SmcOptions& options = {});
 
   // One iteration on the current map for an agent at `agent_position`:
-  //  1. reachable space (recomputed when `map_changed` or on the first call);
+  //  1. reachable space (recomputed on the first call and when the map changed, unless `changes`
+  //     shows that no voxel changed state);
   //  2. costs: the first time, uniform particles are drawn and scored; afterwards, when
   //     `changes` is given, only particles whose view frustum (to the far range) touches a changed
   //     voxel are re-scored (the others keep their cost, which is exactly what a full re-scoring
   //     would give); without `changes` and with map_changed, all are re-scored;
-  //  3. weights (eq. 1) and the goal: the particle of greatest weight;
+  //  3. weights (eq. 1) and the goal: the particle of greatest weight. No extra local refinement:
+  //     I_q already places noisy copies around the best particles every iteration, so the set
+  //     hill-climbs towards the peaks by itself and a refinement would only spend rays twice;
   //  4. resampling into I_p, I_q, I_u, and scoring of the new particles, so that the set is
   //     always fully weighted for the planner.
   // `evaluator` must be built on a scene of the current map.

@@ -60,6 +60,12 @@ struct Scene {
   }
 };
 
+TEST(SmcGoalTest, ParticleWeightIsEq1) {
+  EXPECT_DOUBLE_EQ(ParticleWeight(0.25), 0.75);  // w = 1 - C_view
+  EXPECT_DOUBLE_EQ(ParticleWeight(1.0), 0.0);
+  EXPECT_DOUBLE_EQ(ParticleWeight(0.0), 1.0);
+}
+
 // One wall (x = max) holds points uncertain along y, in the wall's plane (as after oblique
 // views); the rest is certain. The goal looks at that wall, along a direction near perpendicular
 // to the points' major axis (eq. 2's minimum).

@@ -1,0 +1,95 @@
+// Benchmarks of the planning stage on the benchmark room of bench_raycast (bench_room.h):
+// 10 x 8 x 3 m, 20 boxes, 144 k occupied voxels with 8 points each; 768 rays per view, 8 m range,
+// NBV cost on 2 threads.
+#include <memory>
+#include <random>
+
+#include <benchmark/benchmark.h>
+
+#include "benchmarks/bench_room.h"
+#include "geometry/navigability.h"
+#include "planning/smc_goal.h"
+
+namespace scenic {
+namespace {
+
+struct Fixture {
+  BenchRoom room = MakeBenchRoom();
+  IntegrationReport observation;  // a typical observation: 20 k points on one wall
+  EmbreeDevice device;
+  std::unique_ptr<MapScene> scene;
+  std::unique_ptr<NbvCostEvaluator> evaluator;
+  Eigen::Vector3d agent;
+  Fixture() {
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> uy(2.0, 6.0), uz(0.3, 2.5);
+    std::normal_distribution<double> noise(0.0, 0.005);
+    std::vector<Eigen::Vector3d> points;
+    std::vector<Eigen::Matrix3d> covariances;
+    for (int i = 0; i < 20000; ++i) {
+      points.emplace_back(9.975 + noise(rng), uy(rng), uz(rng));
+      covariances.push_back(Eigen::Matrix3d::Identity() * 2.5e-5);
+    }
+    const Eigen::Vector3d origins[2] = {{6.0, 4.0, 1.5}, {6.0, 3.7, 1.5}};
+    observation = room.map.Integrate(points, covariances, origins);
+    scene = std::make_unique<MapScene>(device, room.map);
+    PinholeCamera camera;
+    camera.far = 8.0;
+    NbvCostOptions options;
+    options.threads = 2;
+    evaluator = std::make_unique<NbvCostEvaluator>(*scene, camera, options);
+    agent = {5.0, 4.0, 1.5};
+  }
+};
+
+Fixture& Get() {
+  static Fixture fixture;
+  return fixture;
+}
+
+// mode 0 (steady): the map did not change: resampling, scoring of the ~95 % new particles, goal.
+// mode 1 (full): the map changed, every particle re-scored (and reachable space recomputed),
+//                then as mode 0: the "full re-scoring" iteration.
+// mode 2 (incremental): the map changed by the typical observation: only particles whose
+//                frustum touches a changed voxel are re-scored.
+void BM_SmcIteration(benchmark::State& state) {
+  Fixture& f = Get();
+  SmcOptions options;
+  options.particles = int(state.range(0));
+  const int mode = int(state.range(1));
+  SmcGoalEstimator smc(options);
+  smc.Iterate(f.room.map, *f.evaluator, f.agent, true);
+  SmcIterationReport report;
+  for (auto _ : state) {
+    report = smc.Iterate(f.room.map, *f.evaluator, f.agent, mode != 0, mode == 2 ? &f.observation : nullptr);
+  }
+  state.counters["rays_cast"] = double(report.rays_cast);
+  state.counters["rays_saved"] = double(report.rays_saved);
+  state.counters["rescored"] = double(report.rescored_particles);
+  state.counters["spread_m"] = report.spread;
+  state.counters["near_goal"] = report.fraction_near_goal;
+  state.counters["goal_cost"] = smc.goal()->cost;
+}
+BENCHMARK(BM_SmcIteration)
+    ->ArgNames({"particles", "mode"})
+    ->ArgsProduct({{1000, 2000, 5000}, {0, 1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// The reachable-space part of an iteration after a map change, on its own.
+void BM_SmcReachability(benchmark::State& state) {
+  Fixture& f = Get();
+  const Navigability navigability(f.room.map, NavigabilityOptions{});
+  std::size_t voxels = 0;
+  for (auto _ : state) {
+    voxels = navigability.ReachableFrom(f.agent).voxels.size();
+    benchmark::DoNotOptimize(voxels);
+  }
+  state.counters["reachable_voxels"] = double(voxels);
+}
+BENCHMARK(BM_SmcReachability)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace scenic
+
+BENCHMARK_MAIN();
