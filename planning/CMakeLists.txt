@@ -3,6 +3,7 @@
 add_library(scenic_planning
   state_space.cpp
   smc_goal.cpp
+  stereo_cost.cpp
 )
 scenic_stage_options(scenic_planning)
 target_link_libraries(scenic_planning PUBLIC scenic_geometry scenic_raycast)
