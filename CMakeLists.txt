@@ -48,6 +48,7 @@ find_package(Threads REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(ompl REQUIRED)
 
 # ---------------------------------------------------------------------------
 # Stages. Each folder is one library; a stage links only the stages before it

@@ -4,6 +4,9 @@ add_library(scenic_planning
   state_space.cpp
   smc_goal.cpp
   stereo_cost.cpp
+  scenic_planner.cpp
+  ompl_planners.cpp
 )
 scenic_stage_options(scenic_planning)
-target_link_libraries(scenic_planning PUBLIC scenic_geometry scenic_raycast)
+target_include_directories(scenic_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
+target_link_libraries(scenic_planning PUBLIC scenic_geometry scenic_raycast PRIVATE ${OMPL_LIBRARIES})

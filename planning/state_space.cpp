@@ -61,3 +61,24 @@ Pose PerturbPose(const StateSpaceOptions& options, const Pose& pose, double sigm
 }
 
 }  // namespace scenic
+
+namespace scenic {
+
+double PoseDistance(const Pose& a, const Pose& b, double rotation_weight) {
+  return (a.position - b.position).norm() + rotation_weight * a.rotation.angularDistance(b.rotation);
+}
+
+Pose InterpolatePose(const StateSpaceOptions& options, const Pose& a, const Pose& b, double t) {
+  const Eigen::Vector3d p = a.position + t * (b.position - a.position);
+  const Eigen::Quaterniond q = a.rotation.slerp(t, b.rotation).normalized();
+  Pose slerped;
+  slerped.rotation = q;
+  slerped.position = p;
+  double pitch = 0;
+  if (options.space == StateSpace::kSe3) pitch = std::clamp(slerped.Pitch(), -options.max_pitch, options.max_pitch);
+  Eigen::Vector3d position = p;
+  if (options.space == StateSpace::kSe2) position.z() = options.se2_height;
+  return Pose::FromPositionYawPitch(position, slerped.Yaw(), pitch);
+}
+
+}  // namespace scenic

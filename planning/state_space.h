@@ -32,3 +32,16 @@ Pose PerturbPose(const StateSpaceOptions& options, const Pose& pose, double sigm
                  double sigma_pitch, std::mt19937_64* rng);
 
 }  // namespace scenic
+
+namespace scenic {
+
+// Distance between poses used by the planners: |p_a - p_b| + rotation_weight * angle(q_a, q_b)
+// (metres; rotation_weight in metres per radian). This is the |q_new - q_near| of eq. 10.
+double PoseDistance(const Pose& a, const Pose& b, double rotation_weight);
+
+// The pose a fraction t in [0, 1] of the way from a to b: position linearly, orientation along the
+// shortest arc (quaternion slerp), re-projected onto the state space (yaw only, fixed height in
+// SE(2), pitch clamped in SE(3)).
+Pose InterpolatePose(const StateSpaceOptions& options, const Pose& a, const Pose& b, double t);
+
+}  // namespace scenic

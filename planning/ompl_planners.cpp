@@ -1,0 +1,275 @@
+#include "planning/ompl_planners.h"
+
+#include <chrono>
+#include <limits>
+#include <mutex>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include <ompl/base/MotionValidator.h>
+#include <ompl/base/Planner.h>
+#include <ompl/base/PlannerTerminationCondition.h>
+#include <ompl/base/ProblemDefinition.h>
+#include <ompl/base/SpaceInformation.h>
+#include <ompl/base/objectives/PathLengthOptimizationObjective.h>
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/base/spaces/SE2StateSpace.h>
+#include <ompl/base/spaces/SE3StateSpace.h>
+#include <ompl/base/spaces/SO2StateSpace.h>
+#include <ompl/base/terminationconditions/IterationTerminationCondition.h>
+#include <ompl/geometric/PathGeometric.h>
+#include <ompl/geometric/planners/prm/PRM.h>
+#include <ompl/geometric/planners/rrt/RRTstar.h>
+#include <ompl/util/Console.h>
+#include <ompl/util/RandomNumbers.h>
+
+namespace scenic {
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+
+namespace {
+
+// Conversions between OMPL states and poses for the three spaces.
+struct Conversions {
+  StateSpaceOptions options;
+  Pose ToPose(const ob::State* state) const {
+    if (options.space == StateSpace::kSe2) {
+      const auto* s = state->as<ob::SE2StateSpace::StateType>();
+      return Pose::FromPositionYawPitch({s->getX(), s->getY(), options.se2_height}, s->getYaw());
+    }
+    if (options.space == StateSpace::kYaw) {
+      const auto* s = state->as<ob::CompoundState>();
+      const auto* p = s->as<ob::RealVectorStateSpace::StateType>(0);
+      const auto* yaw = s->as<ob::SO2StateSpace::StateType>(1);
+      return Pose::FromPositionYawPitch({p->values[0], p->values[1], p->values[2]}, yaw->value);
+    }
+    const auto* s = state->as<ob::SE3StateSpace::StateType>();
+    const auto& r = s->rotation();
+    Pose raw;
+    raw.rotation = Eigen::Quaterniond(r.w, r.x, r.y, r.z).normalized();
+    raw.position = {s->getX(), s->getY(), s->getZ()};
+    // Re-project onto roll 0 and the pitch range, as the scenic planner's poses.
+    return Pose::FromPositionYawPitch(raw.position, raw.Yaw(), std::clamp(raw.Pitch(), -options.max_pitch, options.max_pitch));
+  }
+  void FromPose(const Pose& pose, ob::State* state) const {
+    if (options.space == StateSpace::kSe2) {
+      auto* s = state->as<ob::SE2StateSpace::StateType>();
+      s->setXY(pose.position.x(), pose.position.y());
+      s->setYaw(pose.Yaw());
+      return;
+    }
+    if (options.space == StateSpace::kYaw) {
+      auto* s = state->as<ob::CompoundState>();
+      auto* p = s->as<ob::RealVectorStateSpace::StateType>(0);
+      for (int a = 0; a < 3; ++a) p->values[a] = pose.position(a);
+      s->as<ob::SO2StateSpace::StateType>(1)->value = pose.Yaw();
+      return;
+    }
+    auto* s = state->as<ob::SE3StateSpace::StateType>();
+    s->setXYZ(pose.position.x(), pose.position.y(), pose.position.z());
+    s->rotation().w = pose.rotation.w();
+    s->rotation().x = pose.rotation.x();
+    s->rotation().y = pose.rotation.y();
+    s->rotation().z = pose.rotation.z();
+  }
+};
+
+class NavigabilityValidityChecker : public ob::StateValidityChecker {
+ public:
+  NavigabilityValidityChecker(const ob::SpaceInformationPtr& si, const Navigability& navigability, Conversions conversions)
+      : ob::StateValidityChecker(si), navigability_(navigability), conversions_(conversions) {}
+  bool isValid(const ob::State* state) const override {
+    return si_->satisfiesBounds(state) && navigability_.IsPositionFree(conversions_.ToPose(state).position);
+  }
+
+ private:
+  const Navigability& navigability_;
+  Conversions conversions_;
+};
+
+// Straight motions checked exactly as the scenic planner checks them (Navigability::IsMotionFree).
+class NavigabilityMotionValidator : public ob::MotionValidator {
+ public:
+  NavigabilityMotionValidator(const ob::SpaceInformationPtr& si, const Navigability& navigability, Conversions conversions)
+      : ob::MotionValidator(si), navigability_(navigability), conversions_(conversions) {}
+  bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
+    if (!si_->isValid(s2)) {
+      ++invalid_;
+      return false;
+    }
+    const bool ok = navigability_.IsMotionFree(conversions_.ToPose(s1).position, conversions_.ToPose(s2).position);
+    (ok ? valid_ : invalid_)++;
+    return ok;
+  }
+  bool checkMotion(const ob::State* s1, const ob::State* s2, std::pair<ob::State*, double>& last_valid) const override {
+    // Walk the motion in small steps; report the last valid state.
+    const int steps = std::max(2, int(std::ceil(si_->distance(s1, s2) / 0.025)));
+    ob::State* probe = si_->allocState();
+    double last = 0;
+    bool ok = true;
+    for (int i = 1; i <= steps; ++i) {
+      const double t = double(i) / steps;
+      si_->getStateSpace()->interpolate(s1, s2, t, probe);
+      ob::State* previous = si_->allocState();
+      si_->getStateSpace()->interpolate(s1, s2, last, previous);
+      const bool step_ok = si_->isValid(probe) &&
+                           navigability_.IsMotionFree(conversions_.ToPose(previous).position, conversions_.ToPose(probe).position);
+      si_->freeState(previous);
+      if (!step_ok) {
+        ok = false;
+        break;
+      }
+      last = t;
+    }
+    if (!ok) {
+      if (last_valid.first != nullptr) si_->getStateSpace()->interpolate(s1, s2, last, last_valid.first);
+      last_valid.second = last;
+    }
+    si_->freeState(probe);
+    (ok ? valid_ : invalid_)++;
+    return ok;
+  }
+
+ private:
+  const Navigability& navigability_;
+  Conversions conversions_;
+};
+
+}  // namespace
+
+void OmplPlannerOptions::Check() const {
+  if (!(range > 0) || !std::isfinite(range)) throw std::invalid_argument("OmplPlannerOptions.range must be finite and positive");
+  if (!(rotation_weight >= 0) || !std::isfinite(rotation_weight))
+    throw std::invalid_argument("OmplPlannerOptions.rotation_weight must be finite and >= 0");
+  state_space.Check();
+  navigability.Check();
+}
+
+struct OmplPlanner::Impl {
+  const VoxelMap& map;
+  OmplPlannerOptions options;
+  Navigability navigability;
+  Conversions conversions;
+  ob::SpaceInformationPtr si;
+  ob::PlannerPtr planner;
+  Impl(const VoxelMap& m, const OmplPlannerOptions& o)
+      : map(m), options(o), navigability(m, o.navigability), conversions{o.state_space} {}
+
+  void Build() {
+    AlignedBox bounds{{-1, -1, -1}, {1, 1, 1}};
+    if (const auto known = map.KnownBounds()) bounds = *known;
+    ob::StateSpacePtr space;
+    if (options.state_space.space == StateSpace::kSe2) {
+      auto se2 = std::make_shared<ob::SE2StateSpace>();
+      ob::RealVectorBounds b(2);
+      for (int a = 0; a < 2; ++a) {
+        b.setLow(a, bounds.min(a));
+        b.setHigh(a, bounds.max(a));
+      }
+      se2->setBounds(b);
+      space = se2;
+    } else if (options.state_space.space == StateSpace::kYaw) {
+      auto position = std::make_shared<ob::RealVectorStateSpace>(3);
+      ob::RealVectorBounds b(3);
+      for (int a = 0; a < 3; ++a) {
+        b.setLow(a, bounds.min(a));
+        b.setHigh(a, bounds.max(a));
+      }
+      position->setBounds(b);
+      auto compound = std::make_shared<ob::CompoundStateSpace>();
+      compound->addSubspace(position, 1.0);
+      compound->addSubspace(std::make_shared<ob::SO2StateSpace>(), std::max(1e-9, options.rotation_weight));
+      compound->lock();
+      space = compound;
+    } else {
+      auto se3 = std::make_shared<ob::SE3StateSpace>();
+      ob::RealVectorBounds b(3);
+      for (int a = 0; a < 3; ++a) {
+        b.setLow(a, bounds.min(a));
+        b.setHigh(a, bounds.max(a));
+      }
+      se3->setBounds(b);
+      space = se3;
+    }
+    si = std::make_shared<ob::SpaceInformation>(space);
+    si->setStateValidityChecker(std::make_shared<NavigabilityValidityChecker>(si, navigability, conversions));
+    si->setMotionValidator(std::make_shared<NavigabilityMotionValidator>(si, navigability, conversions));
+    si->setup();
+    if (options.algorithm == OmplPlannerOptions::Algorithm::kRrtStar) {
+      auto rrt = std::make_shared<og::RRTstar>(si);
+      rrt->setRange(options.range);
+      planner = rrt;
+    } else {
+      planner = std::make_shared<og::PRM>(si);
+    }
+  }
+};
+
+OmplPlanner::OmplPlanner(const VoxelMap& map, const OmplPlannerOptions& options)
+    : impl_(std::make_unique<Impl>(map, options)) {
+  options.Check();
+  ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
+  // OMPL's seed is process-wide and can only be set before its first random number: the first
+  // planner of a process sets it.
+  static std::once_flag seeded;
+  std::call_once(seeded, [&] { ompl::RNG::setSeed(options.seed); });
+  impl_->Build();
+}
+
+OmplPlanner::~OmplPlanner() = default;
+
+std::string OmplPlanner::name() const {
+  return impl_->options.algorithm == OmplPlannerOptions::Algorithm::kRrtStar ? "rrtstar" : "prm";
+}
+
+void OmplPlanner::Clear() { impl_->planner->clear(); }
+
+PlanResult OmplPlanner::Solve(const PlanRequest& request) {
+  const auto start_time = std::chrono::steady_clock::now();
+  PlanResult result;
+  Impl& m = *impl_;
+  if (!request.start.IsFinite() || !m.navigability.IsPositionFree(request.start.position)) {
+    result.status = PlanResult::Status::kInvalidStart;
+    return result;
+  }
+  if (!request.goal.IsFinite() || !m.navigability.IsPositionFree(request.goal.position)) {
+    result.status = PlanResult::Status::kInvalidGoal;
+    return result;
+  }
+  m.planner->clear();
+  ob::ScopedState<> start(m.si), goal(m.si);
+  m.conversions.FromPose(request.start, start.get());
+  m.conversions.FromPose(request.goal, goal.get());
+  auto pdef = std::make_shared<ob::ProblemDefinition>(m.si);
+  pdef->setStartAndGoalStates(start, goal, request.goal_tolerance);
+  auto objective = std::make_shared<ob::PathLengthOptimizationObjective>(m.si);
+  // OMPL's idiom for "stop at the first solution": any cost satisfies an infinite threshold, and
+  // RRT* and PRM return as soon as the objective is satisfied.
+  if (m.options.stop_at_first_solution) objective->setCostThreshold(ob::Cost(std::numeric_limits<double>::infinity()));
+  pdef->setOptimizationObjective(objective);
+  m.planner->setProblemDefinition(pdef);
+  if (!m.planner->isSetup()) m.planner->setup();
+  ob::PlannerTerminationCondition condition = ob::plannerOrTerminationCondition(
+      ob::timedPlannerTerminationCondition(request.time_budget),
+      ob::IterationTerminationCondition(unsigned(std::max(1, request.max_iterations))));
+  const ob::PlannerStatus status = m.planner->solve(condition);
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  ob::PlannerData data(m.si);
+  m.planner->getPlannerData(data);
+  result.iterations = int(data.numVertices());
+  if (!pdef->hasSolution()) {
+    result.status = PlanResult::Status::kNoPath;
+    return result;
+  }
+  const auto* path = pdef->getSolutionPath()->as<og::PathGeometric>();
+  for (std::size_t i = 0; i < path->getStateCount(); ++i) result.path.push_back(m.conversions.ToPose(path->getState(i)));
+  result.status = status == ob::PlannerStatus::EXACT_SOLUTION && !pdef->hasApproximateSolution()
+                      ? PlanResult::Status::kReachedGoal
+                      : PlanResult::Status::kPartial;
+  result.length = PathLength(result.path);
+  result.cost = path->length();
+  return result;
+}
+
+}  // namespace scenic

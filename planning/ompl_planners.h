@@ -1,0 +1,41 @@
+// The baselines of section 4.1.3: OMPL's RRT* and PRM minimising path length, given the same goal,
+// the same collision checker (Navigability) and the same state spaces as the scenic planner.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "geometry/navigability.h"
+#include "geometry/voxel_map.h"
+#include "planning/planner.h"
+#include "planning/state_space.h"
+
+namespace scenic {
+
+struct OmplPlannerOptions {
+  enum class Algorithm { kRrtStar, kPrm };
+  Algorithm algorithm = Algorithm::kRrtStar;
+  bool stop_at_first_solution = true;  // else plan until the time / iteration budget
+  double range = 0.3;                  // RRT*: the longest extension (OMPL's "range"), metres
+  double rotation_weight = 0.2;        // weight of the yaw (SO(2)) or rotation component of distances
+  StateSpaceOptions state_space;
+  NavigabilityOptions navigability;
+  std::uint64_t seed = 1;              // OMPL's RNG seed: process-wide, set by the first planner of a process
+  void Check() const;
+};
+
+// Thread safety: one Solve at a time, and OMPL's RNG seed is process-wide.
+class OmplPlanner : public Planner {
+ public:
+  OmplPlanner(const VoxelMap& map, const OmplPlannerOptions& options = {});
+  ~OmplPlanner() override;
+  std::string name() const override;
+  PlanResult Solve(const PlanRequest& request) override;
+  void Clear() override;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace scenic

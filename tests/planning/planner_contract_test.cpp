@@ -1,0 +1,129 @@
+// One contract test run over every planner implementation (as OMPL's PlannerTest.h does): solve,
+// clear, solve again; the path starts at the start, ends within tolerance of the goal, every
+// edge is collision-free; the budget is respected; bad starts and goals give a status.
+#include <functional>
+#include <memory>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "planning/ompl_planners.h"
+#include "planning/scenic_planner.h"
+
+namespace scenic {
+namespace {
+
+constexpr double kRes = 0.05;
+Eigen::Vector3d Cell(int i, int j, int k) { return {kRes * i + kRes / 2, kRes * j + kRes / 2, kRes * k + kRes / 2}; }
+
+// A 4 x 3 x 2 m room (shell occupied, inside empty) with a pillar between start and goal, and
+// points on the walls so that the stereo cost has geometry to look at.
+VoxelMap PillarRoom() {
+  VoxelMap map;
+  std::vector<Eigen::Vector3d> empty, occupied;
+  const int nx = 80, ny = 60, nz = 40;
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j)
+      for (int k = 0; k < nz; ++k) {
+        const bool shell = i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1;
+        const bool pillar = i >= 36 && i < 44 && j >= 20 && j < 40;
+        (shell || pillar ? occupied : empty).push_back(Cell(i, j, k));
+      }
+  map.SetVoxelStates(empty, VoxelState::kEmpty);
+  map.SetVoxelStates(occupied, VoxelState::kOccupied);
+  return map;
+}
+
+PoseSampler UniformSampler(const VoxelMap& map) {
+  return [&map](std::mt19937_64* rng) {
+    std::uniform_real_distribution<double> x(0.1, 3.9), y(0.1, 2.9), z(0.3, 1.7), yaw(-M_PI, M_PI);
+    (void)map;
+    return Pose::FromPositionYawPitch({x(*rng), y(*rng), z(*rng)}, yaw(*rng));
+  };
+}
+
+struct PlannerFactory {
+  std::string name;
+  std::function<std::unique_ptr<Planner>(const VoxelMap&)> make;
+};
+
+class PlannerContractTest : public ::testing::TestWithParam<PlannerFactory> {};
+
+TEST_P(PlannerContractTest, SolveClearSolveAgainWithValidPaths) {
+  const VoxelMap map = PillarRoom();
+  NavigabilityOptions navigation;
+  navigation.robot_radius = 0.15;
+  const Navigability navigability(map, navigation);
+  std::unique_ptr<Planner> planner = GetParam().make(map);
+  PlanRequest request;
+  request.start = Pose::FromPositionYawPitch({0.8, 1.5, 1.0}, 0.0);
+  request.goal = Pose::FromPositionYawPitch({3.2, 1.5, 1.0}, 0.3);
+  request.goal_tolerance = 0.35;
+  request.max_iterations = 20000;
+  request.time_budget = 5.0;
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    const PlanResult result = planner->Solve(request);
+    ASSERT_EQ(result.status, PlanResult::Status::kReachedGoal) << planner->name() << " attempt " << attempt;
+    ASSERT_GE(result.path.size(), 2u);
+    EXPECT_LT((result.path.front().position - request.start.position).norm(), 1e-6);
+    EXPECT_LE(PoseDistance(result.path.back(), request.goal, 0.2), request.goal_tolerance + 1e-6) << planner->name();
+    for (std::size_t i = 1; i < result.path.size(); ++i)
+      ASSERT_TRUE(navigability.IsMotionFree(result.path[i - 1].position, result.path[i].position)) << planner->name() << " edge " << i;
+    EXPECT_GT(result.length, 2.4 - 0.7);  // the pillar is in the way: at least the straight line minus the tolerance
+    EXPECT_LE(result.seconds, request.time_budget + 0.5);
+    planner->Clear();
+  }
+  // Budget respected: one iteration cannot reach a goal 2.4 m away.
+  request.max_iterations = 1;
+  const PlanResult tiny = planner->Solve(request);
+  EXPECT_NE(tiny.status, PlanResult::Status::kReachedGoal) << planner->name();
+  for (std::size_t i = 1; i < tiny.path.size(); ++i)
+    EXPECT_TRUE(navigability.IsMotionFree(tiny.path[i - 1].position, tiny.path[i].position));
+  // Invalid start and goal: statuses, no path.
+  request.max_iterations = 100;
+  request.start = Pose::FromPositionYawPitch(Cell(40, 30, 20), 0.0);  // inside the pillar
+  EXPECT_EQ(planner->Solve(request).status, PlanResult::Status::kInvalidStart);
+  request.start = Pose::FromPositionYawPitch({0.8, 1.5, 1.0}, 0.0);
+  request.goal = Pose::FromPositionYawPitch({0.02, 1.5, 1.0}, 0.0);  // in the wall
+  EXPECT_EQ(planner->Solve(request).status, PlanResult::Status::kInvalidGoal);
+}
+
+std::vector<PlannerFactory> Factories() {
+  NavigabilityOptions navigation;
+  navigation.robot_radius = 0.15;
+  return {
+      {"scenic_sfm",
+       [navigation](const VoxelMap& map) {
+         ScenicPlannerOptions options;
+         options.navigability = navigation;
+         return std::unique_ptr<Planner>(new ScenicPlanner(map, UniformSampler(map), options));
+       }},
+      {"scenic_collaborative",
+       [navigation](const VoxelMap& map) {
+         ScenicPlannerOptions options;
+         options.navigability = navigation;
+         options.mode = TreeMode::kCollaborative;
+         options.other_agent = Pose::FromPositionYawPitch({0.5, 0.5, 1.0}, 0.5);
+         return std::unique_ptr<Planner>(new ScenicPlanner(map, UniformSampler(map), options));
+       }},
+      {"rrtstar",
+       [navigation](const VoxelMap& map) {
+         OmplPlannerOptions options;
+         options.navigability = navigation;
+         return std::unique_ptr<Planner>(new OmplPlanner(map, options));
+       }},
+      {"prm",
+       [navigation](const VoxelMap& map) {
+         OmplPlannerOptions options;
+         options.navigability = navigation;
+         options.algorithm = OmplPlannerOptions::Algorithm::kPrm;
+         return std::unique_ptr<Planner>(new OmplPlanner(map, options));
+       }},
+  };
+}
+
+INSTANTIATE_TEST_SUITE_P(AllPlanners, PlannerContractTest, ::testing::ValuesIn(Factories()),
+                         [](const ::testing::TestParamInfo<PlannerFactory>& info) { return info.param.name; });
+
+}  // namespace
+}  // namespace scenic
