@@ -23,3 +23,4 @@ add_test(NAME cli/recon_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/re
 scenic_test(planning smc_goal_test scenic_planning)
 scenic_test(planning stereo_cost_test scenic_planning)
 scenic_test(planning planner_contract_test scenic_planning)
+scenic_test(planning scenic_planner_test scenic_planning)
