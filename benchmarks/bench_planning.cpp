@@ -8,6 +8,8 @@
 
 #include "benchmarks/bench_room.h"
 #include "geometry/navigability.h"
+#include "planning/ompl_planners.h"
+#include "planning/scenic_planner.h"
 #include "planning/smc_goal.h"
 
 namespace scenic {
@@ -88,6 +90,73 @@ void BM_SmcReachability(benchmark::State& state) {
   state.counters["reachable_voxels"] = double(voxels);
 }
 BENCHMARK(BM_SmcReachability)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// A planning problem with the goal 5 m away in the benchmark room and the SMC set of 2000
+// particles as the scenic planner's sampler.
+struct PlanProblem {
+  SmcGoalEstimator smc{[] {
+    SmcOptions options;
+    options.particles = 2000;
+    return options;
+  }()};
+  PlanRequest request;
+  PlanProblem() {
+    Fixture& f = Get();
+    smc.Iterate(f.room.map, *f.evaluator, f.agent, true);
+    const Navigability navigability(f.room.map, NavigabilityOptions{});
+    std::vector<Pose> candidates = RandomFreePoses(f.room.map, 400, 9);
+    request.start = Pose::FromPositionYawPitch(f.agent, 0.0);
+    for (const Pose& p : candidates) {
+      if (std::abs((p.position - f.agent).norm() - 5.0) < 0.3) {
+        request.goal = p;
+        break;
+      }
+    }
+    request.goal_tolerance = 0.3;
+    request.max_iterations = 20000;
+    request.time_budget = 2.0;
+  }
+};
+
+PlanProblem& Problem() {
+  static PlanProblem problem;
+  return problem;
+}
+
+void BM_ScenicPlan(benchmark::State& state) {
+  Fixture& f = Get();
+  PlanProblem& problem = Problem();
+  ScenicPlanner planner(f.room.map, [&](std::mt19937_64* rng) { return problem.smc.SampleForPlanner(rng); },
+                        ScenicPlannerOptions{});
+  PlanResult result;
+  int solved = 0, runs = 0;
+  for (auto _ : state) {
+    result = planner.Solve(problem.request);
+    solved += result.Solved();
+    ++runs;
+  }
+  state.counters["solved_fraction"] = double(solved) / runs;
+  state.counters["iterations"] = result.iterations;
+  state.counters["length_m"] = result.length;
+  state.counters["straight_m"] = (problem.request.goal.position - problem.request.start.position).norm();
+}
+BENCHMARK(BM_ScenicPlan)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_OmplRrtStarFirstSolution(benchmark::State& state) {
+  Fixture& f = Get();
+  PlanProblem& problem = Problem();
+  OmplPlanner planner(f.room.map, OmplPlannerOptions{});
+  PlanResult result;
+  int solved = 0, runs = 0;
+  for (auto _ : state) {
+    result = planner.Solve(problem.request);
+    solved += result.Solved();
+    ++runs;
+  }
+  state.counters["solved_fraction"] = double(solved) / runs;
+  state.counters["length_m"] = result.length;
+}
+BENCHMARK(BM_OmplRrtStarFirstSolution)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace scenic
