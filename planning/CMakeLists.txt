@@ -6,6 +6,7 @@ add_library(scenic_planning
   stereo_cost.cpp
   scenic_planner.cpp
   ompl_planners.cpp
+  collaboration.cpp
 )
 scenic_stage_options(scenic_planning)
 target_include_directories(scenic_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
