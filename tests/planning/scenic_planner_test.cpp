@@ -1,11 +1,13 @@
 #include "planning/scenic_planner.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
 
 #include "planning/ompl_planners.h"
+#include "planning/stereo_cost.h"
 
 namespace scenic {
 namespace {
@@ -94,6 +96,48 @@ TEST(ScenicPlannerTest, PathIsDrawnTowardsTheParticleCluster) {
   RecordProperty("scenic_closest_approach", std::to_string(scenic_mean));
   RecordProperty("rrtstar_closest_approach", std::to_string(rrt_mean));
   EXPECT_LT(scenic_mean, rrt_mean - 0.3);
+}
+
+// Between two poses along a wall, looking at it from 1.2 m, the SfM tree keeps successive views
+// a good stereo pair: their baselines stay near the alpha rule d_B = d_LI / alpha (0.4 m here;
+// the step Delta_q = 0.5 m leaves room for it).
+TEST(ScenicPlannerTest, SfmPathAlongAWallKeepsBaselinesNearTheAlphaRule) {
+  VoxelMap map = EmptySpace(120, 60, 30);
+  std::vector<Eigen::Vector3d> wall;
+  for (int i = 0; i < 120; ++i)
+    for (int k = 0; k < 30; ++k) wall.push_back(Cell(i, 59, k));
+  map.SetVoxelStates(wall, VoxelState::kOccupied);
+  const double wall_y = 59 * kRes;
+  // Particles along the wall, 1.2 m from it, looking at it (roughly +y).
+  PoseSampler particles = [wall_y](std::mt19937_64* rng) {
+    std::uniform_real_distribution<double> x(0.5, 5.5), yaw(-0.4, 0.4);
+    std::normal_distribution<double> n(0.0, 0.05);
+    return Pose::FromPositionYawPitch({x(*rng), wall_y - 1.2 + n(*rng), 0.75}, M_PI / 2 + yaw(*rng));
+  };
+  ScenicPlannerOptions options;
+  options.navigability.robot_radius = 0.1;
+  options.step = 0.5;
+  ScenicPlanner planner(map, particles, options);
+  PlanRequest request;
+  request.start = Pose::FromPositionYawPitch({0.8, wall_y - 1.2, 0.75}, M_PI / 2);
+  request.goal = Pose::FromPositionYawPitch({5.2, wall_y - 1.2, 0.75}, M_PI / 2);
+  request.max_iterations = 4000;
+  const PlanResult result = planner.Solve(request);
+  ASSERT_EQ(result.status, PlanResult::Status::kReachedGoal);
+  std::vector<double> ratios;
+  for (std::size_t i = 1; i < result.path.size(); ++i) {
+    const auto intersection = PrincipalRayIntersection(result.path[i - 1], result.path[i]);
+    if (!intersection) continue;
+    const double d_b = (result.path[i].position - result.path[i - 1].position).norm();
+    const double d_li = (*intersection - result.path[i - 1].position).norm();
+    ratios.push_back(d_b / (d_li / options.stereo.alpha));
+  }
+  ASSERT_GE(ratios.size(), 4u);
+  std::sort(ratios.begin(), ratios.end());
+  const double median = ratios[ratios.size() / 2];
+  RecordProperty("median_baseline_over_alpha_rule", std::to_string(median));
+  EXPECT_GT(median, 0.5);
+  EXPECT_LT(median, 1.5);
 }
 
 // Random maps of boxes: no returned path (complete or partial) ever collides.
