@@ -100,11 +100,16 @@ TEST(SmcGoalTest, GammaTradesExplorationForRefinement) {
     SmcGoalEstimator smc(SmallOptions());
     for (int iteration = 0; iteration < 4; ++iteration)
       ASSERT_EQ(smc.Iterate(map, *scene.evaluator, Cell(15, 30, 20), iteration == 0).status, SmcIterationReport::Status::kOk);
-    const Eigen::Vector3d axis = smc.goal()->pose.OpticalAxis();
+    // What the goal view sees: the fraction of its rays that end in unobserved space.
+    const auto rays = scene.evaluator->CastView(smc.goal()->pose);
+    double unobserved = 0;
+    for (const RayResult& r : rays) unobserved += r.kind != HitKind::kOccupied;
+    unobserved /= double(rays.size());
+    RecordProperty(gamma == 0.0 ? "unobserved_fraction_gamma0" : "unobserved_fraction_gamma1", std::to_string(unobserved));
     if (gamma == 0.0) {
-      EXPECT_GT(axis.x(), 0.5) << "gamma 0: should look into the unobserved half, looks along " << axis.transpose();
+      EXPECT_GT(unobserved, 0.6) << "gamma 0 should look into the unobserved half";
     } else {
-      EXPECT_LT(axis.x(), -0.5) << "gamma 1: should look at known geometry, looks along " << axis.transpose();
+      EXPECT_LT(unobserved, 0.1) << "gamma 1 should look at known geometry";
     }
   }
 }
