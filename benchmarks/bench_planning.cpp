@@ -23,17 +23,8 @@ struct Fixture {
   std::unique_ptr<NbvCostEvaluator> evaluator;
   Eigen::Vector3d agent;
   Fixture() {
-    std::mt19937_64 rng(5);
-    std::uniform_real_distribution<double> uy(2.0, 6.0), uz(0.3, 2.5);
-    std::normal_distribution<double> noise(0.0, 0.005);
-    std::vector<Eigen::Vector3d> points;
-    std::vector<Eigen::Matrix3d> covariances;
-    for (int i = 0; i < 20000; ++i) {
-      points.emplace_back(9.975 + noise(rng), uy(rng), uz(rng));
-      covariances.push_back(Eigen::Matrix3d::Identity() * 2.5e-5);
-    }
     const Eigen::Vector3d origins[2] = {{6.0, 4.0, 1.5}, {6.0, 3.7, 1.5}};
-    observation = room.map.Integrate(points, covariances, origins);
+    observation = IntegrateWallObservation(&room.map, 20000, 0.005, 2.0, 6.0, 0.3, 2.5, origins);
     scene = std::make_unique<MapScene>(device, room.map);
     PinholeCamera camera;
     camera.far = 8.0;
@@ -123,38 +114,31 @@ PlanProblem& Problem() {
   return problem;
 }
 
-void BM_ScenicPlan(benchmark::State& state) {
-  Fixture& f = Get();
-  PlanProblem& problem = Problem();
-  ScenicPlanner planner(f.room.map, [&](std::mt19937_64* rng) { return problem.smc.SampleForPlanner(rng); },
-                        ScenicPlannerOptions{});
+void RunPlanner(benchmark::State& state, Planner* planner, const PlanRequest& request) {
   PlanResult result;
   int solved = 0, runs = 0;
   for (auto _ : state) {
-    result = planner.Solve(problem.request);
+    result = planner->Solve(request);
     solved += result.Solved();
     ++runs;
   }
   state.counters["solved_fraction"] = double(solved) / runs;
   state.counters["iterations"] = result.iterations;
   state.counters["length_m"] = result.length;
-  state.counters["straight_m"] = (problem.request.goal.position - problem.request.start.position).norm();
+  state.counters["straight_m"] = (request.goal.position - request.start.position).norm();
+}
+
+void BM_ScenicPlan(benchmark::State& state) {
+  PlanProblem& problem = Problem();
+  ScenicPlanner planner(Get().room.map, [&](std::mt19937_64* rng) { return problem.smc.SampleForPlanner(rng); },
+                        ScenicPlannerOptions{});
+  RunPlanner(state, &planner, problem.request);
 }
 BENCHMARK(BM_ScenicPlan)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_OmplRrtStarFirstSolution(benchmark::State& state) {
-  Fixture& f = Get();
-  PlanProblem& problem = Problem();
-  OmplPlanner planner(f.room.map, OmplPlannerOptions{});
-  PlanResult result;
-  int solved = 0, runs = 0;
-  for (auto _ : state) {
-    result = planner.Solve(problem.request);
-    solved += result.Solved();
-    ++runs;
-  }
-  state.counters["solved_fraction"] = double(solved) / runs;
-  state.counters["length_m"] = result.length;
+  OmplPlanner planner(Get().room.map, OmplPlannerOptions{});
+  RunPlanner(state, &planner, Problem().request);
 }
 BENCHMARK(BM_OmplRrtStarFirstSolution)->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -119,17 +119,8 @@ BENCHMARK(BM_NbvCost_Grain)->ArgName("grain")->Arg(1)->Arg(8)->Arg(64)->Arg(500)
 void BM_SceneUpdate(benchmark::State& state) {
   static BenchRoom room = MakeBenchRoom();
   static const bool integrated = [] {
-    std::mt19937_64 rng(5);
-    std::uniform_real_distribution<double> uy(0.5, 7.5), uz(0.2, 2.8);
-    std::normal_distribution<double> noise(0.0, 0.01);
-    std::vector<Eigen::Vector3d> points;
-    std::vector<Eigen::Matrix3d> covariances;
-    for (int i = 0; i < 20000; ++i) {
-      points.emplace_back(9.975 + noise(rng), uy(rng), uz(rng));
-      covariances.push_back(Eigen::Matrix3d::Identity() * 1e-4);
-    }
     const Eigen::Vector3d origin[1] = {{5.0, 4.0, 1.5}};
-    room.map.Integrate(points, covariances, origin);
+    IntegrateWallObservation(&room.map, 20000, 0.01, 0.5, 7.5, 0.2, 2.8, origin);
     return true;
   }();
   benchmark::DoNotOptimize(integrated);

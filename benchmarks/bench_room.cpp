@@ -82,6 +82,21 @@ TriangleMesh BenchRoomMesh(std::uint64_t seed) {
   return mesh;
 }
 
+IntegrationReport IntegrateWallObservation(VoxelMap* map, std::size_t count, double sigma, double y0, double y1,
+                                           double z0, double z1, std::span<const Eigen::Vector3d> origins,
+                                           std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uy(y0, y1), uz(z0, z1);
+  std::normal_distribution<double> noise(0.0, sigma);
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Matrix3d> covariances;
+  for (std::size_t i = 0; i < count; ++i) {
+    points.emplace_back(kNx * kRes - kRes / 2 + noise(rng), uy(rng), uz(rng));
+    covariances.push_back(Eigen::Matrix3d::Identity() * sigma * sigma);
+  }
+  return map->Integrate(points, covariances, origins);
+}
+
 std::vector<Pose> RandomFreePoses(const VoxelMap& map, std::size_t count, std::uint64_t seed, double clearance) {
   NavigabilityOptions options;
   options.robot_radius = clearance;

@@ -136,6 +136,16 @@ class NavigabilityMotionValidator : public ob::MotionValidator {
   Conversions conversions_;
 };
 
+ob::RealVectorBounds BoundsOf(const AlignedBox& box, int dimensions) {
+  const auto n = unsigned(dimensions);
+  ob::RealVectorBounds bounds(n);
+  for (int a = 0; a < dimensions; ++a) {
+    bounds.setLow(unsigned(a), box.min(a));
+    bounds.setHigh(unsigned(a), box.max(a));
+  }
+  return bounds;
+}
+
 }  // namespace
 
 void OmplPlannerOptions::Check() const {
@@ -162,21 +172,11 @@ struct OmplPlanner::Impl {
     ob::StateSpacePtr space;
     if (options.state_space.space == StateSpace::kSe2) {
       auto se2 = std::make_shared<ob::SE2StateSpace>();
-      ob::RealVectorBounds b(2);
-      for (int a = 0; a < 2; ++a) {
-        b.setLow(a, bounds.min(a));
-        b.setHigh(a, bounds.max(a));
-      }
-      se2->setBounds(b);
+      se2->setBounds(BoundsOf(bounds, 2));
       space = se2;
     } else if (options.state_space.space == StateSpace::kYaw) {
       auto position = std::make_shared<ob::RealVectorStateSpace>(3);
-      ob::RealVectorBounds b(3);
-      for (int a = 0; a < 3; ++a) {
-        b.setLow(a, bounds.min(a));
-        b.setHigh(a, bounds.max(a));
-      }
-      position->setBounds(b);
+      position->setBounds(BoundsOf(bounds, 3));
       auto compound = std::make_shared<ob::CompoundStateSpace>();
       compound->addSubspace(position, 1.0);
       compound->addSubspace(std::make_shared<ob::SO2StateSpace>(), std::max(1e-9, options.rotation_weight));
@@ -184,12 +184,7 @@ struct OmplPlanner::Impl {
       space = compound;
     } else {
       auto se3 = std::make_shared<ob::SE3StateSpace>();
-      ob::RealVectorBounds b(3);
-      for (int a = 0; a < 3; ++a) {
-        b.setLow(a, bounds.min(a));
-        b.setHigh(a, bounds.max(a));
-      }
-      se3->setBounds(b);
+      se3->setBounds(BoundsOf(bounds, 3));
       space = se3;
     }
     si = std::make_shared<ob::SpaceInformation>(space);

@@ -40,6 +40,11 @@ PoseSampler LookingSampler(Eigen::Vector3d centre, Eigen::Vector3d target) {
   };
 }
 
+std::string Costs(const CollaborationDecision& d) {
+  return std::to_string(d.sfm_paths[0].cost) + " " + std::to_string(d.sfm_paths[1].cost) + " " +
+         std::to_string(d.collaborative_paths[0][1].cost) + " " + std::to_string(d.collaborative_paths[1][0].cost);
+}
+
 CollaborationOptions Options() {
   CollaborationOptions options;
   options.planner.navigability.robot_radius = 0.1;
@@ -60,12 +65,10 @@ TEST(CollaborationTest, PicksStereoWhenBothSeeTheSameGeometryFromAGoodBaseline) 
       {LookAt(b, target), LookAt({3.4, 2.6, 1.0}, target), LookingSampler({3.2, 2.55, 1.0}, target)},
   };
   const CollaborationDecision decision = PlanJoint(map, agents, Options());
-  RecordProperty("costs", std::to_string(decision.sfm_paths[0].cost) + " " + std::to_string(decision.sfm_paths[1].cost) + " " +
-                              std::to_string(decision.collaborative_paths[0][1].cost) + " " +
-                              std::to_string(decision.collaborative_paths[1][0].cost));
+  const std::string costs = Costs(decision);
+  RecordProperty("costs", costs);
   ASSERT_EQ(decision.mode, CollaborationDecision::Mode::kCollaborativeStereo)
-      << "sfm costs " << decision.sfm_paths[0].cost << ", " << decision.sfm_paths[1].cost << "; collaborative "
-      << decision.collaborative_paths[0][1].cost << ", " << decision.collaborative_paths[1][0].cost;
+      << "sfm, sfm, collaborative 0 moving, collaborative 1 moving: " << costs;
   EXPECT_NE(decision.mover, decision.partner);
   // The partner stays; the mover takes the first step of its collaborative path.
   EXPECT_EQ(decision.next_poses[std::size_t(decision.partner)].position, agents[std::size_t(decision.partner)].pose.position);
@@ -82,12 +85,10 @@ TEST(CollaborationTest, PicksIndependentSfmWhenTheAgentsFaceOppositeWalls) {
       {LookAt({2.7, 2.0, 1.0}, west), LookAt({2.0, 2.4, 1.0}, west), LookingSampler({2.3, 2.2, 1.0}, west)},
   };
   const CollaborationDecision decision = PlanJoint(map, agents, Options());
-  RecordProperty("costs", std::to_string(decision.sfm_paths[0].cost) + " " + std::to_string(decision.sfm_paths[1].cost) + " " +
-                              std::to_string(decision.collaborative_paths[0][1].cost) + " " +
-                              std::to_string(decision.collaborative_paths[1][0].cost));
+  const std::string costs = Costs(decision);
+  RecordProperty("costs", costs);
   EXPECT_EQ(decision.mode, CollaborationDecision::Mode::kIndependentSfm)
-      << "sfm costs " << decision.sfm_paths[0].cost << ", " << decision.sfm_paths[1].cost << "; collaborative "
-      << decision.collaborative_paths[0][1].cost << ", " << decision.collaborative_paths[1][0].cost;
+      << "sfm, sfm, collaborative 0 moving, collaborative 1 moving: " << costs;
   for (std::size_t i = 0; i < 2; ++i) {
     EXPECT_TRUE(decision.paths[i].Solved());
     EXPECT_GT((decision.next_poses[i].position - agents[i].pose.position).norm(), 0.0);
