@@ -10,5 +10,6 @@ namespace scenic::cli {
 int RunDemo(const std::vector<std::string>& args);
 int RunRender(const std::vector<std::string>& args);
 int RunRecon(const std::vector<std::string>& args);
+int RunExperimentCommand(const std::vector<std::string>& args);
 
 }  // namespace scenic::cli

@@ -14,6 +14,7 @@ void PrintUsage(std::ostream& out) {
   out << "usage: scenic <command> [options]\n\n"
          "commands:\n"
          "  demo      build a map from scans of the built-in room and print its statistics\n"
+         "  experiment  the offline experiment: planners side by side on a rendered scene (in progress)\n"
          "  recon     reconstruct an image pair: points with covariances (PLY), optionally into a map\n"
          "  render    render what a simulated camera sees (PNG, optional float depth TIFF)\n"
          "  version   print the version\n"
@@ -34,6 +35,7 @@ int main(int argc, char** argv) {
     if (command == "demo") return scenic::cli::RunDemo(args);
     if (command == "render") return scenic::cli::RunRender(args);
     if (command == "recon") return scenic::cli::RunRecon(args);
+    if (command == "experiment") return scenic::cli::RunExperimentCommand(args);
     if (command == "version" || command == "--version") {
       std::cout << "scenic " << kVersion << "\n";
       return 0;
