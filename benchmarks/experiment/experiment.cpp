@@ -77,7 +77,10 @@ struct Run {
   std::vector<MetricsRow> rows;
   std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
 
-  Run(const World& w, const ExperimentOptions& o, std::string name) : world(w), options(o), planner(std::move(name)) {}
+  int target_pairs;  // pairs this run makes (the batch baseline makes batch_pairs)
+
+  Run(const World& w, const ExperimentOptions& o, std::string name)
+      : world(w), options(o), planner(std::move(name)), target_pairs(planner == "batch" ? o.batch_pairs : o.pairs) {}
 
   void Reconstruct(const Pose& left, const Pose& right) {
     const RenderedImage a = Render(world.render_scene, left, world.camera);
@@ -91,7 +94,7 @@ struct Run {
     }
     Accumulate(IntegrateReconstruction(&map, result, left, right), &pending);
     ++pairs;
-    if (pairs % options.metrics_every == 0 || pairs == options.pairs) Measure();
+    if (pairs % options.metrics_every == 0 || pairs == target_pairs) Measure();
   }
 
   void Measure() {
@@ -103,7 +106,7 @@ struct Run {
     const ReconstructionMetrics m = ComputeMetrics(points, world.surface, world.truth, metrics_options);
     rows.push_back({planner, pairs, m.coverage, m.mean_inlier_error, m.outlier_ratio, points.size(), path_length,
                     Seconds(start), mode});
-    std::cerr << "[experiment] " << planner << ": pair " << pairs << " of " << options.pairs << ", coverage "
+    std::cerr << "[experiment] " << planner << ": pair " << pairs << " of " << target_pairs << ", coverage "
               << std::fixed << std::setprecision(3) << m.coverage << ", " << std::setprecision(2)
               << double(pairs) / std::max(1e-9, Seconds(start)) << " pairs/s\n";
   }
@@ -119,7 +122,7 @@ void RunBatch(Run* run) {
     run->path_length += (b.position - a.position).norm();
     run->Reconstruct(a, b);
   }
-  run->Measure();
+  if (run->rows.empty() || run->rows.back().pairs != run->pairs) run->Measure();
 }
 
 void RunActive(Run* run) {
