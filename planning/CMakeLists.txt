@@ -2,6 +2,7 @@
 # and OMPL baselines. Depends on geometry/ and raycast/.
 add_library(scenic_planning
   state_space.cpp
+  planner.cpp
   smc_goal.cpp
   stereo_cost.cpp
   scenic_planner.cpp

@@ -106,16 +106,16 @@ class NavigabilityMotionValidator : public ob::MotionValidator {
     // Walk the motion in small steps; report the last valid state.
     const int steps = std::max(2, int(std::ceil(si_->distance(s1, s2) / 0.025)));
     ob::State* probe = si_->allocState();
+    ob::State* previous = si_->allocState();
+    si_->copyState(previous, s1);
     double last = 0;
     bool ok = true;
     for (int i = 1; i <= steps; ++i) {
       const double t = double(i) / steps;
       si_->getStateSpace()->interpolate(s1, s2, t, probe);
-      ob::State* previous = si_->allocState();
-      si_->getStateSpace()->interpolate(s1, s2, last, previous);
       const bool step_ok = si_->isValid(probe) &&
                            navigability_.IsMotionFree(conversions_.ToPose(previous).position, conversions_.ToPose(probe).position);
-      si_->freeState(previous);
+      si_->copyState(previous, probe);
       if (!step_ok) {
         ok = false;
         break;
@@ -127,6 +127,7 @@ class NavigabilityMotionValidator : public ob::MotionValidator {
       last_valid.second = last;
     }
     si_->freeState(probe);
+    si_->freeState(previous);
     (ok ? valid_ : invalid_)++;
     return ok;
   }

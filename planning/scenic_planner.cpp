@@ -9,23 +9,6 @@
 
 namespace scenic {
 
-const char* ToString(PlanResult::Status status) {
-  switch (status) {
-    case PlanResult::Status::kReachedGoal: return "reached_goal";
-    case PlanResult::Status::kPartial: return "partial";
-    case PlanResult::Status::kInvalidStart: return "invalid_start";
-    case PlanResult::Status::kInvalidGoal: return "invalid_goal";
-    case PlanResult::Status::kNoPath: return "no_path";
-  }
-  return "?";
-}
-
-double PathLength(const std::vector<Pose>& path) {
-  double length = 0;
-  for (std::size_t i = 1; i < path.size(); ++i) length += (path[i].position - path[i - 1].position).norm();
-  return length;
-}
-
 double EdgeCost(double node_cost_new, double node_cost_near, double distance) {
   return 0.5 * (node_cost_new + node_cost_near) * distance;  // eq. 10
 }

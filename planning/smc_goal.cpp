@@ -205,8 +205,7 @@ SmcIterationReport SmcGoalEstimator::Iterate(const VoxelMap& map, const NbvCostE
     report.kept_scores = n - rescore.size();
     report.rays_saved = report.kept_scores * rays;
   } else {
-    report.kept_scores = n;
-    report.rays_saved = n * rays;
+    report.kept_scores = n;  // nothing to re-score: no saving to claim either
   }
   UpdateWeightsAndGoal();
 

@@ -50,7 +50,7 @@ struct SmcIterationReport {
   std::size_t kept_scores = 0;          // old particles whose cost was still valid
   std::size_t new_particles_scored = 0; // particles created by resampling, scored this iteration
   std::size_t rays_cast = 0;
-  std::size_t rays_saved = 0;           // rays that a full re-scoring would have cast in addition
+  std::size_t rays_saved = 0;           // after a map change: rays a full re-scoring would have cast in addition
   std::size_t kept_best = 0, resampled = 0, uniform = 0;  // sizes of I_p, I_q, I_u
   std::size_t redrawn = 0;              // noisy draws that landed outside reachable space
   double spread = 0;                    // RMS distance of particle positions from their mean (m)

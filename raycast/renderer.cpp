@@ -125,6 +125,9 @@ RenderedImage Render(const MeshScene& scene, const Pose& pose, const PinholeCame
           const Eigen::Vector3d d = rotation * d_camera;
           const auto hit = scene.Intersect(pose.position, d, camera.near, camera.far);
           if (!hit) continue;
+          const std::size_t i = std::size_t(v) * std::size_t(camera.width) + std::size_t(u);
+          image.depth[i] = float(hit->t);
+          if (options.depth_only) continue;
           const Eigen::Vector3d world = pose.position + hit->t * d;
           const double range = hit->t * d.norm();
           const Eigen::Vector3d to_camera = -d.normalized();
@@ -134,9 +137,7 @@ RenderedImage Render(const MeshScene& scene, const Pose& pose, const PinholeCame
           const double albedo = TextureAlbedo(world, footprint, options);
           const double shade = options.ambient + headlight * cos_view +
                                key * std::max(0.0, hit->normal.dot(key_light));
-          const std::size_t i = std::size_t(v) * std::size_t(camera.width) + std::size_t(u);
           image.gray[i] = std::uint8_t(std::clamp(std::lround(255.0 * albedo * shade), 0L, 255L));
-          image.depth[i] = float(hit->t);
         }
       }
     });

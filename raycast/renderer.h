@@ -20,6 +20,7 @@ struct RenderOptions {
   int octaves = 10;  // at most; octaves finer than ~2 pixels are skipped, so near surfaces get more
   double ambient = 0.25;  // shading: ambient + headlight + key light from above
   int threads = 0;        // 0 = all available
+  bool depth_only = false;  // skip texture and shading (gray stays 0): depth for the synthetic sensor
   void Check() const;
 };
 

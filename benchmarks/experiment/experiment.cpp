@@ -59,7 +59,7 @@ struct World {
   World(const TriangleMesh& m, const ExperimentOptions& options)
       : mesh(m), render_scene(device, m), surface(m),
         truth(SampleSurface(m, 400.0, options.seed)),
-        dataset(MakeDatasetTrajectory(m, options.dataset_poses, 0.35, options.seed)) {
+        dataset(MakeDatasetTrajectory(m, surface, options.dataset_poses, 0.35, options.seed)) {
     camera.far = 8.0;
   }
 };
@@ -83,8 +83,10 @@ struct Run {
       : world(w), options(o), planner(std::move(name)), target_pairs(planner == "batch" ? o.batch_pairs : o.pairs) {}
 
   void Reconstruct(const Pose& left, const Pose& right) {
-    const RenderedImage a = Render(world.render_scene, left, world.camera);
-    const RenderedImage b = Render(world.render_scene, right, world.camera);
+    RenderOptions render;
+    render.depth_only = options.synthetic_sensor;  // the synthetic sensor needs no texture
+    const RenderedImage a = Render(world.render_scene, left, world.camera, render);
+    const RenderedImage b = Render(world.render_scene, right, world.camera, render);
     ReconstructionResult result;
     if (options.synthetic_sensor) {
       result = SimulatePair({a.width, a.height, a.depth}, {b.width, b.height, b.depth}, left, right, world.camera,
@@ -225,8 +227,8 @@ void ExperimentOptions::Check() const {
   if (metrics_every < 1) throw std::invalid_argument("ExperimentOptions.metrics_every must be >= 1");
 }
 
-std::vector<Pose> MakeDatasetTrajectory(const TriangleMesh& scene, int count, double clearance, std::uint64_t seed) {
-  const MeshSurface surface(scene);
+std::vector<Pose> MakeDatasetTrajectory(const TriangleMesh& scene, const MeshSurface& surface, int count,
+                                        double clearance, std::uint64_t seed) {
   const AlignedBox bounds = scene.Bounds();
   const Eigen::Vector3d centre = 0.5 * (bounds.min + bounds.max);
   const Eigen::Vector3d half = 0.5 * (bounds.max - bounds.min) - Eigen::Vector3d::Constant(clearance + 0.2);

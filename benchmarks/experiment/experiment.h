@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "geometry/mesh.h"
+#include "geometry/metrics.h"
 #include "geometry/types.h"
 
 namespace scenic {
@@ -29,8 +30,10 @@ struct ExperimentOptions {
 };
 
 // A smooth, collision-free trajectory that sweeps the scene's free space several times at varied
-// heights and yaws: `count` poses, each at least `clearance` from the mesh.
-std::vector<Pose> MakeDatasetTrajectory(const TriangleMesh& scene, int count, double clearance, std::uint64_t seed);
+// heights and yaws: `count` poses, each at least `clearance` from the mesh (`surface` is the
+// mesh's distance structure, shared with the metrics).
+std::vector<Pose> MakeDatasetTrajectory(const TriangleMesh& scene, const MeshSurface& surface, int count,
+                                        double clearance, std::uint64_t seed);
 
 // The dataset pose nearest to `pose` (position plus 0.2 m per radian of rotation).
 const Pose& SnapToDataset(const std::vector<Pose>& dataset, const Pose& pose);

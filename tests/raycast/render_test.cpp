@@ -1,5 +1,6 @@
 #include "raycast/renderer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -111,6 +112,12 @@ TEST(RenderTest, DeterministicAndRejectsBadInput) {
   const RenderedImage a = Render(scene, pose, camera), b = Render(scene, pose, camera);
   EXPECT_EQ(a.gray, b.gray);
   EXPECT_EQ(a.depth, b.depth);
+  // Depth only (for the synthetic sensor): the same depth, no image.
+  RenderOptions depth_only;
+  depth_only.depth_only = true;
+  const RenderedImage d = Render(scene, pose, camera, depth_only);
+  EXPECT_EQ(d.depth, a.depth);
+  EXPECT_TRUE(std::all_of(d.gray.begin(), d.gray.end(), [](std::uint8_t g) { return g == 0; }));
   Pose nan = pose;
   nan.position.z() = std::numeric_limits<double>::quiet_NaN();
   EXPECT_THROW(Render(scene, nan, camera), std::invalid_argument);
