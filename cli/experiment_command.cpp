@@ -1,4 +1,8 @@
-// `scenic experiment`: the offline experiment (section 4.1) on the built-in room or --scene MESH.
+// `scenic experiment`: the offline experiment (section 4.1) on a built-in scene or --scene MESH.
+// Options come, in this order of precedence (later wins): the preset (--preset), --quick, the JSON
+// config file (--config FILE, keys = option names without "--"), then the command line.
+#include <fstream>
+#include <functional>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
@@ -6,8 +10,11 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "benchmarks/experiment/experiment.h"
 #include "cli/commands.h"
+#include "cli/json_io.h"
 #include "geometry/scenes.h"
 
 namespace scenic::cli {
@@ -21,88 +28,225 @@ std::vector<std::string> Split(const std::string& list) {
   return items;
 }
 
-void PrintHelp(const ExperimentOptions& d) {
-  std::cout << "usage: scenic experiment [options]\n"
-               "  --planners LIST     comma-separated of scenic,rrtstar,prm,batch (default all)\n"
-               "  --pairs N           stereo pairs per planner (default " << d.pairs << ")\n"
-               "  --batch-pairs N     pairs of the batch baseline (default " << d.batch_pairs << ")\n"
-               "  --dataset-poses N   poses of the dense dataset trajectory (default " << d.dataset_poses << ")\n"
-               "  --poses dataset|free  snap planned poses to the dataset (default dataset)\n"
-               "  --particles N       SMC particles per agent (default " << d.particles << ")\n"
-               "  --gamma G           NBV cost of unobserved rays (default " << d.gamma << ")\n"
-               "  --alpha A           stereo baseline ratio (default " << d.alpha << ")\n"
-               "  --inlier-threshold D  d_i in metres (default " << d.inlier_threshold << ")\n"
-               "  --sensor images|synthetic  render and match, or the synthetic sensor (default images)\n"
-               "  --metrics-every N   pairs between metric rows (default " << d.metrics_every << ")\n"
-               "  --scene MESH        OBJ/PLY/OFF instead of the built-in room (--scale S, --up y|z)\n"
-               "  --seed S            (default " << d.seed << ")\n"
-               "  --out DIR           (default results)\n"
-               "  --quick             a small run (under a minute) for tests\n";
+// Whole-string numbers only ("3x" and "" are errors, unlike std::stod).
+double ParseNumber(const std::string& option, const std::string& text) {
+  std::size_t used = 0;
+  double value = 0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size()) throw std::invalid_argument(option + ": '" + text + "' is not a number");
+  return value;
+}
+
+int ParseInt(const std::string& option, const std::string& text) {
+  const double value = ParseNumber(option, text);
+  if (value != std::floor(value) || std::abs(value) > 1e9) throw std::invalid_argument(option + ": '" + text + "' is not an integer");
+  return int(value);
+}
+
+struct SceneChoice {
+  std::string name = "room";  // room, gallery or a mesh file
+  MeshLoadOptions mesh;
+};
+
+struct Option {
+  std::string name, argument, help;
+  std::function<void(const std::string&)> set;
+  std::function<std::string()> current;
+};
+
+std::string Join(const std::vector<double>& values) {
+  std::ostringstream out;
+  for (std::size_t i = 0; i < values.size(); ++i) out << (i ? "," : "") << values[i];
+  return out.str();
+}
+
+std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene) {
+  auto number = [](double* field) {
+    return [field](const std::string& v) { *field = ParseNumber("value", v); };
+  };
+  auto integer = [](int* field) {
+    return [field](const std::string& v) { *field = ParseInt("value", v); };
+  };
+  auto show = [](auto* field) {
+    return [field]() { std::ostringstream s; s << *field; return s.str(); };
+  };
+  auto space = [](StateSpace* field) {
+    return [field](const std::string& v) { *field = StateSpaceFromString(v); };
+  };
+  auto show_space = [](StateSpace* field) { return [field]() { return std::string(ToString(*field)); }; };
+  return {
+      {"planners", "LIST", "comma-separated of scenic,rrtstar,prm,batch",
+       [o](const std::string& v) { o->planners = Split(v); },
+       [o]() { std::string s; for (auto& p : o->planners) s += (s.empty() ? "" : ",") + p; return s; }},
+      {"pairs", "N", "stereo pairs per active planner", integer(&o->pairs), show(&o->pairs)},
+      {"agents", "N", "cameras (2 in the paper)", integer(&o->agents), show(&o->agents)},
+      {"batch-pairs", "N", "pairs of the batch baseline", integer(&o->batch_pairs), show(&o->batch_pairs)},
+      {"dataset-poses", "N", "poses of the dense dataset trajectory", integer(&o->dataset_poses), show(&o->dataset_poses)},
+      {"poses", "dataset|free", "snap planned poses to the dataset, or not",
+       [o](const std::string& v) {
+         if (v != "dataset" && v != "free") throw std::invalid_argument("must be dataset or free");
+         o->snap_to_dataset = v == "dataset";
+       },
+       [o]() { return std::string(o->snap_to_dataset ? "dataset" : "free"); }},
+      {"particles", "N", "SMC particles per agent", integer(&o->particles), show(&o->particles)},
+      {"gamma", "G[,G...]", "NBV cost of unobserved rays; a list runs the figure-7 sweep",
+       [o](const std::string& v) {
+         o->gammas.clear();
+         for (const std::string& g : Split(v)) o->gammas.push_back(ParseNumber("gamma", g));
+       },
+       [o]() { return Join(o->gammas); }},
+      {"alpha", "A", "stereo baseline ratio of eq. 5", number(&o->alpha), show(&o->alpha)},
+      {"weight-baseline", "W", "sigma_1 of eq. 9", number(&o->weight_baseline), show(&o->weight_baseline)},
+      {"weight-vergence", "W", "sigma_2 of eq. 9", number(&o->weight_vergence), show(&o->weight_vergence)},
+      {"weight-intersection", "W", "sigma_3 of eq. 9", number(&o->weight_intersection), show(&o->weight_intersection)},
+      {"inlier-threshold", "D", "d_i of the metrics, metres", number(&o->inlier_threshold), show(&o->inlier_threshold)},
+      {"goal-space", "yaw|se2|se3", "state space of the SMC particles", space(&o->goal_space), show_space(&o->goal_space)},
+      {"plan-space", "yaw|se2|se3", "state space of the planners", space(&o->plan_space), show_space(&o->plan_space)},
+      {"camera-height", "H", "SE(2): fixed camera height, metres", number(&o->camera_height), show(&o->camera_height)},
+      {"step", "S", "planner step Delta_q, metres", number(&o->step), show(&o->step)},
+      {"plan-seconds", "T", "time budget of each planning call", number(&o->plan_seconds), show(&o->plan_seconds)},
+      {"sensor", "images|synthetic", "render and match, or the synthetic sensor",
+       [o](const std::string& v) {
+         if (v != "images" && v != "synthetic") throw std::invalid_argument("must be images or synthetic");
+         o->synthetic_sensor = v == "synthetic";
+       },
+       [o]() { return std::string(o->synthetic_sensor ? "synthetic" : "images"); }},
+      {"metrics-every", "N", "pairs between metric rows", integer(&o->metrics_every), show(&o->metrics_every)},
+      {"particle-snapshots", "K[,K...]", "iterations whose particle sets are written as PLY",
+       [o](const std::string& v) {
+         o->particle_snapshots.clear();
+         for (const std::string& k : Split(v)) o->particle_snapshots.push_back(ParseInt("particle-snapshots", k));
+       },
+       [o]() { std::string s; for (int k : o->particle_snapshots) s += (s.empty() ? "" : ",") + std::to_string(k); return s; }},
+      {"scene", "room|gallery|MESH", "built-in scene or an OBJ/PLY/OFF file (metres)",
+       [scene](const std::string& v) { scene->name = v; }, [scene]() { return scene->name; }},
+      {"scale", "S", "scale of a --scene mesh", number(&scene->mesh.scale), show(&scene->mesh.scale)},
+      {"up", "y|z", "up axis of a --scene mesh",
+       [scene](const std::string& v) { scene->mesh.up = v.size() == 1 ? v[0] : '?'; },
+       [scene]() { return std::string(1, scene->mesh.up); }},
+      {"seed", "S", "random seed", [o](const std::string& v) { o->seed = std::uint64_t(ParseInt("seed", v)); }, show(&o->seed)},
+      {"out", "DIR", "output directory", [o](const std::string& v) { o->out = v; }, [o]() { return o->out.string(); }},
+  };
+}
+
+void ApplyQuick(ExperimentOptions* o) {
+  o->pairs = 8;
+  o->batch_pairs = 8;
+  o->particles = 200;
+  o->synthetic_sensor = true;
+  o->metrics_every = 2;
+  o->particle_snapshots = {1};
+}
+
+void Set(std::vector<Option>& options, const std::string& name, const std::string& value) {
+  for (Option& option : options)
+    if (option.name == name) {
+      try {
+        option.set(value);
+      } catch (const std::exception& e) {
+        throw std::invalid_argument("--" + name + ": " + e.what());
+      }
+      return;
+    }
+  throw std::invalid_argument("unknown option --" + name + " (see scenic experiment --help)");
+}
+
+// A JSON config: an object whose keys are option names; values are strings, numbers, or arrays
+// (joined with commas).
+std::vector<std::pair<std::string, std::string>> ReadConfig(const std::string& path) {
+  const nlohmann::json config = ReadJsonFile(path);
+  if (!config.is_object()) throw std::invalid_argument(path + ": the config must be a JSON object");
+  std::vector<std::pair<std::string, std::string>> entries;
+  auto text = [&path](const std::string& key, const nlohmann::json& v) -> std::string {
+    if (v.is_string()) return v.get<std::string>();
+    if (v.is_number_integer()) return std::to_string(v.get<long long>());
+    if (v.is_number()) {
+      std::ostringstream s;
+      s << std::setprecision(17) << v.get<double>();
+      return s.str();
+    }
+    throw std::invalid_argument(path + ": " + key + " must be a string, a number or an array of them");
+  };
+  for (const auto& [key, value] : config.items()) {
+    if (key == "preset" || key == "quick" || key == "config")
+      throw std::invalid_argument(path + ": " + key + " belongs on the command line");
+    if (value.is_array()) {
+      std::string joined;
+      for (const auto& item : value) joined += (joined.empty() ? "" : ",") + text(key, item);
+      entries.emplace_back(key, joined);
+    } else {
+      entries.emplace_back(key, text(key, value));
+    }
+  }
+  return entries;
 }
 
 }  // namespace
 
 int RunExperimentCommand(const std::vector<std::string>& args) {
   ExperimentOptions options;
-  std::string scene_path;
-  MeshLoadOptions mesh_options;
+  SceneChoice scene;
+  std::vector<Option> table = MakeOptions(&options, &scene);
+  // First pass: the preset, --quick, --config and --help; the rest in order afterwards.
+  std::string preset = "paper", config;
+  bool quick = false, help = false;
+  std::vector<std::pair<std::string, std::string>> given;
   for (std::size_t i = 0; i < args.size(); ++i) {
-    auto value = [&]() -> const std::string& {
-      if (i + 1 >= args.size()) throw std::invalid_argument(args[i] + " needs a value");
-      return args[++i];
-    };
     const std::string& a = args[i];
-    if (a == "--planners") options.planners = Split(value());
-    else if (a == "--pairs") options.pairs = std::stoi(value());
-    else if (a == "--batch-pairs") options.batch_pairs = std::stoi(value());
-    else if (a == "--dataset-poses") options.dataset_poses = std::stoi(value());
-    else if (a == "--poses") {
-      const std::string v = value();
-      if (v != "dataset" && v != "free") throw std::invalid_argument("--poses must be dataset or free");
-      options.snap_to_dataset = v == "dataset";
-    } else if (a == "--particles") options.particles = std::stoi(value());
-    else if (a == "--gamma") options.gamma = std::stod(value());
-    else if (a == "--alpha") options.alpha = std::stod(value());
-    else if (a == "--inlier-threshold") options.inlier_threshold = std::stod(value());
-    else if (a == "--sensor") {
-      const std::string v = value();
-      if (v != "images" && v != "synthetic") throw std::invalid_argument("--sensor must be images or synthetic");
-      options.synthetic_sensor = v == "synthetic";
-    } else if (a == "--metrics-every") options.metrics_every = std::stoi(value());
-    else if (a == "--scene") scene_path = value();
-    else if (a == "--scale") mesh_options.scale = std::stod(value());
-    else if (a == "--up") mesh_options.up = value().empty() ? '?' : value()[0];
-    else if (a == "--seed") options.seed = std::stoull(value());
-    else if (a == "--out") options.out = value();
-    else if (a == "--quick") {
-      options.pairs = 8;
-      options.batch_pairs = 8;
-      options.dataset_poses = 600;
-      options.particles = 200;
-      options.synthetic_sensor = true;
-      options.metrics_every = 2;
-    } else if (a == "--help") {
-      PrintHelp(options);
-      return 0;
-    } else {
-      throw std::invalid_argument("unknown option " + a);
-    }
+    if (a.rfind("--", 0) != 0) throw std::invalid_argument("unexpected argument '" + a + "'");
+    const std::string name = a.substr(2);
+    if (name == "quick") { quick = true; continue; }
+    if (name == "help") { help = true; continue; }
+    if (i + 1 >= args.size()) throw std::invalid_argument(a + " needs a value");
+    const std::string& value = args[++i];
+    if (name == "preset") preset = value;
+    else if (name == "config") config = value;
+    else given.emplace_back(name, value);
+  }
+  ApplyPreset(preset, &options);
+  if (quick) ApplyQuick(&options);
+  if (!config.empty())
+    for (const auto& [name, value] : ReadConfig(config)) Set(table, name, value);
+  for (const auto& [name, value] : given) Set(table, name, value);
+  if (help) {
+    std::cout << "usage: scenic experiment [--preset paper|ground] [--quick] [--config FILE.json] [options]\n"
+                 "  --preset NAME        paper (section 4.1.1, default) or ground (section 5)\n"
+                 "  --quick              a small run (under a minute) for tests\n"
+                 "  --config FILE        JSON object of options, e.g. {\"pairs\": 50, \"gamma\": [0, 0.7]}\n"
+                 "options (current values, after the preset, --quick and the config):\n";
+    for (const Option& o : table)
+      std::cout << "  --" << std::left << std::setw(20) << (o.name + " " + o.argument) << " " << o.help << " ("
+                << o.current() << ")\n";
+    std::cout << "Writes metrics.csv, summary.json and PLY files to --out; scripts/plot_experiment.py DIR draws\n"
+                 "the figures (scripts/run does both).\n";
+    return 0;
   }
   options.Check();
-  const TriangleMesh scene = scene_path.empty() ? MakeDefaultRoom() : LoadMesh(scene_path, mesh_options);
-  const std::vector<MetricsRow> rows = RunExperiment(scene, options);
-  std::cout << std::left << std::setw(10) << "planner" << std::right << std::setw(7) << "pairs" << std::setw(10)
+  const TriangleMesh mesh = scene.name == "room"      ? MakeDefaultRoom()
+                            : scene.name == "gallery" ? MakeGalleryScene()
+                                                      : LoadMesh(scene.name, scene.mesh);
+  const std::vector<MetricsRow> rows = RunExperiment(mesh, options);
+  std::cout << std::left << std::setw(18) << "planner" << std::right << std::setw(7) << "pairs" << std::setw(10)
             << "coverage" << std::setw(12) << "mean_err_mm" << std::setw(10) << "outliers" << std::setw(9) << "points"
             << std::setw(9) << "path_m" << std::setw(9) << "seconds" << "\n";
   for (std::size_t i = 0; i < rows.size(); ++i) {
-    if (i + 1 < rows.size() && rows[i + 1].planner == rows[i].planner) continue;  // last row of each planner
+    const bool last_of_run = i + 1 == rows.size() || rows[i + 1].planner != rows[i].planner ||
+                             rows[i + 1].gamma != rows[i].gamma;
+    if (!last_of_run) continue;
     const MetricsRow& r = rows[i];
-    std::cout << std::left << std::setw(10) << r.planner << std::right << std::setw(7) << r.pairs << std::fixed
+    std::ostringstream name;
+    name << r.planner;
+    if (options.gammas.size() > 1 && r.planner != "batch") name << " g=" << r.gamma;
+    std::cout << std::left << std::setw(18) << name.str() << std::right << std::setw(7) << r.pairs << std::fixed
               << std::setprecision(3) << std::setw(10) << r.coverage << std::setprecision(2) << std::setw(12)
               << r.mean_error * 1000 << std::setprecision(3) << std::setw(10) << r.outlier_ratio << std::setw(9) << r.points
               << std::setprecision(1) << std::setw(9) << r.path_length << std::setw(9) << r.seconds << "\n";
   }
-  std::cout << "results in " << options.out.string() << " (metrics.csv, summary.json)\n";
+  std::cout << "results in " << options.out.string() << " (metrics.csv, summary.json, *.ply)\n";
   return 0;
 }
 

@@ -18,6 +18,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "cli/commands.h"
+#include "geometry/file_io.h"
 #include "cli/json_io.h"
 #include "recon/pair_reconstruction.h"
 
@@ -34,27 +35,16 @@ GrayImage ReadImage(const std::filesystem::path& path, const std::string& field)
 }
 
 void WritePly(const ReconstructionResult& result, const std::filesystem::path& path) {
-  const std::filesystem::path temporary = path.string() + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(temporary, std::ios::binary);
-    if (!out) throw std::runtime_error("cannot write " + path.string());
-    out << "ply\nformat binary_little_endian 1.0\nelement vertex " << result.points.size() << "\n";
-    for (const char* name : {"x", "y", "z", "cxx", "cxy", "cxz", "cyy", "cyz", "czz"}) out << "property float " << name << "\n";
-    out << "end_header\n";
-    for (std::size_t i = 0; i < result.points.size(); ++i) {
-      const Eigen::Vector3d& p = result.points[i];
-      const Eigen::Matrix3d& c = result.covariances[i];
-      const float values[9] = {float(p.x()), float(p.y()), float(p.z()), float(c(0, 0)), float(c(0, 1)),
-                               float(c(0, 2)), float(c(1, 1)), float(c(1, 2)), float(c(2, 2))};
-      out.write(reinterpret_cast<const char*>(values), sizeof(values));
-    }
-    out.flush();
-    if (!out) {
-      std::filesystem::remove(temporary);
-      throw std::runtime_error("cannot write " + path.string());
-    }
+  PlyPointSet set;
+  set.points = result.points;
+  const char* names[6] = {"cxx", "cxy", "cxz", "cyy", "cyz", "czz"};
+  const int rows[6] = {0, 0, 0, 1, 1, 2}, cols[6] = {0, 1, 2, 1, 2, 2};
+  for (int k = 0; k < 6; ++k) {
+    std::vector<float> values(result.points.size());
+    for (std::size_t i = 0; i < values.size(); ++i) values[i] = float(result.covariances[i](rows[k], cols[k]));
+    set.scalars.emplace_back(names[k], std::move(values));
   }
-  std::filesystem::rename(temporary, path);
+  SavePly(set, path);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@ add_library(scenic_geometry
   voxel_index.cpp
   navigability.cpp
   map_io.cpp
+  file_io.cpp
   mesh.cpp
   metrics.cpp
   scenes.cpp

@@ -13,11 +13,10 @@
 #include <sstream>
 #include <stdexcept>
 
-#include <fcntl.h>
-#include <unistd.h>
-
-
+#include "geometry/file_io.h"
 #include "geometry/voxel_map.h"
+
+#include "geometry/file_io.h"
 
 namespace scenic {
 namespace {
@@ -184,37 +183,7 @@ VoxelMap VoxelMap::Deserialize(const std::string& bytes) {
   return map;
 }
 
-void VoxelMap::Save(const std::filesystem::path& path) const {
-  const std::string bytes = Serialize();
-  const std::filesystem::path temporary =
-      path.string() + ".tmp-" + std::to_string(::getpid());
-  const int fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw std::runtime_error("cannot write " + temporary.string() + ": " + std::strerror(errno));
-  std::size_t written = 0;
-  while (written < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const std::string reason = std::strerror(errno);
-      ::close(fd);
-      std::filesystem::remove(temporary);
-      throw std::runtime_error("cannot write " + temporary.string() + ": " + reason);
-    }
-    written += std::size_t(n);
-  }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    const std::string reason = std::strerror(errno);
-    std::filesystem::remove(temporary);
-    throw std::runtime_error("cannot write " + temporary.string() + ": " + reason);
-  }
-  std::error_code error;
-  std::filesystem::rename(temporary, path, error);
-  if (error) {
-    std::filesystem::remove(temporary);
-    throw std::runtime_error("cannot rename " + temporary.string() + " to " + path.string() + ": " +
-                             error.message());
-  }
-}
+void VoxelMap::Save(const std::filesystem::path& path) const { WriteFileAtomically(path, Serialize()); }
 
 void VoxelMap::Load(const std::filesystem::path& path) {
   std::ifstream file(path, std::ios::binary);

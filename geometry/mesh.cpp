@@ -1,5 +1,7 @@
 #include "geometry/mesh.h"
 
+#include "geometry/file_io.h"
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -8,7 +10,6 @@
 #include <stdexcept>
 #include <string>
 
-#include <unistd.h>
 
 #include <CGAL/IO/polygon_soup_io.h>
 #include <CGAL/Simple_cartesian.h>
@@ -110,21 +111,13 @@ TriangleMesh LoadMesh(const std::filesystem::path& path, const MeshLoadOptions& 
 
 void SaveMeshPly(const TriangleMesh& mesh, const std::filesystem::path& path) {
   mesh.Check();
-  const std::string temporary = path.string() + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(temporary);
-    out << "ply\nformat ascii 1.0\nelement vertex " << mesh.vertices.size()
-        << "\nproperty float x\nproperty float y\nproperty float z\nelement face "
-        << mesh.triangles.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
-    for (const auto& v : mesh.vertices) out << v.x() << ' ' << v.y() << ' ' << v.z() << '\n';
-    for (const auto& t : mesh.triangles) out << "3 " << t[0] << ' ' << t[1] << ' ' << t[2] << '\n';
-    out.flush();
-    if (!out) {
-      std::filesystem::remove(temporary);
-      throw std::runtime_error("cannot write " + temporary);
-    }
-  }
-  std::filesystem::rename(temporary, path);
+  std::ostringstream out;
+  out << "ply\nformat ascii 1.0\nelement vertex " << mesh.vertices.size()
+      << "\nproperty float x\nproperty float y\nproperty float z\nelement face "
+      << mesh.triangles.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
+  for (const auto& v : mesh.vertices) out << v.x() << ' ' << v.y() << ' ' << v.z() << '\n';
+  for (const auto& t : mesh.triangles) out << "3 " << t[0] << ' ' << t[1] << ' ' << t[2] << '\n';
+  WriteFileAtomically(path, out.str());
 }
 
 std::vector<Eigen::Vector3d> SampleSurface(const TriangleMesh& mesh, double density,
@@ -174,6 +167,30 @@ TriangleMesh MakeBox(const Eigen::Vector3d& min, const Eigen::Vector3d& max) {
   for (const auto& f : faces) {
     mesh.triangles.push_back({f[0], f[1], f[2]});
     mesh.triangles.push_back({f[0], f[2], f[3]});
+  }
+  return mesh;
+}
+
+TriangleMesh MakeCylinder(const Eigen::Vector3d& base_centre, double radius, double height, int segments) {
+  if (!(radius > 0) || !(height > 0) || segments < 3 || !base_centre.allFinite())
+    throw std::invalid_argument("MakeCylinder: radius and height must be positive, segments >= 3");
+  TriangleMesh mesh;
+  const auto n = std::uint32_t(segments);
+  for (std::uint32_t k = 0; k < n; ++k) {
+    const double angle = 2 * M_PI * k / n;
+    const double x = base_centre.x() + radius * std::cos(angle), y = base_centre.y() + radius * std::sin(angle);
+    mesh.vertices.emplace_back(float(x), float(y), float(base_centre.z()));
+    mesh.vertices.emplace_back(float(x), float(y), float(base_centre.z() + height));
+  }
+  const std::uint32_t bottom = 2 * n, top = 2 * n + 1;
+  mesh.vertices.emplace_back(float(base_centre.x()), float(base_centre.y()), float(base_centre.z()));
+  mesh.vertices.emplace_back(float(base_centre.x()), float(base_centre.y()), float(base_centre.z() + height));
+  for (std::uint32_t k = 0; k < n; ++k) {
+    const std::uint32_t b0 = 2 * k, t0 = 2 * k + 1, b1 = 2 * ((k + 1) % n), t1 = b1 + 1;
+    mesh.triangles.push_back({b0, b1, t1});  // side, counter-clockwise seen from outside
+    mesh.triangles.push_back({b0, t1, t0});
+    mesh.triangles.push_back({bottom, b1, b0});
+    mesh.triangles.push_back({top, t0, t1});
   }
   return mesh;
 }

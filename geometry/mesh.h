@@ -50,4 +50,8 @@ std::vector<Eigen::Vector3d> SampleSurface(const TriangleMesh& mesh, double dens
 // Axis-aligned box as 12 outward-facing triangles.
 TriangleMesh MakeBox(const Eigen::Vector3d& min, const Eigen::Vector3d& max);
 
+// Closed vertical cylinder (Z axis) standing on `base_centre`, as a prism with `segments` sides
+// (>= 3) and capped ends, outward-facing. Throws std::invalid_argument on radius or height <= 0.
+TriangleMesh MakeCylinder(const Eigen::Vector3d& base_centre, double radius, double height, int segments = 24);
+
 }  // namespace scenic

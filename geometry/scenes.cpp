@@ -27,7 +27,34 @@ TriangleMesh MakeDefaultRoom() {
   box(4.3, 2.2, 0, 4.7, 2.6, lz);
   // A thin pole (something thin).
   box(2.8, 1.2, 0, 2.83, 1.23, 1.9);
+  // A round bin next to the table (the cylinder).
+  room.Append(MakeCylinder({0.55, 4.4, 0}, 0.2, 0.55));
   return room;
+}
+
+TriangleMesh MakeGalleryScene() {
+  const double lx = 8.0, ly = 4.0, lz = 3.0, t = 0.1;
+  TriangleMesh hall;
+  auto box = [&](double x0, double y0, double z0, double x1, double y1, double z1) {
+    hall.Append(MakeBox({x0, y0, z0}, {x1, y1, z1}));
+  };
+  box(-t, -t, -t, lx + t, ly + t, 0);
+  box(-t, -t, lz, lx + t, ly + t, lz + t);
+  box(-t, -t, 0, 0, ly + t, lz);
+  box(lx, -t, 0, lx + t, ly + t, lz);
+  box(0, -t, 0, lx, 0, lz);
+  box(0, ly, 0, lx, ly + t, lz);
+  // Partition walls: one from the y = 0 wall, one from the y = 4 wall, leaving 1.6 m openings.
+  box(2.6, 0, 0, 2.72, 2.4, 2.2);
+  box(5.3, 1.6, 0, 5.42, ly, 2.2);
+  // A round column, a bench, a display case on four legs and a low plinth.
+  hall.Append(MakeCylinder({1.3, 2.8, 0}, 0.25, lz, 32));
+  box(3.4, 3.3, 0, 4.8, 3.7, 0.45);
+  box(6.3, 0.6, 0.9, 7.3, 1.3, 1.3);
+  for (double x : {6.3, 7.26})
+    for (double y : {0.6, 1.26}) box(x, y, 0, x + 0.04, y + 0.04, 0.9);
+  box(3.8, 0.8, 0, 4.4, 1.4, 0.3);
+  return hall;
 }
 
 }  // namespace scenic

@@ -219,16 +219,17 @@ std::vector<std::uint64_t> VoxelMap::ComputeFreeKeys(std::span<const Eigen::Vect
                                                     std::span<const Eigen::Vector3d> origins) const {
   // Every key of a ray lies in the key bounding box of its two ends, so the union of all rays'
   // keys fits a bitmap over the bounding box of all ends (unless that box is huge: then sort).
+  // OctoMap's traversal works in float and can step one key past an end on a voxel boundary, so the
+  // box is padded by one key, and a key still outside it goes to the (sorted) fallback list.
   std::vector<std::uint64_t> ends = end_keys;
   for (const Eigen::Vector3d& o : origins) ends.push_back(PackKey(*KeyOf(o)));
-  const auto [lo, hi] = KeyBounds(ends, 0);
+  const auto [lo, hi] = KeyBounds(ends, 1);
   const bool use_bitmap = BoxCells(lo, hi) <= KeyBitmap::kMaxCells;
   KeyBitmap bitmap(use_bitmap ? lo : std::array<int, 3>{0, 0, 0}, use_bitmap ? hi : std::array<int, 3>{-1, -1, -1});
-  tbb::enumerable_thread_specific<std::vector<std::uint64_t>> local_keys;  // fallback only
+  tbb::enumerable_thread_specific<std::vector<std::uint64_t>> local_keys;  // keys outside the bitmap
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, accepted.size(), 256),
                     [&](const tbb::blocked_range<std::size_t>& range) {
                       octomap::KeyRay ray;
-                      std::vector<std::uint64_t>* out = use_bitmap ? nullptr : &local_keys.local();
                       for (std::size_t j = range.begin(); j != range.end(); ++j) {
                         const Eigen::Vector3d& p = points[accepted[j]];
                         for (const Eigen::Vector3d& o : origins) {
@@ -236,14 +237,14 @@ std::vector<std::uint64_t> VoxelMap::ComputeFreeKeys(std::span<const Eigen::Vect
                                                      octomap::point3d(p.x(), p.y(), p.z()), ray))
                             continue;
                           for (const VoxelKey& k : ray) {
-                            if (out) out->push_back(PackKey(k));
-                            else bitmap.Insert(k);
+                            if (use_bitmap && bitmap.Contains(k)) bitmap.Insert(k);
+                            else local_keys.local().push_back(PackKey(k));
                           }
                         }
                       }
                     });
-  if (use_bitmap) return bitmap.SortedKeys();
-  std::vector<std::uint64_t> keys;
+  std::vector<std::uint64_t> keys = use_bitmap ? bitmap.SortedKeys() : std::vector<std::uint64_t>{};
+  if (use_bitmap && local_keys.empty()) return keys;
   for (const auto& v : local_keys) keys.insert(keys.end(), v.begin(), v.end());
   return SortedUnique(std::move(keys));
 }

@@ -1,8 +1,9 @@
 #include "benchmarks/experiment/experiment.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <fstream>
+#include <cstdlib>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -10,10 +11,9 @@
 #include <sstream>
 #include <stdexcept>
 
-#include <unistd.h>
-
 #include <nlohmann/json.hpp>
 
+#include "geometry/file_io.h"
 #include "geometry/metrics.h"
 #include "planning/collaboration.h"
 #include "planning/ompl_planners.h"
@@ -25,9 +25,9 @@
 namespace scenic {
 namespace {
 
-double Seconds(std::chrono::steady_clock::time_point since) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-}
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
 
 // Merges the change reports of several integrations (the SMC only reads the keys).
 void Accumulate(const IntegrationReport& report, IntegrationReport* into) {
@@ -37,17 +37,15 @@ void Accumulate(const IntegrationReport& report, IntegrationReport* into) {
   into->frontier_removed.insert(into->frontier_removed.end(), report.frontier_removed.begin(), report.frontier_removed.end());
 }
 
-void WriteAtomically(const std::filesystem::path& path, const std::string& contents) {
-  const std::filesystem::path temporary = path.string() + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(temporary, std::ios::binary);
-    out << contents;
-    if (!out) throw std::runtime_error("cannot write " + path.string());
-  }
-  std::filesystem::rename(temporary, path);
+std::vector<double> DatasetHeights(const TriangleMesh& scene, const ExperimentOptions& options, double clearance) {
+  if (options.goal_space == StateSpace::kSe2 || options.plan_space == StateSpace::kSe2) return {options.camera_height};
+  const AlignedBox bounds = scene.Bounds();
+  const double low = bounds.min.z() + clearance + 0.3, high = bounds.max.z() - clearance - 0.3;
+  if (high <= low) return {0.5 * (bounds.min.z() + bounds.max.z())};
+  return {low, 0.5 * (low + high), high};
 }
 
-// Everything a run needs about the scene: meshes for rendering and metrics, ground truth.
+// Everything a run needs about the scene: meshes for rendering and metrics, ground truth, dataset.
 struct World {
   const TriangleMesh& mesh;
   EmbreeDevice device;
@@ -57,32 +55,44 @@ struct World {
   std::vector<Pose> dataset;
   PinholeCamera camera;
   World(const TriangleMesh& m, const ExperimentOptions& options)
-      : mesh(m), render_scene(device, m), surface(m),
-        truth(SampleSurface(m, 400.0, options.seed)),
-        dataset(MakeDatasetTrajectory(m, surface, options.dataset_poses, 0.35, options.seed)) {
+      : mesh(m), render_scene(device, m), surface(m), truth(SampleSurface(m, 400.0, options.seed)),
+        dataset(MakeDatasetTrajectory(m, surface, options.dataset_poses, DatasetHeights(m, options, 0.35), 0.35,
+                                      options.seed)) {
     camera.far = 8.0;
   }
 };
+
+std::string Label(const std::string& planner, double gamma, bool sweep) {
+  if (!sweep || planner == "batch") return planner;
+  std::ostringstream label;
+  label << planner << "_gamma" << gamma;
+  return label.str();
+}
 
 // One run of one planner: the map, the agents, the pairs so far.
 struct Run {
   const World& world;
   const ExperimentOptions& options;
-  std::string planner;
+  std::string planner, label;
+  double gamma;
   VoxelMap map;
   IntegrationReport pending;  // changes since the SMC last looked
   int pairs = 0;
+  int target_pairs;           // pairs this run makes (the batch baseline makes batch_pairs)
   double path_length = 0;
   std::string mode = "-";
+  double spread = 0;
+  double smc_seconds = 0, plan_seconds = 0, sensor_seconds = 0;
+  std::vector<std::vector<Pose>> trajectories;  // per agent, every pose it took
   std::vector<MetricsRow> rows;
-  std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  Clock::time_point start = Clock::now();
 
-  int target_pairs;  // pairs this run makes (the batch baseline makes batch_pairs)
-
-  Run(const World& w, const ExperimentOptions& o, std::string name)
-      : world(w), options(o), planner(std::move(name)), target_pairs(planner == "batch" ? o.batch_pairs : o.pairs) {}
+  Run(const World& w, const ExperimentOptions& o, std::string name, double g)
+      : world(w), options(o), planner(std::move(name)), label(Label(planner, g, o.gammas.size() > 1)), gamma(g),
+        target_pairs(planner == "batch" ? o.batch_pairs : o.pairs) {}
 
   void Reconstruct(const Pose& left, const Pose& right) {
+    const Clock::time_point t0 = Clock::now();
     RenderOptions render;
     render.depth_only = options.synthetic_sensor;  // the synthetic sensor needs no texture
     const RenderedImage a = Render(world.render_scene, left, world.camera, render);
@@ -95,70 +105,157 @@ struct Run {
       result = ReconstructPair({a.width, a.height, a.gray}, {b.width, b.height, b.gray}, left, right, world.camera);
     }
     Accumulate(IntegrateReconstruction(&map, result, left, right), &pending);
+    sensor_seconds += Seconds(t0);
     ++pairs;
-    if (pairs % options.metrics_every == 0 || pairs == target_pairs) Measure();
+    const int every = planner == "batch" ? std::max(options.metrics_every, options.batch_pairs / 20) : options.metrics_every;
+    if (pairs % every == 0 || pairs == target_pairs || (planner == "batch" && pairs == options.pairs)) Measure();
   }
 
-  void Measure() {
+  std::vector<Eigen::Vector3d> Points() const {
     std::vector<Eigen::Vector3d> points;
     for (const auto& [key, stored] : map.point_store())
       for (const MapPoint& p : stored) points.push_back(p.mean);
+    return points;
+  }
+
+  void Measure() {
+    const std::vector<Eigen::Vector3d> points = Points();
     MetricsOptions metrics_options;
     metrics_options.inlier_threshold = options.inlier_threshold;
     const ReconstructionMetrics m = ComputeMetrics(points, world.surface, world.truth, metrics_options);
-    rows.push_back({planner, pairs, m.coverage, m.mean_inlier_error, m.outlier_ratio, points.size(), path_length,
-                    Seconds(start), mode});
-    std::cerr << "[experiment] " << planner << ": pair " << pairs << " of " << target_pairs << ", coverage "
-              << std::fixed << std::setprecision(3) << m.coverage << ", " << std::setprecision(2)
+    rows.push_back({planner, gamma, pairs, m.coverage, m.mean_inlier_error, m.outlier_ratio, points.size(), path_length,
+                    Seconds(start), smc_seconds, plan_seconds, sensor_seconds, mode, spread});
+    std::cerr << "[experiment] " << label << ": pair " << pairs << " of " << target_pairs << ", coverage " << std::fixed
+              << std::setprecision(3) << m.coverage << ", outliers " << m.outlier_ratio << ", " << std::setprecision(2)
               << double(pairs) / std::max(1e-9, Seconds(start)) << " pairs/s\n";
   }
+
+  void Move(std::size_t agent, const Pose& to) {
+    path_length += (to.position - trajectories[agent].back().position).norm();
+    trajectories[agent].push_back(to);
+  }
+
+  // The outputs a viewer opens: points coloured by their distance to the surface (blue 0 to red
+  // d_i, grey beyond: outliers), and the agents' trajectories as edges.
+  void WritePly() const {
+    PlyPointSet cloud;
+    cloud.points = Points();
+    const std::vector<double> distance = world.surface.Distances(cloud.points);
+    std::vector<float> error(distance.size());
+    for (std::size_t i = 0; i < distance.size(); ++i) {
+      error[i] = float(distance[i]);
+      cloud.colors.push_back(distance[i] > options.inlier_threshold ? std::array<std::uint8_t, 3>{128, 128, 128}
+                                                                    : RampColor(distance[i] / options.inlier_threshold));
+    }
+    cloud.scalars.emplace_back("error", std::move(error));
+    SavePly(cloud, options.out / (label + "_reconstruction.ply"));
+    PlyPointSet paths;
+    static const std::array<std::uint8_t, 3> agent_colors[] = {{230, 60, 40}, {40, 90, 230}, {40, 180, 60}, {200, 160, 0}};
+    std::vector<float> agent_ids;
+    for (std::size_t a = 0; a < trajectories.size(); ++a)
+      for (std::size_t k = 0; k < trajectories[a].size(); ++k) {
+        if (k > 0) paths.edges.push_back({int(paths.points.size()) - 1, int(paths.points.size())});
+        paths.points.push_back(trajectories[a][k].position);
+        paths.colors.push_back(agent_colors[a % 4]);
+        agent_ids.push_back(float(a));
+      }
+    paths.scalars.emplace_back("agent", std::move(agent_ids));
+    SavePly(paths, options.out / (label + "_trajectories.ply"));
+  }
 };
+
+// The particle sets of all agents, coloured by weight (relative to the best).
+void WriteParticles(const std::vector<std::unique_ptr<SmcGoalEstimator>>& smc, const std::filesystem::path& path) {
+  PlyPointSet set;
+  std::vector<float> weights, agents;
+  double best = 1e-12;
+  for (const auto& s : smc)
+    for (const Particle& p : s->particles()) best = std::max(best, p.weight);
+  for (std::size_t a = 0; a < smc.size(); ++a)
+    for (const Particle& p : smc[a]->particles()) {
+      set.points.push_back(p.pose.position);
+      set.colors.push_back(RampColor(p.weight / best));
+      weights.push_back(float(p.weight));
+      agents.push_back(float(a));
+    }
+  set.scalars.emplace_back("weight", std::move(weights));
+  set.scalars.emplace_back("agent", std::move(agents));
+  SavePly(set, path);
+}
 
 void RunBatch(Run* run) {
   const std::vector<Pose>& d = run->world.dataset;
   const int pairs = std::min(run->options.batch_pairs, int(d.size()) - 1);
+  run->target_pairs = pairs;
   const double step = double(d.size() - 1) / pairs;
+  run->trajectories.assign(1, {d[0]});
   for (int k = 0; k < pairs; ++k) {
     const Pose& a = d[std::size_t(std::lround(k * step))];
     const Pose& b = d[std::size_t(std::lround((k + 1) * step))];
-    run->path_length += (b.position - a.position).norm();
+    run->Move(0, b);
     run->Reconstruct(a, b);
   }
   if (run->rows.empty() || run->rows.back().pairs != run->pairs) run->Measure();
 }
 
+// The initial pair: the dataset pose nearest the middle of the scene and the first one after it
+// along the route that is at least 0.25 m away.
+std::vector<Pose> InitialPoses(const World& world, int agents) {
+  const AlignedBox bounds = world.mesh.Bounds();
+  const Eigen::Vector3d centre = 0.5 * (bounds.min + bounds.max);
+  std::size_t first = 0;
+  for (std::size_t i = 1; i < world.dataset.size(); ++i)
+    if ((world.dataset[i].position - centre).norm() < (world.dataset[first].position - centre).norm()) first = i;
+  std::vector<Pose> poses = {world.dataset[first]};
+  for (std::size_t i = first + 1; int(poses.size()) < agents; ++i) {
+    const Pose& candidate = world.dataset[i % world.dataset.size()];
+    if (i % world.dataset.size() == first) throw std::runtime_error("the dataset has no pose 0.25 m from the start");
+    if ((candidate.position - poses.back().position).norm() >= 0.25) poses.push_back(candidate);
+  }
+  return poses;
+}
+
 void RunActive(Run* run) {
   const World& world = run->world;
   const ExperimentOptions& options = run->options;
-  // The initial pair: the first dataset pose and the nearest one at least 0.25 m away.
-  std::vector<Pose> agents = {world.dataset[0], world.dataset[0]};
-  for (const Pose& p : world.dataset)
-    if ((p.position - world.dataset[0].position).norm() >= 0.25) {
-      agents[1] = p;
-      break;
-    }
+  std::vector<Pose> agents = InitialPoses(world, options.agents);
+  for (const Pose& a : agents) run->trajectories.push_back({a});
   run->Reconstruct(agents[0], agents[1]);
   const EmbreeDevice device;
   MapScene scene(device, run->map);
   NbvCostOptions cost_options;
-  cost_options.gamma = options.gamma;
+  cost_options.gamma = run->gamma;
   const NbvCostEvaluator evaluator(scene, world.camera, cost_options);
+  StateSpaceOptions goal_space, plan_space;
+  goal_space.space = options.goal_space;
+  plan_space.space = options.plan_space;
+  goal_space.se2_height = plan_space.se2_height = options.camera_height;
   std::vector<std::unique_ptr<SmcGoalEstimator>> smc;
   for (std::size_t i = 0; i < agents.size(); ++i) {
     SmcOptions o;
     o.particles = options.particles;
+    o.state_space = goal_space;
     o.seed = options.seed + 17 * i;
     smc.push_back(std::make_unique<SmcGoalEstimator>(o));
   }
-  int stalls = 0;
+  int stalls = 0, iteration = 0;
   while (run->pairs < options.pairs && stalls < 5) {
+    ++iteration;
+    Clock::time_point t0 = Clock::now();
     scene.Rebuild(run->map);
     std::vector<Pose> goals = agents;
+    run->spread = 0;
     for (std::size_t i = 0; i < agents.size(); ++i) {
       const SmcIterationReport report = smc[i]->Iterate(run->map, evaluator, agents[i].position, true, &run->pending);
       if (report.status == SmcIterationReport::Status::kOk && smc[i]->goal()) goals[i] = smc[i]->goal()->pose;
+      run->spread += report.spread / double(agents.size());
     }
     run->pending = IntegrationReport{};
+    run->smc_seconds += Seconds(t0);
+    if (std::find(options.particle_snapshots.begin(), options.particle_snapshots.end(), iteration) !=
+        options.particle_snapshots.end())
+      WriteParticles(smc, options.out / (run->label + "_particles_iter" + std::to_string(iteration) + ".ply"));
+    t0 = Clock::now();
     std::vector<Pose> next = agents;
     int mover = -1, partner = -1;
     if (run->planner == "scenic") {
@@ -166,9 +263,16 @@ void RunActive(Run* run) {
       for (std::size_t i = 0; i < agents.size(); ++i)
         inputs.push_back({agents[i], goals[i], [&smc, i](std::mt19937_64* rng) { return smc[i]->SampleForPlanner(rng); }});
       CollaborationOptions c;
+      c.planner.step = options.step;
+      c.planner.state_space = plan_space;
       c.planner.stereo.alpha = options.alpha;
+      c.planner.stereo.sigma_baseline = options.weight_baseline;
+      c.planner.stereo.sigma_vergence = options.weight_vergence;
+      c.planner.stereo.sigma_intersection = options.weight_intersection;
+      c.planner.seed = options.seed + std::uint64_t(iteration);
       c.budget.max_iterations = 1500;
-      c.budget.time_budget = 0.5;
+      c.budget.time_budget = options.plan_seconds;
+      c.budget.goal_tolerance = options.step;
       const CollaborationDecision decision = PlanJoint(run->map, inputs, c);
       next = decision.next_poses;
       mover = decision.mover;
@@ -177,90 +281,158 @@ void RunActive(Run* run) {
     } else {
       OmplPlannerOptions o;
       o.algorithm = run->planner == "prm" ? OmplPlannerOptions::Algorithm::kPrm : OmplPlannerOptions::Algorithm::kRrtStar;
+      o.range = options.step;
+      o.state_space = plan_space;
       o.seed = options.seed;
       for (std::size_t i = 0; i < agents.size(); ++i) {
         OmplPlanner planner(run->map, o);
         PlanRequest request;
         request.start = agents[i];
         request.goal = goals[i];
-        request.time_budget = 0.5;
+        request.goal_tolerance = options.step;
+        request.time_budget = options.plan_seconds;
         const PlanResult result = planner.Solve(request);
-        if (result.path.size() >= 2) next[i] = result.path[1];
+        if (std::getenv("SCENIC_TRACE")) std::cerr << "[trace] agent " << i << " " << ToString(result.status) << " path " << result.path.size() << " goal_d " << (goals[i].position - agents[i].position).norm() << "\n";
+        // The first pose of the path, at most one step away (PRM's roadmap edges can be long).
+        if (result.path.size() >= 2) {
+          const double length = (result.path[1].position - agents[i].position).norm();
+          next[i] = length > options.step ? InterpolatePose(plan_space, agents[i], result.path[1], options.step / length)
+                                          : result.path[1];
+        }
       }
       run->mode = "sfm";
     }
+    run->plan_seconds += Seconds(t0);
     if (options.snap_to_dataset)
       for (Pose& p : next) p = SnapToDataset(world.dataset, p);
     const int before = run->pairs;
     if (mover >= 0) {
-      run->path_length += (next[std::size_t(mover)].position - agents[std::size_t(mover)].position).norm();
-      agents[std::size_t(mover)] = next[std::size_t(mover)];
-      if ((agents[std::size_t(mover)].position - agents[std::size_t(partner)].position).norm() > 1e-6)
-        run->Reconstruct(agents[std::size_t(mover)], agents[std::size_t(partner)]);
+      const std::size_t m = std::size_t(mover), p = std::size_t(partner);
+      if ((next[m].position - agents[m].position).norm() > 1e-6) {
+        run->Move(m, next[m]);
+        agents[m] = next[m];
+        run->Reconstruct(agents[m], agents[p]);
+      }
     } else {
       for (std::size_t i = 0; i < agents.size() && run->pairs < options.pairs; ++i) {
         if ((next[i].position - agents[i].position).norm() < 1e-6) continue;
-        run->path_length += (next[i].position - agents[i].position).norm();
+        run->Move(i, next[i]);
         run->Reconstruct(agents[i], next[i]);
         agents[i] = next[i];
       }
     }
     stalls = run->pairs == before ? stalls + 1 : 0;
   }
+  if (stalls >= 5)
+    std::cerr << "[experiment] " << run->label << ": stopped after " << run->pairs
+              << " pairs: no agent moved in 5 iterations\n";
   if (run->rows.empty() || run->rows.back().pairs != run->pairs) run->Measure();
+  WriteParticles(smc, options.out / (run->label + "_particles_iter" + std::to_string(iteration) + ".ply"));
 }
 
 }  // namespace
 
 void ExperimentOptions::Check() const {
+  if (preset != "paper" && preset != "ground") throw std::invalid_argument("ExperimentOptions.preset must be paper or ground");
   if (planners.empty()) throw std::invalid_argument("ExperimentOptions.planners is empty");
   for (const auto& p : planners)
     if (p != "scenic" && p != "rrtstar" && p != "prm" && p != "batch")
       throw std::invalid_argument("ExperimentOptions.planners: unknown planner '" + p + "' (scenic, rrtstar, prm, batch)");
+  if (agents < 2 || agents > 8) throw std::invalid_argument("ExperimentOptions.agents must be in [2, 8]");
   if (pairs < 2) throw std::invalid_argument("ExperimentOptions.pairs must be >= 2");
   if (dataset_poses < 10) throw std::invalid_argument("ExperimentOptions.dataset_poses must be >= 10");
   if (batch_pairs < 1) throw std::invalid_argument("ExperimentOptions.batch_pairs must be >= 1");
   if (particles < 10) throw std::invalid_argument("ExperimentOptions.particles must be >= 10");
-  if (!(gamma >= 0 && gamma <= 1)) throw std::invalid_argument("ExperimentOptions.gamma must be in [0, 1]");
-  if (!(alpha > 0.5)) throw std::invalid_argument("ExperimentOptions.alpha must be > 0.5");
-  if (!(inlier_threshold > 0)) throw std::invalid_argument("ExperimentOptions.inlier_threshold must be positive");
+  if (gammas.empty()) throw std::invalid_argument("ExperimentOptions.gammas is empty");
+  for (double g : gammas)
+    if (!(g >= 0 && g <= 1)) throw std::invalid_argument("ExperimentOptions.gammas: each gamma must be in [0, 1]");
+  if (!(alpha > 0.5 && std::isfinite(alpha))) throw std::invalid_argument("ExperimentOptions.alpha must be > 0.5");
+  for (double w : {weight_baseline, weight_vergence, weight_intersection})
+    if (!(w >= 0 && std::isfinite(w))) throw std::invalid_argument("ExperimentOptions.weight_*: must be finite and >= 0");
+  if (!(inlier_threshold > 0 && std::isfinite(inlier_threshold)))
+    throw std::invalid_argument("ExperimentOptions.inlier_threshold must be positive");
+  if (!std::isfinite(camera_height)) throw std::invalid_argument("ExperimentOptions.camera_height must be finite");
+  if (!(step > 0.01 && step < 5)) throw std::invalid_argument("ExperimentOptions.step must be in (0.01, 5) m");
+  if (!(plan_seconds > 0 && plan_seconds <= 60)) throw std::invalid_argument("ExperimentOptions.plan_seconds must be in (0, 60]");
   if (metrics_every < 1) throw std::invalid_argument("ExperimentOptions.metrics_every must be >= 1");
+  if (out.empty()) throw std::invalid_argument("ExperimentOptions.out is empty");
+}
+
+void ApplyPreset(const std::string& name, ExperimentOptions* options) {
+  if (name == "paper") {
+    options->goal_space = StateSpace::kYaw;
+    options->plan_space = StateSpace::kSe3;
+    options->alpha = 3.0;
+    options->gammas = {0.7};
+    options->inlier_threshold = 0.05;
+    options->agents = 2;
+  } else if (name == "ground") {
+    options->goal_space = StateSpace::kSe2;
+    options->plan_space = StateSpace::kSe2;
+    options->camera_height = 0.5;
+    options->alpha = 7.0;
+    options->gammas = {0.7};
+    options->inlier_threshold = 0.10;
+    options->agents = 2;
+  } else {
+    throw std::invalid_argument("unknown preset '" + name + "' (paper, ground)");
+  }
+  options->weight_baseline = options->weight_vergence = options->weight_intersection = 1.0;
+  options->preset = name;
 }
 
 std::vector<Pose> MakeDatasetTrajectory(const TriangleMesh& scene, const MeshSurface& surface, int count,
-                                        double clearance, std::uint64_t seed) {
+                                        const std::vector<double>& heights, double clearance, std::uint64_t seed) {
+  if (count < 2 || heights.empty()) throw std::invalid_argument("MakeDatasetTrajectory: count >= 2 and a height needed");
   const AlignedBox bounds = scene.Bounds();
-  const Eigen::Vector3d centre = 0.5 * (bounds.min + bounds.max);
-  const Eigen::Vector3d half = 0.5 * (bounds.max - bounds.min) - Eigen::Vector3d::Constant(clearance + 0.2);
+  const double margin = clearance + 0.2, lane_spacing = 0.3, yaw_period = 6.0;  // m; m of flight per full turn
+  const double x0 = bounds.min.x() + margin, x1 = bounds.max.x() - margin;
+  const double y0 = bounds.min.y() + margin, y1 = bounds.max.y() - margin;
+  if (x1 <= x0 || y1 <= y0) throw std::runtime_error("MakeDatasetTrajectory: the scene is too small for a trajectory");
+  // The route: per height, serpentine lanes along x (stepping in y), then along y (stepping in x).
+  std::vector<Eigen::Vector3d> waypoints;
+  for (double z : heights) {
+    for (int along_y = 0; along_y < 2; ++along_y) {
+      const double a0 = along_y ? y0 : x0, a1 = along_y ? y1 : x1;  // along the lane
+      const double b0 = along_y ? x0 : y0, b1 = along_y ? x1 : y1;  // across the lanes
+      const int lanes = std::max(1, int(std::floor((b1 - b0) / lane_spacing)) + 1);
+      for (int l = 0; l < lanes; ++l) {
+        const double b = b0 + l * (b1 - b0) / std::max(1, lanes - 1);
+        for (double a : (l % 2 == 0) ? std::array<double, 2>{a0, a1} : std::array<double, 2>{a1, a0})
+          waypoints.push_back(along_y ? Eigen::Vector3d(b, a, z) : Eigen::Vector3d(a, b, z));
+      }
+    }
+  }
+  // Dense samples of the route (1 cm) that keep the clearance; arc length counted over free ones.
+  struct Sample {
+    Eigen::Vector3d position;
+    double route_s;  // arc length along the whole route (drives the yaw)
+  };
+  std::vector<Sample> free;
+  double route_s = 0;
+  for (std::size_t w = 0; w + 1 < waypoints.size(); ++w) {
+    const Eigen::Vector3d d = waypoints[w + 1] - waypoints[w];
+    const int n = std::max(1, int(std::ceil(d.norm() / 0.01)));
+    for (int k = 0; k < n; ++k) {
+      const Eigen::Vector3d p = waypoints[w] + d * (double(k) / n);
+      if (surface.Distance(p) >= clearance) free.push_back({p, route_s + d.norm() * k / n});
+    }
+    route_s += d.norm();
+  }
+  if (free.size() < 2) throw std::runtime_error("MakeDatasetTrajectory: the scene has no free space for a trajectory");
   std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> phase(0.0, 2 * M_PI);
-  const double px = phase(rng), py = phase(rng), pz = phase(rng), pyaw = phase(rng);
+  const double yaw0 = std::uniform_real_distribution<double>(0.0, 2 * M_PI)(rng);
   std::vector<Pose> poses;
-  // A Lissajous sweep (3 x 5 x 2 lobes) with the camera looking along the motion plus a slow
-  // swing; poses too close to the mesh are skipped.
-  const int samples = count * 4;
-  for (int s = 0; s < samples && int(poses.size()) < count; ++s) {
-    const double t = double(s) / samples;
-    const Eigen::Vector3d p(centre.x() + half.x() * std::sin(2 * M_PI * 3 * t + px),
-                            centre.y() + half.y() * std::sin(2 * M_PI * 5 * t + py),
-                            centre.z() + 0.6 * half.z() * std::sin(2 * M_PI * 2 * t + pz));
-    const double dt = 1e-4;
-    const Eigen::Vector3d q(centre.x() + half.x() * std::sin(2 * M_PI * 3 * (t + dt) + px),
-                            centre.y() + half.y() * std::sin(2 * M_PI * 5 * (t + dt) + py), 0);
-    const double yaw = std::atan2(q.y() - p.y(), q.x() - p.x()) + 0.9 * std::sin(2 * M_PI * 7 * t + pyaw);
-    if (surface.Distance(p) < clearance) continue;
-    poses.push_back(Pose::FromPositionYawPitch(p, yaw));
+  poses.reserve(std::size_t(count));
+  for (int i = 0; i < count; ++i) {
+    const Sample& s = free[std::size_t(std::lround(double(i) * double(free.size() - 1) / (count - 1)))];
+    poses.push_back(Pose::FromPositionYawPitch(s.position, yaw0 + 2 * M_PI * s.route_s / yaw_period));
   }
-  if (int(poses.size()) < count) {
-    // The sweep had too few free poses: repeat it (a denser trajectory over the same path).
-    const std::size_t n = poses.size();
-    for (std::size_t i = 0; int(poses.size()) < count && n > 0; ++i) poses.push_back(poses[i % n]);
-  }
-  if (poses.empty()) throw std::runtime_error("MakeDatasetTrajectory: the scene has no free space for a trajectory");
   return poses;
 }
 
 const Pose& SnapToDataset(const std::vector<Pose>& dataset, const Pose& pose) {
+  if (dataset.empty()) throw std::invalid_argument("SnapToDataset: empty dataset");
   std::size_t best = 0;
   double best_distance = INFINITY;
   for (std::size_t i = 0; i < dataset.size(); ++i) {
@@ -277,44 +449,74 @@ std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const Experimen
   options.Check();
   std::filesystem::create_directories(options.out);
   const World world(scene, options);
+  {
+    PlyPointSet truth;
+    truth.points = world.truth;
+    SavePly(truth, options.out / "ground_truth.ply");
+    PlyPointSet dataset;
+    for (std::size_t i = 0; i < world.dataset.size(); ++i) {
+      if (i > 0) dataset.edges.push_back({int(i) - 1, int(i)});
+      dataset.points.push_back(world.dataset[i].position);
+    }
+    SavePly(dataset, options.out / "dataset.ply");
+  }
   std::vector<MetricsRow> all;
   nlohmann::json summary;
   summary["version"] = "0.1.0";
   summary["seed"] = options.seed;
-  summary["parameters"] = {{"pairs", options.pairs}, {"dataset_poses", options.dataset_poses},
-                           {"batch_pairs", options.batch_pairs}, {"particles", options.particles},
-                           {"gamma", options.gamma}, {"alpha", options.alpha},
+  summary["parameters"] = {{"preset", options.preset}, {"agents", options.agents}, {"pairs", options.pairs},
+                           {"dataset_poses", options.dataset_poses}, {"batch_pairs", options.batch_pairs},
+                           {"particles", options.particles}, {"gammas", options.gammas}, {"alpha", options.alpha},
+                           {"weights", {options.weight_baseline, options.weight_vergence, options.weight_intersection}},
                            {"inlier_threshold", options.inlier_threshold},
+                           {"goal_space", ToString(options.goal_space)}, {"plan_space", ToString(options.plan_space)},
+                           {"camera_height", options.camera_height}, {"step", options.step},
+                           {"plan_seconds", options.plan_seconds},
                            {"sensor", options.synthetic_sensor ? "synthetic" : "images"},
                            {"poses", options.snap_to_dataset ? "dataset" : "free"}};
-  for (const std::string& planner : options.planners) {
-    Run run(world, options, planner);
-    if (planner == "batch") RunBatch(&run);
-    else RunActive(&run);
-    const MetricsRow& last = run.rows.back();
-    nlohmann::json result = {{"pairs", last.pairs}, {"coverage", last.coverage}, {"mean_error", last.mean_error},
-                             {"outlier_ratio", last.outlier_ratio}, {"points", last.points},
-                             {"path_length", last.path_length}, {"seconds", last.seconds}};
-    for (double level : {0.5, 0.9}) {
-      int reached = -1;
-      for (const MetricsRow& row : run.rows)
-        if (row.coverage >= level * last.coverage) {
-          reached = row.pairs;
-          break;
-        }
-      result[level == 0.5 ? "pairs_to_50pct_coverage" : "pairs_to_90pct_coverage"] = reached;
+  bool batch_done = false;
+  for (double gamma : options.gammas) {
+    for (const std::string& planner : options.planners) {
+      if (planner == "batch" && batch_done) continue;  // batch does not depend on gamma
+      Run run(world, options, planner, gamma);
+      if (planner == "batch") {
+        RunBatch(&run);
+        batch_done = true;
+      } else {
+        RunActive(&run);
+      }
+      run.WritePly();
+      const MetricsRow& last = run.rows.back();
+      nlohmann::json result = {{"planner", planner}, {"gamma", gamma}, {"pairs", last.pairs},
+                               {"coverage", last.coverage}, {"mean_error", last.mean_error},
+                               {"outlier_ratio", last.outlier_ratio}, {"points", last.points},
+                               {"path_length", last.path_length}, {"seconds", last.seconds}};
+      for (double level : {0.5, 0.9}) {
+        int reached = -1;
+        for (const MetricsRow& row : run.rows)
+          if (row.coverage >= level * last.coverage) {
+            reached = row.pairs;
+            break;
+          }
+        result[level == 0.5 ? "pairs_to_50pct_coverage" : "pairs_to_90pct_coverage"] = reached;
+      }
+      result["views"] = planner == "batch" ? last.pairs + 1 : last.pairs + options.agents - 1;
+      if (planner == "batch")
+        for (const MetricsRow& row : run.rows)
+          if (row.pairs == options.pairs) result["coverage_at_active_pairs"] = row.coverage;
+      summary["planners"][run.label] = result;
+      all.insert(all.end(), run.rows.begin(), run.rows.end());
     }
-    if (planner == "batch") result["views"] = last.pairs + 1;
-    summary["planners"][planner] = result;
-    all.insert(all.end(), run.rows.begin(), run.rows.end());
   }
   std::ostringstream csv;
-  csv << "planner,pairs,coverage,mean_error,outlier_ratio,points,path_length,seconds,mode\n";
+  csv << "planner,pairs,coverage,mean_error,outlier_ratio,points,path_length,seconds,gamma,smc_seconds,plan_seconds,"
+         "sensor_seconds,mode,particle_spread\n";
   for (const MetricsRow& r : all)
     csv << r.planner << ',' << r.pairs << ',' << r.coverage << ',' << r.mean_error << ',' << r.outlier_ratio << ','
-        << r.points << ',' << r.path_length << ',' << r.seconds << ',' << r.mode << '\n';
-  WriteAtomically(options.out / "metrics.csv", csv.str());
-  WriteAtomically(options.out / "summary.json", summary.dump(2) + "\n");
+        << r.points << ',' << r.path_length << ',' << r.seconds << ',' << r.gamma << ',' << r.smc_seconds << ','
+        << r.plan_seconds << ',' << r.sensor_seconds << ',' << r.mode << ',' << r.particle_spread << '\n';
+  WriteFileAtomically(options.out / "metrics.csv", csv.str());
+  WriteFileAtomically(options.out / "summary.json", summary.dump(2) + "\n");
   return all;
 }
 

@@ -7,6 +7,7 @@
 #include <set>
 
 #include <gtest/gtest.h>
+#include <octomap/OcTree.h>
 
 namespace scenic {
 namespace {
@@ -265,6 +266,41 @@ TEST(VoxelMapTest, IncrementalFrontierAndIndexMatchBruteForce) {
     EXPECT_EQ(map.StateOf(UnpackKey(nearest->entry.key)), VoxelState::kOccupied);
     EXPECT_EQ(map.occupied_index().FindWithinRadius(p, 0.15).size(), within);
   }
+}
+
+// Oracle: the carved set equals the union of OctoMap's own ray keys (minus the end voxels), also
+// for rays whose ends lie exactly on voxel boundaries, where OctoMap's float traversal can step one
+// key past the key box of the ends (this once wrote outside the bitmap of free keys).
+TEST(VoxelMapTest, CarvedVoxelsMatchOctomapRayKeysOnVoxelBoundaries) {
+  std::mt19937_64 rng(7);
+  std::uniform_int_distribution<int> grid(-40, 40);
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 3000; ++i) points.emplace_back(0.05 * grid(rng), 0.05 * grid(rng), 0.05 * grid(rng));
+  const std::vector<Eigen::Vector3d> origins = {{0.0, 0.0, 0.0}, {0.3, -0.25, 0.1}};
+  const std::vector<Eigen::Matrix3d> covariances(points.size(), kSmall);
+  VoxelMap map;
+  map.Integrate(points, covariances, origins);
+  octomap::OcTree oracle(0.05);
+  std::set<std::uint64_t> ends, carved;
+  auto pack = [](const octomap::OcTreeKey& k) { return (std::uint64_t(k[2]) << 32) | (std::uint64_t(k[1]) << 16) | k[0]; };
+  // The end voxels are the map's own keys of the points (computed in double; OctoMap's float
+  // rounding can put a point on a boundary into the neighbouring voxel).
+  for (const Eigen::Vector3d& p : points) ends.insert(pack(*map.KeyOf(p)));
+  octomap::KeyRay ray;
+  for (const Eigen::Vector3d& p : points)
+    for (const Eigen::Vector3d& o : origins) {
+      if (!oracle.computeRayKeys(octomap::point3d(o.x(), o.y(), o.z()), octomap::point3d(p.x(), p.y(), p.z()), ray)) continue;
+      for (const octomap::OcTreeKey& k : ray)
+        if (!ends.count(pack(k))) carved.insert(pack(k));
+    }
+  std::size_t not_empty = 0;
+  for (std::uint64_t packed : carved) {
+    const VoxelKey key(std::uint16_t(packed & 0xffff), std::uint16_t((packed >> 16) & 0xffff), std::uint16_t(packed >> 32));
+    if (map.StateOf(key) != VoxelState::kEmpty) ++not_empty;
+  }
+  EXPECT_EQ(not_empty, 0u);
+  EXPECT_EQ(map.NumEmpty(), carved.size());
+  EXPECT_EQ(map.NumOccupied(), ends.size());
 }
 
 }  // namespace
