@@ -57,15 +57,18 @@ bool SmcGoalEstimator::Reachable(const Eigen::Vector3d& position) const {
   return key && reachable_.Contains(*key);
 }
 
+Eigen::Vector3d SmcGoalEstimator::KeyCentre(const VoxelKey& key) const {
+  Eigen::Vector3d centre;
+  for (int a = 0; a < 3; ++a) centre(a) = (double(int(key[a]) - 32768) + 0.5) * resolution_;
+  return centre;
+}
+
 bool SmcGoalEstimator::Valid(const Pose& pose) const { return Reachable(pose.position); }
 
 Pose SmcGoalEstimator::UniformPose() {
   std::uniform_int_distribution<std::size_t> pick(0, sample_voxels_.size() - 1);
   std::uniform_real_distribution<double> offset(-0.5, 0.5);
-  const VoxelKey key = UnpackKey(sample_voxels_[pick(rng_)]);
-  Eigen::Vector3d centre;
-  for (int a = 0; a < 3; ++a) centre(a) = (double(int(key[a]) - 32768) + 0.5) * resolution_;
-  Eigen::Vector3d position = centre;
+  Eigen::Vector3d position = KeyCentre(UnpackKey(sample_voxels_[pick(rng_)]));
   for (int a = 0; a < 3; ++a) position(a) += 0.999 * resolution_ * offset(rng_);  // stay inside the voxel
   return RandomPose(options_.state_space, position, &rng_);
 }
@@ -88,6 +91,12 @@ void SmcGoalEstimator::UpdateWeightsAndGoal() {
     if (particles_[i].weight > particles_[best].weight) best = i;
   }
   goal_ = particles_.empty() ? std::nullopt : std::optional<Particle>(particles_[best]);
+  // Report the goal at its voxel's centre: reachability certifies voxel centres (clearance from
+  // every obstacle), while a particle anywhere inside its voxel may lie up to half a voxel diagonal
+  // closer to an obstacle, and a planner would then refuse it as an invalid goal.
+  if (goal_) {
+    if (const std::optional<VoxelKey> key = KeyAt(resolution_, goal_->pose.position)) goal_->pose.position = KeyCentre(*key);
+  }
 }
 
 std::vector<std::size_t> SmcGoalEstimator::AffectedParticles(const VoxelMap& map, const NbvCostEvaluator& evaluator,

@@ -80,7 +80,9 @@ class SmcGoalEstimator {
                              const IntegrationReport* changes = nullptr);
 
   const std::vector<Particle>& particles() const { return particles_; }
-  // The goal (the best particle after the last Iterate); nullopt before any successful one.
+  // The goal: the best particle after the last Iterate, its position moved to the centre of its
+  // voxel (which reachability certifies collision-free, so planners accept it; the cost is the
+  // particle's); nullopt before any successful one.
   std::optional<Particle> goal() const { return goal_; }
   // A pose drawn by weight from the particle set with a small jitter (kept only if the jittered
   // pose stays in reachable space).
@@ -91,6 +93,7 @@ class SmcGoalEstimator {
 
  private:
   Pose UniformPose();
+  Eigen::Vector3d KeyCentre(const VoxelKey& key) const;
   bool Valid(const Pose& pose) const;
   void Score(const NbvCostEvaluator& evaluator, const std::vector<std::size_t>& indices, SmcIterationReport* report);
   void UpdateWeightsAndGoal();

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -130,6 +129,20 @@ struct Run {
               << double(pairs) / std::max(1e-9, Seconds(start)) << " pairs/s\n";
   }
 
+  // The space an agent's body occupies is free: occupied voxels within the planners' clearance of
+  // an agent (reconstruction outliers) are cleared, as a robot clears its own footprint, since a
+  // planner refuses a start in collision and the agent would never move again.
+  std::size_t footprint_cleared = 0;
+  void ClearFootprint(const Eigen::Vector3d& position) {
+    const NavigabilityOptions navigability;
+    const double clearance = navigability.robot_radius + map.resolution() * std::sqrt(3.0) / 2;
+    std::vector<Eigen::Vector3d> centres;
+    for (const VoxelIndex::Entry& e : map.occupied_index().FindWithinRadius(position, clearance)) centres.push_back(e.centre);
+    if (centres.empty()) return;
+    Accumulate(map.SetVoxelStates(centres, VoxelState::kEmpty), &pending);
+    footprint_cleared += centres.size();
+  }
+
   void Move(std::size_t agent, const Pose& to) {
     path_length += (to.position - trajectories[agent].back().position).norm();
     trajectories[agent].push_back(to);
@@ -221,6 +234,7 @@ void RunActive(Run* run) {
   std::vector<Pose> agents = InitialPoses(world, options.agents);
   for (const Pose& a : agents) run->trajectories.push_back({a});
   run->Reconstruct(agents[0], agents[1]);
+  for (const Pose& a : agents) run->ClearFootprint(a.position);
   const EmbreeDevice device;
   MapScene scene(device, run->map);
   NbvCostOptions cost_options;
@@ -292,7 +306,6 @@ void RunActive(Run* run) {
         request.goal_tolerance = options.step;
         request.time_budget = options.plan_seconds;
         const PlanResult result = planner.Solve(request);
-        if (std::getenv("SCENIC_TRACE")) std::cerr << "[trace] agent " << i << " " << ToString(result.status) << " path " << result.path.size() << " goal_d " << (goals[i].position - agents[i].position).norm() << "\n";
         // The first pose of the path, at most one step away (PRM's roadmap edges can be long).
         if (result.path.size() >= 2) {
           const double length = (result.path[1].position - agents[i].position).norm();
@@ -321,6 +334,7 @@ void RunActive(Run* run) {
         agents[i] = next[i];
       }
     }
+    for (const Pose& a : agents) run->ClearFootprint(a.position);
     stalls = run->pairs == before ? stalls + 1 : 0;
   }
   if (stalls >= 5)
@@ -500,6 +514,7 @@ std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const Experimen
           }
         result[level == 0.5 ? "pairs_to_50pct_coverage" : "pairs_to_90pct_coverage"] = reached;
       }
+      if (planner != "batch") result["footprint_voxels_cleared"] = run.footprint_cleared;
       result["views"] = planner == "batch" ? last.pairs + 1 : last.pairs + options.agents - 1;
       if (planner == "batch")
         for (const MetricsRow& row : run.rows)

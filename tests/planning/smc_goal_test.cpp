@@ -76,9 +76,12 @@ TEST(SmcGoalTest, GoalLooksAtTheUncertainWallPerpendicularToTheMajorAxis) {
       [](int, int, int) { return false; });
   Scene scene(map, 0.7);
   SmcGoalEstimator smc(SmallOptions());
+  const Navigability navigability(map, SmallOptions().navigability);
   for (int iteration = 0; iteration < 4; ++iteration) {
     const SmcIterationReport report = smc.Iterate(map, *scene.evaluator, Cell(30, 30, 20), iteration == 0);
     ASSERT_EQ(report.status, SmcIterationReport::Status::kOk);
+    // The goal is one a planner accepts (this failed for particles off their voxel's centre).
+    EXPECT_TRUE(navigability.IsPositionFree(smc.goal()->pose.position)) << "iteration " << iteration;
   }
   const Particle goal = *smc.goal();
   const Eigen::Vector3d axis = goal.pose.OpticalAxis();

@@ -1,0 +1,106 @@
+#!/usr/bin/python3
+"""Figures of `scenic experiment`: reads DIR/metrics.csv, writes DIR/figure5.png (coverage, mean
+error and outlier ratio against stereo pairs, every planner) and, when the run swept gamma,
+DIR/figure7_gamma.png (coverage against pairs per gamma). Uses Debian's python3-matplotlib.
+
+usage: plot_experiment.py DIR
+"""
+import csv
+import os
+import sys
+from collections import defaultdict
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+COLOURS = {"scenic": "tab:red", "rrtstar": "tab:blue", "prm": "tab:green", "batch": "tab:gray"}
+
+
+def read_runs(path):
+    runs = defaultdict(list)  # (planner, gamma) -> rows
+    with open(path, newline="") as f:
+        for row in csv.DictReader(f):
+            key = (row["planner"], float(row["gamma"]) if row.get("gamma") else None)
+            runs[key].append({k: row[k] for k in row})
+    for rows in runs.values():
+        rows.sort(key=lambda r: int(r["pairs"]))
+    return runs
+
+
+def save(fig, path):
+    temporary = path + ".tmp"
+    fig.savefig(temporary, dpi=110, format="png")
+    plt.close(fig)
+    os.replace(temporary, path)
+
+
+def figure5(runs, out):
+    gammas = sorted({g for (_, g) in runs if g is not None})
+    main_gamma = 0.7 if 0.7 in gammas else (gammas[0] if gammas else None)
+    active_max = max((int(r["pairs"]) for (p, _), rows in runs.items() if p != "batch" for r in rows), default=0)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.3))
+    panels = [("coverage", "coverage (fraction of ground truth)", 1.0),
+              ("mean_error", "mean error of inliers (mm)", 1000.0),
+              ("outlier_ratio", "outlier ratio (fraction of points)", 1.0)]
+    for ax, (column, label, scale) in zip(axes, panels):
+        for (planner, gamma), rows in sorted(runs.items(), key=lambda kv: kv[0][0]):
+            if planner != "batch" and gamma != main_gamma:
+                continue
+            x = [int(r["pairs"]) for r in rows]
+            y = [float(r[column]) * scale for r in rows]
+            colour = COLOURS.get(planner)
+            if planner == "batch" and active_max:
+                inside = [(a, b) for a, b in zip(x, y) if a <= active_max * 1.05]
+                if inside:
+                    ax.plot(*zip(*inside), color=colour, marker=".", label="batch")
+                ax.axhline(y[-1], color=colour, linestyle="--", label=f"batch, final ({x[-1]} pairs)")
+            else:
+                ax.plot(x, y, color=colour, marker=".", label=planner)
+        ax.set_xlabel("stereo pairs")
+        ax.set_ylabel(label)
+        if active_max:
+            ax.set_xlim(0, active_max * 1.05)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    fig.suptitle("Reconstruction against stereo pairs (cf. paper fig. 5)")
+    fig.tight_layout()
+    save(fig, os.path.join(out, "figure5.png"))
+
+
+def figure7(runs, out):
+    gammas = sorted({g for (p, g) in runs if p == "scenic" and g is not None})
+    if len(gammas) < 2:
+        return False
+    fig, ax = plt.subplots(figsize=(6, 4.3))
+    for gamma in gammas:
+        rows = runs[("scenic", gamma)]
+        ax.plot([int(r["pairs"]) for r in rows], [float(r["coverage"]) for r in rows], marker=".", label=f"γ = {gamma:g}")
+    ax.set_xlabel("stereo pairs")
+    ax.set_ylabel("coverage (fraction of ground truth)")
+    ax.set_title("Scenic planner: coverage per γ (cf. paper fig. 7)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    save(fig, os.path.join(out, "figure7_gamma.png"))
+    return True
+
+
+def main():
+    if len(sys.argv) != 2:
+        sys.exit(__doc__)
+    out = sys.argv[1]
+    path = os.path.join(out, "metrics.csv")
+    if not os.path.isfile(path):
+        sys.exit(f"plot_experiment: no {path} (run scenic experiment --out {out} first)")
+    runs = read_runs(path)
+    if not runs:
+        sys.exit(f"plot_experiment: {path} has no rows")
+    figure5(runs, out)
+    written = ["figure5.png"] + (["figure7_gamma.png"] if figure7(runs, out) else [])
+    print("plots: " + ", ".join(os.path.join(out, w) for w in written))
+
+
+if __name__ == "__main__":
+    main()
