@@ -64,6 +64,7 @@ add_subdirectory(geometry)
 add_subdirectory(raycast)
 add_subdirectory(recon)
 add_subdirectory(planning)
+add_subdirectory(server)
 add_subdirectory(benchmarks)
 add_subdirectory(cli)
 

@@ -11,5 +11,6 @@ int RunDemo(const std::vector<std::string>& args);
 int RunRender(const std::vector<std::string>& args);
 int RunRecon(const std::vector<std::string>& args);
 int RunExperimentCommand(const std::vector<std::string>& args);
+int RunServe(const std::vector<std::string>& args);
 
 }  // namespace scenic::cli

@@ -14,10 +14,13 @@
 
 #include "benchmarks/experiment/experiment.h"
 #include "cli/commands.h"
-#include "cli/json_io.h"
+#include "server/json_io.h"
 #include "geometry/scenes.h"
 
 namespace scenic::cli {
+using server::CameraFromJson;
+using server::PoseFromJson;
+using server::ReadJsonFile;
 namespace {
 
 std::vector<std::string> Split(const std::string& list) {
@@ -64,6 +67,15 @@ std::string Join(const std::vector<double>& values) {
   return out.str();
 }
 
+std::string JoinText(const std::vector<std::string>& items) {
+  std::string joined;
+  for (const std::string& item : items) {
+    if (!joined.empty()) joined.push_back(',');
+    joined.append(item);
+  }
+  return joined;
+}
+
 std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene) {
   auto number = [](double* field) {
     return [field](const std::string& v) { *field = ParseNumber("value", v); };
@@ -81,7 +93,7 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene) {
   return {
       {"planners", "LIST", "comma-separated of scenic,rrtstar,prm,batch",
        [o](const std::string& v) { o->planners = Split(v); },
-       [o]() { std::string s; for (auto& p : o->planners) s += (s.empty() ? "" : ",") + p; return s; }},
+       [o]() { return JoinText(o->planners); }},
       {"pairs", "N", "stereo pairs per active planner", integer(&o->pairs), show(&o->pairs)},
       {"agents", "N", "cameras (2 in the paper)", integer(&o->agents), show(&o->agents)},
       {"batch-pairs", "N", "pairs of the batch baseline", integer(&o->batch_pairs), show(&o->batch_pairs)},
@@ -121,7 +133,11 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene) {
          o->particle_snapshots.clear();
          for (const std::string& k : Split(v)) o->particle_snapshots.push_back(ParseInt("particle-snapshots", k));
        },
-       [o]() { std::string s; for (int k : o->particle_snapshots) s += (s.empty() ? "" : ",") + std::to_string(k); return s; }},
+       [o]() {
+         std::vector<std::string> items;
+         for (int k : o->particle_snapshots) items.push_back(std::to_string(k));
+         return JoinText(items);
+       }},
       {"scene", "room|gallery|MESH", "built-in scene or an OBJ/PLY/OFF file (metres)",
        [scene](const std::string& v) { scene->name = v; }, [scene]() { return scene->name; }},
       {"scale", "S", "scale of a --scene mesh", number(&scene->mesh.scale), show(&scene->mesh.scale)},
@@ -175,9 +191,9 @@ std::vector<std::pair<std::string, std::string>> ReadConfig(const std::string& p
     if (key == "preset" || key == "quick" || key == "config")
       throw std::invalid_argument(path + ": " + key + " belongs on the command line");
     if (value.is_array()) {
-      std::string joined;
-      for (const auto& item : value) joined += (joined.empty() ? "" : ",") + text(key, item);
-      entries.emplace_back(key, joined);
+      std::vector<std::string> items;
+      for (const auto& item : value) items.push_back(text(key, item));
+      entries.emplace_back(key, JoinText(items));
     } else {
       entries.emplace_back(key, text(key, value));
     }

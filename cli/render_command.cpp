@@ -14,11 +14,14 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "cli/commands.h"
-#include "cli/json_io.h"
+#include "server/json_io.h"
 #include "geometry/scenes.h"
 #include "raycast/renderer.h"
 
 namespace scenic::cli {
+using server::CameraFromJson;
+using server::PoseFromJson;
+using server::ReadJsonFile;
 namespace {
 
 void WriteImageAtomically(const cv::Mat& image, const std::filesystem::path& path) {

@@ -14,8 +14,9 @@ void PrintUsage(std::ostream& out) {
   out << "usage: scenic <command> [options]\n\n"
          "commands:\n"
          "  demo      build a map from scans of the built-in room and print its statistics\n"
-         "  experiment  the offline experiment: planners side by side on a rendered scene (in progress)\n"
+         "  experiment  the offline experiment: planners side by side on a rendered scene, with plots\n"
          "  recon     reconstruct an image pair: points with covariances (PLY), optionally into a map\n"
+         "  serve     the goal and path query server for robot controllers (docs/protocol.md)\n"
          "  render    render what a simulated camera sees (PNG, optional float depth TIFF)\n"
          "  version   print the version\n"
          "  help      print this message\n\n"
@@ -36,6 +37,7 @@ int main(int argc, char** argv) {
     if (command == "render") return scenic::cli::RunRender(args);
     if (command == "recon") return scenic::cli::RunRecon(args);
     if (command == "experiment") return scenic::cli::RunExperimentCommand(args);
+    if (command == "serve") return scenic::cli::RunServe(args);
     if (command == "version" || command == "--version") {
       std::cout << "scenic " << kVersion << "\n";
       return 0;

@@ -1,4 +1,4 @@
-// JSON adapters of the command line (no JSON below the mains): cameras and poses as users write
+// JSON adapters shared by the server and the command line (no JSON below server/): cameras and poses as users write
 // them. Every error names the file and the field.
 #pragma once
 
@@ -9,7 +9,7 @@
 
 #include "geometry/types.h"
 
-namespace scenic::cli {
+namespace scenic::server {
 
 nlohmann::json ReadJsonFile(const std::filesystem::path& path);
 // {"fx":..,"fy":..,"cx":..,"cy":..,"width":..,"height":..,"near":..,"far":..}, Check()ed.
@@ -18,4 +18,4 @@ PinholeCamera CameraFromJson(const nlohmann::json& json, const std::string& wher
 // must be 1 within 1e-6.
 Pose PoseFromJson(const nlohmann::json& json, const std::string& where);
 
-}  // namespace scenic::cli
+}  // namespace scenic::server

@@ -1,10 +1,10 @@
-#include "cli/json_io.h"
+#include "server/json_io.h"
 
 #include <cmath>
 #include <fstream>
 #include <stdexcept>
 
-namespace scenic::cli {
+namespace scenic::server {
 namespace {
 
 double Number(const nlohmann::json& json, const char* field, const std::string& where) {
@@ -77,4 +77,4 @@ Pose PoseFromJson(const nlohmann::json& json, const std::string& where) {
   }
 }
 
-}  // namespace scenic::cli
+}  // namespace scenic::server

@@ -1,0 +1,67 @@
+// The JSON-lines protocol (docs/protocol.md): one request object per line, one reply per request.
+// Turns requests into Session calls and results into replies; every failure becomes an error reply
+// with a machine-readable code, and a rejected request changes nothing.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "server/session.h"
+
+namespace scenic::server {
+
+struct ServerOptions {
+  std::string bind = "127.0.0.1";
+  int port = 7878;                          // 0: any free port (printed at start)
+  std::string token;                        // non-empty: connections must authenticate first
+  std::filesystem::path data_root;          // file ops stay inside it; empty: file ops refused
+  std::size_t max_line_bytes = 64u << 20;   // longer lines: error reply, then the connection closes
+  double idle_timeout = 30.0;               // seconds without a complete line before a connection closes
+  double request_budget = 5.0;              // default time budget of a request (seconds)
+  double max_request_budget = 60.0;         // the most a request may ask for
+  int max_connections = 64;
+  int threads = 0;                          // query worker threads; 0 = hardware threads
+  std::size_t max_poses = 200000;           // per cost request
+  std::filesystem::path autosave;           // on SIGINT/SIGTERM, save the default session's map here
+  void Check() const;
+};
+
+// Per-connection protocol state.
+struct ConnectionState {
+  bool authenticated = false;
+};
+
+class Protocol {
+ public:
+  explicit Protocol(const ServerOptions& options);
+
+  // Handles one line (without its '\n'). Never throws; the reply is one JSON object (no newline).
+  std::string HandleLine(const std::string& line, ConnectionState* connection,
+                         std::chrono::steady_clock::time_point received);
+  // An error reply for situations outside a request (oversized line, connection limit).
+  static std::string ErrorReply(const nlohmann::json& id, const std::string& code, const std::string& message);
+
+  std::size_t sessions() const;
+  // Saves the default session's map (autosave); false if there is none.
+  bool SaveDefault(const std::filesystem::path& path);
+
+ private:
+  nlohmann::json Dispatch(const std::string& op, const nlohmann::json& request, ConnectionState* connection,
+                          std::chrono::steady_clock::time_point deadline);
+  std::shared_ptr<Session> SessionOf(const nlohmann::json& request) const;
+  std::filesystem::path ResolveDataPath(const nlohmann::json& request, bool must_exist) const;
+
+  ServerOptions options_;
+  std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+  mutable std::mutex sessions_mutex_;
+  std::map<std::string, std::shared_ptr<Session>> sessions_;
+};
+
+}  // namespace scenic::server
