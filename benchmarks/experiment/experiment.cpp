@@ -133,6 +133,7 @@ struct Run {
   // an agent (reconstruction outliers) are cleared, as a robot clears its own footprint, since a
   // planner refuses a start in collision and the agent would never move again.
   std::size_t footprint_cleared = 0;
+  std::string stop_reason = "done";
   void ClearFootprint(const Eigen::Vector3d& position) {
     const NavigabilityOptions navigability;
     const double clearance = navigability.robot_radius + map.resolution() * std::sqrt(3.0) / 2;
@@ -253,6 +254,7 @@ void RunActive(Run* run) {
     smc.push_back(std::make_unique<SmcGoalEstimator>(o));
   }
   int stalls = 0, iteration = 0;
+  std::vector<std::string> last_still;
   while (run->pairs < options.pairs && stalls < 5) {
     ++iteration;
     Clock::time_point t0 = Clock::now();
@@ -271,6 +273,7 @@ void RunActive(Run* run) {
       WriteParticles(smc, options.out / (run->label + "_particles_iter" + std::to_string(iteration) + ".ply"));
     t0 = Clock::now();
     std::vector<Pose> next = agents;
+    std::vector<std::string> why_still(agents.size(), "the planner's first pose is its current pose");
     int mover = -1, partner = -1;
     if (run->planner == "scenic") {
       std::vector<AgentPlanInput> inputs;
@@ -289,6 +292,9 @@ void RunActive(Run* run) {
       c.budget.goal_tolerance = options.step;
       const CollaborationDecision decision = PlanJoint(run->map, inputs, c);
       next = decision.next_poses;
+      for (std::size_t i = 0; i < agents.size(); ++i)
+        if (!decision.sfm_paths[i].Solved() && decision.sfm_paths[i].status != PlanResult::Status::kPartial)
+          why_still[i] = std::string("its SfM plan: ") + ToString(decision.sfm_paths[i].status);
       mover = decision.mover;
       partner = decision.partner;
       run->mode = decision.mode == CollaborationDecision::Mode::kCollaborativeStereo ? "stereo" : "sfm";
@@ -306,6 +312,7 @@ void RunActive(Run* run) {
         request.goal_tolerance = options.step;
         request.time_budget = options.plan_seconds;
         const PlanResult result = planner.Solve(request);
+        if (result.path.size() < 2) why_still[i] = std::string("its plan: ") + ToString(result.status);
         // The first pose of the path, at most one step away (PRM's roadmap edges can be long).
         if (result.path.size() >= 2) {
           const double length = (result.path[1].position - agents[i].position).norm();
@@ -317,7 +324,13 @@ void RunActive(Run* run) {
     }
     run->plan_seconds += Seconds(t0);
     if (options.snap_to_dataset)
-      for (Pose& p : next) p = SnapToDataset(world.dataset, p);
+      for (std::size_t i = 0; i < next.size(); ++i) {
+        const bool moved = (next[i].position - agents[i].position).norm() > 1e-6;
+        next[i] = SnapToDataset(world.dataset, next[i]);
+        if (moved && (next[i].position - agents[i].position).norm() <= 1e-6)
+          why_still[i] = "its planned pose snapped back to its current dataset pose";
+      }
+    last_still = why_still;
     const int before = run->pairs;
     if (mover >= 0) {
       const std::size_t m = std::size_t(mover), p = std::size_t(partner);
@@ -338,8 +351,13 @@ void RunActive(Run* run) {
     stalls = run->pairs == before ? stalls + 1 : 0;
   }
   if (stalls >= 5)
+  {
     std::cerr << "[experiment] " << run->label << ": stopped after " << run->pairs
-              << " pairs: no agent moved in 5 iterations\n";
+              << " pairs: no agent moved in 5 iterations (last:";
+    for (std::size_t i = 0; i < last_still.size(); ++i) std::cerr << " agent " << i << ": " << last_still[i] << ";";
+    std::cerr << ")\n";
+    run->stop_reason = "stalled";
+  }
   if (run->rows.empty() || run->rows.back().pairs != run->pairs) run->Measure();
   WriteParticles(smc, options.out / (run->label + "_particles_iter" + std::to_string(iteration) + ".ply"));
 }
@@ -399,7 +417,7 @@ std::vector<Pose> MakeDatasetTrajectory(const TriangleMesh& scene, const MeshSur
                                         const std::vector<double>& heights, double clearance, std::uint64_t seed) {
   if (count < 2 || heights.empty()) throw std::invalid_argument("MakeDatasetTrajectory: count >= 2 and a height needed");
   const AlignedBox bounds = scene.Bounds();
-  const double margin = clearance + 0.2, lane_spacing = 0.3, yaw_period = 6.0;  // m; m of flight per full turn
+  const double margin = clearance + 0.2, lane_spacing = 0.3, yaw_period = 20.0;  // m; m of flight per full turn
   const double x0 = bounds.min.x() + margin, x1 = bounds.max.x() - margin;
   const double y0 = bounds.min.y() + margin, y1 = bounds.max.y() - margin;
   if (x1 <= x0 || y1 <= y0) throw std::runtime_error("MakeDatasetTrajectory: the scene is too small for a trajectory");
@@ -515,6 +533,7 @@ std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const Experimen
         result[level == 0.5 ? "pairs_to_50pct_coverage" : "pairs_to_90pct_coverage"] = reached;
       }
       if (planner != "batch") result["footprint_voxels_cleared"] = run.footprint_cleared;
+      result["stopped"] = run.stop_reason;
       result["views"] = planner == "batch" ? last.pairs + 1 : last.pairs + options.agents - 1;
       if (planner == "batch")
         for (const MetricsRow& row : run.rows)

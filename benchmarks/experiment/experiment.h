@@ -48,7 +48,8 @@ void ApplyPreset(const std::string& name, ExperimentOptions* options);
 
 // A smooth, collision-free trajectory that sweeps the scene's free space several times: serpentine
 // lanes along x and along y at each height in `heights`, the camera yawing slowly and steadily as it
-// flies, so that every place is passed several times with different view directions. `count` poses,
+// flies (one turn per 20 m: slow enough that consecutive dataset pairs stay matchable by dense
+// optical flow), so that every place is passed several times with different view directions. `count` poses,
 // evenly spaced along the route; each at least `clearance` from the mesh (`surface` is the mesh's
 // distance structure, shared with the metrics). Throws if the scene has no free space for it.
 std::vector<Pose> MakeDatasetTrajectory(const TriangleMesh& scene, const MeshSurface& surface, int count,

@@ -39,6 +39,17 @@ class PlanePairTest : public ::testing::Test {
   PinholeCamera camera;
 };
 
+// The pair's order does not matter: the second camera to the left of the first (negative
+// disparities) reconstructs as well as to its right.
+TEST_F(PlanePairTest, SecondCameraOnEitherSide) {
+  for (double baseline : {0.3, -0.3}) {
+    const RenderedPair pair = RenderPlanePair(scene, camera, 2.0, baseline);
+    const ReconstructionResult result =
+        ReconstructPair(ToGray(pair.left), ToGray(pair.right), pair.left_pose, pair.right_pose, camera);
+    EXPECT_GT(result.points.size(), 5000u) << "baseline " << baseline << ": " << result.report.ToString();
+  }
+}
+
 // At 2 m with a 0.3 m baseline: median relative depth error under 1 % and at least 60 % of the
 // textured surface's pixels (those the right camera also sees) matched both ways.
 TEST_F(PlanePairTest, DepthAccuracyAndMatchedFraction) {
