@@ -215,15 +215,23 @@ std::filesystem::path Protocol::ResolveDataPath(const nlohmann::json& request, b
     if (part == "..") throw RequestError("forbidden_path", "file must not contain ..");
   const std::filesystem::path root = std::filesystem::canonical(options_.data_root);
   const std::filesystem::path full = root / relative;
-  // Symlinks: the resolved file (or, for a new file, its resolved directory) must stay inside.
+  // Symlinks: the resolved directory, and the resolved file when it exists, must stay inside.
+  const std::string r = root.string();
+  auto inside = [&r](const std::filesystem::path& p) {
+    const std::string s = p.string();
+    return s.compare(0, r.size(), r) == 0 && (s.size() == r.size() || s[r.size()] == '/');
+  };
   std::error_code error;
-  const std::filesystem::path resolved = must_exist || std::filesystem::exists(full)
-                                             ? std::filesystem::canonical(full, error)
-                                             : std::filesystem::canonical(full.parent_path(), error) / full.filename();
-  if (error) throw RequestError("not_found", "no such file or directory: " + name);
-  const std::string r = root.string(), p = resolved.string();
-  if (p.compare(0, r.size(), r) != 0 || (p.size() > r.size() && p[r.size()] != '/'))
-    throw RequestError("forbidden_path", "file resolves outside the data root");
+  const std::filesystem::path directory = std::filesystem::canonical(full.parent_path(), error);
+  if (!error && !inside(directory)) throw RequestError("forbidden_path", "file resolves outside the data root");
+  if (error) throw RequestError("not_found", "no such directory for " + name);
+  std::filesystem::path resolved = directory / full.filename();
+  if (std::filesystem::exists(resolved)) {
+    resolved = std::filesystem::canonical(resolved);
+    if (!inside(resolved)) throw RequestError("forbidden_path", "file resolves outside the data root");
+  } else if (must_exist) {
+    throw RequestError("not_found", "no such file: " + name);
+  }
   return resolved;
 }
 

@@ -26,3 +26,7 @@ scenic_test(planning planner_contract_test scenic_planning)
 scenic_test(planning scenic_planner_test scenic_planning)
 scenic_test(planning collaboration_test scenic_planning)
 add_test(NAME cli/experiment_quick_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/experiment_quick_test.sh $<TARGET_FILE:scenic> ${PROJECT_SOURCE_DIR}/scripts/plot_experiment.py)
+
+# server/: the real `scenic serve` process driven by the Python client (a separate process).
+add_test(NAME server/server_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/server/server_test.py $<TARGET_FILE:scenic>)
+set_tests_properties(server/server_test PROPERTIES TIMEOUT 300)
