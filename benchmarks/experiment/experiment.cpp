@@ -129,19 +129,31 @@ struct Run {
               << double(pairs) / std::max(1e-9, Seconds(start)) << " pairs/s\n";
   }
 
-  // The space an agent's body occupies is free: occupied voxels within the planners' clearance of
-  // an agent (reconstruction outliers) are cleared, as a robot clears its own footprint, since a
-  // planner refuses a start in collision and the agent would never move again.
+  // The space an agent's body occupies is free, as a robot knows: voxels within the planners'
+  // clearance of an agent that are not empty (reconstruction outliers, or space no pair carved)
+  // are set empty. Without it a planner refuses a start in collision, or the SMC finds no free
+  // space around an agent whose pair gave no points, and the agent never moves again.
   std::size_t footprint_cleared = 0;
   std::string stop_reason = "done";
   void ClearFootprint(const Eigen::Vector3d& position) {
     const NavigabilityOptions navigability;
-    const double clearance = navigability.robot_radius + map.resolution() * std::sqrt(3.0) / 2;
-    std::vector<Eigen::Vector3d> centres;
-    for (const VoxelIndex::Entry& e : map.occupied_index().FindWithinRadius(position, clearance)) centres.push_back(e.centre);
-    if (centres.empty()) return;
-    Accumulate(map.SetVoxelStates(centres, VoxelState::kEmpty), &pending);
-    footprint_cleared += centres.size();
+    const double h = map.resolution(), clearance = navigability.robot_radius + h * std::sqrt(3.0) / 2;
+    const int reach = int(std::ceil(clearance / h)) + 1;
+    const std::optional<VoxelKey> centre = map.KeyOf(position);
+    if (!centre) return;
+    const Eigen::Vector3d c = map.CentreOf(*centre);
+    std::vector<Eigen::Vector3d> clear;
+    for (int dz = -reach; dz <= reach; ++dz)
+      for (int dy = -reach; dy <= reach; ++dy)
+        for (int dx = -reach; dx <= reach; ++dx) {
+          const Eigen::Vector3d p = c + h * Eigen::Vector3d(dx, dy, dz);
+          if ((p - position).norm() > clearance) continue;
+          const std::optional<VoxelKey> key = map.KeyOf(p);
+          if (key && map.StateOf(*key) != VoxelState::kEmpty) clear.push_back(p);
+        }
+    if (clear.empty()) return;
+    Accumulate(map.SetVoxelStates(clear, VoxelState::kEmpty), &pending);
+    footprint_cleared += clear.size();
   }
 
   void Move(std::size_t agent, const Pose& to) {
