@@ -201,4 +201,24 @@ Navigability::Reachable Navigability::ReachableFrom(const Eigen::Vector3d& start
   return result;
 }
 
+IntegrationReport ClearRobotFootprint(VoxelMap* map, const Eigen::Vector3d& position, const NavigabilityOptions& options) {
+  options.Check();
+  const double h = map->resolution(), clearance = options.robot_radius + h * std::sqrt(3.0) / 2;
+  const int reach = int(std::ceil(clearance / h)) + 1;
+  const std::optional<VoxelKey> centre = position.allFinite() ? map->KeyOf(position) : std::nullopt;
+  if (!centre) return {};
+  const Eigen::Vector3d c = map->CentreOf(*centre);
+  std::vector<Eigen::Vector3d> clear;
+  for (int dz = -reach; dz <= reach; ++dz)
+    for (int dy = -reach; dy <= reach; ++dy)
+      for (int dx = -reach; dx <= reach; ++dx) {
+        const Eigen::Vector3d p = c + h * Eigen::Vector3d(dx, dy, dz);
+        if ((p - position).norm() > clearance) continue;
+        const std::optional<VoxelKey> key = map->KeyOf(p);
+        if (key && map->StateOf(*key) != VoxelState::kEmpty) clear.push_back(p);
+      }
+  if (clear.empty()) return {};
+  return map->SetVoxelStates(clear, VoxelState::kEmpty);
+}
+
 }  // namespace scenic

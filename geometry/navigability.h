@@ -64,6 +64,14 @@ class Navigability {
   double clearance_ = 0;
 };
 
+// The space a robot's body occupies is free, as the robot knows: sets every voxel within the
+// clearance (robot_radius + half a voxel diagonal) of `position` that is not empty to empty
+// (reconstruction outliers around a camera, or space no observation carved). Without it a planner
+// refuses a start in collision and reachability finds nothing around an agent whose views gave no
+// points. Returns the change report (empty if nothing changed); a position outside the map changes
+// nothing.
+IntegrationReport ClearRobotFootprint(VoxelMap* map, const Eigen::Vector3d& position, const NavigabilityOptions& options);
+
 // Exact squared Euclidean distance transform (Felzenszwalb & Huttenlocher 2012) of a dense 3D
 // grid, in place: on input 0 at obstacle cells and +inf elsewhere, on output the squared
 // distance in cells to the nearest obstacle cell centre. Index = x + nx * (y + ny * z).

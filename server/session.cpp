@@ -5,6 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "geometry/navigability.h"
 #include "geometry/point_fusion.h"
 #include "planning/ompl_planners.h"
 #include "planning/scenic_planner.h"
@@ -152,6 +153,13 @@ ObservationResult Session::ObserveImages(const GrayImage& left, const GrayImage&
   {
     std::unique_lock lock(map_mutex_);
     result.report = IntegrateReconstruction(&map_, reconstruction, left_pose, right_pose);
+    // The cameras' bodies are free space (see ClearRobotFootprint), applied in the same step.
+    NavigabilityOptions body;
+    body.robot_radius = config_.robot_radius;
+    for (const Pose* p : {&left_pose, &right_pose}) {
+      const IntegrationReport cleared = ClearRobotFootprint(&map_, p->position, body);
+      Append(cleared, &result.report);
+    }
     AfterMapChange(result.report);
     result.map_version = version_;
   }

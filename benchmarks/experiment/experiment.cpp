@@ -136,24 +136,9 @@ struct Run {
   std::size_t footprint_cleared = 0;
   std::string stop_reason = "done";
   void ClearFootprint(const Eigen::Vector3d& position) {
-    const NavigabilityOptions navigability;
-    const double h = map.resolution(), clearance = navigability.robot_radius + h * std::sqrt(3.0) / 2;
-    const int reach = int(std::ceil(clearance / h)) + 1;
-    const std::optional<VoxelKey> centre = map.KeyOf(position);
-    if (!centre) return;
-    const Eigen::Vector3d c = map.CentreOf(*centre);
-    std::vector<Eigen::Vector3d> clear;
-    for (int dz = -reach; dz <= reach; ++dz)
-      for (int dy = -reach; dy <= reach; ++dy)
-        for (int dx = -reach; dx <= reach; ++dx) {
-          const Eigen::Vector3d p = c + h * Eigen::Vector3d(dx, dy, dz);
-          if ((p - position).norm() > clearance) continue;
-          const std::optional<VoxelKey> key = map.KeyOf(p);
-          if (key && map.StateOf(*key) != VoxelState::kEmpty) clear.push_back(p);
-        }
-    if (clear.empty()) return;
-    Accumulate(map.SetVoxelStates(clear, VoxelState::kEmpty), &pending);
-    footprint_cleared += clear.size();
+    const IntegrationReport report = ClearRobotFootprint(&map, position, NavigabilityOptions{});
+    footprint_cleared += report.state_changes.size();
+    Accumulate(report, &pending);
   }
 
   void Move(std::size_t agent, const Pose& to) {

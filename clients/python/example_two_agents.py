@@ -44,17 +44,30 @@ def main():
     agents = [pose([2.0, 2.3, 1.3], looking_along_x), pose([2.0, 2.6, 1.3], looking_along_x)]
     with ScenicClient(args.host, args.port, token=args.token) as client, tempfile.TemporaryDirectory() as scratch:
         client.call("configure", camera=CAMERA, agents=agents, particles=500, seed=1)
+        images = [render(args.scenic, scratch, "start0", agents[0]), render(args.scenic, scratch, "start1", agents[1])]
+        pairs = [((0, agents[0], images[0]), (1, agents[1], images[1]))]  # both agents' starting views
         for iteration in range(args.iterations):
-            left = render(args.scenic, scratch, f"a{iteration}", agents[0])
-            right = render(args.scenic, scratch, f"b{iteration}", agents[1])
-            observed = client.call("observe_images", agents=[0, 1], left={"pose": agents[0], "image": left},
-                                   right={"pose": agents[1], "image": right})
+            kept = 0
+            for a, b in pairs:  # (agent, pose, image) of the left and right view
+                observed = client.call("observe_images", agents=[a[0], b[0]] if a[0] != b[0] else [a[0]],
+                                       left={"pose": a[1], "image": a[2]}, right={"pose": b[1], "image": b[2]})
+                kept += observed["reconstruction"]["kept"]
             goals = [client.call("goal", agent=i) for i in range(2)]
             plan = client.call("plan_joint", time_budget=4)
-            agents = plan["next_poses"]
+            new_poses = plan["next_poses"]
+            new_images = [render(args.scenic, scratch, f"v{iteration}_{i}", new_poses[i]) for i in range(2)]
+            if plan["mode"] == "collaborative":
+                # The mover's new view pairs with its partner's (static) view: collaborative stereo.
+                m, p = plan["mover"], plan["partner"]
+                pairs = [((m, new_poses[m], new_images[m]), (p, agents[p], images[p]))]
+            else:
+                # Each agent pairs its previous view with its new one (structure from motion).
+                pairs = [((i, agents[i], images[i]), (i, new_poses[i], new_images[i])) for i in range(2)
+                         if new_poses[i] != agents[i]]
+            agents, images = new_poses, new_images
             stats = client.call("map_stats")
-            print(f"iteration {iteration + 1}: {observed['reconstruction']['kept']} points from the pair, "
-                  f"goal costs {goals[0]['cost']:.3f} / {goals[1]['cost']:.3f}, mode {plan['mode']}, "
+            print(f"iteration {iteration + 1}: {kept} points from the last pairs, goal costs "
+                  f"{goals[0]['cost']:.3f} / {goals[1]['cost']:.3f}, next: {plan['mode']}, "
                   f"map {stats['occupied']} occupied voxels, {stats['points']} points")
 
 
