@@ -1,0 +1,134 @@
+#!/usr/bin/python3
+"""Bounded load test of `scenic serve`: N concurrent clients issue `cost` (100 poses each) and
+`goal` requests while one client streams `observe_points`; reports throughput and p50/p99 latency
+per op as JSON (stdout, and --out FILE).
+
+usage: server_load.py SCENIC_BINARY [--clients 8,32] [--seconds 12] [--out FILE]
+Starts its own server on a free loopback port; at most 30 s of load in total by default.
+"""
+import argparse
+import json
+import os
+import random
+import subprocess
+import sys
+import threading
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "clients", "python"))
+from scenic_client import ScenicClient, pose  # noqa: E402
+
+
+def percentile(values, q):
+    if not values:
+        return None
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(round(q * (len(ordered) - 1))))]
+
+
+def wall(x, n, seed):
+    rng = random.Random(seed)
+    pts = [[x + rng.uniform(-0.01, 0.01), 1 + 0.05 * i, 0.2 + 0.05 * j] for i in range(n) for j in range(30)]
+    return pts, [[1e-4, 0, 0, 1e-4, 0, 1e-4]] * len(pts)
+
+
+def run_load(port, clients, seconds):
+    setup = ScenicClient("127.0.0.1", port)
+    setup.call("configure", agents=[pose([3, 2.5, 1.2]), pose([3.3, 2.5, 1.2])], particles=1000, seed=1)
+    pts, covs = wall(5.0, 60, 0)
+    setup.call("observe_points", points=pts, covariances=covs, origin=[3, 2.5, 1.2])
+    setup.call("goal", agent=0)
+    setup.call("goal", agent=1)
+    latencies = {"cost": [], "goal": [], "observe_points": []}
+    errors = []
+    stop = time.time() + seconds
+    lock = threading.Lock()
+    rng = random.Random(5)
+    poses = [pose([rng.uniform(2.5, 3.5), rng.uniform(2, 3), rng.uniform(1, 1.4)]) for _ in range(100)]
+
+    def worker(k):
+        try:
+            with ScenicClient("127.0.0.1", port) as c:
+                i = 0
+                while time.time() < stop:
+                    op = "goal" if (i + k) % 4 == 0 else "cost"
+                    t0 = time.perf_counter()
+                    reply = c.request(op, agent=k % 2) if op == "goal" else c.request("cost", poses=poses)
+                    dt = time.perf_counter() - t0
+                    with lock:
+                        latencies[op].append(dt)
+                        if not reply.get("ok"):
+                            errors.append(reply.get("error"))
+                    i += 1
+        except Exception as e:  # noqa: BLE001
+            with lock:
+                errors.append(repr(e))
+
+    def streamer():
+        try:
+            with ScenicClient("127.0.0.1", port) as c:
+                i = 0
+                while time.time() < stop:
+                    p, cv = wall(5.1 + 0.01 * (i % 20), 5, i)
+                    t0 = time.perf_counter()
+                    reply = c.request("observe_points", points=p, covariances=cv, origin=[3, 2.5, 1.2])
+                    with lock:
+                        latencies["observe_points"].append(time.perf_counter() - t0)
+                        if not reply.get("ok"):
+                            errors.append(reply.get("error"))
+                    i += 1
+                    time.sleep(0.05)
+        except Exception as e:  # noqa: BLE001
+            with lock:
+                errors.append(repr(e))
+
+    threads = [threading.Thread(target=worker, args=(k,)) for k in range(clients)] + [threading.Thread(target=streamer)]
+    t_start = time.time()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    elapsed = time.time() - t_start
+    setup.close()
+    result = {"clients": clients, "seconds": round(elapsed, 2), "errors": len(errors), "first_errors": errors[:3]}
+    for op, values in latencies.items():
+        result[op] = {"requests": len(values), "per_second": round(len(values) / elapsed, 1),
+                      "p50_ms": round(1000 * percentile(values, 0.5), 1) if values else None,
+                      "p99_ms": round(1000 * percentile(values, 0.99), 1) if values else None}
+    return result
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("scenic")
+    parser.add_argument("--clients", default="8,32")
+    parser.add_argument("--seconds", type=float, default=12.0)
+    parser.add_argument("--out")
+    args = parser.parse_args()
+    server = subprocess.Popen([args.scenic, "serve", "--port", "0", "--max-connections", "128"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = server.stdout.readline()
+        port = int(line.strip().rsplit(":", 1)[1])
+        results = []
+        for n in [int(x) for x in args.clients.split(",")]:
+            r = run_load(port, n, args.seconds)
+            results.append(r)
+            print(f"{n} clients: goal p50 {r['goal']['p50_ms']} ms p99 {r['goal']['p99_ms']} ms "
+                  f"({r['goal']['per_second']}/s); cost p50 {r['cost']['p50_ms']} ms p99 {r['cost']['p99_ms']} ms "
+                  f"({r['cost']['per_second']}/s); observe_points p99 {r['observe_points']['p99_ms']} ms; "
+                  f"errors {r['errors']}", file=sys.stderr)
+        summary = {"benchmark": "server_load", "cpus": os.cpu_count(), "results": results}
+        text = json.dumps(summary, indent=2)
+        print(text)
+        if args.out:
+            with open(args.out + ".tmp", "w") as f:
+                f.write(text + "\n")
+            os.replace(args.out + ".tmp", args.out)
+    finally:
+        server.terminate()
+        server.wait(30)
+
+
+if __name__ == "__main__":
+    main()
