@@ -178,9 +178,28 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
   dis->setPatchStride(std::max(1, options.dis_patch_size / 3));
   dis->setFinestScale(options.dis_finest_scale);
   dis->setVariationalRefinementIterations(options.dis_variational_iterations);
+  // H maps a left pixel to the right pixel of the same viewing direction (a point at infinity).
+  const Eigen::Matrix3d rotation_left_to_right =
+      (right_pose.rotation.conjugate() * left_pose.rotation).toRotationMatrix();
+  Eigen::Matrix3d k;
+  k << camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1;
+  const Eigen::Matrix3d h = k * rotation_left_to_right * k.inverse();
+  const bool derotate = options.derotate && right_pose.rotation.angularDistance(left_pose.rotation) > 1e-4;
+  cv::Mat b_matched;  // the right image as matched: derotated into the left orientation
+  if (!derotate) {
+    b_matched = b;
+  } else {  // into a new buffer: b wraps the caller's pixels
+    cv::Mat hm(3, 3, CV_64F);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) hm.at<double>(r, c) = h(r, c);
+    // Reflected, not black, borders: a black border is a strong edge that pulls DIS's coarse levels
+    // off (12 % instead of 74 % through the forward-backward check); matches that land in the
+    // reflected border map outside the right image and are rejected below.
+    cv::warpPerspective(b, b_matched, hm, b.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REFLECT);
+  }
   cv::Mat forward, backward;
-  dis->calc(a, b, forward);
-  dis->calc(b, a, backward);
+  dis->calc(a, b_matched, forward);
+  dis->calc(b_matched, a, backward);
   cv::Mat gx, gy;
   cv::Sobel(a, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
   cv::Sobel(a, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
@@ -207,7 +226,17 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
         ++report.rejected_forward_backward;
         continue;
       }
-      matches.emplace_back(p, q);
+      if (derotate) {  // back to the right image's own pixels
+        const Eigen::Vector3d mapped = h * Eigen::Vector3d(q.x(), q.y(), 1.0);
+        const Eigen::Vector2d r = mapped.head<2>() / mapped.z();
+        if (!(mapped.z() > 0) || r.x() < 0 || r.y() < 0 || r.x() > left.width - 1 || r.y() > left.height - 1) {
+          ++report.rejected_out_of_image;
+          continue;
+        }
+        matches.emplace_back(p, r);
+      } else {
+        matches.emplace_back(p, q);
+      }
     }
   }
   report.matched = matches.size();

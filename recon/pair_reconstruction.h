@@ -33,6 +33,11 @@ struct ReconstructionOptions {
   int dis_patch_size = 12;
   int dis_finest_scale = 2;
   int dis_variational_iterations = 0;
+  // Derotation: the right image is first warped by the infinite homography K R K^-1 into the left
+  // camera's orientation, so that the flow holds only the parallax of the baseline; matches are
+  // mapped back through it. Without it a few degrees of rotation between the views add hundreds of
+  // pixels of displacement that DIS does not follow (verged pairs, turning robots: README).
+  bool derotate = true;
   double max_forward_backward_error = 1.0;  // pixels: the "bidirectional" consistency check
   double min_gradient = 2.0;                 // gray levels per pixel (Sobel / 8) at a kept pixel
   // Triangulation filters.

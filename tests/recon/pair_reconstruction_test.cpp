@@ -50,6 +50,28 @@ TEST_F(PlanePairTest, SecondCameraOnEitherSide) {
   }
 }
 
+// A pair that also turns (12 degrees about the camera's y axis, away from the first camera) adds
+// ~120 px of displacement to the 83 px disparity. Derotating the right image first keeps the pair
+// usable and accurate; without it DIS loses most of it (both counts are recorded). (Turning towards
+// the first camera, a verged pair, cancels disparity near the fixation point instead.)
+TEST_F(PlanePairTest, DerotationKeepsVergedPairsMatchable) {
+  RenderedPair pair = RenderPlanePair(scene, camera, 2.0, 0.3);
+  pair.right_pose.rotation = pair.right_pose.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(12.0 * M_PI / 180, Eigen::Vector3d::UnitY()));
+  pair.right = Render(scene, pair.right_pose, camera);
+  ReconstructionOptions with, without;
+  with.point_budget = without.point_budget = 1000000;  // count every match
+  without.derotate = false;
+  const ReconstructionResult a = ReconstructPair(ToGray(pair.left), ToGray(pair.right), pair.left_pose, pair.right_pose, camera, with);
+  const ReconstructionResult b = ReconstructPair(ToGray(pair.left), ToGray(pair.right), pair.left_pose, pair.right_pose, camera, without);
+  RecordProperty("points_derotated", std::to_string(a.points.size()));
+  RecordProperty("points_not_derotated", std::to_string(b.points.size()));
+  ASSERT_GT(a.points.size(), 20000u) << a.report.ToString();
+  EXPECT_GT(a.points.size(), 2 * b.points.size()) << "derotated " << a.points.size() << ", not " << b.points.size();
+  std::vector<double> relative_errors;
+  for (const auto& p : a.points) relative_errors.push_back(std::abs(p.z()) / 2.0);
+  EXPECT_LT(Median(relative_errors), 0.01);
+}
+
 // At 2 m with a 0.3 m baseline: median relative depth error under 1 % and at least 60 % of the
 // textured surface's pixels (those the right camera also sees) matched both ways.
 TEST_F(PlanePairTest, DepthAccuracyAndMatchedFraction) {
