@@ -323,9 +323,9 @@ void RunActive(Run* run) {
     if (options.snap_to_dataset)
       for (std::size_t i = 0; i < next.size(); ++i) {
         const bool moved = (next[i].position - agents[i].position).norm() > 1e-6;
-        next[i] = SnapToDataset(world.dataset, next[i]);
-        if (moved && (next[i].position - agents[i].position).norm() <= 1e-6)
-          why_still[i] = "its planned pose snapped back to its current dataset pose";
+        // A planned move never snaps back onto the agent's own pose: planning again from the same
+        // state gives the same step, and the agent would never move again.
+        if (moved) next[i] = SnapToDataset(world.dataset, next[i], &agents[i]);
       }
     last_still = why_still;
     const int before = run->pairs;
@@ -460,11 +460,14 @@ std::vector<Pose> MakeDatasetTrajectory(const TriangleMesh& scene, const MeshSur
   return poses;
 }
 
-const Pose& SnapToDataset(const std::vector<Pose>& dataset, const Pose& pose) {
+const Pose& SnapToDataset(const std::vector<Pose>& dataset, const Pose& pose, const Pose* exclude) {
   if (dataset.empty()) throw std::invalid_argument("SnapToDataset: empty dataset");
   std::size_t best = 0;
   double best_distance = INFINITY;
   for (std::size_t i = 0; i < dataset.size(); ++i) {
+    if (exclude && (dataset[i].position - exclude->position).norm() < 1e-9 &&
+        dataset[i].rotation.angularDistance(exclude->rotation) < 1e-9)
+      continue;
     const double d = (dataset[i].position - pose.position).norm() + 0.2 * dataset[i].rotation.angularDistance(pose.rotation);
     if (d < best_distance) {
       best_distance = d;

@@ -55,8 +55,9 @@ void ApplyPreset(const std::string& name, ExperimentOptions* options);
 std::vector<Pose> MakeDatasetTrajectory(const TriangleMesh& scene, const MeshSurface& surface, int count,
                                         const std::vector<double>& heights, double clearance, std::uint64_t seed);
 
-// The dataset pose nearest to `pose` (position plus 0.2 m per radian of rotation).
-const Pose& SnapToDataset(const std::vector<Pose>& dataset, const Pose& pose);
+// The dataset pose nearest to `pose` (position plus 0.2 m per radian of rotation), other than
+// `*exclude` when given (a planned move snaps to the nearest pose other than the agent's own).
+const Pose& SnapToDataset(const std::vector<Pose>& dataset, const Pose& pose, const Pose* exclude = nullptr);
 
 struct MetricsRow {
   std::string planner;
