@@ -141,9 +141,15 @@ struct Run {
     Accumulate(report, &pending);
   }
 
+  // Moves an agent; the volume its body swept on the way is free as well (it flew through it),
+  // sampled every half voxel. Applied to every run alike, the batch baseline included.
   void Move(std::size_t agent, const Pose& to) {
-    path_length += (to.position - trajectories[agent].back().position).norm();
+    const Eigen::Vector3d from = trajectories[agent].back().position;
+    const double length = (to.position - from).norm();
+    path_length += length;
     trajectories[agent].push_back(to);
+    const int steps = std::max(1, int(std::ceil(length / (0.5 * map.resolution()))));
+    for (int k = 1; k <= steps; ++k) ClearFootprint(from + (to.position - from) * (double(k) / steps));
   }
 
   // The outputs a viewer opens: points coloured by their distance to the surface (blue 0 to red
@@ -200,6 +206,7 @@ void RunBatch(Run* run) {
   run->target_pairs = pairs;
   const double step = double(d.size() - 1) / pairs;
   run->trajectories.assign(1, {d[0]});
+  run->ClearFootprint(d[0].position);
   for (int k = 0; k < pairs; ++k) {
     const Pose& a = d[std::size_t(std::lround(k * step))];
     const Pose& b = d[std::size_t(std::lround((k + 1) * step))];
@@ -344,7 +351,7 @@ void RunActive(Run* run) {
         agents[i] = next[i];
       }
     }
-    for (const Pose& a : agents) run->ClearFootprint(a.position);
+    for (const Pose& a : agents) run->ClearFootprint(a.position);  // after the new pair's outliers
     stalls = run->pairs == before ? stalls + 1 : 0;
   }
   if (stalls >= 5)
