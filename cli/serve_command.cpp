@@ -41,6 +41,7 @@ int RunServe(const std::vector<std::string>& args) {
                    "  --max-request-budget S  (default 60)\n"
                    "  --max-connections N   (default 64)\n"
                    "  --threads N           worker threads (default: hardware threads)\n"
+                   "  --compute-threads N   TBB threads for ray casting inside a request (default: TBB's)\n"
                    "Protocol: docs/protocol.md\n";
       return 0;
     }
@@ -57,6 +58,7 @@ int RunServe(const std::vector<std::string>& args) {
     else if (a == "--max-request-budget") o.max_request_budget = Number(a, v);
     else if (a == "--max-connections") o.max_connections = int(Number(a, v));
     else if (a == "--threads") o.threads = int(Number(a, v));
+    else if (a == "--compute-threads") o.compute_threads = int(Number(a, v));
     else throw std::invalid_argument("unknown option " + a);
   }
   return server::RunServer(o, [&o](int port) {

@@ -183,9 +183,17 @@ std::size_t VoxelMap::NumEmpty() const {
 std::optional<AlignedBox> VoxelMap::KnownBounds() const {
   if (tree_->size() == 0) return std::nullopt;
   double x0, y0, z0, x1, y1, z1;
-  tree_->getMetricMin(x0, y0, z0);
-  tree_->getMetricMax(x1, y1, z1);
+  // The const overloads: the non-const ones refresh OctoMap's cached bounds, a write that raced
+  // between concurrent readers (ThreadSanitizer, server). Writers refresh the cache instead.
+  const octomap::OcTree& tree = *tree_;
+  tree.getMetricMin(x0, y0, z0);
+  tree.getMetricMax(x1, y1, z1);
   return AlignedBox{{x0, y0, z0}, {x1, y1, z1}};
+}
+
+void VoxelMap::RefreshBoundsCache() {
+  double x, y, z;
+  tree_->getMetricMin(x, y, z);  // non-const: computes and caches min and max (calcMinMax)
 }
 
 FaceNeighbourList FaceNeighbours(const VoxelKey& key) {
@@ -449,6 +457,7 @@ void VoxelMap::RebuildTreeWithout(const std::vector<std::uint64_t>& sorted_keys)
 
 void VoxelMap::FinishUpdate(const std::vector<std::uint64_t>& touched,
                             const std::vector<VoxelState>& before, IntegrationReport* report) {
+  RefreshBoundsCache();
   std::vector<VoxelIndex::Entry> occupied_added;
   std::vector<std::uint64_t> occupied_removed;
   // Frontier status depends on a voxel's own state and on whether its face neighbours are

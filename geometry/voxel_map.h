@@ -165,6 +165,7 @@ class VoxelMap {
   VoxelState StateOfNode(const octomap::OcTreeNode* node) const;
   // Applies occupancy changes already written to the tree: diff states, update frontier,
   // indices and the point store. `before` maps packed key -> state before the update.
+  void RefreshBoundsCache();  // after every change, so that const readers only read OctoMap's cache
   void FinishUpdate(const std::vector<std::uint64_t>& touched,
                     const std::vector<VoxelState>& before, IntegrationReport* report);
   void RebuildDerivedState();

@@ -169,6 +169,7 @@ void ServerOptions::Check() const {
     throw std::invalid_argument("--request-budget must be positive and at most --max-request-budget");
   if (max_connections < 1) throw std::invalid_argument("--max-connections must be >= 1");
   if (threads < 0) throw std::invalid_argument("--threads must be >= 0");
+  if (compute_threads < 0) throw std::invalid_argument("--compute-threads must be >= 0");
   if (!data_root.empty() && !std::filesystem::is_directory(data_root))
     throw std::invalid_argument("--data-root " + data_root.string() + " is not a directory");
 }

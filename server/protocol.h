@@ -28,6 +28,7 @@ struct ServerOptions {
   double max_request_budget = 60.0;         // the most a request may ask for
   int max_connections = 64;
   int threads = 0;                          // query worker threads; 0 = hardware threads
+  int compute_threads = 0;                  // TBB threads inside a query (ray casting); 0 = TBB's default
   std::size_t max_poses = 200000;           // per cost request
   std::filesystem::path autosave;           // on SIGINT/SIGTERM, save the default session's map here
   void Check() const;

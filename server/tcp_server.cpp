@@ -4,10 +4,12 @@
 #include <csignal>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <set>
 #include <thread>
 
 #include <asio.hpp>
+#include <tbb/global_control.h>
 
 namespace scenic::server {
 namespace {
@@ -206,6 +208,8 @@ void Connection::Write(std::string reply, bool close_after) {
 
 int RunServer(const ServerOptions& options, const std::function<void(int)>& on_listening) {
   options.Check();
+  std::optional<tbb::global_control> compute;  // e.g. 1 under ThreadSanitizer: TBB's own scheduler is not instrumented
+  if (options.compute_threads > 0) compute.emplace(tbb::global_control::max_allowed_parallelism, std::size_t(options.compute_threads));
   Server server(options);
   return server.Run(on_listening);
 }

@@ -20,26 +20,33 @@ sys.path.insert(0, os.path.join(HERE, "..", "..", "clients", "python"))
 from scenic_client import ScenicClient, ScenicError, pose  # noqa: E402
 
 SCENIC = sys.argv[1]
+# Under ThreadSanitizer (SCENIC_TSAN=1) TBB runs inside the calling thread: its scheduler is not
+# instrumented and would report its own work stealing; the server's threads are what is tested.
+EXTRA = ["--compute-threads", "1"] if os.environ.get("SCENIC_TSAN") else []
 FAILURES = []
 
 
 class Server:
     def __init__(self, *args):
         self.root = tempfile.mkdtemp(prefix="scenic-serve-")
-        self.process = subprocess.Popen([SCENIC, "serve", "--port", "0", "--data-root", self.root, *args],
-                                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # stderr to a file: a pipe nobody reads fills up (sanitizer reports) and blocks the server.
+        self.stderr_file = tempfile.TemporaryFile(mode="w+")
+        self.process = subprocess.Popen([SCENIC, "serve", "--port", "0", "--data-root", self.root, *EXTRA, *args],
+                                        stdout=subprocess.PIPE, stderr=self.stderr_file, text=True)
         line = self.process.stdout.readline()
         if "listening on" not in line:
-            raise RuntimeError("server did not start: " + line + self.process.stderr.read())
+            self.stderr_file.seek(0)
+            raise RuntimeError("server did not start: " + line + self.stderr_file.read())
         self.port = int(line.strip().rsplit(":", 1)[1])
 
     def client(self, **kw):
         return ScenicClient("127.0.0.1", self.port, **kw)
 
-    def stop(self, sig=signal.SIGTERM, timeout=30):
+    def stop(self, sig=signal.SIGTERM, timeout=120):
         self.process.send_signal(sig)
         code = self.process.wait(timeout)
-        self.stderr = self.process.stderr.read()
+        self.stderr_file.seek(0)
+        self.stderr = self.stderr_file.read()
         return code
 
 
