@@ -169,7 +169,16 @@ struct OmplPlanner::Impl {
 
   void Build() {
     AlignedBox bounds{{-1, -1, -1}, {1, 1, 1}};
-    if (const auto known = map.KnownBounds()) bounds = *known;
+    if (const auto known = map.KnownBounds()) {
+      // Two voxels of margin: an agent standing in the outermost known voxel sits on the bounds'
+      // face, and float rounding of the octree's bounds can put it a hair outside (OMPL then
+      // refuses the start: "invalid bounds"; seen in a -O2 build). Outside the known map nothing
+      // is free anyway unless unobserved space is allowed.
+      bounds = *known;
+      const Eigen::Vector3d margin = Eigen::Vector3d::Constant(2 * map.resolution());
+      bounds.min -= margin;
+      bounds.max += margin;
+    }
     ob::StateSpacePtr space;
     if (options.state_space.space == StateSpace::kSe2) {
       auto se2 = std::make_shared<ob::SE2StateSpace>();

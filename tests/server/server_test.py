@@ -22,7 +22,8 @@ from scenic_client import ScenicClient, ScenicError, pose  # noqa: E402
 SCENIC = sys.argv[1]
 # Under ThreadSanitizer (SCENIC_TSAN=1) TBB runs inside the calling thread: its scheduler is not
 # instrumented and would report its own work stealing; the server's threads are what is tested.
-EXTRA = ["--compute-threads", "1"] if os.environ.get("SCENIC_TSAN") else []
+EXTRA = ["--compute-threads", "1"] if os.environ.get("SCENIC_TSAN") or os.environ.get("SCENIC_ONE_THREAD") else []
+SLOW = 10 if os.environ.get("SCENIC_TSAN") else 1  # time budgets scale with the sanitizer's slowdown
 FAILURES = []
 
 
@@ -92,7 +93,7 @@ def test_every_op(server):
     check(not g2["iterated"] and g2["pose"] == g["pose"], "goal without a map change returns the same goal")
     c.call("goal", agent=1)
     for planner in ("scenic", "rrtstar", "prm"):
-        p = c.call("path", agent=0, planner=planner, time_budget=2)
+        p = c.call("path", agent=0, planner=planner, time_budget=2 * SLOW)
         check(p["status"] in ("reached_goal", "partial") and len(p["path"]) >= 2, f"path {planner}: {p['status']}")
     p = c.call("path", agent=0, mode="collaborative")
     check(p["mode"] == "collaborative" and len(p["path"]) >= 1, f"collaborative path {p['status']}")
@@ -122,8 +123,10 @@ def test_every_op(server):
         json.dump(camera, open(cam_path, "w"))
         view = pose([3, y, 1.3], [0.5, -0.5, 0.5, -0.5])  # looking along +x
         json.dump(view, open(pose_path, "w"))
+        # (The renderer is not under test here: under TSan its TBB/Embree internals are not reported.)
         subprocess.run([SCENIC, "render", "--camera", cam_path, "--pose", pose_path, "--out",
-                        os.path.join(server.root, f"view{k}.png")], check=True, capture_output=True)
+                        os.path.join(server.root, f"view{k}.png")], check=True, capture_output=True,
+                       env=dict(os.environ, TSAN_OPTIONS="report_bugs=0"))
         views.append(view)
     import base64
     b64 = [base64.b64encode(open(os.path.join(server.root, f"view{k}.png"), "rb").read()).decode() for k in (0, 1)]
