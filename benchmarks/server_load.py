@@ -40,6 +40,7 @@ def run_load(port, clients, seconds):
     setup.call("goal", agent=0)
     setup.call("goal", agent=1)
     latencies = {"cost": [], "goal": [], "observe_points": []}
+    goals_iterated = [0]
     errors = []
     stop = time.time() + seconds
     lock = threading.Lock()
@@ -59,6 +60,8 @@ def run_load(port, clients, seconds):
                         latencies[op].append(dt)
                         if not reply.get("ok"):
                             errors.append(reply.get("error"))
+                        elif op == "goal" and reply["result"]["iterated"]:
+                            goals_iterated[0] += 1
                     i += 1
         except Exception as e:  # noqa: BLE001
             with lock:
@@ -90,7 +93,8 @@ def run_load(port, clients, seconds):
         t.join()
     elapsed = time.time() - t_start
     setup.close()
-    result = {"clients": clients, "seconds": round(elapsed, 2), "errors": len(errors), "first_errors": errors[:3]}
+    result = {"clients": clients, "seconds": round(elapsed, 2), "errors": len(errors), "first_errors": errors[:3],
+              "goal_iterated_fraction": round(goals_iterated[0] / max(1, len(latencies["goal"])), 3)}
     for op, values in latencies.items():
         result[op] = {"requests": len(values), "per_second": round(len(values) / elapsed, 1),
                       "p50_ms": round(1000 * percentile(values, 0.5), 1) if values else None,
@@ -117,7 +121,7 @@ def main():
             print(f"{n} clients: goal p50 {r['goal']['p50_ms']} ms p99 {r['goal']['p99_ms']} ms "
                   f"({r['goal']['per_second']}/s); cost p50 {r['cost']['p50_ms']} ms p99 {r['cost']['p99_ms']} ms "
                   f"({r['cost']['per_second']}/s); observe_points p99 {r['observe_points']['p99_ms']} ms; "
-                  f"errors {r['errors']}", file=sys.stderr)
+                  f"goals that ran an SMC iteration {r['goal_iterated_fraction']:.0%}; errors {r['errors']}", file=sys.stderr)
         summary = {"benchmark": "server_load", "cpus": os.cpu_count(), "results": results}
         text = json.dumps(summary, indent=2)
         print(text)
