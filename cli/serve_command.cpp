@@ -41,6 +41,7 @@ int RunServe(const std::vector<std::string>& args) {
                    "  --max-request-budget S  (default 60)\n"
                    "  --max-connections N   (default 64)\n"
                    "  --threads N           worker threads (default: hardware threads)\n"
+                   "  --max-poses N         poses per cost request (default 200000)\n"
                    "  --compute-threads N   TBB threads for ray casting inside a request (default: TBB's)\n"
                    "Protocol: docs/protocol.md\n";
       return 0;
@@ -59,6 +60,7 @@ int RunServe(const std::vector<std::string>& args) {
     else if (a == "--max-connections") o.max_connections = int(Number(a, v));
     else if (a == "--threads") o.threads = int(Number(a, v));
     else if (a == "--compute-threads") o.compute_threads = int(Number(a, v));
+    else if (a == "--max-poses") o.max_poses = std::size_t(Number(a, v));
     else throw std::invalid_argument("unknown option " + a);
   }
   return server::RunServer(o, [&o](int port) {

@@ -175,12 +175,17 @@ def test_error_codes(server):
     with open(os.path.join(server.root, "broken.scmap"), "wb") as f:
         f.write(b"SCENICMP" + os.urandom(100))
     expect_error(c, "invalid_file", "load_map", file="broken.scmap")
+    # timeout: a budget that has run out before the request starts; io_error: saving over a
+    # directory.
+    expect_error(c, "timeout", "cost", poses=[pose([3, 2.5, 1.2])], time_budget=1e-9)
+    os.mkdir(os.path.join(server.root, "a_directory"))
+    expect_error(c, "io_error", "save_map", file="a_directory")
     check(c.call("map_stats") == before, "rejected requests changed nothing")
     c.close()
 
 
 def test_limits():
-    server = Server("--max-line-bytes", "4096", "--idle-timeout", "1", "--max-connections", "3")
+    server = Server("--max-line-bytes", "4096", "--idle-timeout", "1", "--max-connections", "3", "--max-poses", "10")
     try:
         c = server.client()
         c.send_line("{" + " " * 10000 + "}")
@@ -202,6 +207,17 @@ def test_limits():
         s = socket.create_connection(("127.0.0.1", server.port))
         s.sendall(b'{"op": "health"}\n{"op": "health"}\n')
         s.close()
+        # too_large: more poses than --max-poses.
+        c3 = server.client()
+        configure(c3, particles=10)
+        expect_error(c3, "too_large", "cost", poses=[pose([3, 2.5, 1.2])] * 11)
+        check(len(c3.call("cost", poses=[pose([3, 2.5, 1.2])] * 10)["costs"]) == 10, "10 poses allowed")
+        # resource_exhausted: a 65th session (this server's own).
+        for k in range(64 - c3.call("health")["sessions"]):
+            configure(c3, session=f"extra{k}", particles=10)
+        expect_error(c3, "resource_exhausted", "configure", session="one-too-many",
+                     agents=[pose([3, 2.5, 1.2])], particles=10)
+        c3.close()
         # Connection limit: the 4th connection gets "busy".
         held = [server.client() for _ in range(3)]
         extra = server.client()
