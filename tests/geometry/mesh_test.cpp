@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include <gtest/gtest.h>
 
@@ -79,6 +80,30 @@ TEST_F(MeshTest, SaveThenLoadRoundTrips) {
   const TriangleMesh loaded = LoadMesh(path);
   EXPECT_EQ(loaded.triangles.size(), 12u);
   EXPECT_NEAR(loaded.SurfaceArea(), box.SurfaceArea(), 1e-6);
+}
+
+// A 64-sided cylinder: closed (every edge shared by two triangles), outward-facing (the signed
+// volume by the divergence theorem is positive and near pi r^2 h), area near 2 pi r h + 2 pi r^2.
+TEST(MakeCylinderTest, ClosedOutwardAndOfTheRightSize) {
+  const double r = 0.5, h = 2.0;
+  const TriangleMesh mesh = MakeCylinder({1, 2, 0}, r, h, 64);
+  std::map<std::pair<std::uint32_t, std::uint32_t>, int> edges;
+  double volume = 0;
+  for (const auto& t : mesh.triangles) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = t[std::size_t(k)], b = t[std::size_t((k + 1) % 3)];
+      ++edges[{std::min(a, b), std::max(a, b)}];
+    }
+    const Eigen::Vector3d p0 = mesh.vertices[t[0]].cast<double>(), p1 = mesh.vertices[t[1]].cast<double>(),
+                          p2 = mesh.vertices[t[2]].cast<double>();
+    volume += p0.dot(p1.cross(p2)) / 6.0;
+  }
+  for (const auto& [edge, count] : edges) EXPECT_EQ(count, 2);
+  const double exact_polygon = 0.5 * 64 * r * r * std::sin(2 * M_PI / 64) * h;  // inscribed 64-gon prism
+  EXPECT_NEAR(volume, exact_polygon, 1e-4);
+  EXPECT_NEAR(mesh.SurfaceArea(), 2 * M_PI * r * h + 2 * M_PI * r * r, 0.01);
+  EXPECT_THROW(MakeCylinder({0, 0, 0}, 0.0, 1.0), std::invalid_argument);
+  EXPECT_THROW(MakeCylinder({0, 0, 0}, 1.0, 1.0, 2), std::invalid_argument);
 }
 
 TEST(SampleSurfaceTest, UniformOverAreaAndOnTheSurface) {
