@@ -91,7 +91,7 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene) {
   };
   auto show_space = [](StateSpace* field) { return [field]() { return std::string(ToString(*field)); }; };
   return {
-      {"planners", "LIST", "comma-separated of scenic,rrtstar,prm,batch",
+      {"planners", "LIST", "comma-separated of scenic,rrtstar,prm,batch,nbv-direct,random",
        [o](const std::string& v) { o->planners = Split(v); },
        [o]() { return JoinText(o->planners); }},
       {"pairs", "N", "stereo pairs per active planner", integer(&o->pairs), show(&o->pairs)},

@@ -15,7 +15,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-COLOURS = {"scenic": "tab:red", "rrtstar": "tab:blue", "prm": "tab:green", "batch": "tab:gray"}
+COLOURS = {"scenic": "tab:red", "rrtstar": "tab:blue", "prm": "tab:green", "batch": "tab:gray",
+           "nbv-direct": "tab:orange", "random": "tab:purple"}
 
 
 def read_runs(path):

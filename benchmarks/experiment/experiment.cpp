@@ -302,6 +302,23 @@ void RunActive(Run* run) {
       mover = decision.mover;
       partner = decision.partner;
       run->mode = decision.mode == CollaborationDecision::Mode::kCollaborativeStereo ? "stereo" : "sfm";
+    } else if (run->planner == "nbv-direct") {
+      // Straight to each agent's NBV, whatever lies between (no path, no stereo cost).
+      for (std::size_t i = 0; i < agents.size(); ++i) next[i] = goals[i];
+      run->mode = "sfm";
+    } else if (run->planner == "random") {
+      // A random reachable pose one step away (the agent's own SMC set gives reachability).
+      for (std::size_t i = 0; i < agents.size(); ++i) {
+        std::mt19937_64 rng(options.seed + 7919 * std::uint64_t(iteration) + i);
+        for (int attempt = 0; attempt < 50; ++attempt) {
+          const Pose candidate = PerturbPose(plan_space, agents[i], options.step / std::sqrt(3.0), 0.5, 0.1, &rng);
+          if (smc[i]->Reachable(candidate.position)) {
+            next[i] = candidate;
+            break;
+          }
+        }
+      }
+      run->mode = "sfm";
     } else {
       OmplPlannerOptions o;
       o.algorithm = run->planner == "prm" ? OmplPlannerOptions::Algorithm::kPrm : OmplPlannerOptions::Algorithm::kRrtStar;
@@ -372,8 +389,9 @@ void ExperimentOptions::Check() const {
   if (preset != "paper" && preset != "ground") throw std::invalid_argument("ExperimentOptions.preset must be paper or ground");
   if (planners.empty()) throw std::invalid_argument("ExperimentOptions.planners is empty");
   for (const auto& p : planners)
-    if (p != "scenic" && p != "rrtstar" && p != "prm" && p != "batch")
-      throw std::invalid_argument("ExperimentOptions.planners: unknown planner '" + p + "' (scenic, rrtstar, prm, batch)");
+    if (p != "scenic" && p != "rrtstar" && p != "prm" && p != "batch" && p != "nbv-direct" && p != "random")
+      throw std::invalid_argument("ExperimentOptions.planners: unknown planner '" + p +
+                                  "' (scenic, rrtstar, prm, batch, nbv-direct, random)");
   if (agents < 2 || agents > 8) throw std::invalid_argument("ExperimentOptions.agents must be in [2, 8]");
   if (pairs < 2) throw std::invalid_argument("ExperimentOptions.pairs must be >= 2");
   if (dataset_poses < 10) throw std::invalid_argument("ExperimentOptions.dataset_poses must be >= 10");
