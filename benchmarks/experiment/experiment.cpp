@@ -84,6 +84,7 @@ struct Run {
   double smc_seconds = 0, plan_seconds = 0, sensor_seconds = 0;
   std::vector<std::vector<Pose>> trajectories;  // per agent, every pose it took
   std::vector<MetricsRow> rows;
+  std::ostringstream pair_log;  // pairs.csv rows
   Clock::time_point start = Clock::now();
 
   Run(const World& w, const ExperimentOptions& o, std::string name, double g)
@@ -106,6 +107,15 @@ struct Run {
     Accumulate(IntegrateReconstruction(&map, result, left, right), &pending);
     sensor_seconds += Seconds(t0);
     ++pairs;
+    const ReconstructionReport& r = result.report;
+    const Eigen::Vector3d baseline = right.position - left.position;
+    // The angle between the baseline and the left optical axis, in [0, 90] degrees: near 0 is motion
+    // along the view (epipole in the image: small triangulation angles), 90 a sideways pair.
+    const double along = baseline.norm() > 0 ? std::acos(std::clamp(std::abs(baseline.normalized().dot(left.OpticalAxis())), 0.0, 1.0)) : 0;
+    pair_log << planner << ',' << gamma << ',' << pairs << ',' << baseline.norm() << ','
+             << left.rotation.angularDistance(right.rotation) * 180 / M_PI << ',' << along * 180 / M_PI << ','
+             << r.matched << ',' << r.kept << ',' << r.rejected_small_angle << ',' << r.rejected_forward_backward << ','
+             << r.degenerate_reason << '\n';
     const int every = planner == "batch" ? std::max(options.metrics_every, options.batch_pairs / 20) : options.metrics_every;
     if (pairs % every == 0 || pairs == target_pairs || (planner == "batch" && pairs == options.pairs)) Measure();
   }
@@ -518,6 +528,7 @@ std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const Experimen
     SavePly(dataset, options.out / "dataset.ply");
   }
   std::vector<MetricsRow> all;
+  std::string pair_rows;
   nlohmann::json summary;
   summary["version"] = "0.1.0";
   summary["seed"] = options.seed;
@@ -565,6 +576,7 @@ std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const Experimen
           if (row.pairs == options.pairs) result["coverage_at_active_pairs"] = row.coverage;
       summary["planners"][run.label] = result;
       all.insert(all.end(), run.rows.begin(), run.rows.end());
+      pair_rows += run.pair_log.str();
     }
   }
   std::ostringstream csv;
@@ -576,6 +588,9 @@ std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const Experimen
         << r.plan_seconds << ',' << r.sensor_seconds << ',' << r.mode << ',' << r.particle_spread << '\n';
   WriteFileAtomically(options.out / "metrics.csv", csv.str());
   WriteFileAtomically(options.out / "summary.json", summary.dump(2) + "\n");
+  WriteFileAtomically(options.out / "pairs.csv",
+                      "planner,gamma,pair,baseline_m,rotation_deg,baseline_to_axis_deg,matched,kept,"
+                      "rejected_small_angle,rejected_forward_backward,degenerate\n" + pair_rows);
   return all;
 }
 

@@ -73,7 +73,7 @@ struct MetricsRow {
 };
 
 // Runs every planner (and every gamma) on the scene and writes under options.out: metrics.csv,
-// summary.json, ground_truth.ply, dataset.ply and per run <label>_reconstruction.ply,
+// summary.json, pairs.csv (per pair: geometry and what reconstruction kept), ground_truth.ply, dataset.ply and per run <label>_reconstruction.ply,
 // <label>_trajectories.ply and <label>_particles_iter<k>.ply. Progress on stderr. Returns the rows.
 std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const ExperimentOptions& options);
 

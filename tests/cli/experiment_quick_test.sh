@@ -18,7 +18,7 @@ for p in scenic rrtstar prm batch; do
   grep -q "^$p," "$run/metrics.csv" || fail "no rows for $p"
   for f in "${p}_reconstruction.ply" "${p}_trajectories.ply"; do [ -s "$run/$f" ] || fail "no $f"; done
 done
-for f in ground_truth.ply dataset.ply scenic_particles_iter1.ply; do [ -s "$run/$f" ] || fail "no $f"; done
+for f in ground_truth.ply dataset.ply scenic_particles_iter1.ply pairs.csv; do [ -s "$run/$f" ] || fail "no $f"; done
 grep -q "pair 8 of 8" "$dir/stderr" || fail "no progress lines"
 # summary.json parses and names every planner with its final metrics; every PLY's size matches its header.
 $py - "$run" <<'PY' || fail "summary or PLY malformed"
