@@ -40,6 +40,32 @@ bool SampleFlow(const cv::Mat& flow, double u, double v, Eigen::Vector2d* out) {
 
 }  // namespace
 
+double FixationDepth(const Pose& left, const Pose& right, const PinholeCamera& camera) {
+  // Closest points of c_L + s r_L and c_R + t r_R (as the stereo cost's intersection I).
+  const Eigen::Vector3d rl = left.OpticalAxis(), rr = right.OpticalAxis(), w = left.position - right.position;
+  const double a = rl.dot(rl), b = rl.dot(rr), c = rr.dot(rr), d = rl.dot(w), e = rr.dot(w);
+  const double denominator = a * c - b * b;
+  if (denominator < 1e-12) return 0.0;  // parallel principal rays: no fixation point
+  const double s = (b * e - c * d) / denominator, t = (a * e - b * d) / denominator;
+  if (!(s > 0 && t > 0)) return 0.0;  // they meet behind a camera: diverging views
+  const Eigen::Vector3d fixation = 0.5 * (left.position + s * rl + right.position + t * rr);
+  const double depth_left = left.WorldToCamera(fixation).z(), depth_right = right.WorldToCamera(fixation).z();
+  if (!(depth_left >= camera.near && depth_left <= camera.far && depth_right >= camera.near && depth_right <= camera.far))
+    return 0.0;
+  return depth_left;
+}
+
+Eigen::Matrix3d PrewarpHomography(const Pose& left, const Pose& right, const PinholeCamera& camera, double plane_depth) {
+  // Left camera coordinates to right camera coordinates: X_R = R X_L + t.
+  const Eigen::Matrix3d rotation = (right.rotation.conjugate() * left.rotation).toRotationMatrix();
+  const Eigen::Vector3d translation = right.rotation.conjugate() * (left.position - right.position);
+  Eigen::Matrix3d k;
+  k << camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1;
+  Eigen::Matrix3d m = rotation;
+  if (plane_depth > 0) m += translation * Eigen::Vector3d::UnitZ().transpose() / plane_depth;  // n = +z, n^T X = d
+  return k * m * k.inverse();
+}
+
 void ReconstructionOptions::Check() const {
   auto fail = [](const char* field, double value, const char* rule) {
     std::ostringstream message;
@@ -178,14 +204,13 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
   dis->setPatchStride(std::max(1, options.dis_patch_size / 3));
   dis->setFinestScale(options.dis_finest_scale);
   dis->setVariationalRefinementIterations(options.dis_variational_iterations);
-  // H maps a left pixel to the right pixel of the same viewing direction (a point at infinity).
-  const Eigen::Matrix3d rotation_left_to_right =
-      (right_pose.rotation.conjugate() * left_pose.rotation).toRotationMatrix();
-  Eigen::Matrix3d k;
-  k << camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1;
-  const Eigen::Matrix3d h = k * rotation_left_to_right * k.inverse();
-  const bool derotate = options.derotate && right_pose.rotation.angularDistance(left_pose.rotation) > 1e-4;
-  cv::Mat b_matched;  // the right image as matched: derotated into the left orientation
+  const double fixation_depth = options.prewarp == ReconstructionOptions::Prewarp::kFixationPlane
+                                    ? FixationDepth(left_pose, right_pose, camera)
+                                    : 0.0;
+  result.report.prewarp_depth = fixation_depth;
+  const Eigen::Matrix3d h = PrewarpHomography(left_pose, right_pose, camera, fixation_depth);
+  const bool derotate = options.prewarp != ReconstructionOptions::Prewarp::kNone && !h.isIdentity(1e-12);
+  cv::Mat b_matched;  // the right image as matched: pre-warped into (about) the left view
   if (!derotate) {
     b_matched = b;
   } else {  // into a new buffer: b wraps the caller's pixels

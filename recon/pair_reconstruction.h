@@ -33,11 +33,17 @@ struct ReconstructionOptions {
   int dis_patch_size = 12;
   int dis_finest_scale = 2;
   int dis_variational_iterations = 0;
-  // Derotation: the right image is first warped by the infinite homography K R K^-1 into the left
-  // camera's orientation, so that the flow holds only the parallax of the baseline; matches are
-  // mapped back through it. Without it a few degrees of rotation between the views add hundreds of
-  // pixels of displacement that DIS does not follow (verged pairs, turning robots: README).
-  bool derotate = true;
+  // Pre-warp of the right image before matching, so that DIS only has to follow a small residual
+  // (it does not follow large displacements; README). Matches are mapped back through the warp.
+  //  kNone: match the images as they are.
+  //  kRotation: the infinite homography K R K^-1 (the right view turned into the left camera's
+  //    orientation): removes rotation, leaves the baseline's full parallax.
+  //  kFixationPlane (default): the homography of the fronto-parallel plane (in the left camera)
+  //    through the point where the two principal rays meet, K (R + t n^T / d) K^-1, so a verged
+  //    pair has no displacement at its fixation depth; pairs whose principal rays do not meet in
+  //    front of both cameras within [near, far] fall back to kRotation.
+  enum class Prewarp { kNone, kRotation, kFixationPlane };
+  Prewarp prewarp = Prewarp::kFixationPlane;
   double max_forward_backward_error = 1.0;  // pixels: the "bidirectional" consistency check
   double min_gradient = 2.0;                 // gray levels per pixel (Sobel / 8) at a kept pixel
   // Triangulation filters.
@@ -64,6 +70,7 @@ struct ReconstructionReport {
   std::size_t rejected_beyond_range = 0;
   std::size_t dropped_by_budget = 0;
   std::size_t kept = 0;
+  double prewarp_depth = 0;  // depth of the pre-warp plane (0: rotation only or none)
   double seconds_matching = 0;
   double seconds_triangulation = 0;
   std::string ToString() const;
@@ -92,6 +99,16 @@ void TriangulateMatches(const PinholeCamera& camera, const Pose& left, const Pos
 // The whole image path. Bad input (different sizes, empty images, camera failing Check(),
 // non-finite poses) throws std::invalid_argument; a degenerate pair (zero baseline, pure
 // rotation, an image without texture) returns no points and says why in the report.
+// The depth, in the left camera, of the point where the two principal rays meet (the midpoint of
+// their closest points), or 0 when they are parallel, meet behind a camera, or outside either
+// camera's [near, far].
+double FixationDepth(const Pose& left, const Pose& right, const PinholeCamera& camera);
+
+// The homography taking a left pixel to the right pixel of the same point of the fronto-parallel
+// plane (in the left camera) at `plane_depth`: K (R + t n^T / d) K^-1 with X_R = R X_L + t; for
+// plane_depth <= 0 the plane at infinity, K R K^-1 (rotation only).
+Eigen::Matrix3d PrewarpHomography(const Pose& left, const Pose& right, const PinholeCamera& camera, double plane_depth);
+
 ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
                                      const Pose& right_pose, const PinholeCamera& camera,
                                      const ReconstructionOptions& options = {});

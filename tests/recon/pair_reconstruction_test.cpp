@@ -60,7 +60,7 @@ TEST_F(PlanePairTest, DerotationKeepsVergedPairsMatchable) {
   pair.right = Render(scene, pair.right_pose, camera);
   ReconstructionOptions with, without;
   with.point_budget = without.point_budget = 1000000;  // count every match
-  without.derotate = false;
+  without.prewarp = ReconstructionOptions::Prewarp::kNone;
   const ReconstructionResult a = ReconstructPair(ToGray(pair.left), ToGray(pair.right), pair.left_pose, pair.right_pose, camera, with);
   const ReconstructionResult b = ReconstructPair(ToGray(pair.left), ToGray(pair.right), pair.left_pose, pair.right_pose, camera, without);
   RecordProperty("points_derotated", std::to_string(a.points.size()));
@@ -70,6 +70,53 @@ TEST_F(PlanePairTest, DerotationKeepsVergedPairsMatchable) {
   std::vector<double> relative_errors;
   for (const auto& p : a.points) relative_errors.push_back(std::abs(p.z()) / 2.0);
   EXPECT_LT(Median(relative_errors), 0.01);
+}
+
+// A verged pair with a long baseline: 0.8 m apart at 2 m, both turned to look at the same point of
+// the plane (what the stereo cost asks for with alpha ~ 2.5). Derotation alone leaves the baseline's
+// 220 px of parallax; the fixation-plane pre-warp leaves almost none at the fixation depth.
+TEST_F(PlanePairTest, FixationPlanePrewarpMatchesVergedLongBaselines) {
+  const double half = 0.4, height = 2.0, verge = std::atan2(half, height);
+  RenderedPair pair;
+  pair.left_pose = LookingDown(-half, 0.0, height);
+  pair.right_pose = LookingDown(half, 0.0, height);
+  // Turn each camera about its own y axis towards the point below the middle.
+  pair.left_pose.rotation = pair.left_pose.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(verge, Eigen::Vector3d::UnitY()));
+  pair.right_pose.rotation = pair.right_pose.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(-verge, Eigen::Vector3d::UnitY()));
+  const Eigen::Vector3d fixation = 0.5 * (pair.left_pose.position + pair.right_pose.position) - Eigen::Vector3d(0, 0, height);
+  ASSERT_LT(pair.left_pose.OpticalAxis().cross((fixation - pair.left_pose.position).normalized()).norm(), 1e-9) << "left not verged";
+  ASSERT_LT(pair.right_pose.OpticalAxis().cross((fixation - pair.right_pose.position).normalized()).norm(), 1e-9) << "right not verged";
+  EXPECT_NEAR(FixationDepth(pair.left_pose, pair.right_pose, camera), std::hypot(half, height), 1e-9);
+  pair.left = Render(scene, pair.left_pose, camera);
+  pair.right = Render(scene, pair.right_pose, camera);
+  ReconstructionOptions plane, rotation;
+  plane.point_budget = rotation.point_budget = 1000000;
+  rotation.prewarp = ReconstructionOptions::Prewarp::kRotation;
+  const ReconstructionResult a = ReconstructPair(ToGray(pair.left), ToGray(pair.right), pair.left_pose, pair.right_pose, camera, plane);
+  const ReconstructionResult b = ReconstructPair(ToGray(pair.left), ToGray(pair.right), pair.left_pose, pair.right_pose, camera, rotation);
+  RecordProperty("points_fixation_plane", std::to_string(a.points.size()));
+  RecordProperty("points_rotation_only", std::to_string(b.points.size()));
+  ASSERT_GT(a.points.size(), 20000u) << a.report.ToString();
+  EXPECT_GT(a.points.size(), 2 * b.points.size());
+  std::vector<double> errors;
+  for (const auto& p : a.points) errors.push_back(std::abs(p.z()));
+  EXPECT_LT(Median(errors), 0.01 * height);
+}
+
+// The plane homography maps a left pixel to the right pixel of the same plane point (by hand: the
+// projections of one point of the plane z = 0 into both cameras).
+TEST(PrewarpHomographyTest, MapsPlanePointsBetweenTheViews) {
+  PinholeCamera camera;
+  const Pose left = LookingDown(0.0, 0.0, 2.0);
+  Pose right = LookingDown(0.5, 0.1, 2.0);
+  right.rotation = right.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitY()));
+  const Eigen::Matrix3d h = PrewarpHomography(left, right, camera, 2.0);  // the plane z = 0 is at depth 2 in the left camera
+  for (const Eigen::Vector3d& world : {Eigen::Vector3d(0.3, -0.2, 0), Eigen::Vector3d(-0.4, 0.5, 0), Eigen::Vector3d(0.9, 0.1, 0)}) {
+    const Eigen::Vector2d pl = camera.Project(left.WorldToCamera(world)), pr = camera.Project(right.WorldToCamera(world));
+    const Eigen::Vector3d mapped = h * Eigen::Vector3d(pl.x(), pl.y(), 1);
+    EXPECT_LT((mapped.head<2>() / mapped.z() - pr).norm(), 1e-6);
+  }
+  EXPECT_EQ(FixationDepth(left, LookingDown(0.5, 0.0, 2.0), camera), 0.0);  // parallel axes: none
 }
 
 // At 2 m with a 0.3 m baseline: median relative depth error under 1 % and at least 60 % of the
