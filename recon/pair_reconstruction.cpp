@@ -204,27 +204,43 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
   dis->setPatchStride(std::max(1, options.dis_patch_size / 3));
   dis->setFinestScale(options.dis_finest_scale);
   dis->setVariationalRefinementIterations(options.dis_variational_iterations);
-  const double fixation_depth = options.prewarp == ReconstructionOptions::Prewarp::kFixationPlane
-                                    ? FixationDepth(left_pose, right_pose, camera)
-                                    : 0.0;
-  result.report.prewarp_depth = fixation_depth;
-  const Eigen::Matrix3d h = PrewarpHomography(left_pose, right_pose, camera, fixation_depth);
-  const bool derotate = options.prewarp != ReconstructionOptions::Prewarp::kNone && !h.isIdentity(1e-12);
-  cv::Mat b_matched;  // the right image as matched: pre-warped into (about) the left view
-  if (!derotate) {
-    b_matched = b;
-  } else {  // into a new buffer: b wraps the caller's pixels
-    cv::Mat hm(3, 3, CV_64F);
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) hm.at<double>(r, c) = h(r, c);
-    // Reflected, not black, borders: a black border is a strong edge that pulls DIS's coarse levels
-    // off (12 % instead of 74 % through the forward-backward check); matches that land in the
-    // reflected border map outside the right image and are rejected below.
-    cv::warpPerspective(b, b_matched, hm, b.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REFLECT);
+  // The pre-warp hypotheses: the plane at infinity (rotation only), and with kFixationPlane also
+  // the plane through the principal rays' meeting point. Each pixel keeps the match of the
+  // hypothesis with the smallest forward-backward error: a fixation plane far from the surface
+  // seen adds displacement instead of removing it, so it is a second opinion, not a replacement.
+  struct Hypothesis {
+    Eigen::Matrix3d h = Eigen::Matrix3d::Identity();
+    bool warp = false;
+    cv::Mat forward, backward;
+  };
+  std::vector<Hypothesis> hypotheses;
+  if (options.prewarp == ReconstructionOptions::Prewarp::kNone) {
+    hypotheses.push_back({});
+  } else {
+    hypotheses.push_back({PrewarpHomography(left_pose, right_pose, camera, 0.0), true, {}, {}});
+    if (options.prewarp == ReconstructionOptions::Prewarp::kFixationPlane) {
+      const double fixation_depth = FixationDepth(left_pose, right_pose, camera);
+      result.report.prewarp_depth = fixation_depth;
+      if (fixation_depth > 0) hypotheses.push_back({PrewarpHomography(left_pose, right_pose, camera, fixation_depth), true, {}, {}});
+    }
   }
-  cv::Mat forward, backward;
-  dis->calc(a, b_matched, forward);
-  dis->calc(b_matched, a, backward);
+  for (Hypothesis& hypothesis : hypotheses) {
+    hypothesis.warp = hypothesis.warp && !hypothesis.h.isIdentity(1e-12);
+    cv::Mat b_matched;  // the right image as matched: pre-warped into (about) the left view
+    if (!hypothesis.warp) {
+      b_matched = b;
+    } else {  // into a new buffer: b wraps the caller's pixels
+      cv::Mat hm(3, 3, CV_64F);
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) hm.at<double>(r, c) = hypothesis.h(r, c);
+      // Reflected, not black, borders: a black border is a strong edge that pulls DIS's coarse
+      // levels off (12 % instead of 74 % through the forward-backward check); matches that land in
+      // the reflected border map outside the right image and are rejected below.
+      cv::warpPerspective(b, b_matched, hm, b.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REFLECT);
+    }
+    dis->calc(a, b_matched, hypothesis.forward);
+    dis->calc(b_matched, a, hypothesis.backward);
+  }
   cv::Mat gx, gy;
   cv::Sobel(a, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
   cv::Sobel(a, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
@@ -240,28 +256,37 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
         ++report.rejected_low_texture;
         continue;
       }
-      const cv::Vec2f f = forward.at<cv::Vec2f>(v, u);
-      const Eigen::Vector2d p(u, v), q = p + Eigen::Vector2d(f[0], f[1]);
-      Eigen::Vector2d back;
-      if (!SampleFlow(backward, q.x(), q.y(), &back)) {
+      const Eigen::Vector2d p(u, v);
+      double best_error = INFINITY;
+      Eigen::Vector2d best = p;
+      bool inside = false;
+      for (const Hypothesis& hypothesis : hypotheses) {
+        const cv::Vec2f f = hypothesis.forward.at<cv::Vec2f>(v, u);
+        const Eigen::Vector2d q = p + Eigen::Vector2d(f[0], f[1]);
+        Eigen::Vector2d back;
+        if (!SampleFlow(hypothesis.backward, q.x(), q.y(), &back)) continue;
+        Eigen::Vector2d r = q;
+        if (hypothesis.warp) {  // back to the right image's own pixels
+          const Eigen::Vector3d mapped = hypothesis.h * Eigen::Vector3d(q.x(), q.y(), 1.0);
+          r = mapped.head<2>() / mapped.z();
+          if (!(mapped.z() > 0) || r.x() < 0 || r.y() < 0 || r.x() > left.width - 1 || r.y() > left.height - 1) continue;
+        }
+        inside = true;
+        const double error = (q + back - p).norm();
+        if (error < best_error) {
+          best_error = error;
+          best = r;
+        }
+      }
+      if (!inside) {
         ++report.rejected_out_of_image;
         continue;
       }
-      if ((q + back - p).norm() > options.max_forward_backward_error) {
+      if (best_error > options.max_forward_backward_error) {
         ++report.rejected_forward_backward;
         continue;
       }
-      if (derotate) {  // back to the right image's own pixels
-        const Eigen::Vector3d mapped = h * Eigen::Vector3d(q.x(), q.y(), 1.0);
-        const Eigen::Vector2d r = mapped.head<2>() / mapped.z();
-        if (!(mapped.z() > 0) || r.x() < 0 || r.y() < 0 || r.x() > left.width - 1 || r.y() > left.height - 1) {
-          ++report.rejected_out_of_image;
-          continue;
-        }
-        matches.emplace_back(p, r);
-      } else {
-        matches.emplace_back(p, q);
-      }
+      matches.emplace_back(p, best);
     }
   }
   report.matched = matches.size();

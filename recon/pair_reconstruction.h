@@ -38,10 +38,12 @@ struct ReconstructionOptions {
   //  kNone: match the images as they are.
   //  kRotation: the infinite homography K R K^-1 (the right view turned into the left camera's
   //    orientation): removes rotation, leaves the baseline's full parallax.
-  //  kFixationPlane (default): the homography of the fronto-parallel plane (in the left camera)
-  //    through the point where the two principal rays meet, K (R + t n^T / d) K^-1, so a verged
-  //    pair has no displacement at its fixation depth; pairs whose principal rays do not meet in
-  //    front of both cameras within [near, far] fall back to kRotation.
+  //  kFixationPlane (default): kRotation, and also the homography of the fronto-parallel plane (in
+  //    the left camera) through the point where the two principal rays meet, K (R + t n^T / d) K^-1,
+  //    under which a verged pair has no displacement at its fixation depth; each pixel keeps the
+  //    match with the smaller forward-backward error (a fixation far from the surfaces seen adds
+  //    displacement instead). Pairs whose rays do not meet in front of both cameras within
+  //    [near, far] use kRotation alone. Costs a second pair of flows (~12 ms at 640 x 480).
   enum class Prewarp { kNone, kRotation, kFixationPlane };
   Prewarp prewarp = Prewarp::kFixationPlane;
   double max_forward_backward_error = 1.0;  // pixels: the "bidirectional" consistency check
@@ -70,7 +72,7 @@ struct ReconstructionReport {
   std::size_t rejected_beyond_range = 0;
   std::size_t dropped_by_budget = 0;
   std::size_t kept = 0;
-  double prewarp_depth = 0;  // depth of the pre-warp plane (0: rotation only or none)
+  double prewarp_depth = 0;  // depth of the fixation-plane hypothesis (0: none)
   double seconds_matching = 0;
   double seconds_triangulation = 0;
   std::string ToString() const;
