@@ -203,7 +203,10 @@ Navigability::Reachable Navigability::ReachableFrom(const Eigen::Vector3d& start
 
 IntegrationReport ClearRobotFootprint(VoxelMap* map, const Eigen::Vector3d& position, const NavigabilityOptions& options) {
   options.Check();
-  const double h = map->resolution(), clearance = options.robot_radius + h * std::sqrt(3.0) / 2;
+  // The planners' clearance plus the motion check's largest inflation (a quarter voxel: samples
+  // every half voxel, IsMotionFree): with the bare clearance a start could be free while no motion
+  // out of it was (an obstacle centre 0.245-0.256 m away; seen as "no path" for both agents).
+  const double h = map->resolution(), clearance = options.robot_radius + h * std::sqrt(3.0) / 2 + h / 4;
   const int reach = int(std::ceil(clearance / h)) + 1;
   const std::optional<VoxelKey> centre = position.allFinite() ? map->KeyOf(position) : std::nullopt;
   if (!centre) return {};

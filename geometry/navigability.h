@@ -65,7 +65,8 @@ class Navigability {
 };
 
 // The space a robot's body occupies is free, as the robot knows: sets every voxel within the
-// clearance (robot_radius + half a voxel diagonal) of `position` that is not empty to empty
+// clearance (robot_radius + half a voxel diagonal, plus the quarter voxel by which IsMotionFree
+// inflates it) of `position` that is not empty to empty
 // (reconstruction outliers around a camera, or space no observation carved). Without it a planner
 // refuses a start in collision and reachability finds nothing around an agent whose views gave no
 // points. Returns the change report (empty if nothing changed); a position outside the map changes

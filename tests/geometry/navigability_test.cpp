@@ -139,5 +139,33 @@ TEST(NavigabilityTest, DistanceTransformMatchesBruteForce) {
       }
 }
 
+// An agent amid reconstruction outliers: occupied voxels 0.15 m and 0.25 m (between the clearance,
+// 0.243 m, and the motion check's inflated clearance, 0.256 m) from it, and one 0.5 m away. After
+// ClearRobotFootprint it can stand and move out, the far voxel is untouched, and the report lists
+// exactly the changes.
+TEST(ClearRobotFootprintTest, FreesTheBodyAndWhatTheMotionCheckNeedsOnly) {
+  VoxelMap map;
+  Fill(&map, 0, 30, 0, 30, 0, 30, VoxelState::kEmpty);
+  const Eigen::Vector3d agent = Cell(15, 15, 15);
+  Fill(&map, 18, 18, 15, 15, 15, 15, VoxelState::kOccupied);  // 0.15 m
+  Fill(&map, 15, 15, 20, 20, 15, 15, VoxelState::kOccupied);  // 0.25 m
+  Fill(&map, 15, 15, 15, 15, 25, 25, VoxelState::kOccupied);  // 0.50 m
+  const NavigabilityOptions options;  // 0.2 m robot
+  {
+    const Navigability before(map, options);
+    ASSERT_FALSE(before.IsPositionFree(agent));
+  }
+  const IntegrationReport report = ClearRobotFootprint(&map, agent, options);
+  EXPECT_EQ(report.state_changes.size(), 2u);
+  const Navigability after(map, options);
+  EXPECT_TRUE(after.IsPositionFree(agent));
+  EXPECT_TRUE(after.IsMotionFree(agent, agent + Eigen::Vector3d(-0.3, 0, 0)));
+  EXPECT_EQ(map.StateAt(Cell(15, 15, 25)), VoxelState::kOccupied);
+  EXPECT_EQ(map.StateAt(Cell(18, 15, 15)), VoxelState::kEmpty);
+  EXPECT_TRUE(ClearRobotFootprint(&map, agent, options).state_changes.empty());  // nothing left to do
+  EXPECT_TRUE(ClearRobotFootprint(&map, Eigen::Vector3d(1e9, 0, 0), options).state_changes.empty());
+  EXPECT_TRUE(ClearRobotFootprint(&map, Eigen::Vector3d(NAN, 0, 0), options).state_changes.empty());
+}
+
 }  // namespace
 }  // namespace scenic
