@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "benchmarks/experiment/experiment.h"
+#include "cli/args.h"
 #include "cli/commands.h"
 #include "server/json_io.h"
 #include "geometry/scenes.h"
@@ -29,25 +30,6 @@ std::vector<std::string> Split(const std::string& list) {
   for (std::string item; std::getline(in, item, ',');)
     if (!item.empty()) items.push_back(item);
   return items;
-}
-
-// Whole-string numbers only ("3x" and "" are errors, unlike std::stod).
-double ParseNumber(const std::string& option, const std::string& text) {
-  std::size_t used = 0;
-  double value = 0;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size()) throw std::invalid_argument(option + ": '" + text + "' is not a number");
-  return value;
-}
-
-int ParseInt(const std::string& option, const std::string& text) {
-  const double value = ParseNumber(option, text);
-  if (value != std::floor(value) || std::abs(value) > 1e9) throw std::invalid_argument(option + ": '" + text + "' is not an integer");
-  return int(value);
 }
 
 struct SceneChoice {

@@ -4,25 +4,11 @@
 #include <string>
 #include <vector>
 
+#include "cli/args.h"
 #include "cli/commands.h"
 #include "server/tcp_server.h"
 
 namespace scenic::cli {
-namespace {
-
-double Number(const std::string& option, const std::string& text) {
-  std::size_t used = 0;
-  double value = 0;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size()) throw std::invalid_argument(option + ": '" + text + "' is not a number");
-  return value;
-}
-
-}  // namespace
 
 int RunServe(const std::vector<std::string>& args) {
   server::ServerOptions o;
@@ -49,18 +35,18 @@ int RunServe(const std::vector<std::string>& args) {
     if (i + 1 >= args.size()) throw std::invalid_argument(a + " needs a value");
     const std::string& v = args[++i];
     if (a == "--bind") o.bind = v;
-    else if (a == "--port") o.port = int(Number(a, v));
+    else if (a == "--port") o.port = ParseInt(a, v);
     else if (a == "--token") o.token = v;
     else if (a == "--data-root") o.data_root = v;
     else if (a == "--autosave") o.autosave = v;
-    else if (a == "--max-line-bytes") o.max_line_bytes = std::size_t(Number(a, v));
-    else if (a == "--idle-timeout") o.idle_timeout = Number(a, v);
-    else if (a == "--request-budget") o.request_budget = Number(a, v);
-    else if (a == "--max-request-budget") o.max_request_budget = Number(a, v);
-    else if (a == "--max-connections") o.max_connections = int(Number(a, v));
-    else if (a == "--threads") o.threads = int(Number(a, v));
-    else if (a == "--compute-threads") o.compute_threads = int(Number(a, v));
-    else if (a == "--max-poses") o.max_poses = std::size_t(Number(a, v));
+    else if (a == "--max-line-bytes") o.max_line_bytes = ParseCount(a, v);
+    else if (a == "--idle-timeout") o.idle_timeout = ParseNumber(a, v);
+    else if (a == "--request-budget") o.request_budget = ParseNumber(a, v);
+    else if (a == "--max-request-budget") o.max_request_budget = ParseNumber(a, v);
+    else if (a == "--max-connections") o.max_connections = ParseInt(a, v);
+    else if (a == "--threads") o.threads = ParseInt(a, v);
+    else if (a == "--compute-threads") o.compute_threads = ParseInt(a, v);
+    else if (a == "--max-poses") o.max_poses = ParseCount(a, v);
     else throw std::invalid_argument("unknown option " + a);
   }
   return server::RunServer(o, [&o](int port) {

@@ -180,6 +180,13 @@ std::size_t VoxelMap::NumEmpty() const {
   return count;
 }
 
+void AppendChanges(const IntegrationReport& report, IntegrationReport* into) {
+  into->state_changes.insert(into->state_changes.end(), report.state_changes.begin(), report.state_changes.end());
+  into->points_changed.insert(into->points_changed.end(), report.points_changed.begin(), report.points_changed.end());
+  into->frontier_added.insert(into->frontier_added.end(), report.frontier_added.begin(), report.frontier_added.end());
+  into->frontier_removed.insert(into->frontier_removed.end(), report.frontier_removed.begin(), report.frontier_removed.end());
+}
+
 std::optional<AlignedBox> VoxelMap::KnownBounds() const {
   if (tree_->size() == 0) return std::nullopt;
   double x0, y0, z0, x1, y1, z1;

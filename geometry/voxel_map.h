@@ -82,6 +82,11 @@ struct IntegrationReport {
   std::vector<VoxelKey> frontier_removed;
 };
 
+// Appends the change lists of `report` (state changes, points changed, frontier added and removed)
+// to `into`, for consumers that follow several updates at once (the SMC's incremental re-scoring).
+// The appended lists are not re-sorted or deduplicated.
+void AppendChanges(const IntegrationReport& report, IntegrationReport* into);
+
 // Thread safety: const methods may run concurrently with each other; Integrate, SetVoxelStates
 // and Load must not run concurrently with anything (build, then query).
 class VoxelMap {

@@ -21,12 +21,6 @@ void RequireTime(Deadline deadline, const char* what) {
   if (SecondsLeft(deadline) <= 0) throw TimeoutError(std::string(what) + ": the request's time budget ran out before it started");
 }
 
-void Append(const IntegrationReport& report, IntegrationReport* into) {
-  into->state_changes.insert(into->state_changes.end(), report.state_changes.begin(), report.state_changes.end());
-  into->points_changed.insert(into->points_changed.end(), report.points_changed.begin(), report.points_changed.end());
-  into->frontier_added.insert(into->frontier_added.end(), report.frontier_added.begin(), report.frontier_added.end());
-  into->frontier_removed.insert(into->frontier_removed.end(), report.frontier_removed.begin(), report.frontier_removed.end());
-}
 
 constexpr std::size_t kMaxPendingChanges = 2'000'000;  // beyond this an agent re-scores all particles
 
@@ -103,7 +97,7 @@ void Session::AfterMapChange(const IntegrationReport& report) {
   ++version_;
   for (auto& agent : agents_) {
     if (agent->pending_overflow) continue;
-    Append(report, &agent->pending);
+    AppendChanges(report, &agent->pending);
     if (agent->pending.state_changes.size() + agent->pending.points_changed.size() > kMaxPendingChanges) {
       agent->pending = IntegrationReport{};
       agent->pending_overflow = true;
@@ -158,7 +152,7 @@ ObservationResult Session::ObserveImages(const GrayImage& left, const GrayImage&
     body.robot_radius = config_.robot_radius;
     for (const Pose* p : {&left_pose, &right_pose}) {
       const IntegrationReport cleared = ClearRobotFootprint(&map_, p->position, body);
-      Append(cleared, &result.report);
+      AppendChanges(cleared, &result.report);
     }
     AfterMapChange(result.report);
     result.map_version = version_;

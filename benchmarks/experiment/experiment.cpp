@@ -28,13 +28,6 @@ using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
 
-// Merges the change reports of several integrations (the SMC only reads the keys).
-void Accumulate(const IntegrationReport& report, IntegrationReport* into) {
-  into->state_changes.insert(into->state_changes.end(), report.state_changes.begin(), report.state_changes.end());
-  into->points_changed.insert(into->points_changed.end(), report.points_changed.begin(), report.points_changed.end());
-  into->frontier_added.insert(into->frontier_added.end(), report.frontier_added.begin(), report.frontier_added.end());
-  into->frontier_removed.insert(into->frontier_removed.end(), report.frontier_removed.begin(), report.frontier_removed.end());
-}
 
 std::vector<double> DatasetHeights(const TriangleMesh& scene, const ExperimentOptions& options, double clearance) {
   if (options.goal_space == StateSpace::kSe2 || options.plan_space == StateSpace::kSe2) return {options.camera_height};
@@ -104,7 +97,7 @@ struct Run {
     } else {
       result = ReconstructPair({a.width, a.height, a.gray}, {b.width, b.height, b.gray}, left, right, world.camera);
     }
-    Accumulate(IntegrateReconstruction(&map, result, left, right), &pending);
+    AppendChanges(IntegrateReconstruction(&map, result, left, right), &pending);
     sensor_seconds += Seconds(t0);
     ++pairs;
     const ReconstructionReport& r = result.report;
@@ -148,7 +141,7 @@ struct Run {
   void ClearFootprint(const Eigen::Vector3d& position) {
     const IntegrationReport report = ClearRobotFootprint(&map, position, NavigabilityOptions{});
     footprint_cleared += report.state_changes.size();
-    Accumulate(report, &pending);
+    AppendChanges(report, &pending);
   }
 
   // Moves an agent; the volume its body swept on the way is free as well (it flew through it),

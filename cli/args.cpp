@@ -1,0 +1,34 @@
+#include "cli/args.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace scenic::cli {
+
+double ParseNumber(const std::string& option, const std::string& text) {
+  std::size_t used = 0;
+  double value = 0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size()) throw std::invalid_argument(option + ": '" + text + "' is not a number");
+  return value;
+}
+
+int ParseInt(const std::string& option, const std::string& text) {
+  const double value = ParseNumber(option, text);
+  if (value != std::floor(value) || std::abs(value) > 1e9) throw std::invalid_argument(option + ": '" + text + "' is not an integer");
+  return int(value);
+}
+
+std::size_t ParseCount(const std::string& option, const std::string& text) {
+  const double value = ParseNumber(option, text);
+  if (value != std::floor(value) || value < 0 || value > 9007199254740992.0) {
+    throw std::invalid_argument(option + ": '" + text + "' is not a non-negative whole number");
+  }
+  return std::size_t(value);
+}
+
+}  // namespace scenic::cli

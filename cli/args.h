@@ -1,0 +1,18 @@
+// Argument parsing shared by the subcommands.
+#pragma once
+
+#include <cstddef>
+#include <string>
+
+namespace scenic::cli {
+
+// Whole-string numbers only ("3x" and "" are errors, unlike std::stod); the message names the option.
+double ParseNumber(const std::string& option, const std::string& text);
+
+// A whole number in [-1e9, 1e9] (a cast of an out-of-range double to int would be undefined).
+int ParseInt(const std::string& option, const std::string& text);
+
+// A non-negative whole number below 2^53 (sizes and counts).
+std::size_t ParseCount(const std::string& option, const std::string& text);
+
+}  // namespace scenic::cli
