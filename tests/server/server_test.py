@@ -386,6 +386,17 @@ def test_shutdown_autosave():
     check(again.stop(signal.SIGTERM) == 0, "SIGTERM exit status 0")
 
 
+def test_bad_options():
+    # Options are checked before the server binds: a clear message and a non-zero exit.
+    for args, message in ((["--port", "1e20"], "--port: '1e20' is not an integer"),
+                          (["--threads", "2x"], "--threads: '2x' is not a number"),
+                          (["--max-poses", "-3"], "--max-poses: '-3' is not a non-negative whole number"),
+                          (["--port"], "--port needs a value"),
+                          (["--colour", "red"], "unknown option --colour")):
+        done = subprocess.run([SCENIC, "serve", *args], capture_output=True, text=True, timeout=30)
+        check(done.returncode != 0 and message in done.stderr, f"serve {args}: rc {done.returncode}, stderr {done.stderr!r}")
+
+
 def main():
     only = sys.argv[3] if len(sys.argv) > 3 and sys.argv[2] == "--only" else None
     tests = {"every_op": test_every_op, "errors": test_error_codes, "concurrent": test_concurrent, "fuzz": test_fuzz}
@@ -400,7 +411,7 @@ def main():
     finally:
         check(server.stop() == 0, "server exits 0 on SIGTERM")
         check("ThreadSanitizer" not in server.stderr, "ThreadSanitizer report: " + server.stderr[-3000:])
-    for name, test in {"limits": test_limits, "auth": test_auth_and_paths, "shutdown": test_shutdown_autosave}.items():
+    for name, test in {"options": test_bad_options, "limits": test_limits, "auth": test_auth_and_paths, "shutdown": test_shutdown_autosave}.items():
         if only and name != only:
             continue
         t0 = time.time()
