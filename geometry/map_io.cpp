@@ -180,7 +180,6 @@ VoxelMap VoxelMap::Deserialize(const std::string& bytes) {
   }
   if (!in.AtEnd()) throw std::runtime_error("map file is corrupted: unexpected bytes at the end");
   map.RebuildDerivedState();
-  map.RefreshBoundsCache();
   return map;
 }
 

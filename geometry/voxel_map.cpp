@@ -188,19 +188,39 @@ void AppendChanges(const IntegrationReport& report, IntegrationReport* into) {
 }
 
 std::optional<AlignedBox> VoxelMap::KnownBounds() const {
-  if (tree_->size() == 0) return std::nullopt;
-  double x0, y0, z0, x1, y1, z1;
-  // The const overloads: the non-const ones refresh OctoMap's cached bounds, a write that raced
-  // between concurrent readers (ThreadSanitizer, server). Writers refresh the cache instead.
-  const octomap::OcTree& tree = *tree_;
-  tree.getMetricMin(x0, y0, z0);
-  tree.getMetricMax(x1, y1, z1);
-  return AlignedBox{{x0, y0, z0}, {x1, y1, z1}};
+  if (!known_keys_) return std::nullopt;
+  const double half = 0.5 * options_.resolution;
+  AlignedBox box;
+  for (int axis = 0; axis < 3; ++axis) {
+    box.min[axis] = tree_->keyToCoord(known_keys_->min[axis]) - half;
+    box.max[axis] = tree_->keyToCoord(known_keys_->max[axis]) + half;
+  }
+  return box;
 }
 
-void VoxelMap::RefreshBoundsCache() {
-  double x, y, z;
-  tree_->getMetricMin(x, y, z);  // non-const: computes and caches min and max (calcMinMax)
+void VoxelMap::ExtendKnownBounds(const VoxelKey& key) {
+  if (!known_keys_) {
+    known_keys_ = KeyBox{key, key};
+    return;
+  }
+  for (int axis = 0; axis < 3; ++axis) {
+    known_keys_->min[axis] = std::min(known_keys_->min[axis], key[axis]);
+    known_keys_->max[axis] = std::max(known_keys_->max[axis], key[axis]);
+  }
+}
+
+void VoxelMap::RecomputeKnownBounds() {
+  known_keys_.reset();
+  if (tree_->getRoot() == nullptr) return;
+  const unsigned max_depth = tree_->getTreeDepth();
+  for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
+    // A pruned leaf covers `size` voxels per axis from its index key (its lowest corner).
+    const unsigned size = 1u << (max_depth - it.getDepth());
+    const VoxelKey base = it.getIndexKey();
+    ExtendKnownBounds(base);
+    ExtendKnownBounds(VoxelKey(std::uint16_t(base[0] + size - 1), std::uint16_t(base[1] + size - 1),
+                               std::uint16_t(base[2] + size - 1)));
+  }
 }
 
 FaceNeighbourList FaceNeighbours(const VoxelKey& key) {
@@ -460,11 +480,11 @@ void VoxelMap::RebuildTreeWithout(const std::vector<std::uint64_t>& sorted_keys)
     rebuilt->prune();
   }
   tree_ = std::move(rebuilt);
+  RecomputeKnownBounds();  // the removed voxels may have been the extreme ones
 }
 
 void VoxelMap::FinishUpdate(const std::vector<std::uint64_t>& touched,
                             const std::vector<VoxelState>& before, IntegrationReport* report) {
-  RefreshBoundsCache();
   std::vector<VoxelIndex::Entry> occupied_added;
   std::vector<std::uint64_t> occupied_removed;
   // Frontier status depends on a voxel's own state and on whether its face neighbours are
@@ -482,6 +502,7 @@ void VoxelMap::FinishUpdate(const std::vector<std::uint64_t>& touched,
     const VoxelKey key = UnpackKey(touched[i]);
     const VoxelState after = after_states[i];
     if (after == before[i]) continue;
+    if (before[i] == VoxelState::kUnobserved) ExtendKnownBounds(key);  // newly known: may widen them
     report->state_changes.push_back({key, before[i], after});
     changed.push_back(touched[i]);
     if ((after == VoxelState::kEmpty) != (before[i] == VoxelState::kEmpty)) emptiness_changed.push_back(touched[i]);
@@ -538,6 +559,7 @@ void VoxelMap::FinishUpdate(const std::vector<std::uint64_t>& touched,
 }
 
 void VoxelMap::RebuildDerivedState() {
+  RecomputeKnownBounds();
   frontier_.clear();
   occupied_index_.Clear();
   frontier_index_.Clear();

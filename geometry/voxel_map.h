@@ -170,7 +170,11 @@ class VoxelMap {
   VoxelState StateOfNode(const octomap::OcTreeNode* node) const;
   // Applies occupancy changes already written to the tree: diff states, update frontier,
   // indices and the point store. `before` maps packed key -> state before the update.
-  void RefreshBoundsCache();  // after every change, so that const readers only read OctoMap's cache
+  // Known bounds in key space, kept up to date by every update (O(changed voxels)): OctoMap's own
+  // bounds cost a pass over every leaf after each change, and its lazy cache refresh is a write
+  // that raced between concurrent const readers.
+  void ExtendKnownBounds(const VoxelKey& key);
+  void RecomputeKnownBounds();  // one pass over the leaves: after the tree is rebuilt or loaded
   void FinishUpdate(const std::vector<std::uint64_t>& touched,
                     const std::vector<VoxelState>& before, IntegrationReport* report);
   void RebuildDerivedState();
@@ -188,6 +192,10 @@ class VoxelMap {
   std::unordered_map<std::uint64_t, std::vector<MapPoint>> points_;
   std::size_t num_points_ = 0;
   std::unordered_set<std::uint64_t> frontier_;
+  struct KeyBox {
+    VoxelKey min, max;  // inclusive
+  };
+  std::optional<KeyBox> known_keys_;  // nullopt while no voxel is known
   VoxelIndex occupied_index_;
   VoxelIndex frontier_index_;
 };

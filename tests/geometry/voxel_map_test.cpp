@@ -4,7 +4,9 @@
 #include <limits>
 #include <random>
 #include <cmath>
+#include <optional>
 #include <set>
+#include <string>
 
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
@@ -266,6 +268,67 @@ TEST(VoxelMapTest, IncrementalFrontierAndIndexMatchBruteForce) {
     EXPECT_EQ(map.StateOf(UnpackKey(nearest->entry.key)), VoxelState::kOccupied);
     EXPECT_EQ(map.occupied_index().FindWithinRadius(p, 0.15).size(), within);
   }
+}
+
+// Oracle for the incrementally kept known bounds: OctoMap's leaves, each a box of its size.
+std::optional<AlignedBox> LeafBounds(const VoxelMap& map) {
+  const octomap::OcTree& tree = map.octree();
+  if (tree.getRoot() == nullptr) return std::nullopt;
+  AlignedBox box{Eigen::Vector3d::Constant(INFINITY), Eigen::Vector3d::Constant(-INFINITY)};
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    const Eigen::Vector3d centre(it.getX(), it.getY(), it.getZ());
+    box.min = box.min.cwiseMin(centre - Eigen::Vector3d::Constant(it.getSize() / 2));
+    box.max = box.max.cwiseMax(centre + Eigen::Vector3d::Constant(it.getSize() / 2));
+  }
+  return box;
+}
+
+void ExpectBoundsMatchLeaves(const VoxelMap& map, const std::string& step) {
+  const std::optional<AlignedBox> expected = LeafBounds(map), actual = map.KnownBounds();
+  ASSERT_EQ(actual.has_value(), expected.has_value()) << step;
+  if (!expected) return;
+  EXPECT_LT((actual->min - expected->min).cwiseAbs().maxCoeff(), 1e-9) << step;
+  EXPECT_LT((actual->max - expected->max).cwiseAbs().maxCoeff(), 1e-9) << step;
+}
+
+TEST(VoxelMapTest, KnownBoundsFollowEveryUpdateAndMatchOctomapLeaves) {
+  VoxelMap map;
+  EXPECT_FALSE(map.KnownBounds().has_value());
+  // Hand case: one ray along x from voxel 0 to voxel 10 knows voxels 0..10 of row (0, 0).
+  Observe(&map, Cell(10, 0, 0), Cell(0, 0, 0));
+  ASSERT_TRUE(map.KnownBounds().has_value());
+  EXPECT_LT((map.KnownBounds()->min - Eigen::Vector3d(0, 0, 0)).norm(), 1e-9);
+  EXPECT_LT((map.KnownBounds()->max - Eigen::Vector3d(0.55, 0.05, 0.05)).norm(), 1e-9);
+  // Forgetting the far end shrinks them to voxels 0..9.
+  const Eigen::Vector3d end[1] = {Cell(10, 0, 0)};
+  map.SetVoxelStates(end, VoxelState::kUnobserved);
+  EXPECT_LT((map.KnownBounds()->max - Eigen::Vector3d(0.50, 0.05, 0.05)).norm(), 1e-9);
+  // Random integrations (negative coordinates too), forced states, forgetting, a save and load.
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> cell(-15, 15);
+  auto random_cell = [&] { return Cell(cell(rng), cell(rng), cell(rng)); };
+  for (int round = 0; round < 25; ++round) {
+    std::vector<Eigen::Vector3d> points;
+    std::vector<Eigen::Matrix3d> covariances;
+    for (int i = 0; i < 20; ++i) {
+      points.push_back(random_cell());
+      covariances.push_back(kSmall);
+    }
+    const Eigen::Vector3d origins[1] = {random_cell()};
+    map.Integrate(points, covariances, origins);
+    ExpectBoundsMatchLeaves(map, "integrate " + std::to_string(round));
+    const Eigen::Vector3d forced[2] = {random_cell(), random_cell()};
+    map.SetVoxelStates(forced, VoxelState(round % 3));
+    ExpectBoundsMatchLeaves(map, "set states " + std::to_string(round));
+  }
+  const VoxelMap loaded = VoxelMap::Deserialize(map.Serialize());
+  ExpectBoundsMatchLeaves(loaded, "loaded");
+  // Forgetting every known voxel leaves no bounds.
+  std::vector<Eigen::Vector3d> all;
+  for (VoxelState state : {VoxelState::kEmpty, VoxelState::kOccupied})
+    map.ForEachVoxel(state, [&](const VoxelKey& key) { all.push_back(map.CentreOf(key)); });
+  map.SetVoxelStates(all, VoxelState::kUnobserved);
+  EXPECT_FALSE(map.KnownBounds().has_value());
 }
 
 // Oracle: the carved set equals the union of OctoMap's own ray keys (minus the end voxels), also
