@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -84,12 +85,27 @@ struct Run {
       : world(w), options(o), planner(std::move(name)), label(Label(planner, g, o.gammas.size() > 1)), gamma(g),
         target_pairs(planner == "batch" ? o.batch_pairs : o.pairs) {}
 
-  void Reconstruct(const Pose& left, const Pose& right) {
-    const Clock::time_point t0 = Clock::now();
+  // The last views rendered, by pose. A pair's older view is usually the newer view of a pair
+  // before it (batch: always; an agent: the pose it left), and rendering was half of a pair's
+  // cost. Rendering is a pure function of the pose, so the images are the same either way.
+  std::deque<std::pair<Pose, std::shared_ptr<const RenderedImage>>> rendered;
+
+  std::shared_ptr<const RenderedImage> View(const Pose& pose) {
+    for (const auto& [seen, image] : rendered)
+      if (seen.position == pose.position && seen.rotation.coeffs() == pose.rotation.coeffs()) return image;
     RenderOptions render;
     render.depth_only = options.synthetic_sensor;  // the synthetic sensor needs no texture
-    const RenderedImage a = Render(world.render_scene, left, world.camera, render);
-    const RenderedImage b = Render(world.render_scene, right, world.camera, render);
+    auto image = std::make_shared<const RenderedImage>(Render(world.render_scene, pose, world.camera, render));
+    rendered.emplace_back(pose, image);
+    if (rendered.size() > 2 * std::size_t(options.agents)) rendered.pop_front();
+    return image;
+  }
+
+  void Reconstruct(const Pose& left, const Pose& right) {
+    const Clock::time_point t0 = Clock::now();
+    const std::shared_ptr<const RenderedImage> left_view = View(left), right_view = View(right);
+    const RenderedImage& a = *left_view;
+    const RenderedImage& b = *right_view;
     ReconstructionResult result;
     if (options.synthetic_sensor) {
       result = SimulatePair({a.width, a.height, a.depth}, {b.width, b.height, b.depth}, left, right, world.camera,
