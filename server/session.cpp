@@ -21,7 +21,6 @@ void RequireTime(Deadline deadline, const char* what) {
   if (SecondsLeft(deadline) <= 0) throw TimeoutError(std::string(what) + ": the request's time budget ran out before it started");
 }
 
-
 constexpr std::size_t kMaxPendingChanges = 2'000'000;  // beyond this an agent re-scores all particles
 
 }  // namespace

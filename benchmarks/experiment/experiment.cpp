@@ -29,7 +29,6 @@ using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
 
-
 std::vector<double> DatasetHeights(const TriangleMesh& scene, const ExperimentOptions& options, double clearance) {
   if (options.goal_space == StateSpace::kSe2 || options.plan_space == StateSpace::kSe2) return {options.camera_height};
   const AlignedBox bounds = scene.Bounds();
