@@ -15,6 +15,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "cli/args.h"
 #include "cli/commands.h"
 #include "geometry/metrics.h"
 #include "geometry/navigability.h"
@@ -34,14 +35,15 @@ struct DemoOptions {
 DemoOptions ParseDemoArgs(const std::vector<std::string>& args) {
   DemoOptions options;
   for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string option = args[i];  // value() advances i
     auto value = [&]() -> const std::string& {
       if (i + 1 >= args.size()) throw std::invalid_argument(args[i] + " needs a value");
       return args[++i];
     };
     if (args[i] == "--out") options.out = value();
-    else if (args[i] == "--scans") options.scans = std::stoi(value());
-    else if (args[i] == "--rays") options.rays_per_scan = std::stoi(value());
-    else if (args[i] == "--seed") options.seed = std::stoull(value());
+    else if (args[i] == "--scans") options.scans = ParseInt(option, value());
+    else if (args[i] == "--rays") options.rays_per_scan = ParseInt(option, value());
+    else if (args[i] == "--seed") options.seed = ParseCount(option, value());
     else if (args[i] == "--help") {
       std::cout << "usage: scenic demo [--out DIR] [--scans N] [--rays N] [--seed S]\n";
       std::exit(0);

@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "cli/args.h"
 #include "cli/commands.h"
 #include "server/json_io.h"
 #include "geometry/scenes.h"
@@ -49,6 +50,7 @@ int RunRender(const std::vector<std::string>& args) {
   MeshLoadOptions mesh_options;
   RenderOptions render_options;
   for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string option = args[i];  // value() advances i
     auto value = [&]() -> const std::string& {
       if (i + 1 >= args.size()) throw std::invalid_argument(args[i] + " needs a value");
       return args[++i];
@@ -58,9 +60,12 @@ int RunRender(const std::vector<std::string>& args) {
     else if (args[i] == "--pose") pose_path = value();
     else if (args[i] == "--out") out_path = value();
     else if (args[i] == "--depth") depth_path = value();
-    else if (args[i] == "--scale") mesh_options.scale = std::stod(value());
-    else if (args[i] == "--up") mesh_options.up = value().empty() ? '?' : value()[0];
-    else if (args[i] == "--seed") render_options.texture_seed = std::stoull(value());
+    else if (args[i] == "--scale") mesh_options.scale = ParseNumber(option, value());
+    else if (args[i] == "--up") {
+      const std::string& up = value();  // once: each call consumes an argument
+      mesh_options.up = up.empty() ? '?' : up[0];
+    }
+    else if (args[i] == "--seed") render_options.texture_seed = ParseCount(option, value());
     else if (args[i] == "--help") {
       std::cout << "usage: scenic render [--scene MESH] --camera CAMERA.json --pose POSE.json --out IMAGE.png\n"
                    "                     [--depth DEPTH.tiff] [--scale S] [--up y|z] [--seed N]\n";

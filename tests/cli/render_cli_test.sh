@@ -32,4 +32,8 @@ echo '{"position":' > "$dir/broken.json"
 expect_error "malformed JSON" --camera "$dir/cam.json" --pose "$dir/broken.json" --out "$dir/bad.png"
 expect_error "no such mesh" --scene "$dir/none.obj" --camera "$dir/cam.json" --pose "$dir/pose.json" --out "$dir/bad.png"
 expect_error "cannot open" --camera "$dir/missing.json" --pose "$dir/pose.json" --out "$dir/bad.png"
+expect_error "--scale: 'abc' is not a number" --scale abc --camera "$dir/cam.json" --pose "$dir/pose.json" --out "$dir/bad.png"
+expect_error "--seed: '-1' is not a non-negative whole number" --seed -1 --camera "$dir/cam.json" --pose "$dir/pose.json" --out "$dir/bad.png"
+# --up takes one value: the option after it is still read (it once consumed two).
+"$scenic" render --up y --help | grep -q "^usage: scenic render" || fail "--up consumed the next option"
 echo "PASS"
