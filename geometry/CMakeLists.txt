@@ -11,6 +11,7 @@ add_library(scenic_geometry
   mesh.cpp
   metrics.cpp
   scenes.cpp
+  surface_cells.cpp
 )
 scenic_stage_options(scenic_geometry)
 target_include_directories(scenic_geometry SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})

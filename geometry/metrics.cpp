@@ -40,6 +40,7 @@ void MetricsOptions::Check() const {
 
 struct MeshSurface::Impl {
   std::vector<Triangle3> triangles;
+  std::vector<std::uint32_t> mesh_index;  // per kept triangle, its index in the mesh
   AabbTree tree;
 };
 
@@ -48,7 +49,9 @@ MeshSurface::MeshSurface(const TriangleMesh& mesh) : impl_(std::make_unique<Impl
   impl_->triangles.reserve(mesh.triangles.size());
   for (const auto& t : mesh.triangles) {
     const Triangle3 triangle(ToPoint(mesh.Vertex(t[0])), ToPoint(mesh.Vertex(t[1])), ToPoint(mesh.Vertex(t[2])));
-    if (!triangle.is_degenerate()) impl_->triangles.push_back(triangle);
+    if (triangle.is_degenerate()) continue;
+    impl_->triangles.push_back(triangle);
+    impl_->mesh_index.push_back(std::uint32_t(&t - mesh.triangles.data()));
   }
   if (impl_->triangles.empty()) throw std::invalid_argument("MeshSurface: every triangle is degenerate");
   impl_->tree.insert(impl_->triangles.cbegin(), impl_->triangles.cend());
@@ -77,6 +80,32 @@ double MeshSurface::Distance(const Eigen::Vector3d& point) const {
   return std::sqrt(impl_->tree.squared_distance(ToPoint(point)));
 }
 
+MeshSurface::Closest MeshSurface::ClosestPoint(const Eigen::Vector3d& point) const {
+  const auto [closest, primitive] = impl_->tree.closest_point_and_primitive(ToPoint(point));
+  Closest result;
+  result.point = {closest.x(), closest.y(), closest.z()};
+  result.distance = (result.point - point).norm();
+  result.triangle = impl_->mesh_index[std::size_t(primitive - impl_->triangles.cbegin())];
+  return result;
+}
+
+std::vector<double> PointErrors(const std::vector<Eigen::Vector3d>& points, const MeshSurface& surface,
+                                const SurfaceVisibility& visibility) {
+  std::vector<double> errors(points.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 1024),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                        if (visibility.Everything()) {
+                          errors[i] = surface.Distance(points[i]);
+                          continue;
+                        }
+                        const MeshSurface::Closest c = surface.ClosestPoint(points[i]);
+                        errors[i] = visibility.Visible(c.triangle, c.point) ? c.distance : INFINITY;
+                      }
+                    });
+  return errors;
+}
+
 std::vector<double> MeshSurface::Distances(const std::vector<Eigen::Vector3d>& points) const {
   std::vector<double> distances(points.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 1024),
@@ -90,14 +119,14 @@ std::vector<double> MeshSurface::Distances(const std::vector<Eigen::Vector3d>& p
 ReconstructionMetrics ComputeMetrics(const std::vector<Eigen::Vector3d>& reconstructed,
                                      const MeshSurface& surface,
                                      const std::vector<Eigen::Vector3d>& ground_truth_samples,
-                                     const MetricsOptions& options) {
+                                     const MetricsOptions& options, const SurfaceVisibility& visibility) {
   options.Check();
   ReconstructionMetrics metrics;
   metrics.reconstructed_points = reconstructed.size();
   metrics.ground_truth_samples = ground_truth_samples.size();
   const double d_i = options.inlier_threshold;
 
-  const std::vector<double> distances = surface.Distances(reconstructed);
+  const std::vector<double> distances = PointErrors(reconstructed, surface, visibility);
   std::size_t inliers = 0;
   double inlier_error = 0;
   for (double d : distances) {  // sequential sum: deterministic

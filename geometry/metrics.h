@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 
 #include "geometry/mesh.h"
+#include "geometry/surface_cells.h"
 
 namespace scenic {
 
@@ -19,8 +20,8 @@ struct MetricsOptions {
 struct ReconstructionMetrics {
   std::size_t reconstructed_points = 0;
   std::size_t ground_truth_samples = 0;
-  double outlier_ratio = 0;       // fraction of reconstructed points farther than d_i from the surface
-  double mean_inlier_error = 0;   // mean point-to-surface distance over the inliers (0 if none)
+  double outlier_ratio = 0;       // fraction of reconstructed points that are not inliers (PointError)
+  double mean_inlier_error = 0;   // mean point-to-visible-surface distance over the inliers (0 if none)
   double coverage = 0;            // fraction of ground-truth samples within d_i of a reconstructed point
 };
 
@@ -32,6 +33,14 @@ class MeshSurface {
   explicit MeshSurface(const TriangleMesh& mesh);
   ~MeshSurface();
   double Distance(const Eigen::Vector3d& point) const;
+  // The closest point of the surface, its distance and its triangle (an index into the mesh's
+  // triangles, as given to the constructor).
+  struct Closest {
+    double distance = 0;
+    std::uint32_t triangle = 0;
+    Eigen::Vector3d point;
+  };
+  Closest ClosestPoint(const Eigen::Vector3d& point) const;
   // Distances of many points, in parallel (TBB).
   std::vector<double> Distances(const std::vector<Eigen::Vector3d>& points) const;
   // Distance along the unit `direction` to the first surface hit within max_range, if any.
@@ -43,11 +52,23 @@ class MeshSurface {
   std::unique_ptr<Impl> impl_;
 };
 
-// The three metrics. Distances to the surface use `surface`; coverage uses a CGAL kd-tree over
-// the reconstructed points. Both run in parallel with TBB.
+// The error of a reconstructed point against the visible surface (section 4.1.3, read as
+// design.md fixes it): the distance to the closest point of the mesh when that point lies on a
+// visible cell, +infinity when it lies on a face no camera sees (behind a wall, under the floor,
+// inside furniture: such a point is an outlier however close it is). With `visibility`
+// Everything() every face counts as visible. In parallel (TBB), deterministic.
+std::vector<double> PointErrors(const std::vector<Eigen::Vector3d>& points, const MeshSurface& surface,
+                                const SurfaceVisibility& visibility);
+
+// The three metrics: a point is an inlier when its PointError is at most d_i; coverage is the
+// fraction of `ground_truth_samples` (the visible samples) within d_i of a reconstructed point
+// (CGAL kd-tree over the points). Both run in parallel with TBB; results are deterministic.
 ReconstructionMetrics ComputeMetrics(const std::vector<Eigen::Vector3d>& reconstructed,
                                      const MeshSurface& surface,
                                      const std::vector<Eigen::Vector3d>& ground_truth_samples,
-                                     const MetricsOptions& options = {});
+                                     const MetricsOptions& options = {},
+                                     const SurfaceVisibility& visibility = {});
+
+
 
 }  // namespace scenic

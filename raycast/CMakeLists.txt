@@ -6,6 +6,7 @@ add_library(scenic_raycast
   nbv_cost.cpp
   mesh_scene.cpp
   renderer.cpp
+  visibility.cpp
 )
 scenic_stage_options(scenic_raycast)
 target_link_libraries(scenic_raycast PUBLIC scenic_geometry embree TBB::tbb)
