@@ -79,7 +79,10 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene) {
       {"pairs", "N", "stereo pairs per active planner", integer(&o->pairs), show(&o->pairs)},
       {"agents", "N", "cameras (2 in the paper)", integer(&o->agents), show(&o->agents)},
       {"batch-pairs", "N", "pairs of the batch baseline", integer(&o->batch_pairs), show(&o->batch_pairs)},
-      {"dataset-poses", "N", "poses of the dense dataset trajectory", integer(&o->dataset_poses), show(&o->dataset_poses)},
+      {"dataset-poses", "N", "poses of the dense dataset (evenly spaced along its route)", integer(&o->dataset.poses), show(&o->dataset.poses)},
+      {"dataset-sweeps", "N", "passes of the dataset route over the whole scene", integer(&o->dataset.sweeps), show(&o->dataset.sweeps)},
+      {"snap-rotation-weight", "W", "metres per radian of the snap metric", number(&o->snap_rotation_weight), show(&o->snap_rotation_weight)},
+      {"visibility-cell", "M", "cell size of the visible surface (metres)", number(&o->visibility_cell), show(&o->visibility_cell)},
       {"poses", "dataset|free", "snap planned poses to the dataset, or not",
        [o](const std::string& v) {
          if (v != "dataset" && v != "free") throw std::invalid_argument("must be dataset or free");
@@ -102,7 +105,9 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene) {
       {"plan-space", "yaw|se2|se3", "state space of the planners", space(&o->plan_space), show_space(&o->plan_space)},
       {"camera-height", "H", "SE(2): fixed camera height, metres", number(&o->camera_height), show(&o->camera_height)},
       {"step", "S", "planner step Delta_q, metres", number(&o->step), show(&o->step)},
-      {"plan-seconds", "T", "time budget of each planning call", number(&o->plan_seconds), show(&o->plan_seconds)},
+      {"max-angle-step", "R", "largest rotation of one executed move, radians", number(&o->max_angle_step), show(&o->max_angle_step)},
+      {"plan-iterations", "N", "work budget of each planning call (the same seed gives the same run)", integer(&o->plan_iterations), show(&o->plan_iterations)},
+      {"plan-seconds", "T", "safety cap on each planning call (a capped call is machine-dependent)", number(&o->plan_seconds), show(&o->plan_seconds)},
       {"sensor", "images|synthetic", "render and match, or the synthetic sensor",
        [o](const std::string& v) {
          if (v != "images" && v != "synthetic") throw std::invalid_argument("must be images or synthetic");

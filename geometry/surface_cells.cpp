@@ -80,14 +80,29 @@ double SurfaceCells::Area(std::size_t cell) const {
   return 0.5 * (c[1] - c[0]).cross(c[2] - c[0]).norm();
 }
 
+SurfaceVisibility::SurfaceVisibility(std::shared_ptr<const SurfaceCells> cells, std::function<bool(std::size_t)> evaluate)
+    : cells_(std::move(cells)), evaluate_(std::move(evaluate)),
+      state_(std::make_shared<std::vector<std::atomic<std::uint8_t>>>(cells_->cell_number_count())) {}
+
+bool SurfaceVisibility::CellVisible(std::size_t cell) const {
+  if (Everything()) return true;
+  std::atomic<std::uint8_t>& state = (*state_)[cell];
+  std::uint8_t known = state.load(std::memory_order_acquire);
+  if (known == 0) {
+    known = cells_->IsCell(cell) && evaluate_(cell) ? 1 : 2;
+    state.store(known, std::memory_order_release);
+  }
+  return known == 1;
+}
+
 double SurfaceVisibility::VisibleArea() const {
   if (Everything()) return 0;
   double area = 0;
-  for (std::size_t c = 0; c < visible.size(); ++c)
-    if (visible[c]) area += cells->Area(c);
+  for (std::size_t c = 0; c < cells_->cell_number_count(); ++c)
+    if (CellVisible(c)) area += cells_->Area(c);
   return area;
 }
 
-double SurfaceVisibility::TotalArea() const { return Everything() ? 0 : cells->mesh().SurfaceArea(); }
+double SurfaceVisibility::TotalArea() const { return Everything() ? 0 : cells_->mesh().SurfaceArea(); }
 
 }  // namespace scenic

@@ -10,7 +10,9 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -51,19 +53,32 @@ class SurfaceCells {
   std::size_t total_ = 0;
 };
 
-// Which cells some camera sees. A default-constructed one (no cells) means "every face visible":
-// the metrics then score against the whole mesh.
-struct SurfaceVisibility {
-  std::shared_ptr<const SurfaceCells> cells;
-  std::vector<std::uint8_t> visible;  // one per cell number: 1 = seen by some camera
+// Which cells some camera sees. A cell's flag is computed on first use by `evaluate` (the
+// ray casting lives in raycast/visibility.h) and kept: only the cells that reconstructed points
+// fall on are ever cast (a million cells of a room would take ~30 s on 2 cores, nearly all of it
+// on unseen faces that no point comes near). Thread safety: Visible may be called concurrently; a
+// cell raced by two threads is evaluated twice with the same (deterministic) answer.
+// A default-constructed one (no cells) means "every face visible": the metrics then score
+// against the whole mesh.
+class SurfaceVisibility {
+ public:
+  SurfaceVisibility() = default;
+  SurfaceVisibility(std::shared_ptr<const SurfaceCells> cells, std::function<bool(std::size_t cell)> evaluate);
 
-  bool Everything() const { return cells == nullptr; }
+  bool Everything() const { return cells_ == nullptr; }
+  const SurfaceCells& cells() const { return *cells_; }
+  bool CellVisible(std::size_t cell) const;
   bool Visible(std::uint32_t triangle, const Eigen::Vector3d& point_on_triangle) const {
-    return Everything() || visible[cells->CellOf(triangle, point_on_triangle)] != 0;
+    return Everything() || CellVisible(cells_->CellOf(triangle, point_on_triangle));
   }
-  // Area of the visible cells and of all cells (m^2).
+  // Area of the visible cells (evaluates every cell: slow on big meshes) and of the whole mesh (m^2).
   double VisibleArea() const;
   double TotalArea() const;
+
+ private:
+  std::shared_ptr<const SurfaceCells> cells_;
+  std::function<bool(std::size_t)> evaluate_;
+  std::shared_ptr<std::vector<std::atomic<std::uint8_t>>> state_;  // 0 unknown, 1 visible, 2 unseen
 };
 
 }  // namespace scenic

@@ -8,6 +8,7 @@ add_library(scenic_planning
   scenic_planner.cpp
   ompl_planners.cpp
   collaboration.cpp
+  execution.cpp
 )
 scenic_stage_options(scenic_planning)
 target_include_directories(scenic_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})

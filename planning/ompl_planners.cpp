@@ -21,6 +21,8 @@
 #include <ompl/geometric/PathGeometric.h>
 #include <ompl/geometric/planners/prm/PRM.h>
 #include <ompl/geometric/planners/rrt/RRTstar.h>
+#include <ompl/base/goals/GoalSampleableRegion.h>
+#include <ompl/base/spaces/SO3StateSpace.h>
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
 
@@ -137,6 +139,60 @@ class NavigabilityMotionValidator : public ob::MotionValidator {
   Conversions conversions_;
 };
 
+// OMPL draws each sampler's seed from one process-wide generator, so a planner's samples would
+// depend on how many samplers the process made before it (the planners run before it, the other
+// agent's). Every sampler of a planner is seeded from the planner's own seed and a counter instead.
+template <class Sampler>
+class SeededSampler : public Sampler {
+ public:
+  SeededSampler(const ob::StateSpace* space, std::uint_fast32_t seed) : Sampler(space) { this->rng_.setLocalSeed(seed); }
+};
+
+template <class Sampler>
+void SeedSamplers(const ob::StateSpacePtr& space, std::uint64_t seed, const std::shared_ptr<std::uint32_t>& counter) {
+  space->setStateSamplerAllocator([seed, counter](const ob::StateSpace* s) -> ob::StateSamplerPtr {
+    const std::uint64_t mixed = (seed + 0x9E3779B97F4A7C15ull * ++*counter) * 0xBF58476D1CE4E5B9ull;
+    return std::make_shared<SeededSampler<Sampler>>(s, std::uint_fast32_t(mixed >> 32) | 1u);
+  });
+}
+
+// OMPL's PRM (its roadmap growth, connection strategy and A* query), driven by a fixed amount of
+// work in the calling thread. OMPL's own solve grows the roadmap in 0.2 s time slices while a
+// second thread checks for a solution, so how far the roadmap has grown when a path is found
+// depends on the machine's timing (five seed-1 experiment runs gave 0.20-0.51 coverage). Here
+// growRoadmap runs for `round` termination checks, then the query is checked, until the given
+// condition (an iteration count) stops it.
+class FixedWorkPrm : public og::PRM {
+ public:
+  FixedWorkPrm(const ob::SpaceInformationPtr& si, std::uint_fast32_t seed) : og::PRM(si) { rng_.setLocalSeed(seed); }
+  ob::PlannerStatus solve(const ob::PlannerTerminationCondition& ptc) override {
+    checkValidity();
+    auto* goal = dynamic_cast<ob::GoalSampleableRegion*>(pdef_->getGoal().get());
+    if (goal == nullptr) return ob::PlannerStatus::UNRECOGNIZED_GOAL_TYPE;
+    while (const ob::State* st = pis_.nextStart()) startM_.push_back(addMilestone(si_->cloneState(st)));
+    if (startM_.empty()) return ob::PlannerStatus::INVALID_START;
+    if (goalM_.empty())
+      if (const ob::State* st = pis_.nextGoal(ptc)) goalM_.push_back(addMilestone(si_->cloneState(st)));
+    if (goalM_.empty()) return ob::PlannerStatus::INVALID_GOAL;
+    constexpr unsigned kRound = 20;  // termination checks per growth round (about 10 milestones)
+    ob::PathPtr solution;
+    while (!maybeConstructSolution(startM_, goalM_, solution) && !ptc) {
+      ob::IterationTerminationCondition round(kRound);
+      growRoadmap(ob::plannerOrTerminationCondition(ptc, round));
+    }
+    if (!solution) return ob::PlannerStatus::TIMEOUT;
+    ob::PlannerSolution found(solution);
+    found.setPlannerName(getName());
+    pdef_->addSolutionPath(found);
+    return ob::PlannerStatus::EXACT_SOLUTION;
+  }
+};
+
+class SeededRrtStar : public og::RRTstar {
+ public:
+  SeededRrtStar(const ob::SpaceInformationPtr& si, std::uint_fast32_t seed) : og::RRTstar(si) { rng_.setLocalSeed(seed); }
+};
+
 ob::RealVectorBounds BoundsOf(const AlignedBox& box, int dimensions) {
   const auto n = unsigned(dimensions);
   ob::RealVectorBounds bounds(n);
@@ -180,21 +236,29 @@ struct OmplPlanner::Impl {
       bounds.max += margin;
     }
     ob::StateSpacePtr space;
+    auto counter = std::make_shared<std::uint32_t>(0);
     if (options.state_space.space == StateSpace::kSe2) {
       auto se2 = std::make_shared<ob::SE2StateSpace>();
       se2->setBounds(BoundsOf(bounds, 2));
+      SeedSamplers<ob::RealVectorStateSampler>(se2->getSubspace(0), options.seed, counter);
+      SeedSamplers<ob::SO2StateSampler>(se2->getSubspace(1), options.seed, counter);
       space = se2;
     } else if (options.state_space.space == StateSpace::kYaw) {
       auto position = std::make_shared<ob::RealVectorStateSpace>(3);
       position->setBounds(BoundsOf(bounds, 3));
+      auto yaw = std::make_shared<ob::SO2StateSpace>();
+      SeedSamplers<ob::RealVectorStateSampler>(position, options.seed, counter);
+      SeedSamplers<ob::SO2StateSampler>(yaw, options.seed, counter);
       auto compound = std::make_shared<ob::CompoundStateSpace>();
       compound->addSubspace(position, 1.0);
-      compound->addSubspace(std::make_shared<ob::SO2StateSpace>(), std::max(1e-9, options.rotation_weight));
+      compound->addSubspace(yaw, std::max(1e-9, options.rotation_weight));
       compound->lock();
       space = compound;
     } else {
       auto se3 = std::make_shared<ob::SE3StateSpace>();
       se3->setBounds(BoundsOf(bounds, 3));
+      SeedSamplers<ob::RealVectorStateSampler>(se3->getSubspace(0), options.seed, counter);
+      SeedSamplers<ob::SO3StateSampler>(se3->getSubspace(1), options.seed, counter);
       space = se3;
     }
     si = std::make_shared<ob::SpaceInformation>(space);
@@ -202,11 +266,11 @@ struct OmplPlanner::Impl {
     si->setMotionValidator(std::make_shared<NavigabilityMotionValidator>(si, navigability, conversions));
     si->setup();
     if (options.algorithm == OmplPlannerOptions::Algorithm::kRrtStar) {
-      auto rrt = std::make_shared<og::RRTstar>(si);
+      auto rrt = std::make_shared<SeededRrtStar>(si, std::uint_fast32_t(options.seed * 2654435761u + 1));
       rrt->setRange(options.range);
       planner = rrt;
     } else {
-      planner = std::make_shared<og::PRM>(si);
+      planner = std::make_shared<FixedWorkPrm>(si, std::uint_fast32_t(options.seed * 2654435761u + 2));
     }
   }
 };
@@ -255,9 +319,10 @@ PlanResult OmplPlanner::Solve(const PlanRequest& request) {
   pdef->setOptimizationObjective(objective);
   m.planner->setProblemDefinition(pdef);
   if (!m.planner->isSetup()) m.planner->setup();
-  ob::PlannerTerminationCondition condition = ob::plannerOrTerminationCondition(
-      ob::timedPlannerTerminationCondition(request.time_budget),
-      ob::IterationTerminationCondition(unsigned(std::max(1, request.max_iterations))));
+  // A named object: its conversion to a PlannerTerminationCondition refers to it.
+  ob::IterationTerminationCondition iterations(unsigned(std::max(1, request.max_iterations)));
+  ob::PlannerTerminationCondition condition =
+      ob::plannerOrTerminationCondition(ob::timedPlannerTerminationCondition(request.time_budget), iterations);
   const ob::PlannerStatus status = m.planner->solve(condition);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   ob::PlannerData data(m.si);

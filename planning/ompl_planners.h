@@ -20,7 +20,10 @@ struct OmplPlannerOptions {
   double rotation_weight = 0.2;        // weight of the yaw (SO(2)) or rotation component of distances
   StateSpaceOptions state_space;
   NavigabilityOptions navigability;
-  std::uint64_t seed = 1;              // OMPL's RNG seed: process-wide, set by the first planner of a process
+  // Seeds this planner's samplers (and RRT*'s goal bias): its paths depend on the seed, the map and the
+  // request only, not on what the process planned before. PRM grows its roadmap by a fixed amount
+  // of work per query check in the calling thread (OMPL's own PRM::solve races a checking thread).
+  std::uint64_t seed = 1;
   void Check() const;
 };
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <mutex>
 #include <random>
 #include <stdexcept>
 
@@ -101,33 +102,35 @@ SurfaceVisibility ComputeSurfaceVisibility(const MeshScene& scene, const std::ve
                                            const VisibilityOptions& options) {
   options.Check();
   CheckViewpoints(viewpoints);
-  SurfaceVisibility result;
-  auto cells = std::make_shared<SurfaceCells>(scene.mesh(), options.cell_size);
-  result.visible.assign(cells->cell_number_count(), 0);
-  const FrontViewpoints front_of(cells->mesh(), viewpoints);
-  tbb::parallel_for(std::size_t(0), cells->triangle_count(), [&](std::size_t t) {
-    const auto triangle = std::uint32_t(t);
-    const Eigen::Vector3d normal = cells->Normal(triangle);
-    const std::vector<const Viewpoint*> front = front_of.Of(triangle, normal);
-    if (front.empty()) return;
-    const int k = cells->Subdivisions(triangle);
-    const std::size_t first = cells->FirstCell(triangle), count = 2 * std::size_t(k) * std::size_t(k);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(first, first + count, 64), [&](const tbb::blocked_range<std::size_t>& r) {
-      for (std::size_t cell = r.begin(); cell != r.end(); ++cell) {
-        if (!cells->IsCell(cell)) continue;
-        const auto c = cells->Corners(cell);
-        const Eigen::Vector3d centroid = (c[0] + c[1] + c[2]) / 3.0;
-        const std::array<Eigen::Vector3d, 4> probes = {centroid, c[0] + 0.1 * (centroid - c[0]),
-                                                       c[1] + 0.1 * (centroid - c[1]), c[2] + 0.1 * (centroid - c[2])};
-        bool seen = false;
-        for (const Eigen::Vector3d& probe : probes)
-          if ((seen = AnySees(scene, front, probe, normal, options))) break;
-        result.visible[cell] = seen ? 1 : 0;
-      }
-    });
-  });
-  result.cells = std::move(cells);
-  return result;
+  auto cells = std::make_shared<const SurfaceCells>(scene.mesh(), options.cell_size);
+  // What the evaluation needs outlives this call: the viewpoints are copied, each triangle's
+  // front list is made once on first use.
+  struct Shared {
+    std::vector<Viewpoint> viewpoints;
+    std::unique_ptr<FrontViewpoints> front_of;
+    std::vector<std::once_flag> made;
+    std::vector<std::vector<const Viewpoint*>> front;
+  };
+  auto shared = std::make_shared<Shared>();
+  shared->viewpoints = viewpoints;
+  shared->front_of = std::make_unique<FrontViewpoints>(cells->mesh(), shared->viewpoints);
+  shared->made = std::vector<std::once_flag>(cells->triangle_count());
+  shared->front.resize(cells->triangle_count());
+  const SurfaceCells* c = cells.get();
+  auto evaluate = [&scene, options, shared, c](std::size_t cell) {
+    const std::uint32_t triangle = c->TriangleOf(cell);
+    const Eigen::Vector3d normal = c->Normal(triangle);
+    std::call_once(shared->made[triangle], [&] { shared->front[triangle] = shared->front_of->Of(triangle, normal); });
+    const std::vector<const Viewpoint*>& front = shared->front[triangle];
+    if (front.empty()) return false;
+    const auto corners = c->Corners(cell);
+    const Eigen::Vector3d centroid = (corners[0] + corners[1] + corners[2]) / 3.0;
+    if (AnySees(scene, front, centroid, normal, options)) return true;
+    for (const Eigen::Vector3d& corner : corners)
+      if (AnySees(scene, front, corner + 0.1 * (centroid - corner), normal, options)) return true;
+    return false;
+  };
+  return SurfaceVisibility(std::move(cells), evaluate);
 }
 
 std::vector<Eigen::Vector3d> VisibleSamples(const MeshScene& scene, const MeshSurface& surface,

@@ -36,8 +36,9 @@ struct VisibilityOptions {
   void Check() const;       // throws std::invalid_argument naming the field
 };
 
-// The visibility of every cell of `scene`'s mesh from `viewpoints` (TBB over triangles and cells).
-// Throws std::invalid_argument on a non-finite viewpoint or bad options.
+// The visibility of the cells of `scene`'s mesh from `viewpoints`, each cell cast on first use.
+// `scene` must outlive the result (it holds a copy of the viewpoints). Throws
+// std::invalid_argument on a non-finite viewpoint or bad options.
 SurfaceVisibility ComputeSurfaceVisibility(const MeshScene& scene, const std::vector<Viewpoint>& viewpoints,
                                            const VisibilityOptions& options = {});
 

@@ -7,6 +7,7 @@
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -18,7 +19,9 @@
 #include "planning/collaboration.h"
 #include "planning/ompl_planners.h"
 #include "planning/smc_goal.h"
+#include "planning/execution.h"
 #include "raycast/renderer.h"
+#include "raycast/visibility.h"
 #include "recon/pair_reconstruction.h"
 #include "recon/synthetic_sensor.h"
 
@@ -27,14 +30,47 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// A pair whose cameras are closer than this is a hover: its points are very uncertain (counted
+// per planner in pairs.csv and summary.json).
+constexpr double kShortBaseline = 0.06;
+
 double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
 
-std::vector<double> DatasetHeights(const TriangleMesh& scene, const ExperimentOptions& options, double clearance) {
-  if (options.goal_space == StateSpace::kSe2 || options.plan_space == StateSpace::kSe2) return {options.camera_height};
-  const AlignedBox bounds = scene.Bounds();
-  const double low = bounds.min.z() + clearance + 0.3, high = bounds.max.z() - clearance - 0.3;
-  if (high <= low) return {0.5 * (bounds.min.z() + bounds.max.z())};
-  return {low, 0.5 * (low + high), high};
+// The dataset for the options: a ground robot's (SE(2)) at the camera height, else a flight.
+DatasetOptions DatasetFor(const ExperimentOptions& options) {
+  DatasetOptions d = options.dataset;
+  if (options.goal_space == StateSpace::kSe2 || options.plan_space == StateSpace::kSe2) {
+    d.fixed_height = true;
+    d.height = options.camera_height;
+  }
+  return d;
+}
+
+// The dataset pose nearest the middle of the scene: where the initial pair starts.
+std::size_t CentralPose(const TriangleMesh& mesh, const std::vector<Pose>& dataset) {
+  const AlignedBox bounds = mesh.Bounds();
+  const Eigen::Vector3d centre = 0.5 * (bounds.min + bounds.max);
+  std::size_t first = 0;
+  for (std::size_t i = 1; i < dataset.size(); ++i)
+    if ((dataset[i].position - centre).norm() < (dataset[first].position - centre).norm()) first = i;
+  return first;
+}
+
+// The viewpoints that define the visible surface: every dataset camera, and with --poses free
+// also omnidirectional viewpoints every 0.3 m of the reachable free space (agents may then stand
+// anywhere there and look anywhere).
+std::vector<Viewpoint> GroundTruthViewpoints(const std::vector<Pose>& dataset, const ReachableSpace& space,
+                                             bool free_poses) {
+  std::vector<Viewpoint> views;
+  for (const Pose& p : dataset) views.push_back({p, false});
+  if (free_poses)
+    for (const Eigen::Vector3d& node : space.nodes) {
+      const Eigen::Vector3d cell = node / space.spacing;
+      auto on_lattice = [](double c) { return std::llround(c) % 3 == 0; };
+      if (on_lattice(cell.x()) && on_lattice(cell.y()) && on_lattice(cell.z()))
+        views.push_back({Pose::FromPositionYawPitch(node, 0), true});
+    }
+  return views;
 }
 
 // Everything a run needs about the scene: meshes for rendering and metrics, ground truth, dataset.
@@ -43,23 +79,38 @@ struct World {
   EmbreeDevice device;
   MeshScene render_scene;
   MeshSurface surface;
-  std::vector<Eigen::Vector3d> truth;
-  std::vector<Pose> dataset;
   PinholeCamera camera;
+  std::vector<Pose> dataset;
+  ReachableSpace reachable;
+  SurfaceVisibility visibility;         // the visible surface: point errors look their cells up
+  std::vector<Eigen::Vector3d> truth;   // the visible ground-truth samples
+  std::size_t mesh_samples = 0;         // samples of the whole mesh (truth keeps the visible ones)
+  SnapErrors random_snapping;           // snapping 10,000 random reachable poses
+  double seconds = 0;                   // to build all this
   World(const TriangleMesh& m, const ExperimentOptions& options)
-      : mesh(m), render_scene(device, m), surface(m), truth(SampleSurface(m, 400.0, options.seed)),
-        dataset(MakeDatasetTrajectory(m, surface, options.dataset_poses, DatasetHeights(m, options, 0.35), 0.35,
-                                      options.seed)) {
+      : mesh(m), render_scene(device, m), surface(m), dataset(MakeDataset(m, surface, DatasetFor(options))) {
+    const Clock::time_point t0 = Clock::now();
     camera.far = 8.0;
+    const DatasetOptions d = DatasetFor(options);
+    reachable = FindReachableSpace(m, surface, dataset[CentralPose(m, dataset)].position, d.clearance, 0.1);
+    const std::vector<Viewpoint> views = GroundTruthViewpoints(dataset, reachable, !options.snap_to_dataset);
+    VisibilityOptions visibility_options;
+    visibility_options.cell_size = options.visibility_cell;
+    visibility_options.camera = camera;
+    visibility = ComputeSurfaceVisibility(render_scene, views, visibility_options);
+    // The samples depend on the dataset seed, not the run seed: every seed scores against one truth.
+    const std::vector<Eigen::Vector3d> samples = SampleSurface(m, 400.0, d.seed);
+    mesh_samples = samples.size();
+    truth = VisibleSamples(render_scene, surface, views, samples, visibility_options);
+    random_snapping = MeasureSnapping(dataset, reachable, surface, d.clearance, options.snap_rotation_weight, 10000, 7,
+                                      d.fixed_height ? &d.height : nullptr);
+    seconds = Seconds(t0);
+    std::cerr << "[experiment] ground truth: " << truth.size() << " of " << mesh_samples << " mesh samples visible from "
+              << views.size() << " viewpoints; dataset of " << dataset.size() << " poses, random poses snap within "
+              << std::setprecision(3) << random_snapping.position_median << " m / "
+              << random_snapping.rotation_median * 180 / M_PI << " deg (median); " << seconds << " s\n";
   }
 };
-
-std::string Label(const std::string& planner, double gamma, bool sweep) {
-  if (!sweep || planner == "batch") return planner;
-  std::ostringstream label;
-  label << planner << "_gamma" << gamma;
-  return label.str();
-}
 
 // One run of one planner: the map, the agents, the pairs so far.
 struct Run {
@@ -70,6 +121,9 @@ struct Run {
   VoxelMap map;
   IntegrationReport pending;  // changes since the SMC last looked
   int pairs = 0;
+  int short_pairs = 0;        // pairs with a baseline under kShortBaseline
+  int time_capped_plans = 0;  // planning calls stopped by plan_seconds (machine-dependent)
+  std::vector<double> snap_position, snap_rotation;  // per snapped move, its errors
   int target_pairs;           // pairs this run makes (the batch baseline makes batch_pairs)
   double path_length = 0;
   std::string mode = "-";
@@ -81,7 +135,7 @@ struct Run {
   Clock::time_point start = Clock::now();
 
   Run(const World& w, const ExperimentOptions& o, std::string name, double g)
-      : world(w), options(o), planner(std::move(name)), label(Label(planner, g, o.gammas.size() > 1)), gamma(g),
+      : world(w), options(o), planner(std::move(name)), label(RunLabel(planner, g, o.gammas.size() > 1)), gamma(g),
         target_pairs(planner == "batch" ? o.batch_pairs : o.pairs) {}
 
   // The last views rendered, by pose. A pair's older view is usually the newer view of a pair
@@ -117,13 +171,15 @@ struct Run {
     ++pairs;
     const ReconstructionReport& r = result.report;
     const Eigen::Vector3d baseline = right.position - left.position;
+    const bool short_baseline = baseline.norm() < kShortBaseline;
+    short_pairs += short_baseline;
     // The angle between the baseline and the left optical axis, in [0, 90] degrees: near 0 is motion
     // along the view (epipole in the image: small triangulation angles), 90 a sideways pair.
     const double along = baseline.norm() > 0 ? std::acos(std::clamp(std::abs(baseline.normalized().dot(left.OpticalAxis())), 0.0, 1.0)) : 0;
     pair_log << planner << ',' << gamma << ',' << pairs << ',' << baseline.norm() << ','
              << left.rotation.angularDistance(right.rotation) * 180 / M_PI << ',' << along * 180 / M_PI << ','
              << r.matched << ',' << r.kept << ',' << r.rejected_small_angle << ',' << r.rejected_forward_backward << ','
-             << r.degenerate_reason << '\n';
+             << r.degenerate_reason << ',' << short_baseline << '\n';
     const int every = planner == "batch" ? std::max(options.metrics_every, options.batch_pairs / 20) : options.metrics_every;
     if (pairs % every == 0 || pairs == target_pairs || (planner == "batch" && pairs == options.pairs)) Measure();
   }
@@ -139,9 +195,9 @@ struct Run {
     const std::vector<Eigen::Vector3d> points = Points();
     MetricsOptions metrics_options;
     metrics_options.inlier_threshold = options.inlier_threshold;
-    const ReconstructionMetrics m = ComputeMetrics(points, world.surface, world.truth, metrics_options);
+    const ReconstructionMetrics m = ComputeMetrics(points, world.surface, world.truth, metrics_options, world.visibility);
     rows.push_back({planner, gamma, pairs, m.coverage, m.mean_inlier_error, m.outlier_ratio, points.size(), path_length,
-                    Seconds(start), smc_seconds, plan_seconds, sensor_seconds, mode, spread});
+                    Seconds(start), smc_seconds, plan_seconds, sensor_seconds, mode, short_pairs, spread});
     std::cerr << "[experiment] " << label << ": pair " << pairs << " of " << target_pairs << ", coverage " << std::fixed
               << std::setprecision(3) << m.coverage << ", outliers " << m.outlier_ratio << ", " << std::setprecision(2)
               << double(pairs) / std::max(1e-9, Seconds(start)) << " pairs/s\n";
@@ -175,10 +231,11 @@ struct Run {
   void WritePly() const {
     PlyPointSet cloud;
     cloud.points = Points();
-    const std::vector<double> distance = world.surface.Distances(cloud.points);
+    // The error against the visible surface; -1 where the closest surface is unseen (an outlier).
+    const std::vector<double> distance = PointErrors(cloud.points, world.surface, world.visibility);
     std::vector<float> error(distance.size());
     for (std::size_t i = 0; i < distance.size(); ++i) {
-      error[i] = float(distance[i]);
+      error[i] = std::isfinite(distance[i]) ? float(distance[i]) : -1.0f;
       cloud.colors.push_back(distance[i] > options.inlier_threshold ? std::array<std::uint8_t, 3>{128, 128, 128}
                                                                     : RampColor(distance[i] / options.inlier_threshold));
     }
@@ -218,18 +275,36 @@ void WriteParticles(const std::vector<std::unique_ptr<SmcGoalEstimator>>& smc, c
   SavePly(set, path);
 }
 
+// The index of the first dataset pose after `i` along the route at least `baseline` from it, if
+// it comes before the route jumps (a gap over 0.6 m: the route skipped through furniture or moved
+// to its next sweep). The initial pair and the batch baseline's pairs follow this rule.
+std::optional<std::size_t> PairPartner(const std::vector<Pose>& dataset, std::size_t i, double baseline) {
+  for (std::size_t j = i + 1; j < dataset.size(); ++j) {
+    const double d = (dataset[j].position - dataset[i].position).norm();
+    if ((dataset[j].position - dataset[j - 1].position).norm() > 0.6) return std::nullopt;
+    if (d >= baseline) return j;
+  }
+  return std::nullopt;
+}
+
+// Batch: `batch_pairs` pairs evenly spaced along the dataset route, each a pose and its partner
+// 0.25 m further on (the flight's own consecutive views, as VisualSFM would match them).
 void RunBatch(Run* run) {
   const std::vector<Pose>& d = run->world.dataset;
-  const int pairs = std::min(run->options.batch_pairs, int(d.size()) - 1);
-  run->target_pairs = pairs;
-  const double step = double(d.size() - 1) / pairs;
-  run->trajectories.assign(1, {d[0]});
-  run->ClearFootprint(d[0].position);
-  for (int k = 0; k < pairs; ++k) {
-    const Pose& a = d[std::size_t(std::lround(k * step))];
-    const Pose& b = d[std::size_t(std::lround((k + 1) * step))];
-    run->Move(0, b);
-    run->Reconstruct(a, b);
+  std::vector<std::pair<std::size_t, std::size_t>> chosen;
+  const double stride = double(d.size() - 1) / run->options.batch_pairs;
+  for (int k = 0; k < run->options.batch_pairs; ++k) {
+    const std::size_t i = std::size_t(std::lround(k * stride));
+    if (const auto j = PairPartner(d, i, 0.25)) chosen.emplace_back(i, *j);
+  }
+  if (chosen.empty()) throw std::runtime_error("batch: the dataset has no pair 0.25 m apart");
+  run->target_pairs = int(chosen.size());
+  run->trajectories.assign(1, {d[chosen[0].first]});
+  run->ClearFootprint(d[chosen[0].first].position);
+  for (const auto& [i, j] : chosen) {
+    if (i != chosen[0].first) run->Move(0, d[i]);
+    run->Move(0, d[j]);
+    run->Reconstruct(d[i], d[j]);
   }
   if (run->rows.empty() || run->rows.back().pairs != run->pairs) run->Measure();
 }
@@ -237,11 +312,7 @@ void RunBatch(Run* run) {
 // The initial pair: the dataset pose nearest the middle of the scene and the first one after it
 // along the route that is at least 0.25 m away.
 std::vector<Pose> InitialPoses(const World& world, int agents) {
-  const AlignedBox bounds = world.mesh.Bounds();
-  const Eigen::Vector3d centre = 0.5 * (bounds.min + bounds.max);
-  std::size_t first = 0;
-  for (std::size_t i = 1; i < world.dataset.size(); ++i)
-    if ((world.dataset[i].position - centre).norm() < (world.dataset[first].position - centre).norm()) first = i;
+  const std::size_t first = CentralPose(world.mesh, world.dataset);
   std::vector<Pose> poses = {world.dataset[first]};
   for (std::size_t i = first + 1; int(poses.size()) < agents; ++i) {
     const Pose& candidate = world.dataset[i % world.dataset.size()];
@@ -294,35 +365,44 @@ void RunActive(Run* run) {
         options.particle_snapshots.end())
       WriteParticles(smc, options.out / (run->label + "_particles_iter" + std::to_string(iteration) + ".ply"));
     t0 = Clock::now();
-    std::vector<Pose> next = agents;
+    // Each planner proposes the first pose of its path per agent; one rule executes them all.
+    std::vector<std::optional<Pose>> first(agents.size());
+    std::vector<bool> holds(agents.size(), false);  // a collaborative partner holds still
     std::vector<std::string> why_still(agents.size(), "the planner's first pose is its current pose");
     int mover = -1, partner = -1;
+    auto moved = [](const Pose& a, const Pose& b) {
+      return (a.position - b.position).norm() > 1e-6 || a.rotation.angularDistance(b.rotation) > 1e-6;
+    };
     if (run->planner == "scenic") {
       std::vector<AgentPlanInput> inputs;
       for (std::size_t i = 0; i < agents.size(); ++i)
         inputs.push_back({agents[i], goals[i], [&smc, i](std::mt19937_64* rng) { return smc[i]->SampleForPlanner(rng); }});
       CollaborationOptions c;
       c.planner.step = options.step;
+      c.planner.max_angle_step = options.max_angle_step;
       c.planner.state_space = plan_space;
       c.planner.stereo.alpha = options.alpha;
       c.planner.stereo.sigma_baseline = options.weight_baseline;
       c.planner.stereo.sigma_vergence = options.weight_vergence;
       c.planner.stereo.sigma_intersection = options.weight_intersection;
       c.planner.seed = options.seed + std::uint64_t(iteration);
-      c.budget.max_iterations = 1500;
+      c.budget.max_iterations = options.plan_iterations;
       c.budget.time_budget = options.plan_seconds;
       c.budget.goal_tolerance = options.step;
       const CollaborationDecision decision = PlanJoint(run->map, inputs, c);
-      next = decision.next_poses;
-      for (std::size_t i = 0; i < agents.size(); ++i)
+      for (std::size_t i = 0; i < agents.size(); ++i) {
+        if (moved(decision.next_poses[i], agents[i])) first[i] = decision.next_poses[i];
+        if (decision.sfm_paths[i].seconds >= options.plan_seconds) ++run->time_capped_plans;
         if (!decision.sfm_paths[i].Solved() && decision.sfm_paths[i].status != PlanResult::Status::kPartial)
           why_still[i] = std::string("its SfM plan: ") + ToString(decision.sfm_paths[i].status);
+      }
       mover = decision.mover;
       partner = decision.partner;
+      if (partner >= 0) holds[std::size_t(partner)] = true;
       run->mode = decision.mode == CollaborationDecision::Mode::kCollaborativeStereo ? "stereo" : "sfm";
     } else if (run->planner == "nbv-direct") {
       // Straight to each agent's NBV, whatever lies between (no path, no stereo cost).
-      for (std::size_t i = 0; i < agents.size(); ++i) next[i] = goals[i];
+      for (std::size_t i = 0; i < agents.size(); ++i) first[i] = goals[i];
       run->mode = "sfm";
     } else if (run->planner == "random") {
       // A random reachable pose one step away (the agent's own SMC set gives reachability).
@@ -331,7 +411,7 @@ void RunActive(Run* run) {
         for (int attempt = 0; attempt < 50; ++attempt) {
           const Pose candidate = PerturbPose(plan_space, agents[i], options.step / std::sqrt(3.0), 0.5, 0.1, &rng);
           if (smc[i]->Reachable(candidate.position)) {
-            next[i] = candidate;
+            first[i] = candidate;
             break;
           }
         }
@@ -342,32 +422,44 @@ void RunActive(Run* run) {
       o.algorithm = run->planner == "prm" ? OmplPlannerOptions::Algorithm::kPrm : OmplPlannerOptions::Algorithm::kRrtStar;
       o.range = options.step;
       o.state_space = plan_space;
-      o.seed = options.seed;
+      o.seed = options.seed * 1000003 + std::uint64_t(iteration) * 31 + 1;
       for (std::size_t i = 0; i < agents.size(); ++i) {
+        o.seed += 7;
         OmplPlanner planner(run->map, o);
         PlanRequest request;
         request.start = agents[i];
         request.goal = goals[i];
         request.goal_tolerance = options.step;
+        request.max_iterations = options.plan_iterations;
         request.time_budget = options.plan_seconds;
         const PlanResult result = planner.Solve(request);
+        if (result.seconds >= options.plan_seconds) ++run->time_capped_plans;
         if (result.path.size() < 2) why_still[i] = std::string("its plan: ") + ToString(result.status);
-        // The first pose of the path, at most one step away (PRM's roadmap edges can be long).
-        if (result.path.size() >= 2) {
-          const double length = (result.path[1].position - agents[i].position).norm();
-          next[i] = length > options.step ? InterpolatePose(plan_space, agents[i], result.path[1], options.step / length)
-                                          : result.path[1];
-        }
+        if (result.path.size() >= 2) first[i] = result.path[1];
       }
       run->mode = "sfm";
+    }
+    // The execution rule (planning/execution.h), then snapping to the dataset.
+    const Navigability navigability(run->map, NavigabilityOptions{});
+    ExecutionRule rule;
+    rule.step = options.step;
+    rule.max_angle_step = options.max_angle_step;
+    std::vector<Pose> next = agents;
+    for (std::size_t i = 0; i < agents.size(); ++i) {
+      if (holds[i] || (mover >= 0 && int(i) != mover)) continue;
+      const bool goal_free = navigability.IsMotionFree(agents[i].position, goals[i].position);
+      next[i] = ExecutedMove(plan_space, agents[i], first[i], goals[i], goal_free, rule);
     }
     run->plan_seconds += Seconds(t0);
     if (options.snap_to_dataset)
       for (std::size_t i = 0; i < next.size(); ++i) {
-        const bool moved = (next[i].position - agents[i].position).norm() > 1e-6;
         // A planned move never snaps back onto the agent's own pose: planning again from the same
         // state gives the same step, and the agent would never move again.
-        if (moved) next[i] = SnapToDataset(world.dataset, next[i], &agents[i]);
+        if (!moved(next[i], agents[i])) continue;
+        const Pose planned = next[i];
+        next[i] = SnapToDataset(world.dataset, planned, options.snap_rotation_weight, &agents[i]);
+        run->snap_position.push_back((next[i].position - planned.position).norm());
+        run->snap_rotation.push_back(next[i].rotation.angularDistance(planned.rotation));
       }
     last_still = why_still;
     const int before = run->pairs;
@@ -403,6 +495,13 @@ void RunActive(Run* run) {
 
 }  // namespace
 
+std::string RunLabel(const std::string& planner, double gamma, bool sweep) {
+  if (!sweep || planner == "batch") return planner;
+  std::ostringstream label;
+  label << planner << "_gamma" << gamma;
+  return label.str();
+}
+
 void ExperimentOptions::Check() const {
   if (preset != "paper" && preset != "ground") throw std::invalid_argument("ExperimentOptions.preset must be paper or ground");
   if (planners.empty()) throw std::invalid_argument("ExperimentOptions.planners is empty");
@@ -412,7 +511,13 @@ void ExperimentOptions::Check() const {
                                   "' (scenic, rrtstar, prm, batch, nbv-direct, random)");
   if (agents < 2 || agents > 8) throw std::invalid_argument("ExperimentOptions.agents must be in [2, 8]");
   if (pairs < 2) throw std::invalid_argument("ExperimentOptions.pairs must be >= 2");
-  if (dataset_poses < 10) throw std::invalid_argument("ExperimentOptions.dataset_poses must be >= 10");
+  dataset.Check();
+  if (dataset.poses < 10) throw std::invalid_argument("ExperimentOptions.dataset.poses must be >= 10");
+  if (!(snap_rotation_weight >= 0) || !std::isfinite(snap_rotation_weight))
+    throw std::invalid_argument("ExperimentOptions.snap_rotation_weight must be finite and >= 0");
+  if (!(max_angle_step > 0 && max_angle_step <= M_PI)) throw std::invalid_argument("ExperimentOptions.max_angle_step must be in (0, pi]");
+  if (plan_iterations < 1) throw std::invalid_argument("ExperimentOptions.plan_iterations must be >= 1");
+  if (!(visibility_cell > 0.001 && visibility_cell < 1)) throw std::invalid_argument("ExperimentOptions.visibility_cell must be in (0.001, 1) m");
   if (batch_pairs < 1) throw std::invalid_argument("ExperimentOptions.batch_pairs must be >= 1");
   if (particles < 10) throw std::invalid_argument("ExperimentOptions.particles must be >= 10");
   if (gammas.empty()) throw std::invalid_argument("ExperimentOptions.gammas is empty");
@@ -425,7 +530,7 @@ void ExperimentOptions::Check() const {
     throw std::invalid_argument("ExperimentOptions.inlier_threshold must be positive");
   if (!std::isfinite(camera_height)) throw std::invalid_argument("ExperimentOptions.camera_height must be finite");
   if (!(step > 0.01 && step < 5)) throw std::invalid_argument("ExperimentOptions.step must be in (0.01, 5) m");
-  if (!(plan_seconds > 0 && plan_seconds <= 60)) throw std::invalid_argument("ExperimentOptions.plan_seconds must be in (0, 60]");
+  if (!(plan_seconds > 0 && plan_seconds <= 600)) throw std::invalid_argument("ExperimentOptions.plan_seconds must be in (0, 600]");
   if (metrics_every < 1) throw std::invalid_argument("ExperimentOptions.metrics_every must be >= 1");
   if (out.empty()) throw std::invalid_argument("ExperimentOptions.out is empty");
 }
@@ -453,73 +558,6 @@ void ApplyPreset(const std::string& name, ExperimentOptions* options) {
   options->preset = name;
 }
 
-std::vector<Pose> MakeDatasetTrajectory(const TriangleMesh& scene, const MeshSurface& surface, int count,
-                                        const std::vector<double>& heights, double clearance, std::uint64_t seed) {
-  if (count < 2 || heights.empty()) throw std::invalid_argument("MakeDatasetTrajectory: count >= 2 and a height needed");
-  const AlignedBox bounds = scene.Bounds();
-  const double margin = clearance + 0.2, lane_spacing = 0.3, yaw_period = 20.0;  // m; m of flight per full turn
-  const double x0 = bounds.min.x() + margin, x1 = bounds.max.x() - margin;
-  const double y0 = bounds.min.y() + margin, y1 = bounds.max.y() - margin;
-  if (x1 <= x0 || y1 <= y0) throw std::runtime_error("MakeDatasetTrajectory: the scene is too small for a trajectory");
-  // The route: per height, serpentine lanes along x (stepping in y), then along y (stepping in x).
-  std::vector<Eigen::Vector3d> waypoints;
-  for (double z : heights) {
-    for (int along_y = 0; along_y < 2; ++along_y) {
-      const double a0 = along_y ? y0 : x0, a1 = along_y ? y1 : x1;  // along the lane
-      const double b0 = along_y ? x0 : y0, b1 = along_y ? x1 : y1;  // across the lanes
-      const int lanes = std::max(1, int(std::floor((b1 - b0) / lane_spacing)) + 1);
-      for (int l = 0; l < lanes; ++l) {
-        const double b = b0 + l * (b1 - b0) / std::max(1, lanes - 1);
-        for (double a : (l % 2 == 0) ? std::array<double, 2>{a0, a1} : std::array<double, 2>{a1, a0})
-          waypoints.push_back(along_y ? Eigen::Vector3d(b, a, z) : Eigen::Vector3d(a, b, z));
-      }
-    }
-  }
-  // Dense samples of the route (1 cm) that keep the clearance; arc length counted over free ones.
-  struct Sample {
-    Eigen::Vector3d position;
-    double route_s;  // arc length along the whole route (drives the yaw)
-  };
-  std::vector<Sample> free;
-  double route_s = 0;
-  for (std::size_t w = 0; w + 1 < waypoints.size(); ++w) {
-    const Eigen::Vector3d d = waypoints[w + 1] - waypoints[w];
-    const int n = std::max(1, int(std::ceil(d.norm() / 0.01)));
-    for (int k = 0; k < n; ++k) {
-      const Eigen::Vector3d p = waypoints[w] + d * (double(k) / n);
-      if (surface.Distance(p) >= clearance) free.push_back({p, route_s + d.norm() * k / n});
-    }
-    route_s += d.norm();
-  }
-  if (free.size() < 2) throw std::runtime_error("MakeDatasetTrajectory: the scene has no free space for a trajectory");
-  std::mt19937_64 rng(seed);
-  const double yaw0 = std::uniform_real_distribution<double>(0.0, 2 * M_PI)(rng);
-  std::vector<Pose> poses;
-  poses.reserve(std::size_t(count));
-  for (int i = 0; i < count; ++i) {
-    const Sample& s = free[std::size_t(std::lround(double(i) * double(free.size() - 1) / (count - 1)))];
-    poses.push_back(Pose::FromPositionYawPitch(s.position, yaw0 + 2 * M_PI * s.route_s / yaw_period));
-  }
-  return poses;
-}
-
-const Pose& SnapToDataset(const std::vector<Pose>& dataset, const Pose& pose, const Pose* exclude) {
-  if (dataset.empty()) throw std::invalid_argument("SnapToDataset: empty dataset");
-  std::size_t best = 0;
-  double best_distance = INFINITY;
-  for (std::size_t i = 0; i < dataset.size(); ++i) {
-    if (exclude && (dataset[i].position - exclude->position).norm() < 1e-9 &&
-        dataset[i].rotation.angularDistance(exclude->rotation) < 1e-9)
-      continue;
-    const double d = (dataset[i].position - pose.position).norm() + 0.2 * dataset[i].rotation.angularDistance(pose.rotation);
-    if (d < best_distance) {
-      best_distance = d;
-      best = i;
-    }
-  }
-  return dataset[best];
-}
-
 std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const ExperimentOptions& options) {
   options.Check();
   std::filesystem::create_directories(options.out);
@@ -539,9 +577,23 @@ std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const Experimen
   std::string pair_rows;
   nlohmann::json summary;
   summary["version"] = "0.1.0";
+  {
+    const SnapErrors& e = world.random_snapping;
+    summary["ground_truth"] = {{"mesh_samples", world.mesh_samples}, {"visible_samples", world.truth.size()},
+                               {"visible_fraction", world.mesh_samples ? double(world.truth.size()) / world.mesh_samples : 0.0},
+                               {"seconds", world.seconds}};
+    summary["dataset"] = {{"poses", world.dataset.size()},
+                          {"random_snapping", {{"poses", e.count}, {"position_median_m", e.position_median},
+                                               {"position_p90_m", e.position_p90},
+                                               {"rotation_median_deg", e.rotation_median * 180 / M_PI},
+                                               {"rotation_p90_deg", e.rotation_p90 * 180 / M_PI}}}};
+  }
   summary["seed"] = options.seed;
   summary["parameters"] = {{"preset", options.preset}, {"agents", options.agents}, {"pairs", options.pairs},
-                           {"dataset_poses", options.dataset_poses}, {"batch_pairs", options.batch_pairs},
+                           {"dataset_poses", options.dataset.poses}, {"dataset_sweeps", options.dataset.sweeps},
+                           {"snap_rotation_weight", options.snap_rotation_weight}, {"batch_pairs", options.batch_pairs},
+                           {"max_angle_step", options.max_angle_step}, {"plan_iterations", options.plan_iterations},
+                           {"visibility_cell", options.visibility_cell},
                            {"particles", options.particles}, {"gammas", options.gammas}, {"alpha", options.alpha},
                            {"weights", {options.weight_baseline, options.weight_vergence, options.weight_intersection}},
                            {"inlier_threshold", options.inlier_threshold},
@@ -577,8 +629,17 @@ std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const Experimen
         result[level == 0.5 ? "pairs_to_50pct_coverage" : "pairs_to_90pct_coverage"] = reached;
       }
       if (planner != "batch") result["footprint_voxels_cleared"] = run.footprint_cleared;
+      result["short_baseline_pairs"] = run.short_pairs;
+      result["short_baseline_fraction"] = run.pairs ? double(run.short_pairs) / run.pairs : 0.0;
+      result["time_capped_plans"] = run.time_capped_plans;
+      if (!run.snap_position.empty()) {
+        const SnapErrors e = SummariseSnapErrors(run.snap_position, run.snap_rotation);
+        result["snapping"] = {{"moves", e.count}, {"position_median_m", e.position_median},
+                              {"position_p90_m", e.position_p90}, {"rotation_median_deg", e.rotation_median * 180 / M_PI},
+                              {"rotation_p90_deg", e.rotation_p90 * 180 / M_PI}};
+      }
       result["stopped"] = run.stop_reason;
-      result["views"] = planner == "batch" ? last.pairs + 1 : last.pairs + options.agents - 1;
+      result["views"] = planner == "batch" ? 2 * last.pairs : last.pairs + options.agents - 1;
       if (planner == "batch")
         for (const MetricsRow& row : run.rows)
           if (row.pairs == options.pairs) result["coverage_at_active_pairs"] = row.coverage;
@@ -589,16 +650,16 @@ std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const Experimen
   }
   std::ostringstream csv;
   csv << "planner,pairs,coverage,mean_error,outlier_ratio,points,path_length,seconds,gamma,smc_seconds,plan_seconds,"
-         "sensor_seconds,mode,particle_spread\n";
+         "sensor_seconds,mode,short_baseline_pairs,particle_spread\n";
   for (const MetricsRow& r : all)
     csv << r.planner << ',' << r.pairs << ',' << r.coverage << ',' << r.mean_error << ',' << r.outlier_ratio << ','
         << r.points << ',' << r.path_length << ',' << r.seconds << ',' << r.gamma << ',' << r.smc_seconds << ','
-        << r.plan_seconds << ',' << r.sensor_seconds << ',' << r.mode << ',' << r.particle_spread << '\n';
+        << r.plan_seconds << ',' << r.sensor_seconds << ',' << r.mode << ',' << r.short_pairs << ',' << r.particle_spread << '\n';
   WriteFileAtomically(options.out / "metrics.csv", csv.str());
   WriteFileAtomically(options.out / "summary.json", summary.dump(2) + "\n");
   WriteFileAtomically(options.out / "pairs.csv",
                       "planner,gamma,pair,baseline_m,rotation_deg,baseline_to_axis_deg,matched,kept,"
-                      "rejected_small_angle,rejected_forward_backward,degenerate\n" + pair_rows);
+                      "rejected_small_angle,rejected_forward_backward,degenerate,short_baseline\n" + pair_rows);
   return all;
 }
 

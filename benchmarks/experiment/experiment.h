@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "benchmarks/experiment/dataset.h"
 #include "geometry/mesh.h"
 #include "geometry/metrics.h"
 #include "geometry/types.h"
@@ -20,19 +21,25 @@ struct ExperimentOptions {
   std::vector<std::string> planners = {"scenic", "rrtstar", "prm", "batch"};
   int agents = 2;
   int pairs = 150;             // stereo pairs per active run (the initial pair included)
-  int dataset_poses = 8500;    // the dense pose dataset (section 4.1.1)
+  DatasetOptions dataset;      // the pose-dense dataset (section 4.1.1); fixed across run seeds
   bool snap_to_dataset = true; // --poses dataset (snap planned poses) or free
+  // Metres per radian in the snap metric. 0.2 keeps both snapping errors within the targets on the
+  // room and the gallery (see the README's measurement over weights).
+  double snap_rotation_weight = 0.2;
   int batch_pairs = 1000;      // the batch baseline: consecutive dataset pairs, subsampled
   int particles = 1000;        // SMC particles per agent
   std::vector<double> gammas = {0.7};  // NBV cost of unobserved rays; several values = the figure-7 sweep
   double alpha = 3.0;          // eq. 5
   double weight_baseline = 1.0, weight_vergence = 1.0, weight_intersection = 1.0;  // sigma_1..3 of eq. 9
   double inlier_threshold = 0.05;  // d_i
+  double visibility_cell = 0.05;   // m: cell size of the visible surface that point errors look up
   StateSpace goal_space = StateSpace::kYaw;   // SMC particles
   StateSpace plan_space = StateSpace::kSe3;   // planner trees and OMPL
   double camera_height = 1.0;  // SE(2): the fixed camera height (the dataset is flown at it)
-  double step = 0.3;           // Delta_q of the planners (m)
-  double plan_seconds = 0.5;   // time budget of each planning call
+  double step = 0.3;           // Delta_q of the planners and of the execution rule (m)
+  double max_angle_step = 0.5; // the execution rule's largest rotation per move (rad)
+  int plan_iterations = 1500;  // work budget of each planning call (tree iterations; PRM: termination checks)
+  double plan_seconds = 30;    // a safety cap only: a call that hits it makes the run machine-dependent (counted in summary.json)
   bool synthetic_sensor = false;   // skip rendering and matching (fast sweeps)
   int metrics_every = 10;          // pairs between metric rows of the active runs
   std::vector<int> particle_snapshots = {1, 10, 50};  // iterations whose particle sets are written
@@ -46,19 +53,6 @@ struct ExperimentOptions {
 // Sets the fields the preset fixes and leaves the others. Throws on an unknown name.
 void ApplyPreset(const std::string& name, ExperimentOptions* options);
 
-// A smooth, collision-free trajectory that sweeps the scene's free space several times: serpentine
-// lanes along x and along y at each height in `heights`, the camera yawing slowly and steadily as it
-// flies (one turn per 20 m: slow enough that consecutive dataset pairs stay matchable by dense
-// optical flow), so that every place is passed several times with different view directions. `count` poses,
-// evenly spaced along the route; each at least `clearance` from the mesh (`surface` is the mesh's
-// distance structure, shared with the metrics). Throws if the scene has no free space for it.
-std::vector<Pose> MakeDatasetTrajectory(const TriangleMesh& scene, const MeshSurface& surface, int count,
-                                        const std::vector<double>& heights, double clearance, std::uint64_t seed);
-
-// The dataset pose nearest to `pose` (position plus 0.2 m per radian of rotation), other than
-// `*exclude` when given (a planned move snaps to the nearest pose other than the agent's own).
-const Pose& SnapToDataset(const std::vector<Pose>& dataset, const Pose& pose, const Pose* exclude = nullptr);
-
 struct MetricsRow {
   std::string planner;
   double gamma = 0;
@@ -69,8 +63,12 @@ struct MetricsRow {
   double seconds = 0;      // wall time of the run so far
   double smc_seconds = 0, plan_seconds = 0, sensor_seconds = 0;  // of which: goals, planning, render + reconstruct
   std::string mode;        // last collaboration mode (scenic)
+  int short_pairs = 0;     // pairs so far with a baseline under 6 cm
   double particle_spread = 0;  // RMS spread of the SMC particles (mean over agents), m
 };
+
+// The name of one run in the outputs: the planner, with _gamma<g> in a gamma sweep (batch: never).
+std::string RunLabel(const std::string& planner, double gamma, bool sweep);
 
 // Runs every planner (and every gamma) on the scene and writes under options.out: metrics.csv,
 // summary.json, pairs.csv (per pair: geometry and what reconstruction kept), ground_truth.ply, dataset.ply and per run <label>_reconstruction.ply,

@@ -45,6 +45,56 @@ for name in os.listdir(run):
             expected += count * sizes[line.split()[1]]
     assert len(data) - end == expected, (name, len(data) - end, expected)
 PY
+# The visible ground truth: no sample outside the room (6 x 5 x 2.7 m, inner corner at the origin);
+# every reconstructed point farther than d_i outside the room is an outlier (error -1: its closest
+# surface is unseen, or an error over d_i); summary.json reports the visible fraction, the random
+# and per-planner snapping errors and the short-baseline pairs.
+$py - "$run" <<'PY' || fail "visible ground truth or outliers wrong"
+import json, os, sys
+import numpy as np
+run = sys.argv[1]
+def read_ply(name):
+    data = open(os.path.join(run, name), "rb").read()
+    end = data.index(b"end_header\n") + len(b"end_header\n")
+    header = data[:end].decode().splitlines()
+    props, count, elements = [], 0, []
+    for line in header:
+        if line.startswith("element"):
+            elements.append((line.split()[1], int(line.split()[2]), []))
+        elif line.startswith("property"):
+            elements[-1][2].append((line.split()[2], {"float": "<f4", "uchar": "u1", "int": "<i4"}[line.split()[1]]))
+    name, count, fields = elements[0]
+    return np.frombuffer(data[end:end + count * np.dtype(fields).itemsize], dtype=np.dtype(fields), count=count)
+truth = read_ply("ground_truth.ply")
+e = 1e-4
+assert ((truth["x"] >= -e) & (truth["x"] <= 6 + e) & (truth["y"] >= -e) & (truth["y"] <= 5 + e) &
+        (truth["z"] >= -e) & (truth["z"] <= 2.7 + e)).all(), "a ground-truth sample outside the room"
+s = json.load(open(os.path.join(run, "summary.json")))
+d_i = s["parameters"]["inlier_threshold"]
+for p in ("scenic", "rrtstar", "prm", "batch"):
+    pts = read_ply(p + "_reconstruction.ply")
+    outside = ((pts["x"] < -d_i) | (pts["x"] > 6 + d_i) | (pts["y"] < -d_i) | (pts["y"] > 5 + d_i) |
+               (pts["z"] < -d_i) | (pts["z"] > 2.7 + d_i))
+    err = pts["error"][outside]
+    assert ((err < 0) | (err > d_i)).all(), (p, "a point beyond d_i outside the room scored as an inlier")
+    r = s["planners"][p]
+    assert r["outlier_ratio"] >= outside.mean() - 1e-9, (p, r["outlier_ratio"], outside.mean())
+    assert 0 <= r["short_baseline_fraction"] <= 1 and "time_capped_plans" in r, r
+    if p != "batch":
+        assert r["snapping"]["moves"] >= 1 and r["snapping"]["position_median_m"] >= 0, r
+g = s["ground_truth"]
+assert 0.3 < g["visible_fraction"] < 0.7 and g["visible_samples"] == len(truth), g
+assert s["dataset"]["random_snapping"]["poses"] == 10000, s["dataset"]
+PY
+# Reproducible: the same seed gives the same pairs byte for byte and the same metrics (but the
+# timing columns), for every planner, whatever ran before it in the process.
+"$scenic" experiment --quick --planners prm --out "$dir/prm_alone" > /dev/null 2>&1 || fail "prm alone failed"
+"$scenic" experiment --quick --planners prm --out "$dir/prm_again" > /dev/null 2>&1 || fail "prm again failed"
+cmp -s "$dir/prm_alone/pairs.csv" "$dir/prm_again/pairs.csv" || fail "PRM pairs differ between two runs of one seed"
+untimed() { cut -d, -f1-7,9 "$1" | grep "^$2,"; }
+[ "$(untimed "$dir/prm_alone/metrics.csv" prm)" = "$(untimed "$dir/prm_again/metrics.csv" prm)" ] || fail "PRM metrics differ between two runs"
+[ "$(untimed "$dir/prm_alone/metrics.csv" prm)" = "$(untimed "$run/metrics.csv" prm)" ] || fail "PRM metrics depend on the planners run before it"
+[ "$(grep '^prm,' "$dir/prm_alone/pairs.csv")" = "$(grep '^prm,' "$run/pairs.csv")" ] || fail "PRM pairs depend on the planners run before it"
 # Coverage of the scenic planner: last row greater than the first.
 first=$(grep '^scenic,' "$run/metrics.csv" | head -1 | cut -d, -f3)
 last=$(grep '^scenic,' "$run/metrics.csv" | tail -1 | cut -d, -f3)

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "planning/execution.h"
 #include "planning/ompl_planners.h"
 #include "planning/scenic_planner.h"
 
@@ -88,6 +89,46 @@ TEST_P(PlannerContractTest, SolveClearSolveAgainWithValidPaths) {
   EXPECT_EQ(planner->Solve(request).status, PlanResult::Status::kInvalidGoal);
 }
 
+// The one execution rule: whatever the planner's first edge (scenic's choose-parent edges reach
+// 3 Delta_q, PRM's roadmap edges are unbounded), the executed move is at most Delta_q and
+// max_angle_step, lies on the planner's collision-free first edge, and a goal within Delta_q is
+// taken as it is.
+TEST_P(PlannerContractTest, OneExecutionRuleForEveryPlanner) {
+  const VoxelMap map = PillarRoom();
+  NavigabilityOptions navigation;
+  navigation.robot_radius = 0.15;
+  const Navigability navigability(map, navigation);
+  std::unique_ptr<Planner> planner = GetParam().make(map);
+  PlanRequest request;
+  request.start = Pose::FromPositionYawPitch({0.8, 1.5, 1.0}, 0.0);
+  request.goal = Pose::FromPositionYawPitch({3.2, 1.5, 1.0}, 2.5);
+  request.goal_tolerance = 0.35;
+  request.max_iterations = 20000;
+  request.time_budget = 5.0;
+  const PlanResult result = planner->Solve(request);
+  ASSERT_GE(result.path.size(), 2u) << planner->name();
+  ExecutionRule rule;
+  rule.step = 0.1;  // shorter than any planner's first edge here
+  rule.max_angle_step = 0.05;
+  StateSpaceOptions space;
+  space.space = StateSpace::kSe3;
+  const Pose move = ExecutedMove(space, request.start, result.path[1], request.goal, false, rule);
+  EXPECT_LE((move.position - request.start.position).norm(), rule.step + 1e-9) << planner->name();
+  EXPECT_LE(move.rotation.angularDistance(request.start.rotation), rule.max_angle_step + 1e-9) << planner->name();
+  EXPECT_TRUE(navigability.IsMotionFree(request.start.position, move.position));
+  // Along the first edge: the move, the start and path[1] are collinear.
+  const Eigen::Vector3d edge = result.path[1].position - request.start.position;
+  const Eigen::Vector3d moved = move.position - request.start.position;
+  if (moved.norm() > 1e-9) EXPECT_NEAR(edge.normalized().dot(moved.normalized()), 1.0, 1e-6);
+  // A goal within Delta_q whose straight motion is free is taken as it is (rotation unclamped).
+  const Pose near_goal = Pose::FromPositionYawPitch({0.85, 1.5, 1.0}, 2.0);
+  const Pose taken = ExecutedMove(space, request.start, result.path[1], near_goal, true, rule);
+  EXPECT_EQ(taken.position, near_goal.position);
+  EXPECT_EQ(taken.rotation.coeffs(), near_goal.rotation.coeffs());
+  // No path: the agent stays.
+  EXPECT_EQ(ExecutedMove(space, request.start, std::nullopt, request.goal, false, rule).position, request.start.position);
+}
+
 std::vector<PlannerFactory> Factories() {
   NavigabilityOptions navigation;
   navigation.robot_radius = 0.15;
@@ -120,6 +161,36 @@ std::vector<PlannerFactory> Factories() {
          return std::unique_ptr<Planner>(new OmplPlanner(map, options));
        }},
   };
+}
+
+// The same seed gives the same path whatever the process planned before (OMPL's samplers are
+// seeded per planner; PRM grows its roadmap by a fixed amount of work in the calling thread).
+TEST(OmplDeterminismTest, SameSeedSamePathWhateverRanBefore) {
+  const VoxelMap map = PillarRoom();
+  for (const auto algorithm : {OmplPlannerOptions::Algorithm::kPrm, OmplPlannerOptions::Algorithm::kRrtStar}) {
+    OmplPlannerOptions options;
+    options.navigability.robot_radius = 0.15;
+    options.algorithm = algorithm;
+    options.seed = 42;
+    PlanRequest request;
+    request.start = Pose::FromPositionYawPitch({0.8, 1.5, 1.0}, 0.0);
+    request.goal = Pose::FromPositionYawPitch({3.2, 1.5, 1.0}, 0.3);
+    request.max_iterations = 3000;
+    request.time_budget = 30;
+    const PlanResult first = OmplPlanner(map, options).Solve(request);
+    OmplPlannerOptions other = options;
+    other.seed = 7;
+    OmplPlanner(map, other).Solve(request);  // draws from OMPL's process-wide generator
+    const PlanResult second = OmplPlanner(map, options).Solve(request);
+    ASSERT_EQ(first.status, PlanResult::Status::kReachedGoal);
+    ASSERT_EQ(first.path.size(), second.path.size());
+    for (std::size_t i = 0; i < first.path.size(); ++i) EXPECT_EQ(first.path[i].position, second.path[i].position);
+    // A different seed gives a different roadmap or tree.
+    const PlanResult third = OmplPlanner(map, other).Solve(request);
+    bool same = third.path.size() == first.path.size();
+    for (std::size_t i = 0; same && i < first.path.size(); ++i) same = third.path[i].position == first.path[i].position;
+    EXPECT_FALSE(same);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(AllPlanners, PlannerContractTest, ::testing::ValuesIn(Factories()),
