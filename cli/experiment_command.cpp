@@ -1,7 +1,14 @@
 // `scenic experiment`: the offline experiment (section 4.1) on a built-in scene or --scene MESH.
 // Options come, in this order of precedence (later wins): the preset (--preset), --quick, the JSON
 // config file (--config FILE, keys = option names without "--"), then the command line.
+#include <chrono>
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <fstream>
+#include <map>
 #include <functional>
 #include <iomanip>
 #include <iostream>
@@ -12,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "benchmarks/experiment/aggregate.h"
 #include "benchmarks/experiment/experiment.h"
 #include "cli/args.h"
 #include "cli/commands.h"
@@ -188,6 +196,100 @@ std::vector<std::pair<std::string, std::string>> ReadConfig(const std::string& p
   return entries;
 }
 
+// "1-5", "1,3,7" or "4": distinct seeds in the order given (at most 1000).
+std::vector<std::uint64_t> ParseSeeds(const std::string& text) {
+  std::vector<std::uint64_t> seeds;
+  for (const std::string& item : Split(text)) {
+    const std::size_t dash = item.find('-');
+    const int first = ParseInt("seeds", dash == std::string::npos ? item : item.substr(0, dash));
+    const int last = dash == std::string::npos ? first : ParseInt("seeds", item.substr(dash + 1));
+    if (first < 0 || last < first || last - first >= 1000) throw std::invalid_argument("--seeds: bad range '" + item + "'");
+    for (int k = first; k <= last; ++k) seeds.push_back(std::uint64_t(k));
+  }
+  if (seeds.empty() || seeds.size() > 1000) throw std::invalid_argument("--seeds: give 1 to 1000 seeds, e.g. 1-5");
+  std::vector<std::uint64_t> sorted = seeds;
+  std::sort(sorted.begin(), sorted.end());
+  if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end()) throw std::invalid_argument("--seeds: a seed repeats");
+  return seeds;
+}
+
+// One `scenic experiment` process for a seed, its output in its own folder and its log beside it.
+pid_t SpawnSeed(const std::vector<std::string>& args, std::uint64_t seed, const std::filesystem::path& out) {
+  std::vector<std::string> argv = {"scenic", "experiment"};
+  argv.insert(argv.end(), args.begin(), args.end());
+  const std::filesystem::path dir = out / ("seed" + std::to_string(seed));
+  for (const std::string& a : {std::string("--seed"), std::to_string(seed), std::string("--out"), dir.string()}) argv.push_back(a);
+  std::vector<char*> raw;
+  for (std::string& a : argv) raw.push_back(a.data());
+  raw.push_back(nullptr);
+  posix_spawn_file_actions_t files;
+  posix_spawn_file_actions_init(&files);
+  const std::string log = (out / ("seed" + std::to_string(seed) + ".log")).string();
+  posix_spawn_file_actions_addopen(&files, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&files, STDOUT_FILENO, STDERR_FILENO);
+  pid_t pid = 0;
+  const int error = posix_spawn(&pid, "/proc/self/exe", &files, nullptr, raw.data(), environ);
+  posix_spawn_file_actions_destroy(&files);
+  if (error != 0) throw std::runtime_error("cannot start the experiment for seed " + std::to_string(seed));
+  return pid;
+}
+
+// --seeds: each seed a process (`jobs` at a time), then aggregate.csv / aggregate.json over the
+// seeds that finished. A failed seed is named with its log and left out; the exit code says so.
+int RunSeeds(const std::vector<std::string>& child_args, const std::vector<std::uint64_t>& seeds, int jobs,
+             const std::filesystem::path& out) {
+  std::filesystem::create_directories(out);
+  const auto start = std::chrono::steady_clock::now();
+  std::map<pid_t, std::uint64_t> running;
+  std::vector<std::uint64_t> done, failed;
+  std::size_t next = 0;
+  while (next < seeds.size() || !running.empty()) {
+    while (next < seeds.size() && int(running.size()) < jobs) {
+      running[SpawnSeed(child_args, seeds[next], out)] = seeds[next];
+      std::cerr << "[seeds] seed " << seeds[next] << " started (log: " << (out / ("seed" + std::to_string(seeds[next]) + ".log")).string() << ")\n";
+      ++next;
+    }
+    int status = 0;
+    const pid_t pid = waitpid(-1, &status, 0);
+    if (pid < 0) throw std::runtime_error("waitpid failed");
+    const auto it = running.find(pid);
+    if (it == running.end()) continue;
+    const std::uint64_t seed = it->second;
+    running.erase(it);
+    const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+    (ok ? done : failed).push_back(seed);
+    const double minutes = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / 60;
+    std::cerr << "[seeds] seed " << seed << (ok ? " done" : " FAILED (see its log)") << " (" << done.size() + failed.size()
+              << " of " << seeds.size() << ", " << std::fixed << std::setprecision(1) << minutes << " min)\n";
+  }
+  std::sort(done.begin(), done.end());
+  std::vector<SeedRun> runs;
+  for (std::uint64_t seed : done) runs.push_back({seed, ReadMetricsCsv(out / ("seed" + std::to_string(seed)) / "metrics.csv")});
+  if (!runs.empty()) {
+    const std::vector<AggregateRow> rows = AggregateSeeds(runs);
+    WriteAggregate(rows, done, out);
+    // The final pair count of each run label: mean [95 % CI] per metric.
+    std::map<std::string, int> last;
+    for (const AggregateRow& r : rows)
+      if (r.baseline.empty()) last[r.planner] = std::max(last[r.planner], r.pairs);
+    std::cout << "mean [95 % CI] over " << runs.size() << " seeds\n";
+    for (const AggregateRow& r : rows) {
+      if (!r.baseline.empty() || r.pairs != last[r.planner]) continue;
+      std::cout << std::left << std::setw(18) << r.planner << std::setw(6) << r.pairs << std::setw(14) << r.metric
+                << std::fixed << std::setprecision(4) << r.interval.mean << " [" << r.interval.low << ", " << r.interval.high
+                << "]\n";
+    }
+    std::cout << "aggregate in " << (out / "aggregate.csv").string() << " and aggregate.json\n";
+  }
+  if (!failed.empty()) {
+    std::cerr << "[seeds] " << failed.size() << " seed(s) failed:";
+    for (std::uint64_t seed : failed) std::cerr << " " << seed;
+    std::cerr << "\n";
+    return 1;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int RunExperimentCommand(const std::vector<std::string>& args) {
@@ -195,17 +297,35 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
   SceneChoice scene;
   std::vector<Option> table = MakeOptions(&options, &scene);
   // First pass: the preset, --quick, --config and --help; the rest in order afterwards.
-  std::string preset = "paper", config;
+  std::string preset = "paper", config, seeds_text;
+  int jobs = 2;
   bool quick = false, help = false;
   std::vector<std::pair<std::string, std::string>> given;
+  std::vector<std::string> child_args;  // what each --seeds process gets: all but --seeds, --jobs and --out
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a.rfind("--", 0) != 0) throw std::invalid_argument("unexpected argument '" + a + "'");
     const std::string name = a.substr(2);
-    if (name == "quick") { quick = true; continue; }
-    if (name == "help") { help = true; continue; }
+    if (name == "quick" || name == "help") {
+      (name == "quick" ? quick : help) = true;
+      child_args.push_back(a);
+      continue;
+    }
     if (i + 1 >= args.size()) throw std::invalid_argument(a + " needs a value");
     const std::string& value = args[++i];
+    if (name == "seeds") {
+      seeds_text = value;
+      continue;
+    }
+    if (name == "jobs") {
+      jobs = ParseInt("jobs", value);
+      if (jobs < 1 || jobs > 64) throw std::invalid_argument("--jobs must be in [1, 64]");
+      continue;
+    }
+    if (name != "out") {
+      child_args.push_back(a);
+      child_args.push_back(value);
+    }
     if (name == "preset") preset = value;
     else if (name == "config") config = value;
     else given.emplace_back(name, value);
@@ -220,6 +340,9 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
                  "  --preset NAME        paper (section 4.1.1, default) or ground (section 5)\n"
                  "  --quick              a small run (under a minute) for tests\n"
                  "  --config FILE        JSON object of options, e.g. {\"pairs\": 50, \"gamma\": [0, 0.7]}\n"
+                 "  --seeds LIST         run each seed (1-5, or 1,3,7) as its own process into DIR/seed<k>/, then\n"
+                 "                       write DIR/aggregate.csv and aggregate.json (mean, 95 % CI, paired differences)\n"
+                 "  --jobs N             --seeds processes at a time (2)\n"
                  "options (current values, after the preset, --quick and the config):\n";
     for (const Option& o : table)
       std::cout << "  --" << std::left << std::setw(20) << (o.name + " " + o.argument) << " " << o.help << " ("
@@ -229,6 +352,11 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
     return 0;
   }
   options.Check();
+  if (!seeds_text.empty()) {
+    for (const auto& [name, value] : given)
+      if (name == "seed") throw std::invalid_argument("--seed and --seeds exclude each other");
+    return RunSeeds(child_args, ParseSeeds(seeds_text), jobs, options.out);
+  }
   const TriangleMesh mesh = scene.name == "room"      ? MakeDefaultRoom()
                             : scene.name == "gallery" ? MakeGalleryScene()
                                                       : LoadMesh(scene.name, scene.mesh);

@@ -1,7 +1,9 @@
 #!/usr/bin/python3
 """Figures of `scenic experiment`: reads DIR/metrics.csv, writes DIR/figure5.png (coverage, mean
 error and outlier ratio against stereo pairs, every planner) and, when the run swept gamma,
-DIR/figure7_gamma.png (coverage against pairs per gamma). Uses Debian's python3-matplotlib.
+DIR/figure7_gamma.png (coverage against pairs per gamma). For a --seeds run (DIR/aggregate.csv)
+the same figures show the mean over seeds with its 95 % confidence band. Uses Debian's
+python3-matplotlib.
 
 usage: plot_experiment.py DIR
 """
@@ -88,10 +90,88 @@ def figure7(runs, out):
     return True
 
 
+def read_aggregate(path):
+    """(label -> metric -> sorted [(pairs, mean, low, high)]) of the value rows, and the seed count."""
+    series = defaultdict(lambda: defaultdict(list))
+    seeds = 0
+    with open(path, newline="") as f:
+        for row in csv.DictReader(f):
+            if row["baseline"]:
+                continue
+            series[row["planner"]][row["metric"]].append(
+                (int(row["pairs"]), float(row["mean"]), float(row["ci_low"]), float(row["ci_high"])))
+            seeds = max(seeds, int(row["seeds"]))
+    for metrics in series.values():
+        for points in metrics.values():
+            points.sort()
+    return series, seeds
+
+
+def split_label(label):
+    planner, _, gamma = label.partition("_gamma")
+    return planner, (float(gamma) if gamma else None)
+
+
+def band(ax, points, scale, colour, label):
+    x = [p[0] for p in points]
+    ax.plot(x, [p[1] * scale for p in points], color=colour, marker=".", label=label)
+    ax.fill_between(x, [p[2] * scale for p in points], [p[3] * scale for p in points], color=colour, alpha=0.2)
+
+
+def aggregate_figures(path, out):
+    series, seeds = read_aggregate(path)
+    gammas = sorted({split_label(l)[1] for l in series if split_label(l)[1] is not None})
+    main_gamma = 0.7 if 0.7 in gammas else (gammas[0] if gammas else None)
+    active_max = max((p[0] for l, m in series.items() if l != "batch" for p in m["coverage"]), default=0)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.3))
+    panels = [("coverage", "coverage (fraction of visible ground truth)", 1.0),
+              ("mean_error", "mean error of inliers (mm)", 1000.0),
+              ("outlier_ratio", "outlier ratio (fraction of points)", 1.0)]
+    for ax, (metric, label, scale) in zip(axes, panels):
+        for name in sorted(series):
+            planner, gamma = split_label(name)
+            if planner != "batch" and gamma != main_gamma:
+                continue
+            points = series[name][metric]
+            if planner == "batch" and active_max:
+                points = [p for p in points if p[0] <= active_max * 1.05] or points[-1:]
+            band(ax, points, scale, COLOURS.get(planner), planner)
+        ax.set_xlabel("stereo pairs")
+        ax.set_ylabel(label)
+        if active_max:
+            ax.set_xlim(0, active_max * 1.05)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    fig.suptitle(f"Mean over {seeds} seeds with 95 % confidence bands (cf. paper fig. 5)")
+    fig.tight_layout()
+    save(fig, os.path.join(out, "figure5.png"))
+    written = ["figure5.png"]
+    scenic = [(split_label(l)[1], l) for l in series if split_label(l)[0] == "scenic" and split_label(l)[1] is not None]
+    if len(scenic) >= 2:
+        fig, ax = plt.subplots(figsize=(6, 4.3))
+        colours = plt.cm.viridis([i / max(1, len(scenic) - 1) for i in range(len(scenic))])
+        for colour, (gamma, name) in zip(colours, sorted(scenic)):
+            band(ax, series[name]["coverage"], 1.0, colour, f"γ = {gamma:g}")
+        ax.set_xlabel("stereo pairs")
+        ax.set_ylabel("coverage (fraction of visible ground truth)")
+        ax.set_title(f"Scenic: coverage per γ, {seeds} seeds (cf. paper fig. 7)")
+        ax.grid(alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        save(fig, os.path.join(out, "figure7_gamma.png"))
+        written.append("figure7_gamma.png")
+    return written
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit(__doc__)
     out = sys.argv[1]
+    aggregate = os.path.join(out, "aggregate.csv")
+    if os.path.isfile(aggregate):
+        written = aggregate_figures(aggregate, out)
+        print("plots: " + ", ".join(os.path.join(out, w) for w in written))
+        return
     path = os.path.join(out, "metrics.csv")
     if not os.path.isfile(path):
         sys.exit(f"plot_experiment: no {path} (run scenic experiment --out {out} first)")

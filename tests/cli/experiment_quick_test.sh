@@ -110,10 +110,33 @@ JSON
   { cat "$dir/ground.err"; fail "ground preset with config failed"; }
 $py -c "import json,sys; s=json.load(open(sys.argv[1])); p=s['parameters']; assert p['preset']=='ground' and p['goal_space']=='se2' and p['alpha']==7 and p['inlier_threshold']==0.1 and p['gammas']==[0.3,1], p; assert set(s['planners'])=={'scenic_gamma0.3','scenic_gamma1'}, s['planners'].keys()" "$dir/ground/summary.json" || fail "ground summary"
 "$py" "$plot" "$dir/ground" > /dev/null && [ -s "$dir/ground/figure7_gamma.png" ] || fail "no figure 7"
+# Seeds: two processes, their folders, aggregate.csv/json whose means and intervals are those of
+# the seeds' own metrics.csv, and the figure with bands.
+"$scenic" experiment --quick --planners scenic,rrtstar --pairs 4 --seeds 3-4 --out "$dir/seeds" > "$dir/seeds.out" 2> "$dir/seeds.err" ||
+  { cat "$dir/seeds.err"; fail "--seeds failed"; }
+$py - "$dir/seeds" <<'PY' || fail "aggregate wrong"
+import csv, json, math, os, sys
+d = sys.argv[1]
+rows = list(csv.DictReader(open(os.path.join(d, "aggregate.csv"))))
+agg = json.load(open(os.path.join(d, "aggregate.json")))
+assert agg["seeds"] == [3, 4] and len(agg["rows"]) == len(rows), agg["seeds"]
+def final(seed, planner):
+    last = [r for r in csv.DictReader(open(os.path.join(d, f"seed{seed}", "metrics.csv"))) if r["planner"] == planner][-1]
+    return int(last["pairs"]), float(last["coverage"])
+for planner in ("scenic", "rrtstar"):
+    (p3, c3), (p4, c4) = final(3, planner), final(4, planner)
+    assert p3 == p4 == 4
+    r = [r for r in rows if r["planner"] == planner and not r["baseline"] and r["pairs"] == "4" and r["metric"] == "coverage"][0]
+    mean, half = (c3 + c4) / 2, 12.706204736 * abs(c3 - c4) / math.sqrt(2) / math.sqrt(2)
+    assert abs(float(r["mean"]) - mean) < 1e-6 and abs(float(r["ci_high"]) - mean - half) < 1e-6, (r, mean, half)
+diff = [r for r in rows if r["planner"] == "scenic" and r["baseline"] == "rrtstar" and r["pairs"] == "4" and r["metric"] == "coverage"]
+assert len(diff) == 1 and abs(float(diff[0]["mean"]) - ((final(3, "scenic")[1] - final(3, "rrtstar")[1]) + (final(4, "scenic")[1] - final(4, "rrtstar")[1])) / 2) < 1e-6
+PY
+"$py" "$plot" "$dir/seeds" > /dev/null && head -c 8 "$dir/seeds/figure5.png" | od -An -tx1 | grep -q "89 50 4e 47" || fail "no banded figure 5"
 # Refusals: nothing written.
 echo '{"pairz": 3}' > "$dir/bad.json"
 echo '{"pairs": ' > "$dir/broken.json"
-for args in "--config $dir/bad.json" "--config $dir/broken.json" "--pairs 3x" "--gamma 2" "--preset moon" "--planners scenic,astar" "--alpha nan"; do
+for args in "--config $dir/bad.json" "--config $dir/broken.json" "--pairs 3x" "--gamma 2" "--preset moon" "--planners scenic,astar" "--alpha nan" "--seeds 5-2" "--seeds 1,1" "--seeds 1-3 --seed 2" "--jobs 0 --seeds 1-2" "--dataset-poses 5" "--snap-rotation-weight -1"; do
   if "$scenic" experiment --quick $args --out "$dir/refused" > /dev/null 2> "$dir/err"; then fail "accepted: $args"; fi
   [ -s "$dir/err" ] || fail "no message for: $args"
   [ ! -e "$dir/refused" ] || fail "wrote output for: $args"
