@@ -156,12 +156,13 @@ void SeedSamplers(const ob::StateSpacePtr& space, std::uint64_t seed, const std:
   });
 }
 
-// OMPL's PRM (its roadmap growth, connection strategy and A* query), driven by a fixed amount of
-// work in the calling thread. OMPL's own solve grows the roadmap in 0.2 s time slices while a
-// second thread checks for a solution, so how far the roadmap has grown when a path is found
-// depends on the machine's timing (five seed-1 experiment runs gave 0.20-0.51 coverage). Here
-// growRoadmap runs for `round` termination checks, then the query is checked, until the given
-// condition (an iteration count) stops it.
+// OMPL's PRM (its roadmap growth and expansion, connection strategy and A* query), driven by a
+// fixed amount of work in the calling thread. OMPL's own solve alternates growRoadmap and
+// expandRoadmap in 0.2 s time slices (2:1) while a second thread checks for a solution, so how far
+// the roadmap has grown when a path is found depends on the machine's timing (five seed-1
+// experiment runs gave 0.20-0.51 coverage). Here the same 2:1 alternation runs by termination
+// checks (growRoadmap for 2 x kRound, expandRoadmap for kRound), with the query checked after each
+// round, until the given condition (an iteration count) stops it.
 class FixedWorkPrm : public og::PRM {
  public:
   FixedWorkPrm(const ob::SpaceInformationPtr& si, std::uint_fast32_t seed) : og::PRM(si) { rng_.setLocalSeed(seed); }
@@ -174,12 +175,21 @@ class FixedWorkPrm : public og::PRM {
     if (goalM_.empty())
       if (const ob::State* st = pis_.nextGoal(ptc)) goalM_.push_back(addMilestone(si_->cloneState(st)));
     if (goalM_.empty()) return ob::PlannerStatus::INVALID_GOAL;
-    constexpr unsigned kRound = 20;  // termination checks per growth round (about 10 milestones)
+    if (!sampler_) sampler_ = si_->allocValidStateSampler();
+    if (!simpleSampler_) simpleSampler_ = si_->allocStateSampler();
+    std::vector<ob::State*> work(5);  // random-bounce steps of an expansion: OMPL PRM.cpp's MAX_RANDOM_BOUNCE_STEPS
+    si_->allocStates(work);
+    constexpr unsigned kRound = 10;  // termination checks of one expansion round
     ob::PathPtr solution;
-    while (!maybeConstructSolution(startM_, goalM_, solution) && !ptc) {
-      ob::IterationTerminationCondition round(kRound);
-      growRoadmap(ob::plannerOrTerminationCondition(ptc, round));
+    for (bool grow = true; !maybeConstructSolution(startM_, goalM_, solution) && !ptc; grow = !grow) {
+      ob::IterationTerminationCondition round(grow ? 2 * kRound : kRound);
+      const ob::PlannerTerminationCondition both = ob::plannerOrTerminationCondition(ptc, round);
+      if (grow)
+        growRoadmap(both, work[0]);
+      else if (boost::num_vertices(g_) > 0)
+        expandRoadmap(both, work);
     }
+    si_->freeStates(work);
     if (!solution) return ob::PlannerStatus::TIMEOUT;
     ob::PlannerSolution found(solution);
     found.setPlannerName(getName());
