@@ -2,8 +2,8 @@
 
 namespace scenic {
 
-TriangleMesh MakeDefaultRoom() {
-  const double lx = 6.0, ly = 5.0, lz = 2.7, t = 0.1;
+TriangleMesh MakeClosedRoom(const Eigen::Vector3d& inner, double t) {
+  const double lx = inner.x(), ly = inner.y(), lz = inner.z();
   TriangleMesh room;
   auto box = [&](double x0, double y0, double z0, double x1, double y1, double z1) {
     room.Append(MakeBox({x0, y0, z0}, {x1, y1, z1}));
@@ -11,9 +11,18 @@ TriangleMesh MakeDefaultRoom() {
   box(-t, -t, -t, lx + t, ly + t, 0);        // floor
   box(-t, -t, lz, lx + t, ly + t, lz + t);   // ceiling
   box(-t, -t, 0, 0, ly + t, lz);             // wall x = 0
-  box(lx, -t, 0, lx + t, ly + t, lz);        // wall x = 6
+  box(lx, -t, 0, lx + t, ly + t, lz);        // wall x = lx
   box(0, -t, 0, lx, 0, lz);                  // wall y = 0
-  box(0, ly, 0, lx, ly + t, lz);             // wall y = 5
+  box(0, ly, 0, lx, ly + t, lz);             // wall y = ly
+  return room;
+}
+
+TriangleMesh MakeDefaultRoom() {
+  const double lx = 6.0, ly = 5.0, lz = 2.7;
+  TriangleMesh room = MakeClosedRoom({lx, ly, lz}, 0.1);
+  auto box = [&](double x0, double y0, double z0, double x1, double y1, double z1) {
+    room.Append(MakeBox({x0, y0, z0}, {x1, y1, z1}));
+  };
   // Table: top and four legs.
   box(1.0, 3.0, 0.72, 2.2, 3.8, 0.76);
   for (double x : {1.05, 2.11})
@@ -33,17 +42,11 @@ TriangleMesh MakeDefaultRoom() {
 }
 
 TriangleMesh MakeGalleryScene() {
-  const double lx = 8.0, ly = 4.0, lz = 3.0, t = 0.1;
-  TriangleMesh hall;
+  const double ly = 4.0, lz = 3.0;
+  TriangleMesh hall = MakeClosedRoom({8.0, ly, lz}, 0.1);
   auto box = [&](double x0, double y0, double z0, double x1, double y1, double z1) {
     hall.Append(MakeBox({x0, y0, z0}, {x1, y1, z1}));
   };
-  box(-t, -t, -t, lx + t, ly + t, 0);
-  box(-t, -t, lz, lx + t, ly + t, lz + t);
-  box(-t, -t, 0, 0, ly + t, lz);
-  box(lx, -t, 0, lx + t, ly + t, lz);
-  box(0, -t, 0, lx, 0, lz);
-  box(0, ly, 0, lx, ly + t, lz);
   // Partition walls: one from the y = 0 wall, one from the y = 4 wall, leaving 1.6 m openings.
   box(2.6, 0, 0, 2.72, 2.4, 2.2);
   box(5.3, 1.6, 0, 5.42, ly, 2.2);

@@ -17,6 +17,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+PANELS = [("coverage", "coverage (fraction of visible ground truth)", 1.0),
+          ("mean_error", "mean error of inliers (mm)", 1000.0),
+          ("outlier_ratio", "outlier ratio (fraction of points)", 1.0)]
 COLOURS = {"scenic": "tab:red", "rrtstar": "tab:blue", "prm": "tab:green", "batch": "tab:gray",
            "nbv-direct": "tab:orange", "random": "tab:purple"}
 
@@ -39,15 +42,25 @@ def save(fig, path):
     os.replace(temporary, path)
 
 
+def finish_figure5(fig, axes, active_max, title, out):
+    for ax, (_, label, _) in zip(axes, PANELS):
+        ax.set_xlabel("stereo pairs")
+        ax.set_ylabel(label)
+        if active_max:
+            ax.set_xlim(0, active_max * 1.05)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    save(fig, os.path.join(out, "figure5.png"))
+
+
 def figure5(runs, out):
     gammas = sorted({g for (_, g) in runs if g is not None})
     main_gamma = 0.7 if 0.7 in gammas else (gammas[0] if gammas else None)
     active_max = max((int(r["pairs"]) for (p, _), rows in runs.items() if p != "batch" for r in rows), default=0)
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.3))
-    panels = [("coverage", "coverage (fraction of ground truth)", 1.0),
-              ("mean_error", "mean error of inliers (mm)", 1000.0),
-              ("outlier_ratio", "outlier ratio (fraction of points)", 1.0)]
-    for ax, (column, label, scale) in zip(axes, panels):
+    for ax, (column, label, scale) in zip(axes, PANELS):
         for (planner, gamma), rows in sorted(runs.items(), key=lambda kv: kv[0][0]):
             if planner != "batch" and gamma != main_gamma:
                 continue
@@ -61,15 +74,7 @@ def figure5(runs, out):
                 ax.axhline(y[-1], color=colour, linestyle="--", label=f"batch, final ({x[-1]} pairs)")
             else:
                 ax.plot(x, y, color=colour, marker=".", label=planner)
-        ax.set_xlabel("stereo pairs")
-        ax.set_ylabel(label)
-        if active_max:
-            ax.set_xlim(0, active_max * 1.05)
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="best", fontsize=8)
-    fig.suptitle("Reconstruction against stereo pairs (cf. paper fig. 5)")
-    fig.tight_layout()
-    save(fig, os.path.join(out, "figure5.png"))
+    finish_figure5(fig, axes, active_max, "Reconstruction against stereo pairs (cf. paper fig. 5)", out)
 
 
 def figure7(runs, out):
@@ -124,10 +129,7 @@ def aggregate_figures(path, out):
     main_gamma = 0.7 if 0.7 in gammas else (gammas[0] if gammas else None)
     active_max = max((p[0] for l, m in series.items() if l != "batch" for p in m["coverage"]), default=0)
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.3))
-    panels = [("coverage", "coverage (fraction of visible ground truth)", 1.0),
-              ("mean_error", "mean error of inliers (mm)", 1000.0),
-              ("outlier_ratio", "outlier ratio (fraction of points)", 1.0)]
-    for ax, (metric, label, scale) in zip(axes, panels):
+    for ax, (metric, label, scale) in zip(axes, PANELS):
         for name in sorted(series):
             planner, gamma = split_label(name)
             if planner != "batch" and gamma != main_gamma:
@@ -136,15 +138,7 @@ def aggregate_figures(path, out):
             if planner == "batch" and active_max:
                 points = [p for p in points if p[0] <= active_max * 1.05] or points[-1:]
             band(ax, points, scale, COLOURS.get(planner), planner)
-        ax.set_xlabel("stereo pairs")
-        ax.set_ylabel(label)
-        if active_max:
-            ax.set_xlim(0, active_max * 1.05)
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="best", fontsize=8)
-    fig.suptitle(f"Mean over {seeds} seeds with 95 % confidence bands (cf. paper fig. 5)")
-    fig.tight_layout()
-    save(fig, os.path.join(out, "figure5.png"))
+    finish_figure5(fig, axes, active_max, f"Mean over {seeds} seeds with 95 % confidence bands (cf. paper fig. 5)", out)
     written = ["figure5.png"]
     scenic = [(split_label(l)[1], l) for l in series if split_label(l)[0] == "scenic" and split_label(l)[1] is not None]
     if len(scenic) >= 2:

@@ -43,6 +43,17 @@ PoseSampler UniformSampler(const VoxelMap& map) {
   };
 }
 
+// From one side of the pillar to the other, with a generous budget.
+PlanRequest AcrossThePillar(double goal_yaw) {
+  PlanRequest request;
+  request.start = Pose::FromPositionYawPitch({0.8, 1.5, 1.0}, 0.0);
+  request.goal = Pose::FromPositionYawPitch({3.2, 1.5, 1.0}, goal_yaw);
+  request.goal_tolerance = 0.35;
+  request.max_iterations = 20000;
+  request.time_budget = 5.0;
+  return request;
+}
+
 struct PlannerFactory {
   std::string name;
   std::function<std::unique_ptr<Planner>(const VoxelMap&)> make;
@@ -56,12 +67,7 @@ TEST_P(PlannerContractTest, SolveClearSolveAgainWithValidPaths) {
   navigation.robot_radius = 0.15;
   const Navigability navigability(map, navigation);
   std::unique_ptr<Planner> planner = GetParam().make(map);
-  PlanRequest request;
-  request.start = Pose::FromPositionYawPitch({0.8, 1.5, 1.0}, 0.0);
-  request.goal = Pose::FromPositionYawPitch({3.2, 1.5, 1.0}, 0.3);
-  request.goal_tolerance = 0.35;
-  request.max_iterations = 20000;
-  request.time_budget = 5.0;
+  PlanRequest request = AcrossThePillar(0.3);
   for (int attempt = 0; attempt < 2; ++attempt) {
     const PlanResult result = planner->Solve(request);
     ASSERT_EQ(result.status, PlanResult::Status::kReachedGoal) << planner->name() << " attempt " << attempt;
@@ -99,12 +105,7 @@ TEST_P(PlannerContractTest, OneExecutionRuleForEveryPlanner) {
   navigation.robot_radius = 0.15;
   const Navigability navigability(map, navigation);
   std::unique_ptr<Planner> planner = GetParam().make(map);
-  PlanRequest request;
-  request.start = Pose::FromPositionYawPitch({0.8, 1.5, 1.0}, 0.0);
-  request.goal = Pose::FromPositionYawPitch({3.2, 1.5, 1.0}, 2.5);
-  request.goal_tolerance = 0.35;
-  request.max_iterations = 20000;
-  request.time_budget = 5.0;
+  const PlanRequest request = AcrossThePillar(2.5);
   const PlanResult result = planner->Solve(request);
   ASSERT_GE(result.path.size(), 2u) << planner->name();
   ExecutionRule rule;
@@ -172,9 +173,7 @@ TEST(OmplDeterminismTest, SameSeedSamePathWhateverRanBefore) {
     options.navigability.robot_radius = 0.15;
     options.algorithm = algorithm;
     options.seed = 42;
-    PlanRequest request;
-    request.start = Pose::FromPositionYawPitch({0.8, 1.5, 1.0}, 0.0);
-    request.goal = Pose::FromPositionYawPitch({3.2, 1.5, 1.0}, 0.3);
+    PlanRequest request = AcrossThePillar(0.3);
     request.max_iterations = 3000;
     request.time_budget = 30;
     const PlanResult first = OmplPlanner(map, options).Solve(request);

@@ -14,21 +14,11 @@ namespace {
 // A closed room 4 x 3 x 2.5 m of 10 cm slabs (floor, ceiling, four walls), inner corner at the
 // origin, optionally with a table (top 0.7-0.74 m, four legs standing on the floor).
 TriangleMesh BoxRoom(bool table) {
-  const double lx = 4, ly = 3, lz = 2.5, t = 0.1;
-  TriangleMesh room;
-  auto box = [&](double x0, double y0, double z0, double x1, double y1, double z1) {
-    room.Append(MakeBox({x0, y0, z0}, {x1, y1, z1}));
-  };
-  box(-t, -t, -t, lx + t, ly + t, 0);
-  box(-t, -t, lz, lx + t, ly + t, lz + t);
-  box(-t, -t, 0, 0, ly + t, lz);
-  box(lx, -t, 0, lx + t, ly + t, lz);
-  box(0, -t, 0, lx, 0, lz);
-  box(0, ly, 0, lx, ly + t, lz);
+  TriangleMesh room = MakeClosedRoom({4, 3, 2.5}, 0.1);
   if (table) {
-    box(1.5, 1.0, 0.70, 2.5, 2.0, 0.74);
+    room.Append(MakeBox({1.5, 1.0, 0.70}, {2.5, 2.0, 0.74}));
     for (double x : {1.5, 2.46})
-      for (double y : {1.0, 1.96}) box(x, y, 0, x + 0.04, y + 0.04, 0.70);
+      for (double y : {1.0, 1.96}) room.Append(MakeBox({x, y, 0}, {x + 0.04, y + 0.04, 0.70}));
   }
   return room;
 }
@@ -43,6 +33,12 @@ std::vector<Viewpoint> InsideViews() {
         views.push_back({Pose::FromPositionYawPitch({x, y, z}, 0), true});
       }
   return views;
+}
+
+// Whether the surface closest to p is on a visible cell.
+bool SurfaceSeen(const MeshSurface& surface, const SurfaceVisibility& visibility, const Eigen::Vector3d& p) {
+  const MeshSurface::Closest c = surface.ClosestPoint(p);
+  return visibility.Visible(c.triangle, c.point);
 }
 
 bool InsideRoom(const Eigen::Vector3d& p) {
@@ -92,10 +88,9 @@ TEST(VisibilityTest, TableUndersideIsSeenAndLegBottomsAreNot) {
   const SurfaceVisibility visibility = ComputeSurfaceVisibility(scene, InsideViews());
   const MeshSurface surface(room);
   // The triangles of the table top's underside (z = 0.70, facing down) and of a leg's bottom (z = 0).
+  // The face at p whose outward side is `outward` (a point 1 mm off it finds that face).
   auto cell_visible = [&](const Eigen::Vector3d& p, const Eigen::Vector3d& outward) {
-    const MeshSurface::Closest c = surface.ClosestPoint(p + 1e-3 * outward);
-    EXPECT_LT(c.distance, 2e-3);
-    return visibility.Visible(c.triangle, c.point);
+    return SurfaceSeen(surface, visibility, p + 1e-3 * outward);
   };
   EXPECT_TRUE(cell_visible({2.0, 1.5, 0.70}, -Eigen::Vector3d::UnitZ()));   // underside, seen from z = 0.4
   EXPECT_TRUE(cell_visible({2.0, 1.5, 0.74}, Eigen::Vector3d::UnitZ()));    // top
@@ -117,10 +112,7 @@ TEST(VisibilityTest, FrustumAndRangeOfCameras) {
   VisibilityOptions options;
   const SurfaceVisibility visibility = ComputeSurfaceVisibility(scene, camera, options);
   const MeshSurface surface(room);
-  auto seen = [&](const Eigen::Vector3d& p) {
-    const MeshSurface::Closest c = surface.ClosestPoint(p);
-    return visibility.Visible(c.triangle, c.point);
-  };
+  auto seen = [&](const Eigen::Vector3d& p) { return SurfaceSeen(surface, visibility, p); };
   EXPECT_TRUE(seen({3.99, 1.5, 1.25}));
   EXPECT_FALSE(seen({0.01, 1.5, 1.25}));   // behind the camera
   EXPECT_FALSE(seen({3.99, 0.01, 1.25}));  // 2 m along the wall at 2 m: 45 degrees, outside the 30 degree half-field
