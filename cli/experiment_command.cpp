@@ -333,7 +333,23 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
   ApplyPreset(preset, &options);
   if (quick) ApplyQuick(&options);
   if (!config.empty())
-    for (const auto& [name, value] : ReadConfig(config)) Set(table, name, value);
+    for (const auto& [name, value] : ReadConfig(config)) {
+      // "seeds" and "jobs" in a config as on the command line; a --seed on the command line wins
+      // (precedence), which is also how each --seeds process runs its one seed.
+      if (name == "seeds") {
+        if (seeds_text.empty()) seeds_text = value;
+      } else if (name == "jobs") {
+        jobs = ParseInt("jobs", value);
+        if (jobs < 1 || jobs > 64) throw std::invalid_argument(config + ": jobs must be in [1, 64]");
+      } else {
+        Set(table, name, value);
+      }
+    }
+  bool seed_on_command_line = false;
+  for (const auto& [name, value] : given) seed_on_command_line |= name == "seed";
+  if (seed_on_command_line && !seeds_text.empty() &&
+      std::find(args.begin(), args.end(), "--seeds") == args.end())
+    seeds_text.clear();  // the config's seeds yield to the command line's one seed
   for (const auto& [name, value] : given) Set(table, name, value);
   if (help) {
     std::cout << "usage: scenic experiment [--preset paper|ground] [--quick] [--config FILE.json] [options]\n"
@@ -353,8 +369,7 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
   }
   options.Check();
   if (!seeds_text.empty()) {
-    for (const auto& [name, value] : given)
-      if (name == "seed") throw std::invalid_argument("--seed and --seeds exclude each other");
+    if (seed_on_command_line) throw std::invalid_argument("--seed and --seeds exclude each other");
     return RunSeeds(child_args, ParseSeeds(seeds_text), jobs, options.out);
   }
   const TriangleMesh mesh = scene.name == "room"      ? MakeDefaultRoom()

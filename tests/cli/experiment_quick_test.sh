@@ -112,7 +112,9 @@ $py -c "import json,sys; s=json.load(open(sys.argv[1])); p=s['parameters']; asse
 "$py" "$plot" "$dir/ground" > /dev/null && [ -s "$dir/ground/figure7_gamma.png" ] || fail "no figure 7"
 # Seeds: two processes, their folders, aggregate.csv/json whose means and intervals are those of
 # the seeds' own metrics.csv, and the figure with bands.
-"$scenic" experiment --quick --planners scenic,rrtstar --pairs 4 --seeds 3-4 --out "$dir/seeds" > "$dir/seeds.out" 2> "$dir/seeds.err" ||
+# (the seeds from a JSON config: a config key like every option; each process's --seed wins over it).
+echo '{"seeds": [3, 4], "jobs": 2, "pairs": 4}' > "$dir/seeds.json"
+"$scenic" experiment --quick --planners scenic,rrtstar --config "$dir/seeds.json" --out "$dir/seeds" > "$dir/seeds.out" 2> "$dir/seeds.err" ||
   { cat "$dir/seeds.err"; fail "--seeds failed"; }
 $py - "$dir/seeds" <<'PY' || fail "aggregate wrong"
 import csv, json, math, os, sys
