@@ -236,13 +236,18 @@ pid_t SpawnSeed(const std::vector<std::string>& args, std::uint64_t seed, const 
 
 // --seeds: each seed a process (`jobs` at a time), then aggregate.csv / aggregate.json over the
 // seeds that finished. A failed seed is named with its log and left out; the exit code says so.
+// With `aggregate_only`, the seeds' folders already under `out` are aggregated, nothing is run.
 int RunSeeds(const std::vector<std::string>& child_args, const std::vector<std::uint64_t>& seeds, int jobs,
-             const std::filesystem::path& out) {
+             const std::filesystem::path& out, bool aggregate_only) {
   std::filesystem::create_directories(out);
   const auto start = std::chrono::steady_clock::now();
   std::map<pid_t, std::uint64_t> running;
   std::vector<std::uint64_t> done, failed;
   std::size_t next = 0;
+  if (aggregate_only) {
+    done = seeds;
+    next = seeds.size();
+  }
   while (next < seeds.size() || !running.empty()) {
     while (next < seeds.size() && int(running.size()) < jobs) {
       running[SpawnSeed(child_args, seeds[next], out)] = seeds[next];
@@ -299,13 +304,17 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
   // First pass: the preset, --quick, --config and --help; the rest in order afterwards.
   std::string preset = "paper", config, seeds_text;
   int jobs = 2;
-  bool quick = false, help = false;
+  bool quick = false, help = false, aggregate_only = false;
   std::vector<std::pair<std::string, std::string>> given;
   std::vector<std::string> child_args;  // what each --seeds process gets: all but --seeds, --jobs and --out
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a.rfind("--", 0) != 0) throw std::invalid_argument("unexpected argument '" + a + "'");
     const std::string name = a.substr(2);
+    if (name == "aggregate-only") {
+      aggregate_only = true;
+      continue;
+    }
     if (name == "quick" || name == "help") {
       (name == "quick" ? quick : help) = true;
       child_args.push_back(a);
@@ -359,6 +368,7 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
                  "  --seeds LIST         run each seed (1-5, or 1,3,7) as its own process into DIR/seed<k>/, then\n"
                  "                       write DIR/aggregate.csv and aggregate.json (mean, 95 % CI, paired differences)\n"
                  "  --jobs N             --seeds processes at a time (2)\n"
+                 "  --aggregate-only     with --seeds: aggregate the seed folders already in --out, run nothing\n"
                  "options (current values, after the preset, --quick and the config):\n";
     for (const Option& o : table)
       std::cout << "  --" << std::left << std::setw(20) << (o.name + " " + o.argument) << " " << o.help << " ("
@@ -368,9 +378,10 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
     return 0;
   }
   options.Check();
+  if (aggregate_only && seeds_text.empty()) throw std::invalid_argument("--aggregate-only needs --seeds");
   if (!seeds_text.empty()) {
     if (seed_on_command_line) throw std::invalid_argument("--seed and --seeds exclude each other");
-    return RunSeeds(child_args, ParseSeeds(seeds_text), jobs, options.out);
+    return RunSeeds(child_args, ParseSeeds(seeds_text), jobs, options.out, aggregate_only);
   }
   const TriangleMesh mesh = scene.name == "room"      ? MakeDefaultRoom()
                             : scene.name == "gallery" ? MakeGalleryScene()

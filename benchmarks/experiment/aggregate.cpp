@@ -113,15 +113,24 @@ std::vector<AggregateRow> AggregateSeeds(const std::vector<SeedRun>& runs, const
     const auto last = std::prev(series->second.end());
     return last->first < pairs ? last->second : nullptr;
   };
+  // A pair count is aggregated only where every seed that ran the label has a value there (a run
+  // that stalled at 97 pairs gives no row at 97 while the others measured at 90 and 100 only).
+  auto complete = [&](const std::string& label, int pairs) {
+    for (std::size_t s = 0; s < per_seed.size(); ++s)
+      if (per_seed[s].count(label) && at(s, label, pairs) == nullptr) return false;
+    return true;
+  };
   std::vector<AggregateRow> rows;
   for (const auto& [label, counts] : pair_counts)
-    for (int pairs : counts)
+    for (int pairs : counts) {
+      if (!complete(label, pairs)) continue;
       for (const char* metric : kMetrics) {
         std::vector<double> values;
         for (std::size_t s = 0; s < per_seed.size(); ++s)
           if (const MetricsRow* row = at(s, label, pairs)) values.push_back(MetricOf(*row, metric));
         rows.push_back({label, "", pairs, metric, MeanInterval(values)});
       }
+    }
   // Paired differences: reference - baseline, seed by seed.
   for (const auto& [label, counts] : pair_counts) {
     if (label.rfind(reference, 0) != 0 || (label != reference && label.rfind(reference + "_gamma", 0) != 0)) continue;
@@ -132,7 +141,7 @@ std::vector<AggregateRow> AggregateSeeds(const std::vector<SeedRun>& runs, const
       if (is_reference) continue;
       if (baseline != "batch" && gamma_of[baseline] != gamma_of[label]) continue;
       for (int pairs : counts) {
-        if (!baseline_counts.count(pairs) && baseline != "batch") continue;
+        if (!complete(label, pairs) || !complete(baseline, pairs)) continue;
         for (const char* metric : kMetrics) {
           std::vector<double> differences;
           for (std::size_t s = 0; s < per_seed.size(); ++s) {

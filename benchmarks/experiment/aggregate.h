@@ -39,7 +39,8 @@ std::vector<MetricsRow> ReadMetricsCsv(const std::filesystem::path& path);
 
 // The aggregate over seeds. A run's rows are keyed by its label (planner, and _gamma<g> when the
 // runs hold several gammas) and pair count; a run that stopped early (stalled) keeps its last
-// metrics at the later pair counts, since its map no longer changes. Differences pair each seed's
+// metrics at the later pair counts, since its map no longer changes; a pair count is aggregated
+// only where every seed that ran the label has a row (measured or carried forward). Differences pair each seed's
 // `reference` run (same gamma) with the baseline's run of the same seed at the same pair count;
 // the batch baseline pairs with every gamma.
 std::vector<AggregateRow> AggregateSeeds(const std::vector<SeedRun>& runs, const std::string& reference = "scenic");

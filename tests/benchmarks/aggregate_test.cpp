@@ -69,6 +69,18 @@ TEST(AggregateSeedsTest, MeansPairedDifferencesAndStalledRuns) {
   EXPECT_EQ(Find(rows, "rrtstar", "scenic", 20, "coverage"), nullptr);  // differences are reference - baseline only
 }
 
+TEST(AggregateSeedsTest, AStallAtAnOddCountGivesNoRowThere) {
+  // prm stalls at 15 in seed 1 and measures 10, 20 in seed 2: no aggregate at 15 (seed 2 has
+  // nothing there), at 20 seed 1's 15-pair metrics carry forward.
+  const std::vector<SeedRun> runs = {{1, {Row("scenic", 10, 0.2), Row("scenic", 20, 0.4), Row("prm", 10, 0.1), Row("prm", 15, 0.12)}},
+                                     {2, {Row("scenic", 10, 0.3), Row("scenic", 20, 0.5), Row("prm", 10, 0.1), Row("prm", 20, 0.3)}}};
+  const std::vector<AggregateRow> rows = AggregateSeeds(runs);
+  EXPECT_EQ(Find(rows, "prm", "", 15, "coverage"), nullptr);
+  ASSERT_NE(Find(rows, "prm", "", 20, "coverage"), nullptr);
+  EXPECT_NEAR(Find(rows, "prm", "", 20, "coverage")->interval.mean, 0.21, 1e-12);
+  EXPECT_NEAR(Find(rows, "scenic", "prm", 20, "coverage")->interval.mean, (0.28 + 0.2) / 2, 1e-12);
+}
+
 TEST(AggregateSeedsTest, GammaSweepLabelsAndBatchPairsWithEveryGamma) {
   const std::vector<SeedRun> runs = {
       {1, {Row("scenic", 10, 0.2, 0.0), Row("scenic", 10, 0.3, 1.0), Row("prm", 10, 0.1, 0.0), Row("batch", 10, 0.5, 0.0)}},

@@ -134,11 +134,16 @@ for planner in ("scenic", "rrtstar"):
 diff = [r for r in rows if r["planner"] == "scenic" and r["baseline"] == "rrtstar" and r["pairs"] == "4" and r["metric"] == "coverage"]
 assert len(diff) == 1 and abs(float(diff[0]["mean"]) - ((final(3, "scenic")[1] - final(3, "rrtstar")[1]) + (final(4, "scenic")[1] - final(4, "rrtstar")[1])) / 2) < 1e-6
 PY
+# --aggregate-only recomputes the same aggregate from the folders, running nothing.
+mv "$dir/seeds/aggregate.csv" "$dir/aggregate.first.csv"
+"$scenic" experiment --seeds 3-4 --aggregate-only --out "$dir/seeds" > /dev/null 2>&1 || fail "--aggregate-only failed"
+cmp -s "$dir/seeds/aggregate.csv" "$dir/aggregate.first.csv" || fail "--aggregate-only gave another aggregate"
+[ ! -e "$dir/seeds/seed5" ] || fail "--aggregate-only ran something"
 "$py" "$plot" "$dir/seeds" > /dev/null && head -c 8 "$dir/seeds/figure5.png" | od -An -tx1 | grep -q "89 50 4e 47" || fail "no banded figure 5"
 # Refusals: nothing written.
 echo '{"pairz": 3}' > "$dir/bad.json"
 echo '{"pairs": ' > "$dir/broken.json"
-for args in "--config $dir/bad.json" "--config $dir/broken.json" "--pairs 3x" "--gamma 2" "--preset moon" "--planners scenic,astar" "--alpha nan" "--seeds 5-2" "--seeds 1,1" "--seeds 1-3 --seed 2" "--jobs 0 --seeds 1-2" "--dataset-poses 5" "--snap-rotation-weight -1"; do
+for args in "--config $dir/bad.json" "--config $dir/broken.json" "--pairs 3x" "--gamma 2" "--preset moon" "--planners scenic,astar" "--alpha nan" "--seeds 5-2" "--seeds 1,1" "--seeds 1-3 --seed 2" "--jobs 0 --seeds 1-2" "--dataset-poses 5" "--snap-rotation-weight -1" "--aggregate-only"; do
   if "$scenic" experiment --quick $args --out "$dir/refused" > /dev/null 2> "$dir/err"; then fail "accepted: $args"; fi
   [ -s "$dir/err" ] || fail "no message for: $args"
   [ ! -e "$dir/refused" ] || fail "wrote output for: $args"
