@@ -88,10 +88,11 @@ struct World {
   SnapErrors random_snapping;           // snapping 10,000 random reachable poses
   double seconds = 0;                   // to build all this
   World(const TriangleMesh& m, const ExperimentOptions& options)
-      : mesh(m), render_scene(device, m), surface(m), dataset(MakeDataset(m, surface, DatasetFor(options))) {
+      : World(m, options, DatasetFor(options)) {}
+  World(const TriangleMesh& m, const ExperimentOptions& options, const DatasetOptions& d)
+      : mesh(m), render_scene(device, m), surface(m), dataset(MakeDataset(m, surface, d)) {
     const Clock::time_point t0 = Clock::now();
     camera.far = 8.0;
-    const DatasetOptions d = DatasetFor(options);
     reachable = FindReachableSpace(m, surface, dataset[CentralPose(m, dataset)].position, d.clearance, 0.1);
     const std::vector<Viewpoint> views = GroundTruthViewpoints(dataset, reachable, !options.snap_to_dataset);
     VisibilityOptions visibility_options;
@@ -277,7 +278,7 @@ void WriteParticles(const std::vector<std::unique_ptr<SmcGoalEstimator>>& smc, c
 
 // The index of the first dataset pose after `i` along the route at least `baseline` from it, if
 // it comes before the route jumps (a gap over 0.6 m: the route skipped through furniture or moved
-// to its next sweep). The initial pair and the batch baseline's pairs follow this rule.
+// to its next sweep). The batch baseline's pairs follow this rule.
 std::optional<std::size_t> PairPartner(const std::vector<Pose>& dataset, std::size_t i, double baseline) {
   for (std::size_t j = i + 1; j < dataset.size(); ++j) {
     const double d = (dataset[j].position - dataset[i].position).norm();
