@@ -12,6 +12,6 @@ scenic_benchmark(bench_recon scenic_recon scenic_raycast)
 scenic_benchmark(bench_planning scenic_planning scenic_bench_room)
 
 # The offline experiment harness (section 4.1), run as `scenic experiment`.
-add_library(scenic_experiment STATIC experiment/experiment.cpp experiment/dataset.cpp experiment/aggregate.cpp)
+add_library(scenic_experiment STATIC experiment/experiment.cpp experiment/dataset.cpp experiment/aggregate.cpp experiment/study.cpp)
 scenic_stage_options(scenic_experiment)
 target_link_libraries(scenic_experiment PUBLIC scenic_planning scenic_recon scenic_raycast nlohmann_json::nlohmann_json)

@@ -9,6 +9,7 @@
 
 #include <fstream>
 #include <map>
+#include <optional>
 #include <functional>
 #include <iomanip>
 #include <iostream>
@@ -18,6 +19,7 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include <tbb/global_control.h>
 
 #include "benchmarks/experiment/aggregate.h"
 #include "benchmarks/experiment/experiment.h"
@@ -66,7 +68,7 @@ std::string JoinText(const std::vector<std::string>& items) {
   return joined;
 }
 
-std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene) {
+std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* threads) {
   auto number = [](double* field) {
     return [field](const std::string& v) { *field = ParseNumber("value", v); };
   };
@@ -139,6 +141,12 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene) {
       {"up", "y|z", "up axis of a --scene mesh",
        [scene](const std::string& v) { scene->mesh.up = v.size() == 1 ? v[0] : '?'; },
        [scene]() { return std::string(1, scene->mesh.up); }},
+      {"threads", "N", "worker threads of this process (0: all; the same seed gives the same numbers with any)",
+       [threads](const std::string& v) {
+         *threads = ParseInt("threads", v);
+         if (*threads < 0 || *threads > 1024) throw std::invalid_argument("must be in [0, 1024]");
+       },
+       show(threads)},
       {"seed", "S", "random seed", [o](const std::string& v) { o->seed = std::uint64_t(ParseInt("seed", v)); }, show(&o->seed)},
       {"out", "DIR", "output directory", [o](const std::string& v) { o->out = v; }, [o]() { return o->out.string(); }},
   };
@@ -167,12 +175,18 @@ void Set(std::vector<Option>& options, const std::string& name, const std::strin
 }
 
 // A JSON config: an object whose keys are option names; values are strings, numbers, or arrays
-// (joined with commas).
-std::vector<std::pair<std::string, std::string>> ReadConfig(const std::string& path) {
-  const nlohmann::json config = ReadJsonFile(path);
-  if (!config.is_object()) throw std::invalid_argument(path + ": the config must be a JSON object");
+// (joined with commas). "preset" and "quick" may be in it too: they apply before every other key
+// (a --preset on the command line wins over the config's).
+struct ConfigFile {
+  std::string preset;  // empty: not set
+  bool quick = false;
   std::vector<std::pair<std::string, std::string>> entries;
-  auto text = [&path](const std::string& key, const nlohmann::json& v) -> std::string {
+};
+
+ConfigFile ParseConfig(const nlohmann::json& config, const std::string& source) {
+  if (!config.is_object()) throw std::invalid_argument(source + ": the config must be a JSON object");
+  ConfigFile file;
+  auto text = [&source](const std::string& key, const nlohmann::json& v) -> std::string {
     if (v.is_string()) return v.get<std::string>();
     if (v.is_number_integer()) return std::to_string(v.get<long long>());
     if (v.is_number()) {
@@ -180,20 +194,24 @@ std::vector<std::pair<std::string, std::string>> ReadConfig(const std::string& p
       s << std::setprecision(17) << v.get<double>();
       return s.str();
     }
-    throw std::invalid_argument(path + ": " + key + " must be a string, a number or an array of them");
+    throw std::invalid_argument(source + ": " + key + " must be a string, a number or an array of them");
   };
   for (const auto& [key, value] : config.items()) {
-    if (key == "preset" || key == "quick" || key == "config")
-      throw std::invalid_argument(path + ": " + key + " belongs on the command line");
-    if (value.is_array()) {
+    if (key == "config") throw std::invalid_argument(source + ": a config cannot name another config");
+    if (key == "quick") {
+      if (!value.is_boolean()) throw std::invalid_argument(source + ": quick must be true or false");
+      file.quick = value.get<bool>();
+    } else if (key == "preset") {
+      file.preset = text(key, value);
+    } else if (value.is_array()) {
       std::vector<std::string> items;
       for (const auto& item : value) items.push_back(text(key, item));
-      entries.emplace_back(key, JoinText(items));
+      file.entries.emplace_back(key, JoinText(items));
     } else {
-      entries.emplace_back(key, text(key, value));
+      file.entries.emplace_back(key, text(key, value));
     }
   }
-  return entries;
+  return file;
 }
 
 // "1-5", "1,3,7" or "4": distinct seeds in the order given (at most 1000).
@@ -297,12 +315,36 @@ int RunSeeds(const std::vector<std::string>& child_args, const std::vector<std::
 
 }  // namespace
 
+void CheckExperimentConfig(const nlohmann::json& config, const std::string& source) {
+  ExperimentOptions options;
+  SceneChoice scene;
+  int threads = 0;
+  std::vector<Option> table = MakeOptions(&options, &scene, &threads);
+  const ConfigFile file = ParseConfig(config, source);
+  ApplyPreset(file.preset.empty() ? "paper" : file.preset, &options);
+  if (file.quick) ApplyQuick(&options);
+  for (const auto& [name, value] : file.entries) {
+    if (name == "seeds" || name == "jobs") throw std::invalid_argument(source + ": " + name + " is not a key of one run");
+    try {
+      Set(table, name, value);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(source + ": " + e.what());
+    }
+  }
+  try {
+    options.Check();
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(source + ": " + e.what());
+  }
+}
+
 int RunExperimentCommand(const std::vector<std::string>& args) {
   ExperimentOptions options;
   SceneChoice scene;
-  std::vector<Option> table = MakeOptions(&options, &scene);
+  int threads = 0;
+  std::vector<Option> table = MakeOptions(&options, &scene, &threads);
   // First pass: the preset, --quick, --config and --help; the rest in order afterwards.
-  std::string preset = "paper", config, seeds_text;
+  std::string preset, config, seeds_text;
   int jobs = 2;
   bool quick = false, help = false, aggregate_only = false;
   std::vector<std::pair<std::string, std::string>> given;
@@ -339,21 +381,21 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
     else if (name == "config") config = value;
     else given.emplace_back(name, value);
   }
-  ApplyPreset(preset, &options);
-  if (quick) ApplyQuick(&options);
-  if (!config.empty())
-    for (const auto& [name, value] : ReadConfig(config)) {
-      // "seeds" and "jobs" in a config as on the command line; a --seed on the command line wins
-      // (precedence), which is also how each --seeds process runs its one seed.
-      if (name == "seeds") {
-        if (seeds_text.empty()) seeds_text = value;
-      } else if (name == "jobs") {
-        jobs = ParseInt("jobs", value);
-        if (jobs < 1 || jobs > 64) throw std::invalid_argument(config + ": jobs must be in [1, 64]");
-      } else {
-        Set(table, name, value);
-      }
+  const ConfigFile file = config.empty() ? ConfigFile{} : ParseConfig(ReadJsonFile(config), config);
+  ApplyPreset(!preset.empty() ? preset : !file.preset.empty() ? file.preset : "paper", &options);
+  if (quick || file.quick) ApplyQuick(&options);
+  for (const auto& [name, value] : file.entries) {
+    // "seeds" and "jobs" in a config as on the command line; a --seed on the command line wins
+    // (precedence), which is also how each --seeds process runs its one seed.
+    if (name == "seeds") {
+      if (seeds_text.empty()) seeds_text = value;
+    } else if (name == "jobs") {
+      jobs = ParseInt("jobs", value);
+      if (jobs < 1 || jobs > 64) throw std::invalid_argument(config + ": jobs must be in [1, 64]");
+    } else {
+      Set(table, name, value);
     }
+  }
   bool seed_on_command_line = false;
   for (const auto& [name, value] : given) seed_on_command_line |= name == "seed";
   if (seed_on_command_line && !seeds_text.empty() &&
@@ -364,7 +406,8 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
     std::cout << "usage: scenic experiment [--preset paper|ground] [--quick] [--config FILE.json] [options]\n"
                  "  --preset NAME        paper (section 4.1.1, default) or ground (section 5)\n"
                  "  --quick              a small run (under a minute) for tests\n"
-                 "  --config FILE        JSON object of options, e.g. {\"pairs\": 50, \"gamma\": [0, 0.7]}\n"
+                 "  --config FILE        JSON object of options, e.g. {\"pairs\": 50, \"gamma\": [0, 0.7]}; it may hold\n"
+                 "                       \"preset\" and \"quick\": true as well\n"
                  "  --seeds LIST         run each seed (1-5, or 1,3,7) as its own process into DIR/seed<k>/, then\n"
                  "                       write DIR/aggregate.csv and aggregate.json (mean, 95 % CI, paired differences)\n"
                  "  --jobs N             --seeds processes at a time (2)\n"
@@ -386,6 +429,8 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
   const TriangleMesh mesh = scene.name == "room"      ? MakeDefaultRoom()
                             : scene.name == "gallery" ? MakeGalleryScene()
                                                       : LoadMesh(scene.name, scene.mesh);
+  std::optional<tbb::global_control> thread_limit;
+  if (threads > 0) thread_limit.emplace(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
   const std::vector<MetricsRow> rows = RunExperiment(mesh, options);
   std::cout << std::left << std::setw(18) << "planner" << std::right << std::setw(7) << "pairs" << std::setw(10)
             << "coverage" << std::setw(12) << "mean_err_mm" << std::setw(10) << "outliers" << std::setw(9) << "points"

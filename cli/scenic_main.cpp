@@ -18,6 +18,7 @@ void PrintUsage(std::ostream& out) {
          "  recon     reconstruct an image pair: points with covariances (PLY), optionally into a map\n"
          "  serve     the goal and path query server for robot controllers (docs/protocol.md)\n"
          "  render    render what a simulated camera sees (PNG, optional float depth TIFF)\n"
+         "  sweep     a study: a grid of experiments through Snakemake, locally or on Slurm, aggregated\n"
          "  version   print the version\n"
          "  help      print this message\n\n"
          "Run `scenic <command> --help` for the options of a command.\n";
@@ -38,6 +39,7 @@ int main(int argc, char** argv) {
     if (command == "recon") return scenic::cli::RunRecon(args);
     if (command == "experiment") return scenic::cli::RunExperimentCommand(args);
     if (command == "serve") return scenic::cli::RunServe(args);
+    if (command == "sweep") return scenic::cli::RunSweep(args);
     if (command == "version" || command == "--version") {
       std::cout << "scenic " << kVersion << "\n";
       return 0;

@@ -13,8 +13,8 @@ step() {  # step NAME COMMAND...: prints the step, runs it, exits naming the ste
   fi
 }
 
-configure_and_build() {
-  step setup "$ROOT/scripts/setup"
+configure_and_build() {  # configure_and_build [SETUP_ARGS...]
+  step setup "$ROOT/scripts/setup" "$@"
   step configure cmake -S "$ROOT" -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release ${SCENIC_CMAKE_ARGS:-}
   step build cmake --build "$BUILD_DIR" -j"$JOBS"
 }

@@ -42,7 +42,7 @@ def save(fig, path):
     os.replace(temporary, path)
 
 
-def finish_figure5(fig, axes, active_max, title, out):
+def finish_figure5(fig, axes, active_max, title, out, name="figure5.png"):
     for ax, (_, label, _) in zip(axes, PANELS):
         ax.set_xlabel("stereo pairs")
         ax.set_ylabel(label)
@@ -52,7 +52,7 @@ def finish_figure5(fig, axes, active_max, title, out):
     axes[0].legend(loc="best", fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
-    save(fig, os.path.join(out, "figure5.png"))
+    save(fig, os.path.join(out, name))
 
 
 def figure5(runs, out):
@@ -97,15 +97,20 @@ def figure7(runs, out):
 
 def read_aggregate(path):
     """(label -> metric -> sorted [(pairs, mean, low, high)]) of the value rows, and the seed count."""
+    with open(path, newline="") as f:
+        return series_of(csv.DictReader(f))
+
+
+def series_of(rows):
+    """The value rows (no baseline) of aggregate rows as (label -> metric -> sorted points), seeds."""
     series = defaultdict(lambda: defaultdict(list))
     seeds = 0
-    with open(path, newline="") as f:
-        for row in csv.DictReader(f):
-            if row["baseline"]:
-                continue
-            series[row["planner"]][row["metric"]].append(
-                (int(row["pairs"]), float(row["mean"]), float(row["ci_low"]), float(row["ci_high"])))
-            seeds = max(seeds, int(row["seeds"]))
+    for row in rows:
+        if row["baseline"]:
+            continue
+        series[row["planner"]][row["metric"]].append(
+            (int(row["pairs"]), float(row["mean"]), float(row["ci_low"]), float(row["ci_high"])))
+        seeds = max(seeds, int(row["seeds"]))
     for metrics in series.values():
         for points in metrics.values():
             points.sort()
@@ -125,6 +130,26 @@ def band(ax, points, scale, colour, label):
 
 def aggregate_figures(path, out):
     series, seeds = read_aggregate(path)
+    return draw_aggregate(series, seeds, out)
+
+
+def coverage_per_gamma(curves, seeds, title, path):
+    """Coverage bands of one planner per gamma: curves = [(gamma, points)]."""
+    fig, ax = plt.subplots(figsize=(6, 4.3))
+    colours = plt.cm.viridis([i / max(1, len(curves) - 1) for i in range(len(curves))])
+    for colour, (gamma, points) in zip(colours, sorted(curves)):
+        band(ax, points, 1.0, colour, f"γ = {gamma:g}")
+    ax.set_xlabel("stereo pairs")
+    ax.set_ylabel("coverage (fraction of visible ground truth)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    save(fig, path)
+
+
+def draw_aggregate(series, seeds, out, suffix="", title=""):
+    """figure5<suffix>.png with bands, and figure7_gamma<suffix>.png when the runs swept gamma."""
     gammas = sorted({split_label(l)[1] for l in series if split_label(l)[1] is not None})
     main_gamma = 0.7 if 0.7 in gammas else (gammas[0] if gammas else None)
     active_max = max((p[0] for l, m in series.items() if l != "batch" for p in m["coverage"]), default=0)
@@ -138,22 +163,15 @@ def aggregate_figures(path, out):
             if planner == "batch" and active_max:
                 points = [p for p in points if p[0] <= active_max * 1.05] or points[-1:]
             band(ax, points, scale, COLOURS.get(planner), planner)
-    finish_figure5(fig, axes, active_max, f"Mean over {seeds} seeds with 95 % confidence bands (cf. paper fig. 5)", out)
-    written = ["figure5.png"]
-    scenic = [(split_label(l)[1], l) for l in series if split_label(l)[0] == "scenic" and split_label(l)[1] is not None]
+    heading = f"Mean over {seeds} seeds with 95 % confidence bands (cf. paper fig. 5)"
+    finish_figure5(fig, axes, active_max, f"{title}: {heading}" if title else heading, out, f"figure5{suffix}.png")
+    written = [f"figure5{suffix}.png"]
+    scenic = [(split_label(l)[1], series[l]["coverage"]) for l in series
+              if split_label(l)[0] == "scenic" and split_label(l)[1] is not None]
     if len(scenic) >= 2:
-        fig, ax = plt.subplots(figsize=(6, 4.3))
-        colours = plt.cm.viridis([i / max(1, len(scenic) - 1) for i in range(len(scenic))])
-        for colour, (gamma, name) in zip(colours, sorted(scenic)):
-            band(ax, series[name]["coverage"], 1.0, colour, f"γ = {gamma:g}")
-        ax.set_xlabel("stereo pairs")
-        ax.set_ylabel("coverage (fraction of visible ground truth)")
-        ax.set_title(f"Scenic: coverage per γ, {seeds} seeds (cf. paper fig. 7)")
-        ax.grid(alpha=0.3)
-        ax.legend()
-        fig.tight_layout()
-        save(fig, os.path.join(out, "figure7_gamma.png"))
-        written.append("figure7_gamma.png")
+        coverage_per_gamma(scenic, seeds, f"Scenic: coverage per γ, {seeds} seeds (cf. paper fig. 7)",
+                           os.path.join(out, f"figure7_gamma{suffix}.png"))
+        written.append(f"figure7_gamma{suffix}.png")
     return written
 
 

@@ -16,6 +16,7 @@ scenic_test(geometry mesh_test scenic_geometry)
 scenic_test(geometry file_io_test scenic_geometry)
 scenic_test(benchmarks experiment_test scenic_experiment)
 scenic_test(benchmarks aggregate_test scenic_experiment)
+scenic_test(benchmarks study_test scenic_experiment)
 scenic_test(geometry metrics_test scenic_geometry)
 scenic_test(raycast nbv_cost_test scenic_raycast)
 scenic_test(raycast render_test scenic_raycast)
@@ -30,6 +31,9 @@ scenic_test(planning planner_contract_test scenic_planning)
 scenic_test(planning scenic_planner_test scenic_planning)
 scenic_test(planning collaboration_test scenic_planning)
 add_test(NAME cli/experiment_quick_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/experiment_quick_test.sh $<TARGET_FILE:scenic> ${PROJECT_SOURCE_DIR}/scripts/plot_experiment.py)
+# `scenic sweep` through Snakemake locally and on a real single-node Slurm cluster the test starts.
+add_test(NAME cli/sweep_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep_test.sh $<TARGET_FILE:scenic>)
+set_tests_properties(cli/sweep_test PROPERTIES TIMEOUT 1200)
 
 # server/: the real `scenic serve` process driven by the Python client (a separate process).
 add_test(NAME server/server_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/server/server_test.py $<TARGET_FILE:scenic>)

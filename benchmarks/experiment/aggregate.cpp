@@ -86,74 +86,122 @@ std::vector<MetricsRow> ReadMetricsCsv(const std::filesystem::path& path) {
   return rows;
 }
 
-std::vector<AggregateRow> AggregateSeeds(const std::vector<SeedRun>& runs, const std::string& reference) {
-  std::set<double> gammas;
-  for (const SeedRun& run : runs)
-    for (const MetricsRow& row : run.rows)
-      if (row.planner != "batch") gammas.insert(row.gamma);
-  const bool sweep = gammas.size() > 1;
-  std::vector<std::map<std::string, Series>> per_seed;
-  std::map<std::string, std::set<int>> pair_counts;  // per label, every pair count any seed measured
-  std::map<std::string, double> gamma_of;
-  for (const SeedRun& run : runs) {
-    per_seed.push_back(SeriesOf(run, sweep));
-    for (const auto& [label, series] : per_seed.back())
-      for (const auto& [pairs, row] : series) {
-        pair_counts[label].insert(pairs);
-        gamma_of[label] = row->gamma;
-      }
+namespace {
+
+// The seeds' runs as one table: per seed, label and pair count the row measured there, or the
+// last one if the run stopped before (carried forward, its map no longer changes).
+class SeedTable {
+ public:
+  explicit SeedTable(const std::vector<SeedRun>& runs) {
+    std::set<double> gammas;
+    for (const SeedRun& run : runs)
+      for (const MetricsRow& row : run.rows)
+        if (row.planner != "batch") gammas.insert(row.gamma);
+    const bool sweep = gammas.size() > 1;
+    for (const SeedRun& run : runs) {
+      per_seed_.push_back(SeriesOf(run, sweep));
+      for (const auto& [label, series] : per_seed_.back())
+        for (const auto& [pairs, row] : series) {
+          pair_counts_[label].insert(pairs);
+          planner_of_[label] = row->planner;
+          gamma_of_[label] = row->gamma;
+        }
+    }
   }
-  // The row of a label at a pair count in one seed: the measured one, or the last one if the
-  // run stopped before (carried forward); none if the run never got there and did not stop.
-  auto at = [&](std::size_t seed, const std::string& label, int pairs) -> const MetricsRow* {
-    const auto series = per_seed[seed].find(label);
-    if (series == per_seed[seed].end()) return nullptr;
+
+  // The row of a label at a pair count in one seed; none if the run never got there and did not stop.
+  const MetricsRow* At(std::size_t seed, const std::string& label, int pairs) const {
+    const auto series = per_seed_[seed].find(label);
+    if (series == per_seed_[seed].end()) return nullptr;
     const auto exact = series->second.find(pairs);
     if (exact != series->second.end()) return exact->second;
     const auto last = std::prev(series->second.end());
     return last->first < pairs ? last->second : nullptr;
-  };
+  }
+
   // A pair count is aggregated only where every seed that ran the label has a value there (a run
   // that stalled at 97 pairs gives no row at 97 while the others measured at 90 and 100 only).
-  auto complete = [&](const std::string& label, int pairs) {
-    for (std::size_t s = 0; s < per_seed.size(); ++s)
-      if (per_seed[s].count(label) && at(s, label, pairs) == nullptr) return false;
+  bool Complete(const std::string& label, int pairs) const {
+    for (std::size_t s = 0; s < per_seed_.size(); ++s)
+      if (per_seed_[s].count(label) && At(s, label, pairs) == nullptr) return false;
     return true;
-  };
-  std::vector<AggregateRow> rows;
-  for (const auto& [label, counts] : pair_counts)
-    for (int pairs : counts) {
-      if (!complete(label, pairs)) continue;
-      for (const char* metric : kMetrics) {
-        std::vector<double> values;
-        for (std::size_t s = 0; s < per_seed.size(); ++s)
-          if (const MetricsRow* row = at(s, label, pairs)) values.push_back(MetricOf(*row, metric));
-        rows.push_back({label, "", pairs, metric, MeanInterval(values)});
-      }
-    }
-  // Paired differences: reference - baseline, seed by seed.
-  for (const auto& [label, counts] : pair_counts) {
-    if (label.rfind(reference, 0) != 0 || (label != reference && label.rfind(reference + "_gamma", 0) != 0)) continue;
-    for (const auto& [baseline, baseline_counts] : pair_counts) {
-      if (baseline == label) continue;
-      const bool is_reference = baseline.rfind(reference, 0) == 0 &&
-                                (baseline == reference || baseline.rfind(reference + "_gamma", 0) == 0);
-      if (is_reference) continue;
-      if (baseline != "batch" && gamma_of[baseline] != gamma_of[label]) continue;
+  }
+
+  std::vector<AggregateRow> Values() const {
+    std::vector<AggregateRow> rows;
+    for (const auto& [label, counts] : pair_counts_)
       for (int pairs : counts) {
-        if (!complete(label, pairs) || !complete(baseline, pairs)) continue;
+        if (!Complete(label, pairs)) continue;
         for (const char* metric : kMetrics) {
-          std::vector<double> differences;
-          for (std::size_t s = 0; s < per_seed.size(); ++s) {
-            const MetricsRow* a = at(s, label, pairs);
-            const MetricsRow* b = at(s, baseline, pairs);
-            if (a && b) differences.push_back(MetricOf(*a, metric) - MetricOf(*b, metric));
+          std::vector<double> values;
+          for (std::size_t s = 0; s < per_seed_.size(); ++s)
+            if (const MetricsRow* row = At(s, label, pairs)) values.push_back(MetricOf(*row, metric));
+          rows.push_back({label, "", pairs, metric, MeanInterval(values)});
+        }
+      }
+    return rows;
+  }
+
+  // Paired differences "minuend - subtrahend", seed by seed, for every label of the two planners
+  // that run at the same gamma (the batch baseline pairs with every gamma).
+  std::vector<AggregateRow> Differences(const std::string& minuend, const std::string& subtrahend) const {
+    std::vector<AggregateRow> rows;
+    for (const auto& [label, counts] : pair_counts_) {
+      if (planner_of_.at(label) != minuend) continue;
+      for (const auto& [other, other_counts] : pair_counts_) {
+        if (planner_of_.at(other) != subtrahend) continue;
+        if (minuend != "batch" && subtrahend != "batch" && gamma_of_.at(other) != gamma_of_.at(label)) continue;
+        for (int pairs : counts) {
+          if (!Complete(label, pairs) || !Complete(other, pairs)) continue;
+          for (const char* metric : kMetrics) {
+            std::vector<double> differences;
+            for (std::size_t s = 0; s < per_seed_.size(); ++s) {
+              const MetricsRow* a = At(s, label, pairs);
+              const MetricsRow* b = At(s, other, pairs);
+              if (a && b) differences.push_back(MetricOf(*a, metric) - MetricOf(*b, metric));
+            }
+            if (!differences.empty()) rows.push_back({label, other, pairs, metric, MeanInterval(differences)});
           }
-          if (!differences.empty()) rows.push_back({label, baseline, pairs, metric, MeanInterval(differences)});
         }
       }
     }
+    return rows;
   }
+
+  std::set<std::string> Planners() const {
+    std::set<std::string> planners;
+    for (const auto& [label, planner] : planner_of_) planners.insert(planner);
+    return planners;
+  }
+
+ private:
+  std::vector<std::map<std::string, Series>> per_seed_;
+  std::map<std::string, std::set<int>> pair_counts_;  // per label, every pair count any seed measured
+  std::map<std::string, std::string> planner_of_;
+  std::map<std::string, double> gamma_of_;
+};
+
+void Append(std::vector<AggregateRow>* rows, std::vector<AggregateRow> more) {
+  rows->insert(rows->end(), std::make_move_iterator(more.begin()), std::make_move_iterator(more.end()));
+}
+
+}  // namespace
+
+std::vector<AggregateRow> AggregateSeeds(const std::vector<SeedRun>& runs, const std::string& reference) {
+  const SeedTable table(runs);
+  std::vector<AggregateRow> rows = table.Values();
+  for (const std::string& planner : table.Planners())
+    if (planner != reference) Append(&rows, table.Differences(reference, planner));
+  return rows;
+}
+
+std::vector<AggregateRow> AggregateAgainstBaselines(const std::vector<SeedRun>& runs,
+                                                    const std::vector<std::string>& baselines) {
+  const SeedTable table(runs);
+  std::vector<AggregateRow> rows = table.Values();
+  for (const std::string& baseline : baselines)
+    for (const std::string& planner : table.Planners())
+      if (planner != baseline) Append(&rows, table.Differences(planner, baseline));
   return rows;
 }
 

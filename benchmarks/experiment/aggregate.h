@@ -45,6 +45,11 @@ std::vector<MetricsRow> ReadMetricsCsv(const std::filesystem::path& path);
 // the batch baseline pairs with every gamma.
 std::vector<AggregateRow> AggregateSeeds(const std::vector<SeedRun>& runs, const std::string& reference = "scenic");
 
+// The same values, with the differences the other way round: "planner - baseline" for each named
+// baseline planner and every other planner of the runs (a study's comparison, `scenic sweep`).
+std::vector<AggregateRow> AggregateAgainstBaselines(const std::vector<SeedRun>& runs,
+                                                    const std::vector<std::string>& baselines);
+
 // aggregate.csv (one row per entry: planner,baseline,pairs,metric,seeds,mean,ci_low,ci_high) and
 // aggregate.json (the same, plus the seeds), written atomically under `dir`.
 void WriteAggregate(const std::vector<AggregateRow>& rows, const std::vector<std::uint64_t>& seeds,

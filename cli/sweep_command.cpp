@@ -1,0 +1,218 @@
+// `scenic sweep`: a study (a grid of experiment runs, benchmarks/experiment/study.h) run through
+// the Snakemake workflow (workflow/Snakefile), on this machine or on a Slurm cluster, then
+// aggregated per cell. This file checks the study, writes the run folders and hands the rest to
+// Snakemake, whose bookkeeping decides what still has to run.
+#include <fcntl.h>
+#include <pwd.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "benchmarks/experiment/study.h"
+#include "cli/args.h"
+#include "cli/commands.h"
+#include "geometry/file_io.h"
+#include "server/json_io.h"
+
+namespace scenic::cli {
+namespace {
+
+struct SweepArgs {
+  std::string config;
+  std::filesystem::path out;
+  int cores = int(std::max(1u, std::thread::hardware_concurrency()));
+  int jobs = 100;  // Slurm: jobs queued at a time
+  bool slurm = false, dry_run = false, aggregate_only = false;
+  std::filesystem::path snakefile;  // empty: the one installed beside the executable
+};
+
+void PrintHelp() {
+  std::cout << "usage: scenic sweep --config STUDY.json --out DIR [--cores N] [--slurm [--jobs N]] [--dry-run]\n"
+               "       scenic sweep --aggregate-only --out DIR\n"
+               "Runs every experiment of a study (a grid of runs, see the README's \"Studies\") through the\n"
+               "Snakemake workflow, each into DIR/runs/<name>/ with its log, then writes DIR/aggregate.csv,\n"
+               "aggregate.json, claims.md and the figures. Re-running runs only what is missing or failed.\n"
+               "  --config FILE      the study: {\"base\": {...}, \"grid\": {\"scene\": [...], \"seed\": [...]}, ...}\n"
+               "  --out DIR          the study's folder (created; reused by a later sweep of the same study)\n"
+               "  --cores N          local: cores for all runs together (default: this machine's)\n"
+               "  --slurm            submit each run with sbatch (Snakemake's Slurm executor); resources per\n"
+               "                     run from the study's \"resources\"\n"
+               "  --jobs N           --slurm: runs queued at a time (100)\n"
+               "  --dry-run          show what would run, run nothing\n"
+               "  --aggregate-only   aggregate the runs already in DIR (the workflow's last step)\n"
+               "  --snakefile FILE   another workflow (default: the one installed with scenic)\n";
+}
+
+SweepArgs ParseSweepArgs(const std::vector<std::string>& args) {
+  SweepArgs a;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& name = args[i];
+    if (name == "--slurm") { a.slurm = true; continue; }
+    if (name == "--dry-run") { a.dry_run = true; continue; }
+    if (name == "--aggregate-only") { a.aggregate_only = true; continue; }
+    if (i + 1 >= args.size()) throw std::invalid_argument(name + " needs a value (see scenic sweep --help)");
+    const std::string& value = args[++i];
+    if (name == "--config") a.config = value;
+    else if (name == "--out") a.out = value;
+    else if (name == "--cores") a.cores = ParseInt("--cores", value);
+    else if (name == "--jobs") a.jobs = ParseInt("--jobs", value);
+    else if (name == "--snakefile") a.snakefile = value;
+    else throw std::invalid_argument("unknown option " + name + " (see scenic sweep --help)");
+  }
+  if (a.out.empty()) throw std::invalid_argument("--out DIR is required");
+  if (a.config.empty() && !a.aggregate_only) throw std::invalid_argument("--config STUDY.json is required");
+  if (a.cores < 1 || a.cores > 4096) throw std::invalid_argument("--cores must be in [1, 4096]");
+  if (a.jobs < 1 || a.jobs > 100000) throw std::invalid_argument("--jobs must be in [1, 100000]");
+  return a;
+}
+
+std::filesystem::path Executable() { return std::filesystem::read_symlink("/proc/self/exe"); }
+
+// Files installed beside the executable by the build: <bin>/../share/scenic/<name>.
+std::filesystem::path Installed(const std::string& name) {
+  const std::filesystem::path path = Executable().parent_path().parent_path() / "share" / "scenic" / name;
+  if (!std::filesystem::exists(path)) throw std::runtime_error("cannot find " + path.string() + " (is scenic built or installed?)");
+  return path;
+}
+
+// Writes `text` to `path` only when it differs: Snakemake decides by modification times what to
+// re-run, so an unchanged run's config must keep its time.
+void WriteIfChanged(const std::filesystem::path& path, const std::string& text) {
+  std::ifstream in(path, std::ios::binary);
+  if (in) {
+    std::ostringstream old;
+    old << in.rdbuf();
+    if (old.str() == text) return;
+  }
+  WriteFileAtomically(path, text);
+}
+
+Study ReadStudy(const std::filesystem::path& path) {
+  const nlohmann::json spec = server::ReadJsonFile(path);
+  Study study = ParseStudy(spec, path.stem().string());
+  for (const StudyRun& run : study.runs) CheckExperimentConfig(run.config, "study run " + run.name);
+  return study;
+}
+
+void WriteRunFolders(const Study& study, const std::filesystem::path& out) {
+  for (const StudyRun& run : study.runs) {
+    std::filesystem::create_directories(out / "runs" / run.name);
+    WriteIfChanged(out / "runs" / run.name / "config.json", run.config.dump(2) + "\n");
+  }
+  WriteIfChanged(out / "study.json", StudyManifest(study).dump(2) + "\n");
+}
+
+// Runs a program found on PATH with this process's standard streams; returns its exit status.
+int RunProgram(const std::vector<std::string>& argv) {
+  std::vector<std::string> copy = argv;
+  std::vector<char*> raw;
+  for (std::string& a : copy) raw.push_back(a.data());
+  raw.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawnp(&pid, raw[0], nullptr, nullptr, raw.data(), environ) != 0)
+    throw std::runtime_error("cannot start " + argv[0] + " (is it installed? scripts/setup installs it)");
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR) throw std::runtime_error("waitpid failed");
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+std::vector<std::string> SnakemakeCommand(const SweepArgs& a, const std::filesystem::path& snakefile) {
+  std::vector<std::string> argv = {"snakemake", "--snakefile", snakefile.string(), "--directory", a.out.string(),
+                                   "--keep-going", "--rerun-incomplete",
+                                   "--config", "scenic=" + Executable().string(),
+                                   "plot=" + Installed("plot_sweep.py").string(), "python=/usr/bin/python3"};
+  if (a.slurm) {
+    // Snakemake submits each run with sbatch and follows it with sacct or scontrol; the aggregate
+    // (a local rule) runs here.
+    const std::vector<std::string> slurm = {"--slurm", "--jobs", std::to_string(a.jobs), "--latency-wait", "60",
+                                            "--max-status-checks-per-second", "1"};
+    argv.insert(argv.end(), slurm.begin(), slurm.end());
+  } else {
+    argv.push_back("--cores");
+    argv.push_back(std::to_string(a.cores));
+  }
+  if (a.dry_run) argv.push_back("--dry-run");
+  return argv;
+}
+
+// The aggregate of the runs that have results, with the figures. Returns the number of runs left out.
+std::size_t Aggregate(const Study& study, const std::filesystem::path& out, bool figures) {
+  const std::vector<CellAggregate> cells = AggregateStudy(study, ReadStudyResults(study, out));
+  WriteStudyAggregate(study, cells, out);
+  std::size_t missing = 0;
+  for (const CellAggregate& cell : cells) missing += cell.missing_runs.size();
+  if (figures && RunProgram({"/usr/bin/python3", Installed("plot_sweep.py").string(), out.string()}) != 0)
+    std::cerr << "[sweep] the figures failed (the aggregate is written)\n";
+  return missing;
+}
+
+// After a failed workflow: each run without results, with its log's last lines.
+void ReportFailedRuns(const Study& study, const std::filesystem::path& out) {
+  for (const StudyRun& run : study.runs) {
+    if (std::filesystem::exists(out / "runs" / run.name / "metrics.csv")) continue;
+    const std::filesystem::path log = out / "runs" / run.name / "log.txt";
+    std::cerr << "[sweep] run " << run.name << " FAILED; log: " << log.string() << "\n";
+    std::ifstream in(log);
+    std::vector<std::string> lines;
+    for (std::string line; std::getline(in, line);) lines.push_back(line);
+    for (std::size_t i = lines.size() > 5 ? lines.size() - 5 : 0; i < lines.size(); ++i)
+      std::cerr << "    " << lines[i] << "\n";
+  }
+}
+
+}  // namespace
+
+int RunSweep(const std::vector<std::string>& args) {
+  for (const std::string& a : args)
+    if (a == "--help" || a == "-h") {
+      PrintHelp();
+      return 0;
+    }
+  const SweepArgs a = ParseSweepArgs(args);
+  if (a.aggregate_only) {
+    const nlohmann::json manifest = server::ReadJsonFile(a.out / "study.json");
+    if (!manifest.is_object() || !manifest.contains("spec") || !manifest.contains("name"))
+      throw std::runtime_error((a.out / "study.json").string() + ": not a study manifest");
+    const Study study = ParseStudy(manifest["spec"], manifest["name"].get<std::string>());
+    const std::size_t missing = Aggregate(study, a.out, false);
+    std::cout << "aggregate of " << study.runs.size() - missing << " of " << study.runs.size() << " runs in "
+              << (a.out / "aggregate.csv").string() << ", aggregate.json, claims.md\n";
+    return 0;
+  }
+  // Everything is checked before anything is written: a bad study leaves DIR as it was.
+  const Study study = ReadStudy(a.config);
+  const std::filesystem::path snakefile = a.snakefile.empty() ? Installed("Snakefile") : a.snakefile;
+  Installed("plot_sweep.py");
+  std::cerr << "[sweep] study " << study.name << ": " << study.runs.size() << " runs"
+            << (a.slurm ? " on Slurm" : " on " + std::to_string(a.cores) + " cores") << " into " << a.out.string() << "\n";
+  std::filesystem::create_directories(a.out);
+  WriteRunFolders(study, a.out);
+  // Snakemake's Slurm executor looks the user's account up by $USER, which a bare shell may lack.
+  if (getenv("USER") == nullptr)
+    if (const passwd* user = getpwuid(getuid())) setenv("USER", user->pw_name, 1);
+  const int status = RunProgram(SnakemakeCommand(a, snakefile));
+  if (status == 0) {
+    if (!a.dry_run) std::cout << "study " << study.name << " done: " << (a.out / "claims.md").string() << ", aggregate.csv, aggregate.json, figures\n";
+    return 0;
+  }
+  if (a.dry_run) return status;
+  ReportFailedRuns(study, a.out);
+  const std::size_t missing = Aggregate(study, a.out, true);
+  std::cerr << "[sweep] " << missing << " of " << study.runs.size() << " runs have no results; the aggregate in "
+            << (a.out / "aggregate.csv").string() << " leaves them out (listed in aggregate.json and claims.md).\n"
+            << "[sweep] the same command again re-runs only those.\n";
+  return 1;
+}
+
+}  // namespace scenic::cli
