@@ -1,8 +1,9 @@
 #!/usr/bin/python3
 """Figures of `scenic sweep`: reads DIR/aggregate.csv and DIR/aggregate.json (the study's cells)
 and writes, per cell, DIR/figure5_<cell>.png (coverage, mean error and outlier ratio against
-stereo pairs with 95 % confidence bands), and per group of cells that differ only in gamma,
-DIR/figure7_<group>.png (scenic's coverage per gamma, cf. the paper's figure 7). Uses Debian's
+stereo pairs with 95 % confidence bands), and per group of cells that differ only in gamma (and in
+which planners ran beside scenic, which does not change scenic's run), DIR/figure7_<group>.png
+(scenic's coverage per gamma, cf. the paper's figure 7). Uses Debian's
 python3-matplotlib.
 
 usage: plot_sweep.py DIR
@@ -42,7 +43,7 @@ def main():
         written += plots.draw_aggregate(series, seeds, out, "_" + file_part(cell), title)
         gamma = dict(cell).get("gamma")
         if gamma is not None and "scenic" in series:
-            rest = tuple((k, v) for k, v in cell if k != "gamma")
+            rest = tuple((k, v) for k, v in cell if k not in ("gamma", "planners"))
             per_gamma[rest].append((float(gamma), series["scenic"]["coverage"], seeds))
     for rest, curves in sorted(per_gamma.items()):
         if len(curves) < 2:

@@ -126,6 +126,25 @@ missing = [m for c in cells for m in c['missing_runs']]
 assert len(missing) == 1 and 'no_such_mesh' in missing[0], missing
 " || fail "aggregate.json does not list the failed run"
 
+step "figure 7: cells that differ only in gamma (and in the planners beside scenic) give one figure"
+mkdir -p "$WORK/gamma"
+/usr/bin/python3 - "$WORK/gamma" <<'EOF'
+import csv, json, os, sys
+out = sys.argv[1]
+json.dump({"cell_keys": ["gamma", "planners", "scene"]}, open(os.path.join(out, "aggregate.json"), "w"))
+with open(os.path.join(out, "aggregate.csv"), "w", newline="") as f:
+    w = csv.writer(f)
+    w.writerow(["gamma", "planners", "scene", "planner", "baseline", "pairs", "metric", "seeds", "mean", "ci_low", "ci_high"])
+    for gamma, planners in (("0.7", ""), ("0", "scenic"), ("1", "scenic")):
+        for pairs in (10, 20):
+            for metric in ("coverage", "mean_error", "outlier_ratio"):
+                w.writerow([gamma, planners, "room", "scenic", "", pairs, metric, 2, 0.1 * pairs / 10, 0.05, 0.3])
+EOF
+/usr/bin/python3 "$(dirname "$SCENIC")/../share/scenic/plot_sweep.py" "$WORK/gamma" > "$WORK/gamma.log" || fail "plot_sweep failed"
+for f in figure7_scene-room.png figure5_gamma-0.7_scene-room.png figure5_gamma-1_planners-scenic_scene-room.png; do
+  [[ "$(head -c 4 "$WORK/gamma/$f" | od -An -c | tr -d ' ')" == "211PNG" ]] || { cat "$WORK/gamma.log"; fail "$f is not a PNG"; }
+done
+
 step "Slurm executor on a real single-node cluster"
 set +e
 cluster_env="$("$HERE/slurm_cluster.sh" start "$SLURM_DIR")"
