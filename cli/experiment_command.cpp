@@ -19,6 +19,7 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/core/utility.hpp>
 #include <tbb/global_control.h>
 
 #include "benchmarks/experiment/aggregate.h"
@@ -430,7 +431,10 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
                             : scene.name == "gallery" ? MakeGalleryScene()
                                                       : LoadMesh(scene.name, scene.mesh);
   std::optional<tbb::global_control> thread_limit;
-  if (threads > 0) thread_limit.emplace(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+  if (threads > 0) {  // TBB (ray casting, metrics) and OpenCV (image matching) alike
+    thread_limit.emplace(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+    cv::setNumThreads(threads);
+  }
   const std::vector<MetricsRow> rows = RunExperiment(mesh, options);
   std::cout << std::left << std::setw(18) << "planner" << std::right << std::setw(7) << "pairs" << std::setw(10)
             << "coverage" << std::setw(12) << "mean_err_mm" << std::setw(10) << "outliers" << std::setw(9) << "points"

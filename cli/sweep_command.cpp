@@ -32,12 +32,12 @@ struct SweepArgs {
   std::filesystem::path out;
   int cores = int(std::max(1u, std::thread::hardware_concurrency()));
   int jobs = 100;  // Slurm: jobs queued at a time
-  bool slurm = false, dry_run = false, aggregate_only = false;
+  bool slurm = false, dry_run = false, aggregate_only = false, unlock = false;
   std::filesystem::path snakefile;  // empty: the one installed beside the executable
 };
 
 void PrintHelp() {
-  std::cout << "usage: scenic sweep --config STUDY.json --out DIR [--cores N] [--slurm [--jobs N]] [--dry-run]\n"
+  std::cout << "usage: scenic sweep --config STUDY.json --out DIR [--cores N] [--slurm [--jobs N]] [--dry-run | --unlock]\n"
                "       scenic sweep --aggregate-only --out DIR\n"
                "Runs every experiment of a study (a grid of runs, see the README's \"Studies\") through the\n"
                "Snakemake workflow, each into DIR/runs/<name>/ with its log, then writes DIR/aggregate.csv,\n"
@@ -50,6 +50,7 @@ void PrintHelp() {
                "  --jobs N           --slurm: runs queued at a time (100)\n"
                "  --dry-run          show what would run, run nothing\n"
                "  --aggregate-only   aggregate the runs already in DIR (the workflow's last step)\n"
+               "  --unlock           release DIR after an interrupted sweep (Snakemake's lock), run nothing\n"
                "  --snakefile FILE   another workflow (default: the one installed with scenic)\n";
 }
 
@@ -60,6 +61,7 @@ SweepArgs ParseSweepArgs(const std::vector<std::string>& args) {
     if (name == "--slurm") { a.slurm = true; continue; }
     if (name == "--dry-run") { a.dry_run = true; continue; }
     if (name == "--aggregate-only") { a.aggregate_only = true; continue; }
+    if (name == "--unlock") { a.unlock = true; continue; }
     if (i + 1 >= args.size()) throw std::invalid_argument(name + " needs a value (see scenic sweep --help)");
     const std::string& value = args[++i];
     if (name == "--config") a.config = value;
@@ -112,6 +114,14 @@ void WriteRunFolders(const Study& study, const std::filesystem::path& out) {
   WriteIfChanged(out / "study.json", StudyManifest(study).dump(2) + "\n");
 }
 
+bool OnPath(const std::string& program) {
+  const char* path = getenv("PATH");
+  std::stringstream dirs(path ? path : "");
+  for (std::string dir; std::getline(dirs, dir, ':');)
+    if (!dir.empty() && access((std::filesystem::path(dir) / program).c_str(), X_OK) == 0) return true;
+  return false;
+}
+
 // Runs a program found on PATH with this process's standard streams; returns its exit status.
 int RunProgram(const std::vector<std::string>& argv) {
   std::vector<std::string> copy = argv;
@@ -143,6 +153,7 @@ std::vector<std::string> SnakemakeCommand(const SweepArgs& a, const std::filesys
     argv.push_back(std::to_string(a.cores));
   }
   if (a.dry_run) argv.push_back("--dry-run");
+  if (a.unlock) argv.push_back("--unlock");
   return argv;
 }
 
@@ -194,6 +205,7 @@ int RunSweep(const std::vector<std::string>& args) {
   const Study study = ReadStudy(a.config);
   const std::filesystem::path snakefile = a.snakefile.empty() ? Installed("Snakefile") : a.snakefile;
   Installed("plot_sweep.py");
+  if (!OnPath("snakemake")) throw std::runtime_error("snakemake is not on PATH (scripts/setup installs Debian's snakemake)");
   std::cerr << "[sweep] study " << study.name << ": " << study.runs.size() << " runs"
             << (a.slurm ? " on Slurm" : " on " + std::to_string(a.cores) + " cores") << " into " << a.out.string() << "\n";
   std::filesystem::create_directories(a.out);
@@ -203,15 +215,16 @@ int RunSweep(const std::vector<std::string>& args) {
     if (const passwd* user = getpwuid(getuid())) setenv("USER", user->pw_name, 1);
   const int status = RunProgram(SnakemakeCommand(a, snakefile));
   if (status == 0) {
-    if (!a.dry_run) std::cout << "study " << study.name << " done: " << (a.out / "claims.md").string() << ", aggregate.csv, aggregate.json, figures\n";
+    if (!a.dry_run && !a.unlock) std::cout << "study " << study.name << " done: " << (a.out / "claims.md").string() << ", aggregate.csv, aggregate.json, figures\n";
     return 0;
   }
-  if (a.dry_run) return status;
+  if (a.dry_run || a.unlock) return status;
   ReportFailedRuns(study, a.out);
   const std::size_t missing = Aggregate(study, a.out, true);
   std::cerr << "[sweep] " << missing << " of " << study.runs.size() << " runs have no results; the aggregate in "
             << (a.out / "aggregate.csv").string() << " leaves them out (listed in aggregate.json and claims.md).\n"
-            << "[sweep] the same command again re-runs only those.\n";
+            << "[sweep] the same command again re-runs only those (after an interrupted sweep, if Snakemake says the\n"
+            << "[sweep] folder is locked: scenic sweep --config ... --out DIR --unlock).\n";
   return 1;
 }
 
