@@ -5,7 +5,8 @@
 #   slurm_cluster.sh start DIR   generates DIR/slurm.conf, starts the daemons, waits for the node;
 #                                prints the environment to export (SLURM_CONF) on stdout
 #   slurm_cluster.sh stop DIR    stops what `start` started (safe to call twice)
-# Exit code 2 when the packages are not installed (the caller skips with that message).
+# Exit code 2 when the packages are not installed or this is not root (the caller skips with the
+# message).
 set -euo pipefail
 action="${1:?usage: slurm_cluster.sh start|stop DIR}"
 DIR="$(mkdir -p "${2:?usage: slurm_cluster.sh start|stop DIR}" && cd "$2" && pwd)"
@@ -32,6 +33,8 @@ for tool in munged slurmctld slurmd sbatch scontrol sinfo; do
   command -v "$tool" >/dev/null || PATH="$PATH:/usr/sbin"
   command -v "$tool" >/dev/null || { echo "Slurm/munge not installed ($tool missing)" >&2; exit 2; }
 done
+
+[[ $(id -u) -eq 0 ]] || { echo "slurmd must run as root (this test is run as $(id -un))" >&2; exit 2; }
 
 host="$(hostname -s)"
 cpus="$(nproc)"

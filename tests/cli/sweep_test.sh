@@ -151,18 +151,23 @@ cluster_env="$("$HERE/slurm_cluster.sh" start "$SLURM_DIR")"
 status=$?
 set -e
 if [[ $status -eq 2 ]]; then
-  echo "SKIPPED: Slurm (slurmctld, slurmd, munge) is not installed; scripts/setup installs it"
+  echo "SKIPPED: the Slurm half (see the message above; scripts/setup --tests installs slurmctld, slurmd and munge)"
   exit 0
 fi
 [[ $status -eq 0 ]] || fail "the Slurm cluster did not start"
 eval "$cluster_env"
 start=$(date +%s)
-"$SCENIC" sweep --config "$WORK/small.json" --out "$WORK/slurm_out" --slurm > "$WORK/slurm.log" 2>&1 ||
+# A bound of its own, so that a job Slurm never starts fails the test and the trap stops the cluster.
+timeout 900 "$SCENIC" sweep --config "$WORK/small.json" --out "$WORK/slurm_out" --slurm > "$WORK/slurm.log" 2>&1 ||
   { tail -n 40 "$WORK/slurm.log"; tail -n 20 "$SLURM_DIR/log/"*.log; fail "Slurm sweep failed"; }
 echo "   Slurm sweep: $(( $(date +%s) - start )) s"
 submitted=$(scontrol show job -o | grep -c "JobName=[^ ]*experiment" || true)
 completed=$(scontrol show job -o | grep "JobName=[^ ]*experiment" | grep -c "JobState=COMPLETED" || true)
 [[ "$submitted" == 4 && "$completed" == 4 ]] || { scontrol show job -o; fail "expected 4 completed Slurm jobs, got $completed of $submitted"; }
+# The study's resources reached sbatch: 1 CPU, 2000 MB, 20 minutes per run.
+with_resources=$(scontrol show job -o | grep "JobName=[^ ]*experiment" | grep "NumCPUs=1 " | grep "TimeLimit=00:20:00" |
+  grep -cE "(MinMemoryNode|mem)=2000M" || true)
+[[ "$with_resources" == 4 ]] || { scontrol show job -o; fail "the study's resources did not reach sbatch ($with_resources of 4)"; }
 for f in aggregate.csv aggregate.json claims.md; do
   cmp "$WORK/local/$f" "$WORK/slurm_out/$f" || fail "$f differs between the local and the Slurm executor"
 done
