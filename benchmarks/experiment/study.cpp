@@ -264,10 +264,10 @@ std::string ClaimsMarkdown(const Study& study, const std::vector<CellAggregate>&
   md << "# Study `" << study.name << "`: claims\n\n"
      << "Mean [95 % confidence interval] over the seeds (Student t); differences are paired seed by seed.\n"
      << "A difference reads *higher* or *lower* only where its interval excludes 0. Mean error in mm.\n";
+  // The rows at the claims pair counts, and each series' last (where its runs ended: batch's final).
   const auto wanted = [&](const std::vector<AggregateRow>& rows, const AggregateRow& row) {
-    if (!study.claims_pairs.empty())
-      return std::find(study.claims_pairs.begin(), study.claims_pairs.end(), row.pairs) != study.claims_pairs.end();
-    for (const AggregateRow& other : rows)  // by default: the largest pair count of this row's series
+    if (std::find(study.claims_pairs.begin(), study.claims_pairs.end(), row.pairs) != study.claims_pairs.end()) return true;
+    for (const AggregateRow& other : rows)
       if (other.planner == row.planner && other.baseline == row.baseline && other.pairs > row.pairs) return false;
     return true;
   };

@@ -11,7 +11,8 @@
 //             "seed": [1, 2]},               is the replicate axis, every other key makes cells;
 //                                            a list of such objects is the union of their grids
 //    "baseline": "rrtstar",                  optional: planner(s) the others are differenced against
-//    "claims_pairs": [50, 150],              optional: pair counts of the claims table
+//    "claims_pairs": [50, 150],              optional: pair counts of the claims table (besides
+//                                            each series' last, which it always shows)
 //    "resources": {"cores": 1, "mem_mb": 4096, "runtime_min": 120,
 //                  "slurm_partition": "", "slurm_account": ""}}   per run
 // Errors: every malformed or contradictory study throws std::invalid_argument naming the key;
@@ -52,7 +53,7 @@ struct Study {
   std::string name;
   nlohmann::json spec;                 // the study file as read (kept in the run folder's manifest)
   std::vector<std::string> baselines;
-  std::vector<int> claims_pairs;       // empty: each row's largest pair count
+  std::vector<int> claims_pairs;       // shown besides each series' largest pair count
   StudyResources resources;
   std::vector<StudyRun> runs;          // in grid order
   std::vector<std::string> cell_keys;  // every grid key but "seed", sorted

@@ -165,6 +165,21 @@ TEST(AggregateStudyTest, CellsOverSeedsWithDifferencesAgainstTheBaselineAndMissi
   EXPECT_NE(claims.find("| scenic | 8 | 3 | 0.350 [0.226, 0.474] | 11.00 [8.52, 13.48] |"), std::string::npos) << claims;
 }
 
+TEST(AggregateStudyTest, ClaimsShowTheClaimsPairCountsAndEachSeriesLast) {
+  const Study study = ParseStudy(Spec(R"({"grid": {"seed": [1, 2]}, "claims_pairs": [4]})"), "s");
+  const std::map<std::string, std::vector<MetricsRow>> results = {
+      {"seed-1", {Row("scenic", 4, 0.1, 0.01), Row("scenic", 6, 0.15, 0.01), Row("scenic", 8, 0.2, 0.01),
+                  Row("batch", 4, 0.1, 0.01), Row("batch", 20, 0.9, 0.01)}},
+      {"seed-2", {Row("scenic", 4, 0.1, 0.01), Row("scenic", 6, 0.15, 0.01), Row("scenic", 8, 0.2, 0.01),
+                  Row("batch", 4, 0.1, 0.01), Row("batch", 20, 0.9, 0.01)}}};
+  const std::string claims = ClaimsMarkdown(study, AggregateStudy(study, results));
+  EXPECT_NE(claims.find("| scenic | 4 |"), std::string::npos) << claims;
+  EXPECT_NE(claims.find("| scenic | 8 |"), std::string::npos) << claims;
+  EXPECT_EQ(claims.find("| scenic | 6 |"), std::string::npos) << claims;
+  EXPECT_NE(claims.find("| batch | 4 |"), std::string::npos) << claims;
+  EXPECT_NE(claims.find("| batch | 20 | 2 | 0.900 [0.900, 0.900]"), std::string::npos) << claims;
+}
+
 TEST(AggregateStudyTest, WritesTheCellKeysAsColumnsDeterministically) {
   const Study study = ParseStudy(Spec(R"({"grid": {"scene": ["room"], "seed": [1, 2]}, "baseline": "rrtstar"})"), "s");
   const std::map<std::string, std::vector<MetricsRow>> results = {
