@@ -199,9 +199,12 @@ std::vector<AggregateRow> AggregateAgainstBaselines(const std::vector<SeedRun>& 
                                                     const std::vector<std::string>& baselines) {
   const SeedTable table(runs);
   std::vector<AggregateRow> rows = table.Values();
+  const auto is_baseline = [&](const std::string& planner) {
+    return std::find(baselines.begin(), baselines.end(), planner) != baselines.end();
+  };
   for (const std::string& baseline : baselines)
     for (const std::string& planner : table.Planners())
-      if (planner != baseline) Append(&rows, table.Differences(planner, baseline));
+      if (!is_baseline(planner)) Append(&rows, table.Differences(planner, baseline));
   return rows;
 }
 

@@ -46,7 +46,8 @@ std::vector<MetricsRow> ReadMetricsCsv(const std::filesystem::path& path);
 std::vector<AggregateRow> AggregateSeeds(const std::vector<SeedRun>& runs, const std::string& reference = "scenic");
 
 // The same values, with the differences the other way round: "planner - baseline" for each named
-// baseline planner and every other planner of the runs (a study's comparison, `scenic sweep`).
+// baseline planner and every planner of the runs that is not itself a baseline (a study's
+// comparison, `scenic sweep`: baselines rrtstar, prm give scenic - rrtstar and scenic - prm).
 std::vector<AggregateRow> AggregateAgainstBaselines(const std::vector<SeedRun>& runs,
                                                     const std::vector<std::string>& baselines);
 

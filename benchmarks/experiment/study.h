@@ -10,7 +10,8 @@
 //    "grid": {"scene": ["room", "gallery"],  each key a non-empty list of values, crossed; "seed"
 //             "seed": [1, 2]},               is the replicate axis, every other key makes cells;
 //                                            a list of such objects is the union of their grids
-//    "baseline": "rrtstar",                  optional: planner(s) the others are differenced against
+//    "baseline": "rrtstar",                  optional: planner(s) every other planner (not itself
+//                                            a baseline) is differenced against, seed by seed
 //    "claims_pairs": [50, 150],              optional: pair counts of the claims table (besides
 //                                            each series' last, which it always shows)
 //    "resources": {"cores": 1, "mem_mb": 4096, "runtime_min": 120,

@@ -165,6 +165,19 @@ TEST(AggregateStudyTest, CellsOverSeedsWithDifferencesAgainstTheBaselineAndMissi
   EXPECT_NE(claims.find("| scenic | 8 | 3 | 0.350 [0.226, 0.474] | 11.00 [8.52, 13.48] |"), std::string::npos) << claims;
 }
 
+TEST(AggregateStudyTest, SeveralBaselinesAreNotDifferencedAgainstEachOther) {
+  const Study study = ParseStudy(Spec(R"({"grid": {"seed": [1, 2]}, "baseline": ["rrtstar", "prm"]})"), "s");
+  const std::map<std::string, std::vector<MetricsRow>> results = {
+      {"seed-1", {Row("scenic", 8, 0.3, 0.01), Row("rrtstar", 8, 0.2, 0.01), Row("prm", 8, 0.1, 0.01)}},
+      {"seed-2", {Row("scenic", 8, 0.4, 0.01), Row("rrtstar", 8, 0.1, 0.01), Row("prm", 8, 0.2, 0.01)}}};
+  const std::vector<CellAggregate> cells = AggregateStudy(study, results);
+  ASSERT_EQ(cells.size(), 1u);
+  ASSERT_NE(Find(cells[0], "scenic", "rrtstar", "coverage"), nullptr);
+  EXPECT_NEAR(Find(cells[0], "scenic", "prm", "coverage")->interval.mean, 0.2, 1e-12);
+  EXPECT_EQ(Find(cells[0], "prm", "rrtstar", "coverage"), nullptr);
+  EXPECT_EQ(Find(cells[0], "rrtstar", "prm", "coverage"), nullptr);
+}
+
 TEST(AggregateStudyTest, ClaimsShowTheClaimsPairCountsAndEachSeriesLast) {
   const Study study = ParseStudy(Spec(R"({"grid": {"seed": [1, 2]}, "claims_pairs": [4]})"), "s");
   const std::map<std::string, std::vector<MetricsRow>> results = {
