@@ -134,11 +134,13 @@ def aggregate_figures(path, out):
 
 
 def coverage_per_gamma(curves, seeds, title, path):
-    """Coverage bands of one planner per gamma: curves = [(gamma, points)]."""
+    """Coverage bands of one planner per gamma: curves = [(gamma, points)] or [(gamma, points, seeds)]
+    (then each curve's legend names its seed count)."""
     fig, ax = plt.subplots(figsize=(6, 4.3))
     colours = plt.cm.viridis([i / max(1, len(curves) - 1) for i in range(len(curves))])
-    for colour, (gamma, points) in zip(colours, sorted(curves)):
-        band(ax, points, 1.0, colour, f"γ = {gamma:g}")
+    for colour, curve in zip(colours, sorted(curves, key=lambda c: c[0])):
+        label = f"γ = {curve[0]:g}" + (f" ({curve[2]} seed{'s' if curve[2] != 1 else ''})" if len(curve) > 2 else "")
+        band(ax, curve[1], 1.0, colour, label)
     ax.set_xlabel("stereo pairs")
     ax.set_ylabel("coverage (fraction of visible ground truth)")
     ax.set_title(title)

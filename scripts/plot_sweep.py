@@ -50,8 +50,8 @@ def main():
             continue
         name = f"figure7_{file_part(rest)}.png"
         seeds = min(c[2] for c in curves)
-        title = f"Scenic: coverage per γ, {seeds} seeds" + (", " + ", ".join(f"{k} {v}" for k, v in rest) if rest else "")
-        plots.coverage_per_gamma([(g, p) for g, p, _ in curves], seeds, title, os.path.join(out, name))
+        title = "Scenic: coverage per γ" + (", " + ", ".join(f"{k} {v}" for k, v in rest) if rest else "")
+        plots.coverage_per_gamma(curves, seeds, title, os.path.join(out, name))
         written.append(name)
     print("plots: " + ", ".join(os.path.join(out, w) for w in written))
 
