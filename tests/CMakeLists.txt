@@ -33,7 +33,7 @@ scenic_test(planning collaboration_test scenic_planning)
 add_test(NAME cli/experiment_quick_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/experiment_quick_test.sh $<TARGET_FILE:scenic> ${PROJECT_SOURCE_DIR}/scripts/plot_experiment.py)
 # `scenic sweep` through Snakemake locally and on a real single-node Slurm cluster the test starts.
 add_test(NAME cli/sweep_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep_test.sh $<TARGET_FILE:scenic>)
-set_tests_properties(cli/sweep_test PROPERTIES TIMEOUT 1200)
+set_tests_properties(cli/sweep_test PROPERTIES TIMEOUT 1200 SKIP_RETURN_CODE 77)
 
 # server/: the real `scenic serve` process driven by the Python client (a separate process).
 add_test(NAME server/server_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/server/server_test.py $<TARGET_FILE:scenic>)

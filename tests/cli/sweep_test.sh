@@ -152,7 +152,7 @@ status=$?
 set -e
 if [[ $status -eq 2 ]]; then
   echo "SKIPPED: the Slurm half (see the message above; scripts/setup --tests installs slurmctld, slurmd and munge)"
-  exit 0
+  exit 77  # ctest reports the test as skipped (SKIP_RETURN_CODE), not as passed
 fi
 [[ $status -eq 0 ]] || fail "the Slurm cluster did not start"
 eval "$cluster_env"
