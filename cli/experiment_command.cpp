@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <optional>
@@ -337,6 +338,9 @@ void CheckExperimentConfig(const nlohmann::json& config, const std::string& sour
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(source + ": " + e.what());
   }
+  // A mistyped built-in name would otherwise be read as a mesh path and fail only when run.
+  if (scene.name != "room" && scene.name != "gallery" && !std::filesystem::is_regular_file(scene.name))
+    throw std::invalid_argument(source + ": scene '" + scene.name + "' is neither room, gallery nor a mesh file");
 }
 
 int RunExperimentCommand(const std::vector<std::string>& args) {

@@ -102,7 +102,13 @@ void WriteIfChanged(const std::filesystem::path& path, const std::string& text) 
 Study ReadStudy(const std::filesystem::path& path) {
   const nlohmann::json spec = server::ReadJsonFile(path);
   Study study = ParseStudy(spec, path.stem().string());
-  for (const StudyRun& run : study.runs) CheckExperimentConfig(run.config, "study run " + run.name);
+  for (const StudyRun& run : study.runs) {
+    // Runs execute in DIR, not here: a relative mesh path would name another file there.
+    const std::string scene = run.config.value("scene", std::string("room"));
+    if (scene != "room" && scene != "gallery" && std::filesystem::path(scene).is_relative())
+      throw std::invalid_argument("study run " + run.name + ": scene '" + scene + "' is neither room, gallery nor an absolute mesh path (runs execute in the study's folder)");
+    CheckExperimentConfig(run.config, "study run " + run.name);
+  }
   return study;
 }
 

@@ -208,21 +208,32 @@ std::vector<AggregateRow> AggregateAgainstBaselines(const std::vector<SeedRun>& 
   return rows;
 }
 
+const char* const kAggregateCsvHeader = "planner,baseline,pairs,metric,seeds,mean,ci_low,ci_high";
+
+std::string AggregateCsvFields(const AggregateRow& r) {
+  std::ostringstream csv;
+  csv.precision(10);
+  csv << r.planner << ',' << r.baseline << ',' << r.pairs << ',' << r.metric << ',' << r.interval.n << ','
+      << r.interval.mean << ',' << r.interval.low << ',' << r.interval.high;
+  return csv.str();
+}
+
+nlohmann::json AggregateRowJson(const AggregateRow& r) {
+  return {{"planner", r.planner}, {"baseline", r.baseline}, {"pairs", r.pairs}, {"metric", r.metric},
+          {"seeds", r.interval.n}, {"mean", r.interval.mean}, {"ci_low", r.interval.low}, {"ci_high", r.interval.high}};
+}
+
 void WriteAggregate(const std::vector<AggregateRow>& rows, const std::vector<std::uint64_t>& seeds,
                     const std::filesystem::path& dir) {
   std::ostringstream csv;
-  csv.precision(10);
-  csv << "planner,baseline,pairs,metric,seeds,mean,ci_low,ci_high\n";
+  csv << kAggregateCsvHeader << '\n';
   nlohmann::json json;
   json["seeds"] = seeds;
   json["confidence"] = 0.95;
   json["rows"] = nlohmann::json::array();
   for (const AggregateRow& r : rows) {
-    csv << r.planner << ',' << r.baseline << ',' << r.pairs << ',' << r.metric << ',' << r.interval.n << ','
-        << r.interval.mean << ',' << r.interval.low << ',' << r.interval.high << '\n';
-    json["rows"].push_back({{"planner", r.planner}, {"baseline", r.baseline}, {"pairs", r.pairs}, {"metric", r.metric},
-                            {"seeds", r.interval.n}, {"mean", r.interval.mean}, {"ci_low", r.interval.low},
-                            {"ci_high", r.interval.high}});
+    csv << AggregateCsvFields(r) << '\n';
+    json["rows"].push_back(AggregateRowJson(r));
   }
   WriteFileAtomically(dir / "aggregate.csv", csv.str());
   WriteFileAtomically(dir / "aggregate.json", json.dump(2) + "\n");

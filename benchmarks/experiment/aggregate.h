@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "benchmarks/experiment/experiment.h"
 
 namespace scenic {
@@ -50,6 +52,12 @@ std::vector<AggregateRow> AggregateSeeds(const std::vector<SeedRun>& runs, const
 // comparison, `scenic sweep`: baselines rrtstar, prm give scenic - rrtstar and scenic - prm).
 std::vector<AggregateRow> AggregateAgainstBaselines(const std::vector<SeedRun>& runs,
                                                     const std::vector<std::string>& baselines);
+
+// One aggregate row as the CSV fields "planner,baseline,pairs,metric,seeds,mean,ci_low,ci_high"
+// (no newline) and as a JSON object with those keys: the writers here and in study.h share them.
+extern const char* const kAggregateCsvHeader;
+std::string AggregateCsvFields(const AggregateRow& row);
+nlohmann::json AggregateRowJson(const AggregateRow& row);
 
 // aggregate.csv (one row per entry: planner,baseline,pairs,metric,seeds,mean,ci_low,ci_high) and
 // aggregate.json (the same, plus the seeds), written atomically under `dir`.

@@ -115,9 +115,11 @@ void ExpandBlock(const nlohmann::json& base, const nlohmann::json& block, const 
     count *= values.size();
     if (count > kMaxRuns) Fail(where + ": more than " + std::to_string(kMaxRuns) + " runs");
   }
+  const std::uint64_t fixed_seed = !block.contains("seed") && base.contains("seed") ? SeedOf(base["seed"], "base.seed") : 1;
   std::vector<std::size_t> index(axes.size(), 0);
   for (std::size_t k = 0; k < count; ++k) {
     StudyRun run;
+    run.seed = fixed_seed;
     run.config = base;
     std::string name;
     for (std::size_t a = 0; a < axes.size(); ++a) {
@@ -129,7 +131,6 @@ void ExpandBlock(const nlohmann::json& base, const nlohmann::json& block, const 
       if (key == "seed") run.seed = SeedOf(value, where + ".seed");
       else run.cell.emplace_back(key, ValueText(key, value));
     }
-    if (!block.contains("seed") && base.contains("seed")) run.seed = SeedOf(base["seed"], "base.seed");
     if (name.size() > kMaxNameLength) {
       char hash[17];
       std::snprintf(hash, sizeof hash, "%016zx", std::hash<std::string>{}(name));
@@ -315,9 +316,8 @@ std::string ClaimsMarkdown(const Study& study, const std::vector<CellAggregate>&
 
 void WriteStudyAggregate(const Study& study, const std::vector<CellAggregate>& cells, const std::filesystem::path& dir) {
   std::ostringstream csv;
-  csv.precision(10);
   for (const std::string& key : study.cell_keys) csv << key << ',';
-  csv << "planner,baseline,pairs,metric,seeds,mean,ci_low,ci_high\n";
+  csv << kAggregateCsvHeader << '\n';
   nlohmann::json json;
   json["study"] = study.name;
   json["confidence"] = 0.95;
@@ -329,11 +329,8 @@ void WriteStudyAggregate(const Study& study, const std::vector<CellAggregate>& c
     nlohmann::json rows = nlohmann::json::array();
     for (const AggregateRow& r : cell.rows) {
       for (const std::string& key : study.cell_keys) csv << (values.count(key) ? values[key] : "") << ',';
-      csv << r.planner << ',' << r.baseline << ',' << r.pairs << ',' << r.metric << ',' << r.interval.n << ','
-          << r.interval.mean << ',' << r.interval.low << ',' << r.interval.high << '\n';
-      rows.push_back({{"planner", r.planner}, {"baseline", r.baseline}, {"pairs", r.pairs}, {"metric", r.metric},
-                      {"seeds", r.interval.n}, {"mean", r.interval.mean}, {"ci_low", r.interval.low},
-                      {"ci_high", r.interval.high}});
+      csv << AggregateCsvFields(r) << '\n';
+      rows.push_back(AggregateRowJson(r));
     }
     json["cells"].push_back({{"cell", values}, {"seeds", cell.seeds}, {"missing_runs", cell.missing_runs}, {"rows", rows}});
   }

@@ -37,6 +37,8 @@ refused '{"grid": {"seed": [1, 2]' "malformed JSON"
 refused '{"base": {"pairz": 3}, "grid": {"seed": [1]}}' "study run seed-1: .*unknown option --pairz"
 refused '{"base": {"quick": true}, "grid": {"pairs": [8, -1]}}' "study run pairs--1"
 refused '{"grid": {"scene": "room"}}' "grid.scene: a non-empty list"
+refused '{"grid": {"scene": ["room", "galery"]}}' "scene 'galery' is neither room, gallery nor an absolute mesh path"
+refused '{"grid": {"scene": ["/no/such/mesh.obj"]}}' "scene '/no/such/mesh.obj' is neither room, gallery nor a mesh file"
 refused '{"grid": {"seed": [1]}, "resources": {"cores": 0}}' "resources.cores"
 
 step "local executor"
@@ -109,21 +111,22 @@ n_jobs=$(grep -cE "^rule experiment:|^localrule experiment:" "$WORK/rerun.log" |
 cmp "$WORK/aggregate_before.csv" "$WORK/local/aggregate.csv" || fail "the re-run changed the aggregate (not reproducible)"
 
 step "a failed run is reported with its log and does not poison the aggregate"
+echo "not a mesh" > "$WORK/broken_mesh.obj"  # passes the study check (a file), fails when run
 cat > "$WORK/failing.json" <<EOF
 {"base": {"quick": true, "planners": ["rrtstar"]},
- "grid": {"scene": ["room", "$WORK/no_such_mesh.obj"], "seed": [1]}}
+ "grid": {"scene": ["room", "$WORK/broken_mesh.obj"], "seed": [1]}}
 EOF
 if "$SCENIC" sweep --config "$WORK/failing.json" --out "$WORK/failing" --cores 2 > "$WORK/failing.log" 2>&1; then
   fail "a sweep with a failed run exited 0"
 fi
-grep -q "no_such_mesh.obj_seed-1 FAILED; log: .*log.txt" "$WORK/failing.log" || { cat "$WORK/failing.log"; fail "the failed run is not named with its log"; }
+grep -q "broken_mesh.obj_seed-1 FAILED; log: .*log.txt" "$WORK/failing.log" || { cat "$WORK/failing.log"; fail "the failed run is not named with its log"; }
 grep -q "^room,rrtstar,," "$WORK/failing/aggregate.csv" || fail "the aggregate lacks the run that succeeded"
-grep -q "no_such_mesh" "$WORK/failing/aggregate.csv" && fail "the failed run is in the aggregate.csv"
+grep -q "broken_mesh" "$WORK/failing/aggregate.csv" && fail "the failed run is in the aggregate.csv"
 /usr/bin/python3 -c "
 import json, sys
 cells = json.load(open('$WORK/failing/aggregate.json'))['cells']
 missing = [m for c in cells for m in c['missing_runs']]
-assert len(missing) == 1 and 'no_such_mesh' in missing[0], missing
+assert len(missing) == 1 and 'broken_mesh' in missing[0], missing
 " || fail "aggregate.json does not list the failed run"
 
 step "figure 7: cells that differ only in gamma (and in the planners beside scenic) give one figure"
