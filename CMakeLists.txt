@@ -60,6 +60,9 @@ function(scenic_stage_options target)
   target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR})
 endfunction()
 
+# The version, written once (project() above), for the code as scenic/version.h.
+configure_file(cmake/version.h.in ${CMAKE_BINARY_DIR}/generated/scenic/version.h @ONLY)
+
 add_subdirectory(geometry)
 add_subdirectory(raycast)
 add_subdirectory(recon)

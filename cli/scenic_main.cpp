@@ -5,10 +5,9 @@
 #include <vector>
 
 #include "cli/commands.h"
+#include "scenic/version.h"
 
 namespace {
-
-constexpr const char* kVersion = "0.1.0";
 
 void PrintUsage(std::ostream& out) {
   out << "usage: scenic <command> [options]\n\n"
@@ -41,7 +40,7 @@ int main(int argc, char** argv) {
     if (command == "serve") return scenic::cli::RunServe(args);
     if (command == "sweep") return scenic::cli::RunSweep(args);
     if (command == "version" || command == "--version") {
-      std::cout << "scenic " << kVersion << "\n";
+      std::cout << "scenic " << scenic::kVersion << "\n";
       return 0;
     }
     if (command == "help" || command == "--help" || command == "-h") {

@@ -15,4 +15,5 @@ add_library(scenic_geometry
 )
 scenic_stage_options(scenic_geometry)
 target_include_directories(scenic_geometry SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
+target_include_directories(scenic_geometry PUBLIC ${CMAKE_BINARY_DIR}/generated)  # scenic/version.h
 target_link_libraries(scenic_geometry PUBLIC Eigen3::Eigen CGAL::CGAL TBB::tbb ${OCTOMAP_LIBRARIES})

@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "geometry/option_check.h"
+
 namespace scenic {
 namespace {
 
@@ -92,11 +94,7 @@ bool Pose::IsFinite() const {
 }
 
 void PinholeCamera::Check() const {
-  auto fail = [](const std::string& field, double value, const char* rule) {
-    std::ostringstream message;
-    message << "PinholeCamera." << field << " " << rule << ", got " << value;
-    throw std::invalid_argument(message.str());
-  };
+  const OptionCheckFailure fail("PinholeCamera");
   if (!std::isfinite(fx) || fx <= 0) fail("fx", fx, "must be finite and positive");
   if (!std::isfinite(fy) || fy <= 0) fail("fy", fy, "must be finite and positive");
   if (!std::isfinite(cx)) fail("cx", cx, "must be finite");

@@ -15,6 +15,8 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
 
+#include "geometry/option_check.h"
+
 namespace scenic {
 namespace {
 
@@ -107,11 +109,7 @@ const char* ToString(VoxelState state) {
 }
 
 void VoxelMapOptions::Check() const {
-  auto fail = [](const char* field, double value, const char* rule) {
-    std::ostringstream message;
-    message << "VoxelMapOptions." << field << " " << rule << ", got " << value;
-    throw std::invalid_argument(message.str());
-  };
+  const OptionCheckFailure fail("VoxelMapOptions");
   if (!std::isfinite(resolution) || resolution <= 1e-4 || resolution > 10)
     fail("resolution", resolution, "must be in (1e-4, 10] metres");
   if (!(probability_hit > 0.5 && probability_hit < 1)) fail("probability_hit", probability_hit, "must be in (0.5, 1)");
@@ -136,19 +134,33 @@ VoxelMap::~VoxelMap() = default;
 VoxelMap::VoxelMap(VoxelMap&&) noexcept = default;
 VoxelMap& VoxelMap::operator=(VoxelMap&&) noexcept = default;
 
-std::optional<VoxelKey> VoxelMap::KeyOf(const Eigen::Vector3d& position) const {
+namespace {
+constexpr int kKeyOffset = 32768;  // OctoMap's tree_max_val at depth 16
+}  // namespace
+
+std::optional<VoxelKey> KeyAtResolution(double resolution, const Eigen::Vector3d& position) {
   if (!position.allFinite()) return std::nullopt;
-  VoxelKey key;
-  if (!tree_->coordToKeyChecked(position.x(), position.y(), position.z(), key)) return std::nullopt;
-  return key;
+  const double factor = 1.0 / resolution;  // OctoMap's resolution_factor
+  std::uint16_t key[3];
+  for (int a = 0; a < 3; ++a) {
+    const double scaled = std::floor(factor * position(a));
+    if (scaled < -kKeyOffset || scaled >= kKeyOffset) return std::nullopt;
+    key[a] = std::uint16_t(int(scaled) + kKeyOffset);
+  }
+  return VoxelKey(key[0], key[1], key[2]);
 }
 
-Eigen::Vector3d VoxelMap::CentreOf(const VoxelKey& key) const {
-  // In double precision, per axis: OctoMap's OcTreeKey overload rounds to float (point3d), and
-  // GCC 12 -O3 -march=native vectorises that round trip away in some inlined copies but not in
-  // others (seen here), which made the same centre differ by 1e-8 between call sites.
-  return {tree_->keyToCoord(key[0]), tree_->keyToCoord(key[1]), tree_->keyToCoord(key[2])};
+Eigen::Vector3d CentreAtResolution(double resolution, const VoxelKey& key) {
+  Eigen::Vector3d centre;
+  for (int a = 0; a < 3; ++a) centre(a) = (double(int(key[a]) - kKeyOffset) + 0.5) * resolution;
+  return centre;
 }
+
+std::optional<VoxelKey> VoxelMap::KeyOf(const Eigen::Vector3d& position) const {
+  return KeyAtResolution(resolution(), position);
+}
+
+Eigen::Vector3d VoxelMap::CentreOf(const VoxelKey& key) const { return CentreAtResolution(resolution(), key); }
 
 VoxelState VoxelMap::StateOfNode(const octomap::OcTreeNode* node) const {
   if (node == nullptr) return VoxelState::kUnobserved;

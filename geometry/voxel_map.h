@@ -36,6 +36,15 @@ inline VoxelKey UnpackKey(std::uint64_t packed) {
                   std::uint16_t((packed >> 32) & 0xffff));
 }
 
+// OctoMap's key arithmetic at depth 16 (OcTreeBaseImpl::coordToKeyChecked and keyToCoord), without
+// a tree: the one place for it, used by VoxelMap and by code that keeps keys without the map (the
+// SMC's reachable set). KeyAtResolution is nullopt for NaN and outside the addressable range.
+// The centre is computed per axis in double precision: OctoMap's OcTreeKey overload rounds to
+// float (point3d), and GCC 12 -O3 -march=native vectorises that round trip away in some inlined
+// copies but not in others, which made the same centre differ by 1e-8 between call sites.
+std::optional<VoxelKey> KeyAtResolution(double resolution, const Eigen::Vector3d& position);
+Eigen::Vector3d CentreAtResolution(double resolution, const VoxelKey& key);
+
 struct VoxelMapOptions {
   double resolution = 0.05;  // voxel edge, metres
   // Occupancy update (OctoMap's log-odds model): probability of occupancy after a hit / a miss,

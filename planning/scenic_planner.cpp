@@ -7,6 +7,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "geometry/option_check.h"
+
 namespace scenic {
 
 double EdgeCost(double node_cost_new, double node_cost_near, double distance) {
@@ -14,11 +16,7 @@ double EdgeCost(double node_cost_new, double node_cost_near, double distance) {
 }
 
 void ScenicPlannerOptions::Check() const {
-  auto fail = [](const char* field, double value, const char* rule) {
-    std::ostringstream message;
-    message << "ScenicPlannerOptions." << field << " " << rule << ", got " << value;
-    throw std::invalid_argument(message.str());
-  };
+  const OptionCheckFailure fail("ScenicPlannerOptions");
   if (!(step > 0) || !std::isfinite(step)) fail("step", step, "must be finite and positive");
   if (!(max_angle_step > 0) || !std::isfinite(max_angle_step)) fail("max_angle_step", max_angle_step, "must be finite and positive");
   if (!(rotation_weight >= 0) || !std::isfinite(rotation_weight)) fail("rotation_weight", rotation_weight, "must be finite and >= 0");

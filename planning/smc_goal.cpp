@@ -7,31 +7,12 @@
 #include <stdexcept>
 #include <unordered_set>
 
+#include "geometry/option_check.h"
+
 namespace scenic {
-namespace {
-
-// OctoMap's key of a coordinate (OcTreeBaseImpl::coordToKey), so that particles can be checked
-// against the reachable voxel set without holding on to the map.
-std::optional<VoxelKey> KeyAt(double resolution, const Eigen::Vector3d& p) {
-  if (!p.allFinite()) return std::nullopt;
-  const double factor = 1.0 / resolution;
-  std::uint16_t k[3];
-  for (int a = 0; a < 3; ++a) {
-    const double scaled = std::floor(factor * p(a));
-    if (scaled < -32768 || scaled > 32767) return std::nullopt;
-    k[a] = std::uint16_t(int(scaled) + 32768);
-  }
-  return VoxelKey(k[0], k[1], k[2]);
-}
-
-}  // namespace
 
 void SmcOptions::Check() const {
-  auto fail = [](const char* field, double value, const char* rule) {
-    std::ostringstream message;
-    message << "SmcOptions." << field << " " << rule << ", got " << value;
-    throw std::invalid_argument(message.str());
-  };
+  const OptionCheckFailure fail("SmcOptions");
   if (particles < 1 || particles > 10000000) fail("particles", particles, "must be in [1, 1e7]");
   if (!(keep_best_fraction >= 0 && keep_best_fraction <= 1)) fail("keep_best_fraction", keep_best_fraction, "must be in [0, 1]");
   if (!(resample_fraction >= 0 && resample_fraction <= 1)) fail("resample_fraction", resample_fraction, "must be in [0, 1]");
@@ -53,15 +34,11 @@ SmcGoalEstimator::SmcGoalEstimator(const SmcOptions& options) : options_(options
 
 bool SmcGoalEstimator::Reachable(const Eigen::Vector3d& position) const {
   if (resolution_ <= 0) return false;
-  const std::optional<VoxelKey> key = KeyAt(resolution_, position);
+  const std::optional<VoxelKey> key = KeyAtResolution(resolution_, position);
   return key && reachable_.Contains(*key);
 }
 
-Eigen::Vector3d SmcGoalEstimator::KeyCentre(const VoxelKey& key) const {
-  Eigen::Vector3d centre;
-  for (int a = 0; a < 3; ++a) centre(a) = (double(int(key[a]) - 32768) + 0.5) * resolution_;
-  return centre;
-}
+Eigen::Vector3d SmcGoalEstimator::KeyCentre(const VoxelKey& key) const { return CentreAtResolution(resolution_, key); }
 
 bool SmcGoalEstimator::Valid(const Pose& pose) const { return Reachable(pose.position); }
 
@@ -95,7 +72,7 @@ void SmcGoalEstimator::UpdateWeightsAndGoal() {
   // every obstacle), while a particle anywhere inside its voxel may lie up to half a voxel diagonal
   // closer to an obstacle, and a planner would then refuse it as an invalid goal.
   if (goal_) {
-    if (const std::optional<VoxelKey> key = KeyAt(resolution_, goal_->pose.position)) goal_->pose.position = KeyCentre(*key);
+    if (const std::optional<VoxelKey> key = KeyAtResolution(resolution_, goal_->pose.position)) goal_->pose.position = KeyCentre(*key);
   }
 }
 

@@ -5,6 +5,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "geometry/option_check.h"
+#include "geometry/ray_geometry.h"
+
 namespace scenic {
 namespace {
 
@@ -19,11 +22,7 @@ double UnsignedAngle(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 }  // namespace
 
 void StereoCostOptions::Check() const {
-  auto fail = [](const char* field, double value, const char* rule) {
-    std::ostringstream message;
-    message << "StereoCostOptions." << field << " " << rule << ", got " << value;
-    throw std::invalid_argument(message.str());
-  };
+  const OptionCheckFailure fail("StereoCostOptions");
   if (!(alpha > 0.5) || !std::isfinite(alpha)) fail("alpha", alpha, "must be finite and > 0.5 (a triangle needs 2 alpha > 1)");
   if (!(sigma_baseline >= 0) || !std::isfinite(sigma_baseline)) fail("sigma_baseline", sigma_baseline, "must be finite and >= 0");
   if (!(sigma_vergence >= 0) || !std::isfinite(sigma_vergence)) fail("sigma_vergence", sigma_vergence, "must be finite and >= 0");
@@ -32,16 +31,11 @@ void StereoCostOptions::Check() const {
 }
 
 std::optional<Eigen::Vector3d> PrincipalRayIntersection(const Pose& left, const Pose& right) {
-  const Eigen::Vector3d c1 = left.position, c2 = right.position;
-  const Eigen::Vector3d d1 = left.OpticalAxis(), d2 = right.OpticalAxis();
-  const Eigen::Vector3d w = c1 - c2;
-  const double b = d1.dot(d2), d = d1.dot(w), e = d2.dot(w);
-  const double denominator = 1.0 - b * b;  // unit directions
-  if (denominator < 1e-9) return std::nullopt;  // parallel
-  const double s = (b * e - d) / denominator;
-  const double t = (e - b * d) / denominator;
-  if (s < 0 || t < 0) return std::nullopt;  // the rays diverge: closest points behind a camera
-  return 0.5 * ((c1 + s * d1) + (c2 + t * d2));
+  const std::optional<ClosestLinePoints> closest =
+      ClosestPointsOfLines(left.position, left.OpticalAxis(), right.position, right.OpticalAxis());
+  // Parallel, or the rays diverge: the closest points lie behind a camera.
+  if (!closest || !closest->InFrontOfBoth()) return std::nullopt;
+  return closest->Midpoint();
 }
 
 double BaselineCost(double d_li, double d_ri, double d_b, double alpha) {

@@ -10,9 +10,9 @@ namespace scenic {
 namespace {
 
 void BoxBounds(const RTCBoundsFunctionArguments* args) {
-  const auto* scene = static_cast<const MapScene*>(args->geometryUserPtr);
-  const float* lo = scene->box(args->primID).min;
-  const float size = scene->box_size();
+  const auto* contents = static_cast<const MapScene::Contents*>(args->geometryUserPtr);
+  const float* lo = contents->boxes[args->primID].min;
+  const float size = float(contents->resolution);
   RTCBounds* b = args->bounds_o;
   b->lower_x = lo[0];
   b->lower_y = lo[1];
@@ -24,10 +24,10 @@ void BoxBounds(const RTCBoundsFunctionArguments* args) {
 
 // Slab test of one ray against one box. A ray whose origin (at tnear) is inside the box hits it
 // at tnear. Ties in t go to the lower primitive ID, so the first hit does not depend on the BVH.
-inline void IntersectOne(const MapScene& scene, unsigned prim, unsigned geom_id, bool prefetch, RTCRay& ray,
+inline void IntersectOne(const MapScene::Contents& scene, unsigned prim, unsigned geom_id, bool prefetch, RTCRay& ray,
                          RTCHit& hit) {
-  const float* lo = scene.box(prim).min;
-  const float size = scene.box_size();
+  const float* lo = scene.boxes[prim].min;
+  const float size = float(scene.resolution);
   const float org[3] = {ray.org_x, ray.org_y, ray.org_z};
   const float dir[3] = {ray.dir_x, ray.dir_y, ray.dir_z};
   float t0 = ray.tnear, t1 = ray.tfar;
@@ -48,9 +48,9 @@ inline void IntersectOne(const MapScene& scene, unsigned prim, unsigned geom_id,
   ray.tfar = t0;
   // The closest box so far is usually the final hit (Embree traverses front to back): start
   // loading its points now, so the cost of the hit overlaps with the rest of the traversal.
-  const MapScene::Box& box = scene.box(prim);
+  const MapScene::Box& box = scene.boxes[prim];
   if (prefetch && box.point_count > 0) {
-    const char* block = reinterpret_cast<const char*>(scene.blocks() + box.first_block);
+    const char* block = reinterpret_cast<const char*>(scene.blocks.data() + box.first_block);
     __builtin_prefetch(block);
     __builtin_prefetch(block + 64);
   }
@@ -63,7 +63,7 @@ inline void IntersectOne(const MapScene& scene, unsigned prim, unsigned geom_id,
 }
 
 void BoxIntersect(const RTCIntersectFunctionNArguments* args) {
-  const auto* scene = static_cast<const MapScene*>(args->geometryUserPtr);
+  const auto* scene = static_cast<const MapScene::Contents*>(args->geometryUserPtr);
   const bool prefetch = reinterpret_cast<const MapIntersectContext*>(args->context)->prefetch_points;
   if (args->N == 1) {
     if (!args->valid[0]) return;
@@ -128,9 +128,10 @@ MapScene::MapScene(const EmbreeDevice& device, const VoxelMap& map, const MapSce
 
 MapScene::~MapScene() = default;
 
-void MapScene::Rebuild(const VoxelMap& map) {
-  resolution_ = map.resolution();
-  lambda_unit_ = options_.lambda_unit > 0 ? options_.lambda_unit : resolution_ * resolution_;
+std::unique_ptr<MapScene::Contents> MapScene::BuildContents(const VoxelMap& map) const {
+  auto contents = std::make_unique<Contents>();
+  contents->resolution = map.resolution();
+  contents->lambda_unit = options_.lambda_unit > 0 ? options_.lambda_unit : contents->resolution * contents->resolution;
   // Boxes in key order (occupied, then frontier) so that primitive IDs are deterministic.
   std::vector<std::uint64_t> occupied;
   occupied.reserve(map.NumOccupied());
@@ -141,12 +142,11 @@ void MapScene::Rebuild(const VoxelMap& map) {
   if (occupied.size() + frontier.size() > std::numeric_limits<std::uint32_t>::max() / 2)
     throw std::length_error("MapScene: too many voxels for 32-bit primitive IDs");
 
-  const std::size_t n = occupied.size() + frontier.size();
-  std::vector<Box> boxes;
-  std::vector<PointBlock> blocks;
-  boxes.reserve(n);
-  const double half = resolution_ / 2;
-  const double scale = 1.0 / lambda_unit_;
+  std::vector<Box>& boxes = contents->boxes;
+  std::vector<PointBlock>& blocks = contents->blocks;
+  boxes.reserve(occupied.size() + frontier.size());
+  const double half = contents->resolution / 2;
+  const double scale = 1.0 / contents->lambda_unit;
   auto add = [&](std::uint64_t packed, HitKind kind) {
     const Eigen::Vector3d c = map.CentreOf(UnpackKey(packed));
     Box box{};
@@ -170,26 +170,32 @@ void MapScene::Rebuild(const VoxelMap& map) {
   };
   for (std::uint64_t k : occupied) add(k, HitKind::kOccupied);
   for (std::uint64_t k : frontier) add(k, HitKind::kFrontier);
+  return contents;
+}
 
+void MapScene::Rebuild(const VoxelMap& map) {
+  std::unique_ptr<Contents> contents = BuildContents(map);
   SceneHandle scene(rtcNewScene(device_.get()));
   ThrowOnEmbreeError(device_.get(), "rtcNewScene");
-  boxes_.swap(boxes);
-  blocks_.swap(blocks);
-  if (n > 0) {
+  if (!contents->boxes.empty()) {
     RTCGeometry geometry = rtcNewGeometry(device_.get(), RTC_GEOMETRY_TYPE_USER);
-    rtcSetGeometryUserPrimitiveCount(geometry, unsigned(n));
-    rtcSetGeometryUserData(geometry, this);
+    ThrowOnEmbreeError(device_.get(), "rtcNewGeometry (map scene)");
+    rtcSetGeometryUserPrimitiveCount(geometry, unsigned(contents->boxes.size()));
+    rtcSetGeometryUserData(geometry, contents.get());
     rtcSetGeometryBoundsFunction(geometry, BoxBounds, nullptr);
     rtcSetGeometryIntersectFunction(geometry, BoxIntersect);
     rtcCommitGeometry(geometry);
     rtcAttachGeometry(scene.get(), geometry);
     rtcReleaseGeometry(geometry);
+    ThrowOnEmbreeError(device_.get(), "rtcAttachGeometry (map scene)");
   }
   rtcSetSceneFlags(scene.get(), RTC_SCENE_FLAG_NONE);
   rtcSetSceneBuildQuality(scene.get(), RTC_BUILD_QUALITY_MEDIUM);
   rtcCommitScene(scene.get());
   ThrowOnEmbreeError(device_.get(), "rtcCommitScene (map scene)");
-  scene_ = std::move(scene);
+  // Nothing below throws: the new scene and what it indexes replace the old ones together.
+  scene_ = std::move(scene);  // the old scene is released before its contents
+  contents_ = std::move(contents);
 }
 
 }  // namespace scenic

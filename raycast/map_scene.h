@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include <Eigen/Core>
@@ -39,6 +40,9 @@ void InitMapIntersectContext(MapIntersectContext* context, bool prefetch_points)
 
 // Thread safety: build (constructor or Rebuild), then query from many threads; Rebuild must not
 // run concurrently with queries.
+// Error policy: Rebuild gives the strong guarantee. The new boxes, point blocks and BVH are built
+// completely beside the old ones and swapped in only after Embree's commit succeeded; if anything
+// throws (an Embree error, memory), the scene answers exactly as before.
 class MapScene {
  public:
   MapScene(const EmbreeDevice& device, const VoxelMap& map, const MapSceneOptions& options = {});
@@ -46,15 +50,15 @@ class MapScene {
   MapScene(const MapScene&) = delete;
   MapScene& operator=(const MapScene&) = delete;
 
-  // Follows the map after an Integrate. The scene is rebuilt from the map's occupied and frontier
+  // Follows the map after an Integrate (strong guarantee, above). The scene is rebuilt from the map's occupied and frontier
   // voxels: bench_raycast's BM_SceneUpdate shows this costs tens of milliseconds for the 136 k-voxel
   // room, less than scoring one SMC iteration, and it keeps points, frontier and boxes consistent.
   void Rebuild(const VoxelMap& map);
 
   RTCScene scene() const { return scene_.get(); }
-  std::size_t num_boxes() const { return boxes_.size(); }
-  double resolution() const { return resolution_; }
-  double lambda_unit() const { return lambda_unit_; }
+  std::size_t num_boxes() const { return contents_->boxes.size(); }
+  double resolution() const { return contents_->resolution; }
+  double lambda_unit() const { return contents_->lambda_unit; }
 
   // One record per box, 32 bytes, so that the intersect callback and the cost of a hit read one
   // cache line: the box, its kind and key, and where its points are.
@@ -74,20 +78,27 @@ class MapScene {
     float z[kPointLanes];
   };
 
-  const Box& box(std::uint32_t prim) const { return boxes_[prim]; }
-  HitKind KindOf(std::uint32_t prim) const { return HitKind(boxes_[prim].kind); }
-  std::uint64_t KeyOf(std::uint32_t prim) const { return boxes_[prim].key; }
-  const PointBlock* blocks() const { return blocks_.data(); }
-  float box_size() const { return float(resolution_); }
+  // What the BVH indexes; the Embree callbacks read it through the geometry's user pointer, so
+  // it lives on the heap and is replaced as a whole with the scene that points to it.
+  struct Contents {
+    double resolution = 0, lambda_unit = 0;
+    std::vector<Box> boxes;
+    std::vector<PointBlock> blocks;
+  };
+
+  const Box& box(std::uint32_t prim) const { return contents_->boxes[prim]; }
+  HitKind KindOf(std::uint32_t prim) const { return HitKind(contents_->boxes[prim].kind); }
+  std::uint64_t KeyOf(std::uint32_t prim) const { return contents_->boxes[prim].key; }
+  const PointBlock* blocks() const { return contents_->blocks.data(); }
+  float box_size() const { return float(contents_->resolution); }
 
  private:
+  std::unique_ptr<Contents> BuildContents(const VoxelMap& map) const;
+
   const EmbreeDevice& device_;
   MapSceneOptions options_;
-  double resolution_ = 0;
-  double lambda_unit_ = 0;
-  SceneHandle scene_;
-  std::vector<Box> boxes_;
-  std::vector<PointBlock> blocks_;
+  std::unique_ptr<Contents> contents_;
+  SceneHandle scene_;  // declared after contents_: released first, while its user data still exists
 };
 
 }  // namespace scenic

@@ -11,6 +11,8 @@
 #include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
 
+#include "geometry/option_check.h"
+
 namespace scenic {
 namespace {
 
@@ -121,11 +123,7 @@ double ViewCost(std::span<const double> ray_costs) {
 }
 
 void NbvCostOptions::Check() const {
-  auto fail = [](const char* field, double value, const char* rule) {
-    std::ostringstream message;
-    message << "NbvCostOptions." << field << " " << rule << ", got " << value;
-    throw std::invalid_argument(message.str());
-  };
+  const OptionCheckFailure fail("NbvCostOptions");
   if (rays_x < 1 || rays_x > 4096) fail("rays_x", rays_x, "must be in [1, 4096]");
   if (rays_y < 1 || rays_y > 4096) fail("rays_y", rays_y, "must be in [1, 4096]");
   if (!(gamma >= 0 && gamma <= 1)) fail("gamma", gamma, "must be in [0, 1]");

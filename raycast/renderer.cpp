@@ -12,6 +12,8 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include "geometry/option_check.h"
+
 namespace scenic {
 namespace {
 
@@ -64,11 +66,7 @@ const Eigen::Matrix3d& OctaveRotation(int octave) {
 }  // namespace
 
 void RenderOptions::Check() const {
-  auto fail = [](const char* field, double value, const char* rule) {
-    std::ostringstream message;
-    message << "RenderOptions." << field << " " << rule << ", got " << value;
-    throw std::invalid_argument(message.str());
-  };
+  const OptionCheckFailure fail("RenderOptions");
   if (!std::isfinite(coarsest_wavelength) || coarsest_wavelength <= 0)
     fail("coarsest_wavelength", coarsest_wavelength, "must be finite and positive");
   if (octaves < 1 || octaves > 12) fail("octaves", octaves, "must be in [1, 12]");

@@ -9,6 +9,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
+#include "geometry/option_check.h"
+#include "geometry/ray_geometry.h"
 #include "recon/triangulation.h"
 
 namespace scenic {
@@ -41,14 +43,12 @@ bool SampleFlow(const cv::Mat& flow, double u, double v, Eigen::Vector2d* out) {
 }  // namespace
 
 double FixationDepth(const Pose& left, const Pose& right, const PinholeCamera& camera) {
-  // Closest points of c_L + s r_L and c_R + t r_R (as the stereo cost's intersection I).
-  const Eigen::Vector3d rl = left.OpticalAxis(), rr = right.OpticalAxis(), w = left.position - right.position;
-  const double a = rl.dot(rl), b = rl.dot(rr), c = rr.dot(rr), d = rl.dot(w), e = rr.dot(w);
-  const double denominator = a * c - b * b;
-  if (denominator < 1e-12) return 0.0;  // parallel principal rays: no fixation point
-  const double s = (b * e - c * d) / denominator, t = (a * e - b * d) / denominator;
-  if (!(s > 0 && t > 0)) return 0.0;  // they meet behind a camera: diverging views
-  const Eigen::Vector3d fixation = 0.5 * (left.position + s * rl + right.position + t * rr);
+  // The closest points of the principal rays (as the stereo cost's intersection I).
+  const std::optional<ClosestLinePoints> closest =
+      ClosestPointsOfLines(left.position, left.OpticalAxis(), right.position, right.OpticalAxis());
+  if (!closest) return 0.0;  // parallel principal rays: no fixation point
+  if (!(closest->s > 0 && closest->t > 0)) return 0.0;  // they meet behind a camera: diverging views
+  const Eigen::Vector3d fixation = closest->Midpoint();
   const double depth_left = left.WorldToCamera(fixation).z(), depth_right = right.WorldToCamera(fixation).z();
   if (!(depth_left >= camera.near && depth_left <= camera.far && depth_right >= camera.near && depth_right <= camera.far))
     return 0.0;
@@ -67,11 +67,7 @@ Eigen::Matrix3d PrewarpHomography(const Pose& left, const Pose& right, const Pin
 }
 
 void ReconstructionOptions::Check() const {
-  auto fail = [](const char* field, double value, const char* rule) {
-    std::ostringstream message;
-    message << "ReconstructionOptions." << field << " " << rule << ", got " << value;
-    throw std::invalid_argument(message.str());
-  };
+  const OptionCheckFailure fail("ReconstructionOptions");
   if (dis_preset < 0 || dis_preset > 2) fail("dis_preset", dis_preset, "must be 0, 1 or 2");
   if (dis_patch_size < 4 || dis_patch_size > 32) fail("dis_patch_size", dis_patch_size, "must be in [4, 32]");
   if (dis_finest_scale < 0 || dis_finest_scale > 6) fail("dis_finest_scale", dis_finest_scale, "must be in [0, 6]");

@@ -2,18 +2,16 @@
 
 #include <cmath>
 
+#include "geometry/ray_geometry.h"
+
+
 namespace scenic {
 
 std::optional<Eigen::Vector3d> TriangulateMidpoint(const Eigen::Vector3d& c1, const Eigen::Vector3d& d1,
                                                    const Eigen::Vector3d& c2, const Eigen::Vector3d& d2) {
-  // Minimise |c1 + s d1 - c2 - t d2|^2: the 2 x 2 normal equations.
-  const Eigen::Vector3d w = c1 - c2;
-  const double a = d1.dot(d1), b = d1.dot(d2), c = d2.dot(d2), d = d1.dot(w), e = d2.dot(w);
-  const double denominator = a * c - b * b;
-  if (!(denominator > 1e-12 * a * c)) return std::nullopt;  // parallel (or degenerate) rays
-  const double s = (b * e - c * d) / denominator;
-  const double t = (a * e - b * d) / denominator;
-  return 0.5 * ((c1 + s * d1) + (c2 + t * d2));
+  const std::optional<ClosestLinePoints> closest = ClosestPointsOfLines(c1, d1, c2, d2);
+  if (!closest) return std::nullopt;  // parallel (or degenerate) rays
+  return closest->Midpoint();
 }
 
 std::optional<Eigen::Vector3d> TriangulatePixels(const PinholeCamera& camera, const Pose& pose_a,

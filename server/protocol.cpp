@@ -5,12 +5,12 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "scenic/version.h"
 #include "server/json_io.h"
 
 namespace scenic::server {
 namespace {
 
-constexpr const char* kVersion = "0.1.0";
 
 // A request error with its code (the reply's error.code).
 struct RequestError : std::runtime_error {

@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "geometry/file_io.h"
+#include "scenic/version.h"
 #include "geometry/metrics.h"
 #include "planning/collaboration.h"
 #include "planning/ompl_planners.h"
@@ -577,7 +578,7 @@ std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const Experimen
   std::vector<MetricsRow> all;
   std::string pair_rows;
   nlohmann::json summary;
-  summary["version"] = "0.1.0";
+  summary["version"] = kVersion;
   {
     const SnapErrors& e = world.random_snapping;
     summary["ground_truth"] = {{"mesh_samples", world.mesh_samples}, {"visible_samples", world.truth.size()},

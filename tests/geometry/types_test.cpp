@@ -1,4 +1,5 @@
 #include "geometry/types.h"
+#include "geometry/ray_geometry.h"
 
 #include <cmath>
 #include <limits>
@@ -73,6 +74,36 @@ TEST(PinholeCameraTest, ProjectInvertsPixelToRay) {
   const Eigen::Vector2d pixel = camera.Project(3.0 * ray);
   EXPECT_NEAR(pixel.x(), 100.0, 1e-9);
   EXPECT_NEAR(pixel.y(), 400.0, 1e-9);
+}
+
+// Hand-computed: x axis and the line through (1, -1, 0) along y meet at (1, 0, 0); skew lines
+// (0,0,0) + s (1,0,0) and (1,5,2) + t (0,-1,0) are closest at (1,0,0) and (1,0,2).
+TEST(RayGeometryTest, ClosestPointsOfLinesHandComputed) {
+  const auto meet = ClosestPointsOfLines({0, 0, 0}, {2, 0, 0}, {1, -1, 0}, {0, 3, 0});
+  ASSERT_TRUE(meet.has_value());
+  EXPECT_NEAR(meet->s, 0.5, 1e-12);
+  EXPECT_NEAR(meet->t, 1.0 / 3.0, 1e-12);
+  EXPECT_NEAR((meet->Midpoint() - Eigen::Vector3d(1, 0, 0)).norm(), 0, 1e-12);
+  EXPECT_TRUE(meet->InFrontOfBoth());
+  const auto skew = ClosestPointsOfLines({0, 0, 0}, {1, 0, 0}, {1, 5, 2}, {0, -1, 0});
+  ASSERT_TRUE(skew.has_value());
+  EXPECT_NEAR((skew->on_first - Eigen::Vector3d(1, 0, 0)).norm(), 0, 1e-12);
+  EXPECT_NEAR((skew->on_second - Eigen::Vector3d(1, 0, 2)).norm(), 0, 1e-12);
+  EXPECT_NEAR((skew->Midpoint() - Eigen::Vector3d(1, 0, 1)).norm(), 0, 1e-12);
+  // Behind the first origin: s < 0.
+  const auto behind = ClosestPointsOfLines({2, 0, 0}, {1, 0, 0}, {1, -1, 0}, {0, 1, 0});
+  ASSERT_TRUE(behind.has_value());
+  EXPECT_NEAR(behind->s, -1, 1e-12);
+  EXPECT_FALSE(behind->InFrontOfBoth());
+}
+
+TEST(RayGeometryTest, ParallelAndZeroDirectionsHaveNoClosestPair) {
+  EXPECT_FALSE(ClosestPointsOfLines({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {2, 0, 0}).has_value());
+  EXPECT_FALSE(ClosestPointsOfLines({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {-3, 0, 0}).has_value());
+  EXPECT_FALSE(ClosestPointsOfLines({0, 0, 0}, {0, 0, 0}, {0, 1, 0}, {1, 0, 0}).has_value());
+  // 1e-7 rad apart (sin^2 = 1e-14 < 1e-12): parallel; 1e-5 rad (1e-10): a closest pair exists.
+  EXPECT_FALSE(ClosestPointsOfLines({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1e-7, 0}).has_value());
+  EXPECT_TRUE(ClosestPointsOfLines({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1e-5, 0}).has_value());
 }
 
 }  // namespace

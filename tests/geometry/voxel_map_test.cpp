@@ -366,5 +366,32 @@ TEST(VoxelMapTest, CarvedVoxelsMatchOctomapRayKeysOnVoxelBoundaries) {
   EXPECT_EQ(map.NumOccupied(), ends.size());
 }
 
+// The key arithmetic without a tree is OctoMap's own, coordinate for coordinate: random points,
+// points on voxel faces and the ends of the addressable range, at two resolutions.
+TEST(VoxelKeyTest, KeyAtResolutionAndCentreAreOctoMapsArithmetic) {
+  std::mt19937_64 rng(5);
+  for (double resolution : {0.05, 0.1}) {
+    const octomap::OcTree tree(resolution);
+    std::uniform_real_distribution<double> u(-20, 20);
+    std::vector<Eigen::Vector3d> points;
+    for (int i = 0; i < 20000; ++i) points.emplace_back(u(rng), u(rng), u(rng));
+    for (int i = -40; i <= 40; ++i) points.emplace_back(i * resolution, -i * resolution, 0.5 * i * resolution);
+    const double edge = 32768 * resolution;
+    points.emplace_back(edge - 1e-9, -edge, 0);
+    points.emplace_back(edge + resolution, 0, 0);  // outside
+    points.emplace_back(std::nan(""), 0, 0);
+    for (const Eigen::Vector3d& p : points) {
+      octomap::OcTreeKey expected;
+      const bool inside = p.allFinite() && tree.coordToKeyChecked(p.x(), p.y(), p.z(), expected);
+      const std::optional<VoxelKey> key = KeyAtResolution(resolution, p);
+      ASSERT_EQ(key.has_value(), inside) << p.transpose();
+      if (!inside) continue;
+      ASSERT_EQ(*key, expected) << p.transpose();
+      const Eigen::Vector3d centre = CentreAtResolution(resolution, *key);
+      for (int a = 0; a < 3; ++a) ASSERT_EQ(centre(a), tree.keyToCoord((*key)[a])) << p.transpose();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace scenic

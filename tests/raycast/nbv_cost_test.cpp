@@ -212,5 +212,43 @@ TEST(NbvCostTest, BadPosesAndCameraInsideAnOccupiedVoxel) {
               ReferenceNbvCost(random.map, touching).Evaluate(inside), 1e-6);
 }
 
+// The rays' first hits and costs as a vector: equal vectors mean the scene answers the same.
+std::vector<RayResult> CastAll(const MapScene& scene, const std::vector<Pose>& poses) {
+  const NbvCostEvaluator evaluator(scene, SmallRangeCamera());
+  std::vector<RayResult> all;
+  for (const Pose& pose : poses) {
+    const std::vector<RayResult> rays = evaluator.CastView(pose);
+    all.insert(all.end(), rays.begin(), rays.end());
+  }
+  return all;
+}
+
+// Embree's allocations fail while this monitor is installed: a real out-of-memory during a build.
+bool RefuseAllocations(void*, ssize_t bytes, bool) { return bytes <= 0; }
+
+TEST(MapSceneTest, AFailingRebuildLeavesTheOldSceneAnsweringAsBefore) {
+  const EmbreeDevice device;
+  const RandomMap first(3), second(4);
+  MapScene scene(device, first.map);
+  const std::vector<RayResult> before = CastAll(scene, first.poses);
+  const std::size_t boxes = scene.num_boxes();
+  rtcSetDeviceMemoryMonitorFunction(device.get(), RefuseAllocations, nullptr);
+  EXPECT_THROW(scene.Rebuild(second.map), std::runtime_error);
+  rtcSetDeviceMemoryMonitorFunction(device.get(), nullptr, nullptr);
+  EXPECT_EQ(scene.num_boxes(), boxes);
+  const std::vector<RayResult> after = CastAll(scene, first.poses);
+  ASSERT_EQ(after.size(), before.size());
+  for (std::size_t i = 0; i < before.size(); ++i) {
+    ASSERT_EQ(after[i].kind, before[i].kind) << "ray " << i;
+    ASSERT_EQ(after[i].key, before[i].key) << "ray " << i;
+    ASSERT_EQ(after[i].cost, before[i].cost) << "ray " << i;
+  }
+  // And the scene still follows a map once the device can allocate again.
+  scene.Rebuild(second.map);
+  const MapScene fresh(device, second.map);
+  EXPECT_EQ(scene.num_boxes(), fresh.num_boxes());
+  EXPECT_NE(scene.num_boxes(), boxes);
+}
+
 }  // namespace
 }  // namespace scenic
