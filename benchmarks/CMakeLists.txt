@@ -10,8 +10,3 @@ target_link_libraries(scenic_bench_room PUBLIC scenic_geometry)
 scenic_benchmark(bench_raycast scenic_raycast scenic_bench_room)
 scenic_benchmark(bench_recon scenic_recon scenic_raycast)
 scenic_benchmark(bench_planning scenic_planning scenic_bench_room)
-
-# The offline experiment harness (section 4.1), run as `scenic experiment`.
-add_library(scenic_experiment STATIC experiment/experiment.cpp experiment/dataset.cpp experiment/aggregate.cpp experiment/study.cpp)
-scenic_stage_options(scenic_experiment)
-target_link_libraries(scenic_experiment PUBLIC scenic_planning scenic_recon scenic_raycast nlohmann_json::nlohmann_json)

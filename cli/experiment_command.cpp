@@ -23,8 +23,8 @@
 #include <opencv2/core/utility.hpp>
 #include <tbb/global_control.h>
 
-#include "benchmarks/experiment/aggregate.h"
-#include "benchmarks/experiment/experiment.h"
+#include "experiment/aggregate.h"
+#include "experiment/experiment.h"
 #include "cli/args.h"
 #include "cli/commands.h"
 #include "server/json_io.h"
@@ -85,7 +85,7 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
   };
   auto show_space = [](StateSpace* field) { return [field]() { return std::string(ToString(*field)); }; };
   return {
-      {"planners", "LIST", "comma-separated of scenic,rrtstar,prm,batch,nbv-direct,random",
+      {"planners", "LIST", "comma-separated of " + JoinText(ExperimentPlannerNames()),
        [o](const std::string& v) { o->planners = Split(v); },
        [o]() { return JoinText(o->planners); }},
       {"pairs", "N", "stereo pairs per active planner", integer(&o->pairs), show(&o->pairs)},
@@ -117,6 +117,8 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
       {"plan-space", "yaw|se2|se3", "state space of the planners", space(&o->plan_space), show_space(&o->plan_space)},
       {"camera-height", "H", "SE(2): fixed camera height, metres", number(&o->camera_height), show(&o->camera_height)},
       {"step", "S", "planner step Delta_q, metres", number(&o->step), show(&o->step)},
+      {"robot-radius", "R", "radius of each agent's body (navigability, cleared space), metres", number(&o->robot_radius),
+       show(&o->robot_radius)},
       {"max-angle-step", "R", "largest rotation of one executed move, radians", number(&o->max_angle_step), show(&o->max_angle_step)},
       {"plan-iterations", "N", "work budget of each planning call (the same seed gives the same run)", integer(&o->plan_iterations), show(&o->plan_iterations)},
       {"plan-seconds", "T", "safety cap on each planning call (a capped call is machine-dependent)", number(&o->plan_seconds), show(&o->plan_seconds)},

@@ -1,4 +1,4 @@
-// `scenic sweep`: a study (a grid of experiment runs, benchmarks/experiment/study.h) run through
+// `scenic sweep`: a study (a grid of experiment runs, experiment/study.h) run through
 // the Snakemake workflow (workflow/Snakefile), on this machine or on a Slurm cluster, then
 // aggregated per cell. This file checks the study, writes the run folders and hands the rest to
 // Snakemake, whose bookkeeping decides what still has to run.
@@ -18,7 +18,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "benchmarks/experiment/study.h"
+#include "experiment/study.h"
 #include "cli/args.h"
 #include "cli/commands.h"
 #include "geometry/file_io.h"

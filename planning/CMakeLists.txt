@@ -9,6 +9,7 @@ add_library(scenic_planning
   ompl_planners.cpp
   collaboration.cpp
   execution.cpp
+  planner_registry.cpp
 )
 scenic_stage_options(scenic_planning)
 target_include_directories(scenic_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})

@@ -9,6 +9,7 @@
 
 #include "planning/execution.h"
 #include "planning/ompl_planners.h"
+#include "planning/planner_registry.h"
 #include "planning/scenic_planner.h"
 
 namespace scenic {
@@ -130,38 +131,35 @@ TEST_P(PlannerContractTest, OneExecutionRuleForEveryPlanner) {
   EXPECT_EQ(ExecutedMove(space, request.start, std::nullopt, request.goal, false, rule).position, request.start.position);
 }
 
+// Every kind of the registry (planning/planner_registry.h), through its factory: a planner added
+// there is under this contract without a change here; the scenic planner also in its
+// collaborative mode.
 std::vector<PlannerFactory> Factories() {
-  NavigabilityOptions navigation;
-  navigation.robot_radius = 0.15;
-  return {
-      {"scenic_sfm",
-       [navigation](const VoxelMap& map) {
-         ScenicPlannerOptions options;
-         options.navigability = navigation;
-         return std::unique_ptr<Planner>(new ScenicPlanner(map, UniformSampler(map), options));
-       }},
-      {"scenic_collaborative",
-       [navigation](const VoxelMap& map) {
-         ScenicPlannerOptions options;
-         options.navigability = navigation;
-         options.mode = TreeMode::kCollaborative;
-         options.other_agent = Pose::FromPositionYawPitch({0.5, 0.5, 1.0}, 0.5);
-         return std::unique_ptr<Planner>(new ScenicPlanner(map, UniformSampler(map), options));
-       }},
-      {"rrtstar",
-       [navigation](const VoxelMap& map) {
-         OmplPlannerOptions options;
-         options.navigability = navigation;
-         return std::unique_ptr<Planner>(new OmplPlanner(map, options));
-       }},
-      {"prm",
-       [navigation](const VoxelMap& map) {
-         OmplPlannerOptions options;
-         options.navigability = navigation;
-         options.algorithm = OmplPlannerOptions::Algorithm::kPrm;
-         return std::unique_ptr<Planner>(new OmplPlanner(map, options));
-       }},
-  };
+  PlannerSettings settings;
+  settings.navigability.robot_radius = 0.15;
+  std::vector<PlannerFactory> factories;
+  for (PlannerKind kind : AllPlannerKinds())
+    factories.push_back({ToString(kind), [kind, settings](const VoxelMap& map) {
+                           return MakePlanner(kind, map, UniformSampler(map), settings);
+                         }});
+  PlannerSettings collaborative = settings;
+  collaborative.mode = TreeMode::kCollaborative;
+  collaborative.other_agent = Pose::FromPositionYawPitch({0.5, 0.5, 1.0}, 0.5);
+  factories.push_back({"scenic_collaborative", [collaborative](const VoxelMap& map) {
+                         return MakePlanner(PlannerKind::kScenic, map, UniformSampler(map), collaborative);
+                       }});
+  return factories;
+}
+
+TEST(PlannerRegistryTest, NamesRoundTripAndUnknownNamesAreRefused) {
+  ASSERT_EQ(AllPlannerKinds().size(), 3u);
+  for (PlannerKind kind : AllPlannerKinds()) EXPECT_EQ(ParsePlannerKind(ToString(kind)), kind);
+  EXPECT_FALSE(ParsePlannerKind("astar").has_value());
+  EXPECT_FALSE(ParsePlannerKind("").has_value());
+  EXPECT_EQ(PlannerKindNames(), "scenic, rrtstar, prm");
+  const VoxelMap map = PillarRoom();
+  EXPECT_THROW(MakePlanner(PlannerKind::kScenic, map, PoseSampler{}, PlannerSettings{}), std::invalid_argument);
+  EXPECT_NO_THROW(MakePlanner(PlannerKind::kPrm, map, PoseSampler{}, PlannerSettings{}));
 }
 
 // The same seed gives the same path whatever the process planned before (OMPL's samplers are

@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "benchmarks/experiment/experiment.h"
+#include "experiment/experiment.h"
 
 namespace scenic {
 

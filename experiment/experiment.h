@@ -8,13 +8,18 @@
 #include <string>
 #include <vector>
 
-#include "benchmarks/experiment/dataset.h"
+#include "experiment/dataset.h"
 #include "geometry/mesh.h"
 #include "geometry/metrics.h"
 #include "geometry/types.h"
 #include "planning/state_space.h"
 
 namespace scenic {
+
+// The planners an experiment may run: every path planner of planning/planner_registry.h, then the
+// experiment's own baselines (batch: the dataset's consecutive pairs; nbv-direct: straight to the
+// NBV; random: a random reachable step).
+std::vector<std::string> ExperimentPlannerNames();
 
 struct ExperimentOptions {
   std::string preset = "paper";  // the preset the other defaults came from (ApplyPreset)
@@ -37,6 +42,7 @@ struct ExperimentOptions {
   StateSpace plan_space = StateSpace::kSe3;   // planner trees and OMPL
   double camera_height = 1.0;  // SE(2): the fixed camera height (the dataset is flown at it)
   double step = 0.3;           // Delta_q of the planners and of the execution rule (m)
+  double robot_radius = 0.2;   // the agents' bodies: navigability and the space cleared around them (m)
   double max_angle_step = 0.5; // the execution rule's largest rotation per move (rad)
   int plan_iterations = 1500;  // work budget of each planning call (tree iterations; PRM: termination checks)
   double plan_seconds = 30;    // a safety cap only: a call that hits it makes the run machine-dependent (counted in summary.json)

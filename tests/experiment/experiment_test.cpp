@@ -1,4 +1,4 @@
-#include "benchmarks/experiment/experiment.h"
+#include "experiment/experiment.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,5 +1,5 @@
 // The aggregate over seeds on hand-computed cases.
-#include "benchmarks/experiment/aggregate.h"
+#include "experiment/aggregate.h"
 
 #include <cmath>
 #include <fstream>

@@ -1,4 +1,4 @@
-#include "benchmarks/experiment/aggregate.h"
+#include "experiment/aggregate.h"
 
 #include <algorithm>
 #include <cmath>

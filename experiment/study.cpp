@@ -1,4 +1,4 @@
-#include "benchmarks/experiment/study.h"
+#include "experiment/study.h"
 
 #include <algorithm>
 #include <cctype>

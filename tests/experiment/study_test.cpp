@@ -1,5 +1,5 @@
 // A study's expansion into runs and its per-cell aggregate, on hand-computed cases.
-#include "benchmarks/experiment/study.h"
+#include "experiment/study.h"
 
 #include <cmath>
 #include <fstream>

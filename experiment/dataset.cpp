@@ -1,4 +1,4 @@
-#include "benchmarks/experiment/dataset.h"
+#include "experiment/dataset.h"
 
 #include <algorithm>
 #include <cmath>

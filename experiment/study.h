@@ -29,7 +29,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "benchmarks/experiment/aggregate.h"
+#include "experiment/aggregate.h"
 
 namespace scenic {
 

@@ -1,0 +1,117 @@
+#include "experiment/experiment.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+#include <stdexcept>
+
+#include "experiment/outputs.h"
+#include "experiment/run.h"
+#include "experiment/world.h"
+#include "planning/planner_registry.h"
+
+namespace scenic {
+
+std::vector<std::string> ExperimentPlannerNames() {
+  std::vector<std::string> names;
+  for (PlannerKind kind : AllPlannerKinds()) names.emplace_back(ToString(kind));
+  for (const char* baseline : {"batch", "nbv-direct", "random"}) names.emplace_back(baseline);
+  return names;
+}
+
+std::string RunLabel(const std::string& planner, double gamma, bool sweep) {
+  if (!sweep || planner == "batch") return planner;
+  std::ostringstream label;
+  label << planner << "_gamma" << gamma;
+  return label.str();
+}
+
+void ExperimentOptions::Check() const {
+  if (preset != "paper" && preset != "ground") throw std::invalid_argument("ExperimentOptions.preset must be paper or ground");
+  if (planners.empty()) throw std::invalid_argument("ExperimentOptions.planners is empty");
+  const std::vector<std::string> known = ExperimentPlannerNames();
+  for (const auto& p : planners)
+    if (std::find(known.begin(), known.end(), p) == known.end()) {
+      std::string list;
+      for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
+      throw std::invalid_argument("ExperimentOptions.planners: unknown planner '" + p + "' (" + list + ")");
+    }
+  if (agents < 2 || agents > 8) throw std::invalid_argument("ExperimentOptions.agents must be in [2, 8]");
+  if (pairs < 2) throw std::invalid_argument("ExperimentOptions.pairs must be >= 2");
+  dataset.Check();
+  if (dataset.poses < 10) throw std::invalid_argument("ExperimentOptions.dataset.poses must be >= 10");
+  if (!(snap_rotation_weight >= 0) || !std::isfinite(snap_rotation_weight))
+    throw std::invalid_argument("ExperimentOptions.snap_rotation_weight must be finite and >= 0");
+  if (!(max_angle_step > 0 && max_angle_step <= M_PI)) throw std::invalid_argument("ExperimentOptions.max_angle_step must be in (0, pi]");
+  if (plan_iterations < 1) throw std::invalid_argument("ExperimentOptions.plan_iterations must be >= 1");
+  if (!(visibility_cell > 0.001 && visibility_cell < 1)) throw std::invalid_argument("ExperimentOptions.visibility_cell must be in (0.001, 1) m");
+  if (batch_pairs < 1) throw std::invalid_argument("ExperimentOptions.batch_pairs must be >= 1");
+  if (particles < 10) throw std::invalid_argument("ExperimentOptions.particles must be >= 10");
+  if (gammas.empty()) throw std::invalid_argument("ExperimentOptions.gammas is empty");
+  for (double g : gammas)
+    if (!(g >= 0 && g <= 1)) throw std::invalid_argument("ExperimentOptions.gammas: each gamma must be in [0, 1]");
+  if (!(alpha > 0.5 && std::isfinite(alpha))) throw std::invalid_argument("ExperimentOptions.alpha must be > 0.5");
+  for (double w : {weight_baseline, weight_vergence, weight_intersection})
+    if (!(w >= 0 && std::isfinite(w))) throw std::invalid_argument("ExperimentOptions.weight_*: must be finite and >= 0");
+  if (!(inlier_threshold > 0 && std::isfinite(inlier_threshold)))
+    throw std::invalid_argument("ExperimentOptions.inlier_threshold must be positive");
+  if (!std::isfinite(camera_height)) throw std::invalid_argument("ExperimentOptions.camera_height must be finite");
+  if (!(step > 0.01 && step < 5)) throw std::invalid_argument("ExperimentOptions.step must be in (0.01, 5) m");
+  if (!(robot_radius >= 0 && robot_radius <= 5)) throw std::invalid_argument("ExperimentOptions.robot_radius must be in [0, 5] m");
+  if (!(plan_seconds > 0 && plan_seconds <= 600)) throw std::invalid_argument("ExperimentOptions.plan_seconds must be in (0, 600]");
+  if (metrics_every < 1) throw std::invalid_argument("ExperimentOptions.metrics_every must be >= 1");
+  if (out.empty()) throw std::invalid_argument("ExperimentOptions.out is empty");
+}
+
+void ApplyPreset(const std::string& name, ExperimentOptions* options) {
+  if (name == "paper") {
+    options->goal_space = StateSpace::kYaw;
+    options->plan_space = StateSpace::kSe3;
+    options->alpha = 3.0;
+    options->gammas = {0.7};
+    options->inlier_threshold = 0.05;
+    options->agents = 2;
+  } else if (name == "ground") {
+    options->goal_space = StateSpace::kSe2;
+    options->plan_space = StateSpace::kSe2;
+    options->camera_height = 0.5;
+    options->alpha = 7.0;
+    options->gammas = {0.7};
+    options->inlier_threshold = 0.10;
+    options->agents = 2;
+  } else {
+    throw std::invalid_argument("unknown preset '" + name + "' (paper, ground)");
+  }
+  options->weight_baseline = options->weight_vergence = options->weight_intersection = 1.0;
+  options->preset = name;
+}
+
+std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const ExperimentOptions& options) {
+  options.Check();
+  std::filesystem::create_directories(options.out);
+  const World world(scene, options);
+  WriteWorldFiles(world, options.out);
+  ExperimentOutputs outputs(world, options);
+  bool batch_done = false;
+  for (double gamma : options.gammas) {
+    for (const std::string& planner : options.planners) {
+      if (planner == "batch" && batch_done) continue;  // batch does not depend on gamma
+      const bool batch = planner == "batch";
+      Run run(world, options, planner, gamma,
+              batch ? std::vector<Pose>{world.dataset.front()} : InitialPoses(world, options.agents));
+      if (batch) {
+        RunBatch(&run);
+        batch_done = true;
+      } else {
+        RunActive(&run);
+      }
+      run.WritePly();
+      outputs.Add(run);
+    }
+  }
+  outputs.Write(options.out);
+  return outputs.rows();
+}
+
+}  // namespace scenic

@@ -1,0 +1,108 @@
+#include "experiment/outputs.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "geometry/file_io.h"
+#include "scenic/version.h"
+
+namespace scenic {
+namespace {
+
+nlohmann::json SnapJson(const SnapErrors& e, const char* count_name) {
+  return {{count_name, e.count}, {"position_median_m", e.position_median}, {"position_p90_m", e.position_p90},
+          {"rotation_median_deg", e.rotation_median * 180 / M_PI}, {"rotation_p90_deg", e.rotation_p90 * 180 / M_PI}};
+}
+
+nlohmann::json ParametersJson(const ExperimentOptions& o) {
+  return {{"preset", o.preset}, {"agents", o.agents}, {"pairs", o.pairs},
+          {"dataset_poses", o.dataset.poses}, {"dataset_sweeps", o.dataset.sweeps},
+          {"snap_rotation_weight", o.snap_rotation_weight}, {"batch_pairs", o.batch_pairs},
+          {"max_angle_step", o.max_angle_step}, {"plan_iterations", o.plan_iterations},
+          {"visibility_cell", o.visibility_cell},
+          {"particles", o.particles}, {"gammas", o.gammas}, {"alpha", o.alpha},
+          {"weights", {o.weight_baseline, o.weight_vergence, o.weight_intersection}},
+          {"inlier_threshold", o.inlier_threshold},
+          {"goal_space", ToString(o.goal_space)}, {"plan_space", ToString(o.plan_space)},
+          {"camera_height", o.camera_height}, {"step", o.step}, {"robot_radius", o.robot_radius},
+          {"plan_seconds", o.plan_seconds},
+          {"sensor", o.synthetic_sensor ? "synthetic" : "images"},
+          {"poses", o.snap_to_dataset ? "dataset" : "free"}};
+}
+
+// The pairs at which the run first reached `level` of its final coverage (-1: never).
+int PairsToCoverage(const std::vector<MetricsRow>& rows, double level) {
+  for (const MetricsRow& row : rows)
+    if (row.coverage >= level * rows.back().coverage) return row.pairs;
+  return -1;
+}
+
+nlohmann::json RunJson(const Run& run, const ExperimentOptions& options) {
+  const MetricsRow& last = run.rows.back();
+  const bool batch = run.planner == "batch";
+  nlohmann::json result = {{"planner", run.planner}, {"gamma", run.gamma}, {"pairs", last.pairs},
+                           {"coverage", last.coverage}, {"mean_error", last.mean_error},
+                           {"outlier_ratio", last.outlier_ratio}, {"points", last.points},
+                           {"path_length", last.path_length}, {"seconds", last.seconds}};
+  result["pairs_to_50pct_coverage"] = PairsToCoverage(run.rows, 0.5);
+  result["pairs_to_90pct_coverage"] = PairsToCoverage(run.rows, 0.9);
+  if (!batch) result["footprint_voxels_cleared"] = run.footprint_cleared;
+  result["short_baseline_pairs"] = run.short_pairs;
+  result["short_baseline_fraction"] = run.pairs ? double(run.short_pairs) / run.pairs : 0.0;
+  result["time_capped_plans"] = run.time_capped_plans;
+  if (!run.snap_position.empty())
+    result["snapping"] = SnapJson(SummariseSnapErrors(run.snap_position, run.snap_rotation), "moves");
+  result["stopped"] = run.stop_reason;
+  result["views"] = batch ? 2 * last.pairs : last.pairs + options.agents - 1;
+  if (batch)
+    for (const MetricsRow& row : run.rows)
+      if (row.pairs == options.pairs) result["coverage_at_active_pairs"] = row.coverage;
+  return result;
+}
+
+}  // namespace
+
+void WriteWorldFiles(const World& world, const std::filesystem::path& out) {
+  PlyPointSet truth;
+  truth.points = world.truth;
+  SavePly(truth, out / "ground_truth.ply");
+  PlyPointSet dataset;
+  for (std::size_t i = 0; i < world.dataset.size(); ++i) {
+    if (i > 0) dataset.edges.push_back({int(i) - 1, int(i)});
+    dataset.points.push_back(world.dataset[i].position);
+  }
+  SavePly(dataset, out / "dataset.ply");
+}
+
+ExperimentOutputs::ExperimentOutputs(const World& world, const ExperimentOptions& options) : options_(options) {
+  summary_["version"] = kVersion;
+  summary_["ground_truth"] = {{"mesh_samples", world.mesh_samples}, {"visible_samples", world.truth.size()},
+                              {"visible_fraction", world.mesh_samples ? double(world.truth.size()) / world.mesh_samples : 0.0},
+                              {"seconds", world.seconds}};
+  summary_["dataset"] = {{"poses", world.dataset.size()}, {"random_snapping", SnapJson(world.random_snapping, "poses")}};
+  summary_["seed"] = options.seed;
+  summary_["parameters"] = ParametersJson(options);
+}
+
+void ExperimentOutputs::Add(const Run& run) {
+  summary_["planners"][run.label] = RunJson(run, options_);
+  rows_.insert(rows_.end(), run.rows.begin(), run.rows.end());
+  pair_rows_ += run.pair_log.str();
+}
+
+void ExperimentOutputs::Write(const std::filesystem::path& out) const {
+  std::ostringstream csv;
+  csv << "planner,pairs,coverage,mean_error,outlier_ratio,points,path_length,seconds,gamma,smc_seconds,plan_seconds,"
+         "sensor_seconds,mode,short_baseline_pairs,particle_spread\n";
+  for (const MetricsRow& r : rows_)
+    csv << r.planner << ',' << r.pairs << ',' << r.coverage << ',' << r.mean_error << ',' << r.outlier_ratio << ','
+        << r.points << ',' << r.path_length << ',' << r.seconds << ',' << r.gamma << ',' << r.smc_seconds << ','
+        << r.plan_seconds << ',' << r.sensor_seconds << ',' << r.mode << ',' << r.short_pairs << ',' << r.particle_spread << '\n';
+  WriteFileAtomically(out / "metrics.csv", csv.str());
+  WriteFileAtomically(out / "summary.json", summary_.dump(2) + "\n");
+  WriteFileAtomically(out / "pairs.csv",
+                      "planner,gamma,pair,baseline_m,rotation_deg,baseline_to_axis_deg,matched,kept,"
+                      "rejected_small_angle,rejected_forward_backward,degenerate,short_baseline\n" + pair_rows_);
+}
+
+}  // namespace scenic

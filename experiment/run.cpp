@@ -1,0 +1,173 @@
+#include "experiment/run.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+
+#include "geometry/file_io.h"
+#include "geometry/metrics.h"
+#include "recon/pair_reconstruction.h"
+#include "recon/synthetic_sensor.h"
+
+namespace scenic {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// A pair whose cameras are closer than this is a hover: its points are very uncertain (counted
+// per planner in pairs.csv and summary.json).
+constexpr double kShortBaseline = 0.06;
+
+double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
+
+}  // namespace
+
+MissionOptions MissionFor(const ExperimentOptions& options, const PinholeCamera& camera, double gamma) {
+  MissionOptions m;
+  m.camera = camera;
+  m.gamma = gamma;
+  m.alpha = options.alpha;
+  m.weight_baseline = options.weight_baseline;
+  m.weight_vergence = options.weight_vergence;
+  m.weight_intersection = options.weight_intersection;
+  m.goal_space = options.goal_space;
+  m.plan_space = options.plan_space;
+  m.se2_height = options.camera_height;
+  m.particles = options.particles;
+  m.robot_radius = options.robot_radius;
+  m.step = options.step;
+  m.max_angle_step = options.max_angle_step;
+  m.plan_iterations = options.plan_iterations;
+  m.plan_seconds = options.plan_seconds;
+  m.seed = options.seed;
+  return m;
+}
+
+Run::Run(const World& w, const ExperimentOptions& o, std::string name, double g, const std::vector<Pose>& start_poses)
+    : world(w), options(o), planner(std::move(name)), label(RunLabel(planner, g, o.gammas.size() > 1)), gamma(g),
+      mission(MissionFor(o, w.camera, g), start_poses), target_pairs(planner == "batch" ? o.batch_pairs : o.pairs) {
+  for (const Pose& p : start_poses) trajectories.push_back({p});
+}
+
+std::shared_ptr<const RenderedImage> Run::View(const Pose& pose) {
+  for (const auto& [seen, image] : rendered_)
+    if (seen.position == pose.position && seen.rotation.coeffs() == pose.rotation.coeffs()) return image;
+  RenderOptions render;
+  render.depth_only = options.synthetic_sensor;  // the synthetic sensor needs no texture
+  auto image = std::make_shared<const RenderedImage>(Render(world.render_scene, pose, world.camera, render));
+  rendered_.emplace_back(pose, image);
+  if (rendered_.size() > 2 * std::size_t(options.agents)) rendered_.pop_front();
+  return image;
+}
+
+void Run::Reconstruct(const Pose& left, const Pose& right) {
+  const Clock::time_point t0 = Clock::now();
+  const std::shared_ptr<const RenderedImage> left_view = View(left), right_view = View(right);
+  const RenderedImage& a = *left_view;
+  const RenderedImage& b = *right_view;
+  ReconstructionResult result;
+  if (options.synthetic_sensor) {
+    result = SimulatePair({a.width, a.height, a.depth}, {b.width, b.height, b.depth}, left, right, world.camera,
+                          ReconstructionOptions{}, options.seed + std::uint64_t(pairs));
+  } else {
+    result = ReconstructPair({a.width, a.height, a.gray}, {b.width, b.height, b.gray}, left, right, world.camera);
+  }
+  mission.ObservePair(result, left, right);
+  sensor_seconds += Seconds(t0);
+  ++pairs;
+  const ReconstructionReport& r = result.report;
+  const Eigen::Vector3d baseline = right.position - left.position;
+  const bool short_baseline = baseline.norm() < kShortBaseline;
+  short_pairs += short_baseline;
+  // The angle between the baseline and the left optical axis, in [0, 90] degrees: near 0 is motion
+  // along the view (epipole in the image: small triangulation angles), 90 a sideways pair.
+  const double along = baseline.norm() > 0 ? std::acos(std::clamp(std::abs(baseline.normalized().dot(left.OpticalAxis())), 0.0, 1.0)) : 0;
+  pair_log << planner << ',' << gamma << ',' << pairs << ',' << baseline.norm() << ','
+           << left.rotation.angularDistance(right.rotation) * 180 / M_PI << ',' << along * 180 / M_PI << ','
+           << r.matched << ',' << r.kept << ',' << r.rejected_small_angle << ',' << r.rejected_forward_backward << ','
+           << r.degenerate_reason << ',' << short_baseline << '\n';
+  const int every = planner == "batch" ? std::max(options.metrics_every, options.batch_pairs / 20) : options.metrics_every;
+  if (pairs % every == 0 || pairs == target_pairs || (planner == "batch" && pairs == options.pairs)) Measure();
+}
+
+void Run::Move(int agent, const Pose& to) {
+  const Mission::Move move = mission.MoveAgent(agent, to);
+  path_length += move.length;
+  footprint_cleared += move.voxels_cleared;
+  trajectories[std::size_t(agent)].push_back(to);
+}
+
+void Run::ClearFootprints() {
+  for (std::size_t i = 0; i < mission.agents(); ++i) Count(mission.ClearFootprint(mission.AgentPose(int(i)).position));
+}
+
+std::vector<Eigen::Vector3d> Run::Points() const {
+  std::vector<Eigen::Vector3d> points;
+  for (const auto& [key, stored] : mission.map().point_store())
+    for (const MapPoint& p : stored) points.push_back(p.mean);
+  return points;
+}
+
+void Run::Measure() {
+  const std::vector<Eigen::Vector3d> points = Points();
+  MetricsOptions metrics_options;
+  metrics_options.inlier_threshold = options.inlier_threshold;
+  const ReconstructionMetrics m = ComputeMetrics(points, world.surface, world.truth, metrics_options, world.visibility);
+  rows.push_back({planner, gamma, pairs, m.coverage, m.mean_inlier_error, m.outlier_ratio, points.size(), path_length,
+                  Seconds(start_), smc_seconds, plan_seconds, sensor_seconds, mode, short_pairs, spread});
+  std::cerr << "[experiment] " << label << ": pair " << pairs << " of " << target_pairs << ", coverage " << std::fixed
+            << std::setprecision(3) << m.coverage << ", outliers " << m.outlier_ratio << ", " << std::setprecision(2)
+            << double(pairs) / std::max(1e-9, Seconds(start_)) << " pairs/s\n";
+}
+
+// The outputs a viewer opens: points coloured by their distance to the surface (blue 0 to red
+// d_i, grey beyond: outliers), and the agents' trajectories as edges.
+void Run::WritePly() const {
+  PlyPointSet cloud;
+  cloud.points = Points();
+  // The error against the visible surface; -1 where the closest surface is unseen (an outlier).
+  const std::vector<double> distance = PointErrors(cloud.points, world.surface, world.visibility);
+  std::vector<float> error(distance.size());
+  for (std::size_t i = 0; i < distance.size(); ++i) {
+    error[i] = std::isfinite(distance[i]) ? float(distance[i]) : -1.0f;
+    cloud.colors.push_back(distance[i] > options.inlier_threshold ? std::array<std::uint8_t, 3>{128, 128, 128}
+                                                                  : RampColor(distance[i] / options.inlier_threshold));
+  }
+  cloud.scalars.emplace_back("error", std::move(error));
+  SavePly(cloud, options.out / (label + "_reconstruction.ply"));
+  PlyPointSet paths;
+  static const std::array<std::uint8_t, 3> agent_colors[] = {{230, 60, 40}, {40, 90, 230}, {40, 180, 60}, {200, 160, 0}};
+  std::vector<float> agent_ids;
+  for (std::size_t a = 0; a < trajectories.size(); ++a)
+    for (std::size_t k = 0; k < trajectories[a].size(); ++k) {
+      if (k > 0) paths.edges.push_back({int(paths.points.size()) - 1, int(paths.points.size())});
+      paths.points.push_back(trajectories[a][k].position);
+      paths.colors.push_back(agent_colors[a % 4]);
+      agent_ids.push_back(float(a));
+    }
+  paths.scalars.emplace_back("agent", std::move(agent_ids));
+  SavePly(paths, options.out / (label + "_trajectories.ply"));
+}
+
+// The particle sets of all agents, coloured by weight (relative to the best).
+void Run::WriteParticles(int iteration) const {
+  PlyPointSet set;
+  std::vector<float> weights, agents;
+  double best = 1e-12;
+  for (std::size_t a = 0; a < mission.agents(); ++a)
+    for (const Particle& p : mission.estimator(int(a)).particles()) best = std::max(best, p.weight);
+  for (std::size_t a = 0; a < mission.agents(); ++a)
+    for (const Particle& p : mission.estimator(int(a)).particles()) {
+      set.points.push_back(p.pose.position);
+      set.colors.push_back(RampColor(p.weight / best));
+      weights.push_back(float(p.weight));
+      agents.push_back(float(a));
+    }
+  set.scalars.emplace_back("weight", std::move(weights));
+  set.scalars.emplace_back("agent", std::move(agents));
+  SavePly(set, options.out / (label + "_particles_iter" + std::to_string(iteration) + ".ply"));
+}
+
+}  // namespace scenic

@@ -1,0 +1,82 @@
+// One run of one planner in the experiment: the mission (map, agents, estimators), the pairs so
+// far and everything the outputs report about them.
+#pragma once
+
+#include <deque>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "experiment/experiment.h"
+#include "experiment/world.h"
+#include "mission/mission.h"
+#include "raycast/renderer.h"
+
+namespace scenic {
+
+// The mission's options for one run: the experiment's settings, the world's camera, one gamma.
+MissionOptions MissionFor(const ExperimentOptions& options, const PinholeCamera& camera, double gamma);
+
+class Run {
+ public:
+  Run(const World& world, const ExperimentOptions& options, std::string planner, double gamma,
+      const std::vector<Pose>& start_poses);
+
+  const World& world;
+  const ExperimentOptions& options;
+  const std::string planner, label;
+  const double gamma;
+  Mission mission;
+
+  // Renders (or reuses) both views, reconstructs the pair (or simulates it), integrates it and
+  // logs it; measures every metrics_every pairs.
+  void Reconstruct(const Pose& left, const Pose& right);
+  // Moves agent `agent` (its swept body cleared) and records the trajectory.
+  void Move(int agent, const Pose& to);
+  // Clears the bodies of every agent at its current pose.
+  void ClearFootprints();
+  void Measure();
+  // <label>_reconstruction.ply (points coloured by error) and <label>_trajectories.ply.
+  void WritePly() const;
+  // The particle sets of all agents as <label>_particles_iter<iteration>.ply.
+  void WriteParticles(int iteration) const;
+
+  int pairs = 0;
+  int target_pairs = 0;       // pairs this run makes (the batch baseline: its chosen pairs)
+  int short_pairs = 0;        // pairs with a baseline under kShortBaseline
+  int time_capped_plans = 0;  // planning calls stopped by plan_seconds (machine-dependent)
+  std::size_t footprint_cleared = 0;
+  double path_length = 0;
+  std::string mode = "-";
+  std::string stop_reason = "done";
+  double spread = 0;
+  double smc_seconds = 0, plan_seconds = 0, sensor_seconds = 0;
+  std::vector<double> snap_position, snap_rotation;  // per snapped move, its errors
+  std::vector<std::vector<Pose>> trajectories;       // per agent, every pose it took
+  std::vector<MetricsRow> rows;
+  std::ostringstream pair_log;                       // pairs.csv rows
+
+ private:
+  std::shared_ptr<const RenderedImage> View(const Pose& pose);
+  std::vector<Eigen::Vector3d> Points() const;
+  void Count(const IntegrationReport& cleared) { footprint_cleared += cleared.state_changes.size(); }
+
+  // The last views rendered, by pose. A pair's older view is usually the newer view of a pair
+  // before it (batch: always; an agent: the pose it left), and rendering was half of a pair's
+  // cost. Rendering is a pure function of the pose, so the images are the same either way.
+  std::deque<std::pair<Pose, std::shared_ptr<const RenderedImage>>> rendered_;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+// The active loop (SMC goals, a planner, the execution rule, snapping, a pair) until the run
+// has its pairs or no agent moved in 5 iterations.
+void RunActive(Run* run);
+// The batch baseline: pairs evenly spaced along the dataset route.
+void RunBatch(Run* run);
+// The initial pair: the dataset pose nearest the middle of the scene and the first one after it
+// along the route that is at least 0.25 m away.
+std::vector<Pose> InitialPoses(const World& world, int agents);
+
+}  // namespace scenic

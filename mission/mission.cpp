@@ -1,0 +1,244 @@
+#include "mission/mission.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "geometry/navigability.h"
+#include "geometry/point_fusion.h"
+#include "planning/execution.h"
+
+namespace scenic {
+namespace {
+
+// Beyond this many pending changes an agent re-scores all its particles instead (the same costs:
+// incremental re-scoring is exact), so that an agent nobody asks for a goal does not grow forever.
+constexpr std::size_t kMaxPendingChanges = 2'000'000;
+
+// OMPL's random generator is process-wide: one OMPL planning call at a time in the process.
+std::mutex& OmplMutex() {
+  static std::mutex mutex;
+  return mutex;
+}
+
+}  // namespace
+
+struct Mission::Agent {
+  Pose pose;
+  std::unique_ptr<SmcGoalEstimator> smc;
+  std::atomic<int> iterations{0};  // read by round() while other agents iterate
+  std::uint64_t seen_version = 0;  // map version of its last iteration (0: never)
+  IntegrationReport pending;       // changes since then
+  bool pending_overflow = false;   // too many to keep: re-score everything
+  std::optional<Particle> goal;
+};
+
+Mission::Mission(const MissionOptions& options, const std::vector<Pose>& agent_poses)
+    : options_(options), map_([&] {
+        options.Check();
+        return options.Map();
+      }()) {
+  if (agent_poses.empty() || agent_poses.size() > 16)
+    throw std::invalid_argument("Mission: 1 to 16 agents, got " + std::to_string(agent_poses.size()));
+  for (std::size_t i = 0; i < agent_poses.size(); ++i)
+    if (!agent_poses[i].IsFinite()) throw std::invalid_argument("Mission: agent " + std::to_string(i) + "'s pose is not finite");
+  scene_ = std::make_unique<MapScene>(device_, map_);
+  evaluator_ = std::make_unique<NbvCostEvaluator>(*scene_, options_.camera, options_.Cost());
+  for (std::size_t i = 0; i < agent_poses.size(); ++i) {
+    auto agent = std::make_unique<Agent>();
+    agent->pose = agent_poses[i];
+    agent->smc = std::make_unique<SmcGoalEstimator>(options_.Smc(int(i)));
+    agents_.push_back(std::move(agent));
+  }
+}
+
+Mission::~Mission() = default;
+
+Mission::Agent& Mission::At(int agent) {
+  return const_cast<Agent&>(static_cast<const Mission*>(this)->At(agent));
+}
+
+const Mission::Agent& Mission::At(int agent) const {
+  if (agent < 0 || std::size_t(agent) >= agents_.size())
+    throw std::invalid_argument("agent " + std::to_string(agent) + " does not exist (the mission has " +
+                                std::to_string(agents_.size()) + ")");
+  return *agents_[std::size_t(agent)];
+}
+
+int Mission::round() const {
+  int most = 0;
+  for (const auto& agent : agents_) most = std::max(most, agent->iterations.load());
+  return most;
+}
+
+Pose Mission::AgentPose(int agent) const {
+  const Agent& a = At(agent);
+  std::lock_guard lock(poses_mutex_);
+  return a.pose;
+}
+
+void Mission::SetAgentPose(int agent, const Pose& pose) {
+  Agent& a = At(agent);
+  if (!pose.IsFinite()) throw std::invalid_argument("agent " + std::to_string(agent) + ": pose must be finite");
+  std::lock_guard lock(poses_mutex_);
+  a.pose = pose;
+}
+
+const SmcGoalEstimator& Mission::estimator(int agent) const { return *At(agent).smc; }
+std::optional<Particle> Mission::goal(int agent) const { return At(agent).goal; }
+
+void Mission::AfterChange(const IntegrationReport& report) {
+  ++version_;
+  for (auto& agent : agents_) {
+    if (agent->pending_overflow) continue;
+    AppendChanges(report, &agent->pending);
+    if (agent->pending.state_changes.size() + agent->pending.points_changed.size() > kMaxPendingChanges) {
+      agent->pending = IntegrationReport{};
+      agent->pending_overflow = true;
+    }
+  }
+}
+
+IntegrationReport Mission::ObservePair(const ReconstructionResult& pair, const Pose& left, const Pose& right) {
+  if (!left.IsFinite() || !right.IsFinite()) throw std::invalid_argument("observe pair: poses must be finite");
+  IntegrationReport report = IntegrateReconstruction(&map_, pair, left, right);
+  AfterChange(report);
+  return report;
+}
+
+IntegrationReport Mission::ObservePoints(const std::vector<Eigen::Vector3d>& points,
+                                         const std::vector<Eigen::Matrix3d>& covariances,
+                                         const std::vector<Eigen::Vector3d>& origins) {
+  if (points.size() != covariances.size())
+    throw std::invalid_argument("observe_points: " + std::to_string(points.size()) + " points but " +
+                                std::to_string(covariances.size()) + " covariances");
+  // Everything is validated first: a rejected observation changes nothing (Integrate itself
+  // would skip bad points and apply the rest).
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (!points[i].allFinite() || !map_.KeyOf(points[i]))
+      throw std::invalid_argument("observe_points: points[" + std::to_string(i) + "] is not finite or outside the map");
+    if (!covariances[i].allFinite() || !IsSymmetricPositiveDefinite(covariances[i]))
+      throw std::invalid_argument("observe_points: covariances[" + std::to_string(i) + "] is not symmetric positive definite");
+  }
+  for (std::size_t i = 0; i < origins.size(); ++i)
+    if (!origins[i].allFinite() || !map_.KeyOf(origins[i]))
+      throw std::invalid_argument("observe_points: origins[" + std::to_string(i) + "] is not finite or outside the map");
+  IntegrationReport report = map_.Integrate(points, covariances, origins);
+  AfterChange(report);
+  return report;
+}
+
+IntegrationReport Mission::ClearFootprint(const Eigen::Vector3d& position) {
+  IntegrationReport report = ClearRobotFootprint(&map_, position, options_.Body());
+  AfterChange(report);
+  return report;
+}
+
+Mission::Move Mission::MoveAgent(int agent, const Pose& to) {
+  if (!to.IsFinite()) throw std::invalid_argument("move: agent " + std::to_string(agent) + "'s target is not finite");
+  const Eigen::Vector3d from = AgentPose(agent).position;
+  Move move;
+  move.length = (to.position - from).norm();
+  SetAgentPose(agent, to);
+  const int steps = std::max(1, int(std::ceil(move.length / (0.5 * map_.resolution()))));
+  for (int k = 1; k <= steps; ++k)
+    move.voxels_cleared += ClearFootprint(from + (to.position - from) * (double(k) / steps)).state_changes.size();
+  return move;
+}
+
+void Mission::ReplaceMap(VoxelMap map) {
+  if (std::abs(map.resolution() - options_.resolution) > 1e-12)
+    throw std::invalid_argument("the map's resolution " + std::to_string(map.resolution()) + " differs from the mission's " +
+                                std::to_string(options_.resolution));
+  map_ = std::move(map);
+  ++version_;
+  for (auto& agent : agents_) {
+    agent->pending = IntegrationReport{};
+    agent->pending_overflow = true;  // everything changed
+  }
+}
+
+void Mission::SyncScene() {
+  if (scene_version_ == version_) return;
+  scene_->Rebuild(map_);  // strong guarantee: a throw leaves the old scene and version
+  scene_version_ = version_;
+}
+
+GoalUpdate Mission::Goal(int agent_index, bool force) {
+  Agent& agent = At(agent_index);
+  SyncScene();
+  GoalUpdate update;
+  const bool changed = agent.seen_version != version_;
+  if (changed || force || !agent.goal) {
+    const bool first = agent.seen_version == 0;
+    const IntegrationReport* changes = first || agent.pending_overflow ? nullptr : &agent.pending;
+    update.report = agent.smc->Iterate(map_, *evaluator_, AgentPose(agent_index).position, changed, changes);
+    update.iterated = true;
+    ++agent.iterations;
+    agent.seen_version = version_;
+    agent.pending = IntegrationReport{};
+    agent.pending_overflow = false;
+    agent.goal = update.report.status == SmcIterationReport::Status::kOk ? agent.smc->goal() : std::nullopt;
+  }
+  update.goal = agent.goal;
+  return update;
+}
+
+PoseSampler Mission::SamplerOf(int agent) const {
+  const SmcGoalEstimator* smc = At(agent).smc.get();
+  return [smc](std::mt19937_64* rng) { return smc->SampleForPlanner(rng); };
+}
+
+std::optional<PlanResult> Mission::Path(const PathQuery& query) {
+  const Agent& agent = At(query.agent);
+  const std::optional<Pose> goal = query.goal ? query.goal : (agent.goal ? std::optional<Pose>(agent.goal->pose) : std::nullopt);
+  if (!goal) return std::nullopt;
+  if (query.start && !query.start->IsFinite()) throw std::invalid_argument("path: start must be finite");
+  if (!goal->IsFinite()) throw std::invalid_argument("path: goal must be finite");
+  PlannerSettings settings = options_.Planner(query.planner, round(), query.agent);
+  if (query.planner == PlannerKind::kScenic) {
+    if (agent.smc->particles().empty()) return std::nullopt;
+    settings.mode = query.mode;
+    if (query.mode == TreeMode::kCollaborative) {
+      const int other = query.other_agent >= 0 ? query.other_agent : (query.agent + 1) % int(agents_.size());
+      if (other == query.agent) throw std::invalid_argument("path: other_agent must differ from agent");
+      settings.other_agent = AgentPose(other);
+    }
+  }
+  PlanRequest request = options_.Budget(query.seconds);
+  request.start = query.start ? *query.start : AgentPose(query.agent);
+  request.goal = *goal;
+  const std::unique_ptr<Planner> planner = MakePlanner(query.planner, map_, SamplerOf(query.agent), settings);
+  if (query.planner == PlannerKind::kScenic) return planner->Solve(request);
+  std::lock_guard lock(OmplMutex());
+  return planner->Solve(request);
+}
+
+std::optional<CollaborationDecision> Mission::PlanJoint(double seconds_per_tree,
+                                                        const std::optional<std::vector<Pose>>& goals) {
+  if (goals && goals->size() != agents_.size())
+    throw std::invalid_argument("plan_joint: one goal per agent (" + std::to_string(agents_.size()) + ")");
+  std::vector<AgentPlanInput> inputs;
+  for (std::size_t i = 0; i < agents_.size(); ++i) {
+    const Agent& agent = *agents_[i];
+    std::optional<Pose> goal = goals ? std::optional<Pose>((*goals)[i]) : std::nullopt;
+    if (!goal && agent.goal) goal = agent.goal->pose;
+    if (!goal || agent.smc->particles().empty()) return std::nullopt;
+    inputs.push_back({AgentPose(int(i)), *goal, SamplerOf(int(i))});
+  }
+  return scenic::PlanJoint(map_, inputs, options_.Collaboration(round(), seconds_per_tree));
+}
+
+Pose Mission::ExecutedMove(int agent, const std::optional<Pose>& first_path_pose, const Pose& goal) const {
+  const Pose current = AgentPose(agent);
+  const bool goal_free = Navigability(map_, options_.Body()).IsMotionFree(current.position, goal.position);
+  return scenic::ExecutedMove(options_.PlanSpace(), current, first_path_pose, goal, goal_free, options_.Execution());
+}
+
+std::vector<double> Mission::Cost(std::span<const Pose> poses) const {
+  if (scene_version_ != version_) throw std::logic_error("Mission::Cost: the scene is behind the map (call SyncScene)");
+  return evaluator_->Evaluate(poses);
+}
+
+}  // namespace scenic

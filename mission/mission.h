@@ -1,0 +1,140 @@
+// The active-reconstruction core (the loop of sections 3.2-3.3): a team of agents over one map,
+// the ray-casting scene kept in step with it, the NBV cost evaluator, one SMC goal estimator per
+// agent with the map changes it has not seen yet, the clearing of the agents' bodies, and the
+// operations observe, goal, plan and move. The experiment drives it with rendered image pairs;
+// the server wraps it with locks, deadlines and sessions. Nothing here knows JSON, files of
+// images or sockets.
+//
+// Thread safety (what the server's locking relies on):
+//  - changes (Observe*, ClearFootprint, MoveAgent, ReplaceMap, SyncScene) run alone;
+//  - after SyncScene, queries (Goal, Path, PlanJoint, Cost, Reachable) may run concurrently,
+//    except that one agent's Goal must not overlap any query that reads that agent's particles
+//    (its Goal, Path and PlanJoint): the caller serialises per agent;
+//  - agent poses (Pose, SetPose) are guarded here and may be read and set at any time;
+//  - OMPL planning calls are serialised here (OMPL's random generator is process-wide).
+// Error policy: std::invalid_argument for a bad agent index, pose or observation, before anything
+// changes; a query that needs what is not there yet (a goal, particles) returns a status.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "geometry/voxel_map.h"
+#include "mission/mission_options.h"
+#include "planning/collaboration.h"
+#include "planning/planner.h"
+#include "planning/planner_registry.h"
+#include "planning/smc_goal.h"
+#include "raycast/embree_device.h"
+#include "raycast/map_scene.h"
+#include "raycast/nbv_cost.h"
+#include "recon/pair_reconstruction.h"
+
+namespace scenic {
+
+struct GoalUpdate {
+  bool iterated = false;             // false: the map had not changed and the last goal stands
+  SmcIterationReport report;         // of the iteration (when iterated)
+  std::optional<Particle> goal;      // nullopt: no goal (report.status says why)
+};
+
+// One path query of one agent.
+struct PathQuery {
+  int agent = 0;
+  PlannerKind planner = PlannerKind::kScenic;
+  TreeMode mode = TreeMode::kSfm;
+  std::optional<Pose> start;   // default: the agent's pose
+  std::optional<Pose> goal;    // default: the agent's goal
+  int other_agent = -1;        // kCollaborative: default the next agent
+  double seconds = 30;         // wall-time cap (at most the options' plan_seconds)
+};
+
+class Mission {
+ public:
+  // Throws std::invalid_argument for bad options or no / non-finite starting poses.
+  Mission(const MissionOptions& options, const std::vector<Pose>& agent_poses);
+  ~Mission();
+  Mission(const Mission&) = delete;
+  Mission& operator=(const Mission&) = delete;
+
+  const MissionOptions& options() const { return options_; }
+  const VoxelMap& map() const { return map_; }
+  std::size_t agents() const { return agents_.size(); }
+  // Increases with every change applied (observations, clearing, loads).
+  std::uint64_t map_version() const { return version_; }
+  // SMC rounds so far: the most iterations any agent's estimator has run. Seeds the planners.
+  int round() const;
+
+  Pose AgentPose(int agent) const;
+  void SetAgentPose(int agent, const Pose& pose);
+  const SmcGoalEstimator& estimator(int agent) const;
+  std::optional<Particle> goal(int agent) const;
+
+  // ---- changes -------------------------------------------------------------------------------
+  // A reconstructed pair, carving free space from both camera centres (no body clearing).
+  IntegrationReport ObservePair(const ReconstructionResult& pair, const Pose& left, const Pose& right);
+  // Points with covariances, free space carved from `origins`. All must be finite, symmetric
+  // positive definite and inside the map, else std::invalid_argument naming the first bad index
+  // and nothing changes.
+  IntegrationReport ObservePoints(const std::vector<Eigen::Vector3d>& points,
+                                  const std::vector<Eigen::Matrix3d>& covariances,
+                                  const std::vector<Eigen::Vector3d>& origins);
+  // The space a body at `position` occupies is free, as a robot knows (ClearRobotFootprint with
+  // the options' robot radius): without it a planner refuses a start in collision, or the SMC
+  // finds no free space around an agent whose pair gave no points.
+  IntegrationReport ClearFootprint(const Eigen::Vector3d& position);
+  // Moves an agent to `to`; the volume its body swept on the way is free as well (it flew
+  // through it), cleared every half voxel.
+  struct Move {
+    double length = 0;                 // metres travelled
+    std::size_t voxels_cleared = 0;    // state changes of the clearing
+  };
+  Move MoveAgent(int agent, const Pose& to);
+  // Replaces the map (a loaded file): every estimator re-scores everything at its next goal.
+  // The resolution must be the options'.
+  void ReplaceMap(VoxelMap map);
+  // Rebuilds the ray-casting scene if the map changed since the last rebuild. Queries that cast
+  // rays call it themselves; a caller that runs queries concurrently calls it after each change.
+  void SyncScene();
+
+  // ---- queries -------------------------------------------------------------------------------
+  // One SMC iteration for `agent` at its pose with the changes it has not seen, if the map changed
+  // since its last one or `force`; else the last goal.
+  GoalUpdate Goal(int agent, bool force);
+  // A path from the query's start to its goal. nullopt when the agent has no goal (and the query
+  // gives none) or, for the scenic planner, no particles to sample yet.
+  std::optional<PlanResult> Path(const PathQuery& query);
+  // The joint decision of section 3.3.2 over all agents from their poses to `goals` (default:
+  // each agent's goal). nullopt when an agent has neither a goal nor particles.
+  std::optional<CollaborationDecision> PlanJoint(double seconds_per_tree,
+                                                 const std::optional<std::vector<Pose>>& goals = std::nullopt);
+  // The execution rule (planning/execution.h) for `agent`: the pose it moves to next, given the
+  // first pose of its path (nullopt: none) and its goal.
+  Pose ExecutedMove(int agent, const std::optional<Pose>& first_path_pose, const Pose& goal) const;
+  // C_view of each pose (eq. 4).
+  std::vector<double> Cost(std::span<const Pose> poses) const;
+  // A sampler over `agent`'s particle set (SAMPLENBVCOSTSPACE); valid while the mission lives.
+  PoseSampler SamplerOf(int agent) const;
+
+ private:
+  struct Agent;
+  Agent& At(int agent);
+  const Agent& At(int agent) const;
+  void AfterChange(const IntegrationReport& report);
+
+  MissionOptions options_;
+  VoxelMap map_;
+  EmbreeDevice device_;
+  std::unique_ptr<MapScene> scene_;
+  std::unique_ptr<NbvCostEvaluator> evaluator_;
+  std::uint64_t version_ = 1, scene_version_ = 1;
+  std::vector<std::unique_ptr<Agent>> agents_;
+  mutable std::mutex poses_mutex_;
+};
+
+}  // namespace scenic

@@ -1,0 +1,58 @@
+// The one configuration of an active reconstruction (a team of agents over one map) and its
+// translation into every component's options. The experiment and the server both fill a
+// MissionOptions; what differs between them is what they put in it, never how it is read.
+#pragma once
+
+#include <cstdint>
+
+#include "geometry/navigability.h"
+#include "geometry/types.h"
+#include "geometry/voxel_map.h"
+#include "planning/collaboration.h"
+#include "planning/execution.h"
+#include "planning/planner_registry.h"
+#include "planning/smc_goal.h"
+#include "planning/state_space.h"
+#include "raycast/nbv_cost.h"
+
+namespace scenic {
+
+struct MissionOptions {
+  double resolution = 0.05;     // voxel edge (m)
+  PinholeCamera camera;         // every agent's camera (the cost's rays, the matcher's intrinsics)
+  double gamma = 0.7;           // NBV cost of unobserved rays (eq. 4)
+  double alpha = 3.0;           // eq. 5
+  double weight_baseline = 1.0, weight_vergence = 1.0, weight_intersection = 1.0;  // sigma_1..3 of eq. 9
+  StateSpace goal_space = StateSpace::kYaw;  // SMC particles
+  StateSpace plan_space = StateSpace::kSe3;  // planners and the execution rule
+  double se2_height = 1.0;      // SE(2): the fixed camera height (m)
+  int particles = 1000;         // SMC particles per agent
+  double robot_radius = 0.2;    // navigability, and the body cleared around each agent (m)
+  double step = 0.3;            // Delta_q of the planners, their goal tolerance and the execution rule (m)
+  double max_angle_step = 0.5;  // the execution rule's and the scenic planner's largest rotation (rad)
+  int plan_iterations = 1500;   // work budget of each planning call (the same seed gives the same path)
+  double plan_seconds = 30;     // wall-time cap of each planning call (a capped call is machine-dependent)
+  std::uint64_t seed = 1;
+  void Check() const;           // std::invalid_argument "MissionOptions.<field> ..."
+
+  // ---- the translation, in one place ------------------------------------------------------
+  VoxelMapOptions Map() const;
+  NbvCostOptions Cost() const;
+  NavigabilityOptions Body() const;
+  // Agent `agent`'s SMC estimator: seeded seed + 17 agent.
+  SmcOptions Smc(int agent) const;
+  // A planning call in round `round` (the number of SMC rounds so far) for `agent`: the scenic
+  // planner is seeded seed + round (the same for every agent: PlanJoint grows all trees), OMPL's
+  // seed * 1000003 + 31 round + 1 + 7 (agent + 1). A new round re-plans with fresh samples; the
+  // same round plans the same path again.
+  PlannerSettings Planner(PlannerKind kind, int round, int agent) const;
+  // PlanJoint's per-tree options in round `round`, each tree capped at `seconds_per_tree`.
+  CollaborationOptions Collaboration(int round, double seconds_per_tree) const;
+  // A single planning call's budget (start and goal left to the caller).
+  PlanRequest Budget(double seconds) const;
+  StateSpaceOptions GoalSpace() const;
+  StateSpaceOptions PlanSpace() const;
+  ExecutionRule Execution() const;
+};
+
+}  // namespace scenic
