@@ -64,6 +64,7 @@ endfunction()
 configure_file(cmake/version.h.in ${CMAKE_BINARY_DIR}/generated/scenic/version.h @ONLY)
 
 add_subdirectory(geometry)
+add_subdirectory(io)
 add_subdirectory(raycast)
 add_subdirectory(recon)
 add_subdirectory(planning)

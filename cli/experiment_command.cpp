@@ -27,13 +27,10 @@
 #include "experiment/experiment.h"
 #include "cli/args.h"
 #include "cli/commands.h"
-#include "server/json_io.h"
+#include "io/json_io.h"
 #include "geometry/scenes.h"
 
 namespace scenic::cli {
-using server::CameraFromJson;
-using server::PoseFromJson;
-using server::ReadJsonFile;
 namespace {
 
 std::vector<std::string> Split(const std::string& list) {

@@ -19,13 +19,10 @@
 
 #include "cli/commands.h"
 #include "geometry/file_io.h"
-#include "server/json_io.h"
+#include "io/json_io.h"
 #include "recon/pair_reconstruction.h"
 
 namespace scenic::cli {
-using server::CameraFromJson;
-using server::PoseFromJson;
-using server::ReadJsonFile;
 namespace {
 
 GrayImage ReadImage(const std::filesystem::path& path, const std::string& field) {

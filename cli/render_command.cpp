@@ -15,14 +15,11 @@
 
 #include "cli/args.h"
 #include "cli/commands.h"
-#include "server/json_io.h"
+#include "io/json_io.h"
 #include "geometry/scenes.h"
 #include "raycast/renderer.h"
 
 namespace scenic::cli {
-using server::CameraFromJson;
-using server::PoseFromJson;
-using server::ReadJsonFile;
 namespace {
 
 void WriteImageAtomically(const cv::Mat& image, const std::filesystem::path& path) {

@@ -22,7 +22,7 @@
 #include "cli/args.h"
 #include "cli/commands.h"
 #include "geometry/file_io.h"
-#include "server/json_io.h"
+#include "io/json_io.h"
 
 namespace scenic::cli {
 namespace {
@@ -100,7 +100,7 @@ void WriteIfChanged(const std::filesystem::path& path, const std::string& text) 
 }
 
 Study ReadStudy(const std::filesystem::path& path) {
-  const nlohmann::json spec = server::ReadJsonFile(path);
+  const nlohmann::json spec = ReadJsonFile(path);
   Study study = ParseStudy(spec, path.stem().string());
   for (const StudyRun& run : study.runs) {
     // Runs execute in DIR, not here: a relative mesh path would name another file there.
@@ -198,7 +198,7 @@ int RunSweep(const std::vector<std::string>& args) {
     }
   const SweepArgs a = ParseSweepArgs(args);
   if (a.aggregate_only) {
-    const nlohmann::json manifest = server::ReadJsonFile(a.out / "study.json");
+    const nlohmann::json manifest = ReadJsonFile(a.out / "study.json");
     if (!manifest.is_object() || !manifest.contains("spec") || !manifest.contains("name"))
       throw std::runtime_error((a.out / "study.json").string() + ": not a study manifest");
     const Study study = ParseStudy(manifest["spec"], manifest["name"].get<std::string>());

@@ -1,6 +1,7 @@
 // The JSON-lines protocol (docs/protocol.md): one request object per line, one reply per request.
 // Turns requests into Session calls and results into replies; every failure becomes an error reply
-// with a machine-readable code, and a rejected request changes nothing.
+// with a machine-readable code, and a rejected request changes nothing. Each op is one handler in
+// a table (Ops() lists them), so that each can be called and tested on its own (Handle).
 #pragma once
 
 #include <atomic>
@@ -10,6 +11,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -49,13 +51,39 @@ class Protocol {
   // An error reply for situations outside a request (oversized line, connection limit).
   static std::string ErrorReply(const nlohmann::json& id, const std::string& code, const std::string& message);
 
+  // The ops the protocol answers, in the order docs/protocol.md lists them.
+  static std::vector<std::string> Ops();
+  // One op's result for a parsed request object, without the reply envelope. Throws what
+  // HandleLine turns into error replies: RequestError (its code), TimeoutError,
+  // PreconditionError, std::invalid_argument ("invalid_field").
+  nlohmann::json Handle(const std::string& op, const nlohmann::json& request, ConnectionState* connection,
+                        Deadline deadline);
+
   std::size_t sessions() const;
   // Saves the default session's map (autosave); false if there is none.
   bool SaveDefault(const std::filesystem::path& path);
 
  private:
-  nlohmann::json Dispatch(const std::string& op, const nlohmann::json& request, ConnectionState* connection,
-                          std::chrono::steady_clock::time_point deadline);
+  struct Call {
+    const nlohmann::json& request;
+    ConnectionState* connection;
+    Deadline deadline;
+  };
+  using Handler = nlohmann::json (Protocol::*)(const Call&);
+  static const std::map<std::string, Handler>& Table();
+  nlohmann::json Auth(const Call& call);
+  nlohmann::json Health(const Call& call);
+  nlohmann::json Configure(const Call& call);
+  nlohmann::json ObservePoints(const Call& call);
+  nlohmann::json ObserveImages(const Call& call);
+  nlohmann::json Goal(const Call& call);
+  nlohmann::json Path(const Call& call);
+  nlohmann::json PlanJoint(const Call& call);
+  nlohmann::json Cost(const Call& call);
+  nlohmann::json MapStatsOf(const Call& call);
+  nlohmann::json SaveMap(const Call& call);
+  nlohmann::json LoadMap(const Call& call);
+
   std::shared_ptr<Session> SessionOf(const nlohmann::json& request) const;
   std::filesystem::path ResolveDataPath(const nlohmann::json& request, bool must_exist) const;
 

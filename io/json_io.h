@@ -1,5 +1,5 @@
-// JSON adapters shared by the server and the command line (no JSON below server/): cameras and poses as users write
-// them. Every error names the file and the field.
+// The JSON adapters the command line and the server share (the only JSON below them): cameras
+// and poses as users write them. Every error names the file and the field.
 #pragma once
 
 #include <filesystem>
@@ -9,7 +9,7 @@
 
 #include "geometry/types.h"
 
-namespace scenic::server {
+namespace scenic {
 
 nlohmann::json ReadJsonFile(const std::filesystem::path& path);
 // {"fx":..,"fy":..,"cx":..,"cy":..,"width":..,"height":..,"near":..,"far":..}, Check()ed.
@@ -17,5 +17,7 @@ PinholeCamera CameraFromJson(const nlohmann::json& json, const std::string& wher
 // {"position": [x, y, z], "quaternion": [w, x, y, z]} camera to world; the quaternion's norm
 // must be 1 within 1e-6.
 Pose PoseFromJson(const nlohmann::json& json, const std::string& where);
+// The same form back: {"position": [...], "quaternion": [w, x, y, z]}.
+nlohmann::json PoseToJson(const Pose& pose);
 
-}  // namespace scenic::server
+}  // namespace scenic

@@ -1,10 +1,10 @@
-#include "server/json_io.h"
+#include "io/json_io.h"
 
 #include <cmath>
 #include <fstream>
 #include <stdexcept>
 
-namespace scenic::server {
+namespace scenic {
 namespace {
 
 double Number(const nlohmann::json& json, const char* field, const std::string& where) {
@@ -77,4 +77,9 @@ Pose PoseFromJson(const nlohmann::json& json, const std::string& where) {
   }
 }
 
-}  // namespace scenic::server
+nlohmann::json PoseToJson(const Pose& pose) {
+  const Eigen::Quaterniond& q = pose.rotation;
+  return {{"position", {pose.position.x(), pose.position.y(), pose.position.z()}}, {"quaternion", {q.w(), q.x(), q.y(), q.z()}}};
+}
+
+}  // namespace scenic

@@ -1,0 +1,281 @@
+#include "server/request.h"
+
+#include <cmath>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "io/json_io.h"
+
+namespace scenic::server {
+namespace {
+
+StateSpace ParseSpace(const std::string& field, const std::string& name) {
+  try {
+    return StateSpaceFromString(name);
+  } catch (const std::invalid_argument&) {
+    Invalid(field + " must be yaw, se2 or se3");
+  }
+}
+
+GrayImage FromMat(const cv::Mat& image) {
+  GrayImage gray{image.cols, image.rows, {}};
+  gray.pixels.resize(std::size_t(image.cols) * std::size_t(image.rows));
+  for (int v = 0; v < image.rows; ++v)
+    std::copy(image.ptr(v), image.ptr(v) + image.cols, gray.pixels.begin() + std::ptrdiff_t(v) * image.cols);
+  return gray;
+}
+
+}  // namespace
+
+void Invalid(const std::string& message) { throw RequestError("invalid_field", message); }
+
+void CheckFinite(const nlohmann::json& j, const std::string& where) {
+  if (j.is_number_float() && !std::isfinite(j.get<double>())) Invalid(where + ": numbers must be finite");
+  if (j.is_array())
+    for (std::size_t i = 0; i < j.size(); ++i) CheckFinite(j[i], where);
+  if (j.is_object())
+    for (const auto& [k, v] : j.items()) CheckFinite(v, where + "." + k);
+}
+
+const nlohmann::json* Field(const nlohmann::json& r, const char* name) {
+  const auto it = r.find(name);
+  return it == r.end() ? nullptr : &*it;
+}
+
+const nlohmann::json& Required(const nlohmann::json& r, const char* name) {
+  const nlohmann::json* f = Field(r, name);
+  if (!f) throw RequestError("missing_field", std::string("missing field \"") + name + "\"");
+  return *f;
+}
+
+double NumberOr(const nlohmann::json& r, const char* name, double fallback) {
+  const nlohmann::json* f = Field(r, name);
+  if (!f) return fallback;
+  if (!f->is_number()) Invalid(std::string("field \"") + name + "\" must be a number");
+  return f->get<double>();
+}
+
+int IntOr(const nlohmann::json& r, const char* name, int fallback) {
+  const nlohmann::json* f = Field(r, name);
+  if (!f) return fallback;
+  if (!f->is_number_integer() && !(f->is_number_unsigned()))
+    Invalid(std::string("field \"") + name + "\" must be an integer");
+  const long long v = f->get<long long>();
+  if (v < -1'000'000'000 || v > 1'000'000'000) Invalid(std::string("field \"") + name + "\" is out of range");
+  return int(v);
+}
+
+std::string StringOr(const nlohmann::json& r, const char* name, const std::string& fallback) {
+  const nlohmann::json* f = Field(r, name);
+  if (!f) return fallback;
+  if (!f->is_string()) Invalid(std::string("field \"") + name + "\" must be a string");
+  return f->get<std::string>();
+}
+
+bool BoolOr(const nlohmann::json& r, const char* name, bool fallback) {
+  const nlohmann::json* f = Field(r, name);
+  if (!f) return fallback;
+  if (!f->is_boolean()) Invalid(std::string("field \"") + name + "\" must be true or false");
+  return f->get<bool>();
+}
+
+Pose ParsePose(const nlohmann::json& j, const std::string& where) {
+  try {
+    return PoseFromJson(j, where);
+  } catch (const std::invalid_argument& e) {
+    throw RequestError("invalid_pose", e.what());
+  }
+}
+
+std::vector<Pose> ParsePoses(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_array()) Invalid(where + " must be an array of poses");
+  std::vector<Pose> poses;
+  poses.reserve(j.size());
+  for (std::size_t i = 0; i < j.size(); ++i) poses.push_back(ParsePose(j[i], where + "[" + std::to_string(i) + "]"));
+  return poses;
+}
+
+Eigen::Vector3d ParseVector(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_array() || j.size() != 3) Invalid(where + " must be [x, y, z]");
+  Eigen::Vector3d v;
+  for (int k = 0; k < 3; ++k) {
+    if (!j[std::size_t(k)].is_number()) Invalid(where + " must hold numbers");
+    v[k] = j[std::size_t(k)].get<double>();
+  }
+  return v;
+}
+
+std::vector<Eigen::Vector3d> ParseVectors(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_array()) Invalid(where + " must be an array");
+  std::vector<Eigen::Vector3d> vectors;
+  vectors.reserve(j.size());
+  for (std::size_t i = 0; i < j.size(); ++i) vectors.push_back(ParseVector(j[i], where + "[" + std::to_string(i) + "]"));
+  return vectors;
+}
+
+std::vector<Eigen::Matrix3d> ParseCovariances(const nlohmann::json& covs) {
+  if (!covs.is_array()) Invalid("covariances must be an array");
+  std::vector<Eigen::Matrix3d> covariances;
+  for (std::size_t i = 0; i < covs.size(); ++i) {
+    const nlohmann::json& c = covs[i];
+    if (!c.is_array() || c.size() != 6) Invalid("covariances[" + std::to_string(i) + "] must be [xx, xy, xz, yy, yz, zz]");
+    double v[6];
+    for (std::size_t k = 0; k < 6; ++k) {
+      if (!c[k].is_number()) Invalid("covariances[" + std::to_string(i) + "] must hold numbers");
+      v[k] = c[k].get<double>();
+    }
+    Eigen::Matrix3d m;
+    m << v[0], v[1], v[2], v[1], v[3], v[4], v[2], v[4], v[5];
+    covariances.push_back(m);
+  }
+  return covariances;
+}
+
+PlannerKind ParsePlanner(const std::string& name) {
+  const std::optional<PlannerKind> kind = ParsePlannerKind(name);
+  if (!kind) Invalid("planner must be one of " + PlannerKindNames() + ", got \"" + name + "\"");
+  return *kind;
+}
+
+TreeMode ParseTreeMode(const std::string& name) {
+  if (name != "sfm" && name != "collaborative") Invalid("mode must be sfm or collaborative");
+  return name == "sfm" ? TreeMode::kSfm : TreeMode::kCollaborative;
+}
+
+SessionRequest ParseConfigure(const nlohmann::json& r) {
+  SessionRequest s;
+  MissionOptions& o = s.options;
+  s.name = StringOr(r, "session", s.name);
+  if (s.name.empty() || s.name.size() > 64) Invalid("session must be a name of 1 to 64 characters");
+  if (const nlohmann::json* camera = Field(r, "camera")) {
+    try {
+      o.camera = CameraFromJson(*camera, "camera");
+    } catch (const std::invalid_argument& e) {
+      Invalid(e.what());
+    }
+  }
+  s.agents = ParsePoses(Required(r, "agents"), "agents");
+  if (s.agents.empty() || s.agents.size() > 16) Invalid("agents must list 1 to 16 agents");
+  o.resolution = NumberOr(r, "resolution", o.resolution);
+  o.alpha = NumberOr(r, "alpha", o.alpha);
+  o.gamma = NumberOr(r, "gamma", o.gamma);
+  if (const nlohmann::json* w = Field(r, "weights")) {
+    if (!w->is_array() || w->size() != 3) Invalid("weights must be [baseline, vergence, intersection]");
+    for (const auto& v : *w)
+      if (!v.is_number()) Invalid("weights must be numbers");
+    o.weight_baseline = (*w)[0].get<double>();
+    o.weight_vergence = (*w)[1].get<double>();
+    o.weight_intersection = (*w)[2].get<double>();
+  }
+  o.goal_space = o.plan_space = ParseSpace("state_space", StringOr(r, "state_space", "yaw"));
+  if (Field(r, "plan_space")) o.plan_space = ParseSpace("plan_space", StringOr(r, "plan_space", ""));
+  o.se2_height = NumberOr(r, "se2_height", o.se2_height);
+  o.particles = IntOr(r, "particles", o.particles);
+  o.robot_radius = NumberOr(r, "robot_radius", o.robot_radius);
+  o.step = NumberOr(r, "step", o.step);
+  o.max_angle_step = NumberOr(r, "max_angle_step", o.max_angle_step);
+  o.plan_iterations = IntOr(r, "plan_iterations", o.plan_iterations);
+  const int seed = IntOr(r, "seed", 1);
+  if (seed < 0) Invalid("seed must be >= 0");
+  o.seed = std::uint64_t(seed);
+  try {
+    o.Check();
+  } catch (const std::invalid_argument& e) {
+    Invalid(std::string("configure: ") + e.what());
+  }
+  return s;
+}
+
+nlohmann::json ConfigureJson(const SessionRequest& s) {
+  return {{"session", s.name}, {"agents", s.agents.size()}, {"resolution", s.options.resolution},
+          {"state_space", ToString(s.options.goal_space)}, {"plan_space", ToString(s.options.plan_space)},
+          {"particles", s.options.particles}, {"plan_iterations", s.options.plan_iterations}};
+}
+
+GrayImage DecodeImage(const std::vector<unsigned char>& bytes, const std::string& where) {
+  const cv::Mat image = cv::imdecode(bytes, cv::IMREAD_GRAYSCALE);
+  if (image.empty()) throw RequestError("invalid_image", where + ": not a decodable image");
+  return FromMat(image);
+}
+
+GrayImage ReadImage(const std::filesystem::path& path, const std::string& where) {
+  const cv::Mat image = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
+  if (image.empty()) throw RequestError("invalid_image", where + ": cannot read image " + path.string());
+  return FromMat(image);
+}
+
+std::vector<unsigned char> Base64Decode(const std::string& text, const std::string& where) {
+  static const std::string alphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::vector<unsigned char> out;
+  out.reserve(text.size() * 3 / 4);
+  std::uint32_t buffer = 0;
+  int bits = 0;
+  std::size_t padding = 0;
+  for (char c : text) {
+    if (c == '=') {
+      ++padding;
+      continue;
+    }
+    if (c == '\n' || c == '\r') continue;
+    const std::size_t v = alphabet.find(c);
+    if (v == std::string::npos || padding > 0) throw RequestError("invalid_image", where + ": not base64");
+    buffer = (buffer << 6) | std::uint32_t(v);
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out.push_back(static_cast<unsigned char>((buffer >> bits) & 0xff));
+    }
+  }
+  if (padding > 2) throw RequestError("invalid_image", where + ": not base64");
+  return out;
+}
+
+nlohmann::json PathJson(const PlanResult& r) {
+  nlohmann::json poses = nlohmann::json::array();
+  for (const Pose& p : r.path) poses.push_back(PoseToJson(p));
+  return {{"status", ToString(r.status)}, {"path", poses}, {"cost", r.cost}, {"length", r.length},
+          {"iterations", r.iterations}, {"seconds", r.seconds}};
+}
+
+nlohmann::json ReportJson(const ObservationResult& o) {
+  const IntegrationReport& r = o.report;
+  nlohmann::json j = {{"points_in", r.points_in}, {"points_accepted", r.points_accepted},
+                      {"points_fused", r.points_fused}, {"points_added", r.points_added},
+                      {"voxels_changed", r.state_changes.size()}, {"map_version", o.map_version}};
+  if (o.reconstruction) {
+    j["reconstruction"] = {{"kept", o.reconstruction->kept}, {"matched", o.reconstruction->matched},
+                           {"pixels_sampled", o.reconstruction->pixels_sampled},
+                           {"degenerate_reason", o.reconstruction->degenerate_reason}};
+  }
+  return j;
+}
+
+nlohmann::json GoalJson(const GoalResult& g) {
+  return {{"pose", PoseToJson(g.goal.pose)}, {"cost", g.goal.cost}, {"iterated", g.iterated},
+          {"particles", {{"count", g.particles}, {"best_weight", g.best_weight}, {"mean_weight", g.mean_weight},
+                         {"mean_position", {g.particle_mean.x(), g.particle_mean.y(), g.particle_mean.z()}},
+                         {"spread", g.report.spread}, {"fraction_near_goal", g.report.fraction_near_goal}}}};
+}
+
+nlohmann::json DecisionJson(const CollaborationDecision& d) {
+  nlohmann::json next = nlohmann::json::array(), paths = nlohmann::json::array(), sfm = nlohmann::json::array(),
+                 collaborative = nlohmann::json::array();
+  for (const Pose& p : d.next_poses) next.push_back(PoseToJson(p));
+  for (const PlanResult& p : d.paths) paths.push_back(PathJson(p));
+  for (const PlanResult& p : d.sfm_paths) sfm.push_back(p.cost);
+  for (const auto& row : d.collaborative_paths) {
+    nlohmann::json costs = nlohmann::json::array();
+    for (const PlanResult& p : row) costs.push_back(p.path.empty() ? nlohmann::json(nullptr) : nlohmann::json(p.cost));
+    collaborative.push_back(costs);
+  }
+  return {{"mode", d.mode == CollaborationDecision::Mode::kCollaborativeStereo ? "collaborative" : "sfm"},
+          {"mover", d.mover}, {"partner", d.partner}, {"next_poses", next}, {"paths", paths},
+          {"costs", {{"sfm", sfm}, {"collaborative", collaborative}}}};
+}
+
+nlohmann::json StatsJson(const MapStats& s) {
+  return {{"occupied", s.occupied}, {"empty", s.empty}, {"frontier", s.frontier}, {"points", s.points},
+          {"resolution", s.resolution}, {"version", s.version}, {"agents", s.agents}};
+}
+
+}  // namespace scenic::server
