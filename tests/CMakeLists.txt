@@ -27,6 +27,7 @@ scenic_test(planning stereo_cost_test scenic_planning)
 scenic_test(planning planner_contract_test scenic_planning)
 scenic_test(planning scenic_planner_test scenic_planning)
 scenic_test(planning collaboration_test scenic_planning)
+scenic_test(mission mission_test scenic_mission scenic_server)
 scenic_test(experiment experiment_test scenic_experiment)
 scenic_test(experiment aggregate_test scenic_experiment)
 scenic_test(experiment study_test scenic_experiment)
@@ -35,6 +36,7 @@ add_test(NAME cli/experiment_quick_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}
 add_test(NAME cli/sweep_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep_test.sh $<TARGET_FILE:scenic>)
 set_tests_properties(cli/sweep_test PROPERTIES TIMEOUT 1200 SKIP_RETURN_CODE 77)
 
+scenic_test(server protocol_test scenic_server)
 # server/: the real `scenic serve` process driven by the Python client (a separate process).
 add_test(NAME server/server_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/server/server_test.py $<TARGET_FILE:scenic>)
 set_tests_properties(server/server_test PROPERTIES TIMEOUT 300)
