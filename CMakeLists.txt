@@ -13,6 +13,8 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(SCENIC_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+option(SCENIC_BUILD_TESTS "Build the tests (GoogleTest) and register them with ctest" ON)
+option(SCENIC_BUILD_BENCHMARKS "Build the bench_* programs (Google Benchmark)" ON)
 set(SCENIC_SANITIZE "" CACHE STRING "Comma-separated sanitizers, e.g. address,undefined")
 
 find_program(CCACHE_PROGRAM ccache)
@@ -42,8 +44,12 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CGAL REQUIRED)
 find_package(octomap REQUIRED)
 find_package(TBB REQUIRED)
-find_package(GTest REQUIRED)
-find_package(benchmark REQUIRED)
+if(SCENIC_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()
+if(SCENIC_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
 find_package(Threads REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video)
@@ -51,13 +57,29 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(ompl REQUIRED)
 
 # ---------------------------------------------------------------------------
-# Stages. Each folder is one library; a stage links only the stages before it
-# in the data flow, so a dependency against the order fails to link:
-#   geometry -> raycast -> planning -> server ;  recon -> geometry (+ raycast for tests)
+# Stages. Each folder is one library (alias scenic::<stage>) that links only the stages before it
+# in the data flow (README, "Architecture"):
+#   geometry -> io
+#   geometry -> raycast -> planning ;  geometry -> recon
+#   planning + recon -> mission -> experiment ;  mission + io -> server ;  cli on top
+# A stage's public include directory holds a link to its own folder only, so a stage sees the
+# headers of exactly the stages it links: an include against the order fails to compile.
 # ---------------------------------------------------------------------------
+function(scenic_stage target stage)
+  set(view ${CMAKE_BINARY_DIR}/stage_views/${stage})
+  if(NOT EXISTS ${view}/${stage})
+    file(MAKE_DIRECTORY ${view})
+    file(CREATE_LINK ${PROJECT_SOURCE_DIR}/${stage} ${view}/${stage} SYMBOLIC)
+  endif()
+  target_compile_options(${target} PRIVATE ${SCENIC_WARNINGS} ${SCENIC_OPT_FLAGS})
+  target_include_directories(${target} PUBLIC ${view})
+  add_library(scenic::${stage} ALIAS ${target})
+endfunction()
+
+# Programs above every stage (the CLI, tests, benchmarks) see the whole tree.
 function(scenic_stage_options target)
   target_compile_options(${target} PRIVATE ${SCENIC_WARNINGS} ${SCENIC_OPT_FLAGS})
-  target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR})
 endfunction()
 
 # The version, written once (project() above), for the code as scenic/version.h.
@@ -71,8 +93,12 @@ add_subdirectory(planning)
 add_subdirectory(mission)
 add_subdirectory(experiment)
 add_subdirectory(server)
-add_subdirectory(benchmarks)
+if(SCENIC_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
 add_subdirectory(cli)
 
-enable_testing()
-add_subdirectory(tests)
+if(SCENIC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

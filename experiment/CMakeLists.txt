@@ -11,6 +11,5 @@ add_library(scenic_experiment STATIC
   aggregate.cpp
   study.cpp
 )
-scenic_stage_options(scenic_experiment)
+scenic_stage(scenic_experiment experiment)
 target_link_libraries(scenic_experiment PUBLIC scenic_mission scenic_planning scenic_recon scenic_raycast nlohmann_json::nlohmann_json)
-add_library(scenic::experiment ALIAS scenic_experiment)

@@ -13,7 +13,7 @@ add_library(scenic_geometry
   scenes.cpp
   surface_cells.cpp
 )
-scenic_stage_options(scenic_geometry)
+scenic_stage(scenic_geometry geometry)
 target_include_directories(scenic_geometry SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
 target_include_directories(scenic_geometry PUBLIC ${CMAKE_BINARY_DIR}/generated)  # scenic/version.h
 target_link_libraries(scenic_geometry PUBLIC Eigen3::Eigen CGAL::CGAL TBB::tbb ${OCTOMAP_LIBRARIES})

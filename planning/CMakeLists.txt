@@ -11,6 +11,6 @@ add_library(scenic_planning
   execution.cpp
   planner_registry.cpp
 )
-scenic_stage_options(scenic_planning)
+scenic_stage(scenic_planning planning)
 target_include_directories(scenic_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
 target_link_libraries(scenic_planning PUBLIC scenic_geometry scenic_raycast PRIVATE ${OMPL_LIBRARIES})

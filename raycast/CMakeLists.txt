@@ -8,7 +8,7 @@ add_library(scenic_raycast
   renderer.cpp
   visibility.cpp
 )
-scenic_stage_options(scenic_raycast)
+scenic_stage(scenic_raycast raycast)
 target_link_libraries(scenic_raycast PUBLIC scenic_geometry embree TBB::tbb)
 # The per-hit loop of eqs. 2-3 must vectorise. GCC 12 keeps it scalar with -fmath-errno (a
 # branch to sqrtf for negative inputs, impossible here: a sum of squares), -ftrapping-math (the

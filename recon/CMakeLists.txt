@@ -5,6 +5,6 @@ add_library(scenic_recon
   pair_reconstruction.cpp
   synthetic_sensor.cpp
 )
-scenic_stage_options(scenic_recon)
+scenic_stage(scenic_recon recon)
 target_include_directories(scenic_recon SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(scenic_recon PUBLIC scenic_geometry PRIVATE ${OpenCV_LIBS})

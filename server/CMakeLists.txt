@@ -3,9 +3,8 @@
 # knows sockets. Depends on mission/, io/ and the stages below.
 find_package(Threads REQUIRED)
 add_library(scenic_server STATIC session.cpp request.cpp protocol.cpp tcp_server.cpp)
-scenic_stage_options(scenic_server)
+scenic_stage(scenic_server server)
 target_compile_definitions(scenic_server PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED)
 target_include_directories(scenic_server SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(scenic_server PUBLIC scenic_mission scenic_json_io nlohmann_json::nlohmann_json Threads::Threads
                       PRIVATE ${OpenCV_LIBS})
-add_library(scenic::server ALIAS scenic_server)

@@ -40,3 +40,6 @@ scenic_test(server protocol_test scenic_server)
 # server/: the real `scenic serve` process driven by the Python client (a separate process).
 add_test(NAME server/server_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/server/server_test.py $<TARGET_FILE:scenic>)
 set_tests_properties(server/server_test PROPERTIES TIMEOUT 300)
+
+# The build itself: an include against the stage order fails to compile.
+add_test(NAME cmake/stage_order_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cmake/stage_order_test.py ${CMAKE_BINARY_DIR})
