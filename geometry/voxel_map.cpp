@@ -347,8 +347,16 @@ IntegrationReport VoxelMap::Integrate(std::span<const Eigen::Vector3d> points,
                         occupied_keys.end(), std::back_inserter(difference));
     free_keys.swap(difference);
   }
+  ApplyOccupancy(free_keys, occupied_keys, &report);  // phase 2
+  AssociatePoints(points, covariances, accepted, end_keys, &report);
+  return report;
+}
 
-  // Phase 2: apply. A voxel already clamped in the direction of its update cannot change (OctoMap
+// Phase 2 of Integrate: the occupancy updates, then the change report and the frontier.
+void VoxelMap::ApplyOccupancy(const std::vector<std::uint64_t>& free_keys, const std::vector<std::uint64_t>& occupied_keys,
+                              IntegrationReport* report_out) {
+  IntegrationReport& report = *report_out;
+  // A voxel already clamped in the direction of its update cannot change (OctoMap
   // would only look it up and return), so it is skipped with a single lookup: in a mapped area
   // most carved voxels are already fully empty.
   std::vector<std::uint64_t> all_touched;
@@ -390,7 +398,14 @@ IntegrationReport VoxelMap::Integrate(std::span<const Eigen::Vector3d> points,
   report.voxels_updated = touched.size();
   FinishUpdate(touched, before, &report);
 
-  // Point store: data association against the points of each (still) occupied end voxel.
+}
+
+// The point store: data association of each accepted point against the points of its (still)
+// occupied end voxel; fused under the gate, added otherwise, the least certain dropped over the cap.
+void VoxelMap::AssociatePoints(std::span<const Eigen::Vector3d> points, std::span<const Eigen::Matrix3d> covariances,
+                               const std::vector<std::uint32_t>& accepted, const std::vector<std::uint64_t>& end_keys,
+                               IntegrationReport* report_out) {
+  IntegrationReport& report = *report_out;
   std::vector<std::uint64_t> points_changed;
   for (std::size_t j = 0; j < accepted.size(); ++j) {
     const std::uint64_t packed = end_keys[j];
@@ -429,7 +444,6 @@ IntegrationReport VoxelMap::Integrate(std::span<const Eigen::Vector3d> points,
     points_changed.push_back(packed);
   }
   for (std::uint64_t k : SortedUnique(std::move(points_changed))) report.points_changed.push_back(UnpackKey(k));
-  return report;
 }
 
 IntegrationReport VoxelMap::SetVoxelStates(std::span<const Eigen::Vector3d> positions,

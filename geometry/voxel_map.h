@@ -194,6 +194,11 @@ class VoxelMap {
                                              const std::vector<std::uint64_t>& end_keys,
                                              std::span<const Eigen::Vector3d> origins) const;
   void RebuildTreeWithout(const std::vector<std::uint64_t>& sorted_keys);  // frontier and indices from the tree (after Load)
+  void ApplyOccupancy(const std::vector<std::uint64_t>& free_keys, const std::vector<std::uint64_t>& occupied_keys,
+                      IntegrationReport* report);
+  void AssociatePoints(std::span<const Eigen::Vector3d> points, std::span<const Eigen::Matrix3d> covariances,
+                       const std::vector<std::uint32_t>& accepted, const std::vector<std::uint64_t>& end_keys,
+                       IntegrationReport* report);
   bool ComputeIsFrontier(const VoxelKey& key) const;
 
   VoxelMapOptions options_;

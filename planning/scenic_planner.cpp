@@ -74,6 +74,89 @@ void ScenicPlanner::PropagateCosts(int node) {
   }
 }
 
+int ScenicPlanner::Nearest(const Pose& sample) const {
+  int nearest = 0;
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < nodes_.size(); ++i) {
+    const double d = PoseDistance(nodes_[i].pose, sample, options_.rotation_weight);
+    if (d < best) {
+      best = d;
+      nearest = int(i);
+    }
+  }
+  return nearest;
+}
+
+int ScenicPlanner::Insert(const Pose& candidate, int nearest, double diagonal) {
+  const double rw = options_.rotation_weight;
+  // Choose the parent within the shrinking radius that gives the cheapest cost-to-come.
+  const double n = double(nodes_.size()) + 1;
+  const double radius = std::clamp(options_.rewire_factor * diagonal * std::pow(std::log(n) / n, 0.25),
+                                   options_.step, 3 * options_.step);
+  std::vector<int> near;
+  for (std::size_t i = 0; i < nodes_.size(); ++i)
+    if (PoseDistance(nodes_[i].pose, candidate, rw) <= radius) near.push_back(int(i));
+  int parent = nearest;
+  double node_cost = NodeCost(candidate, nearest);
+  double cost_to_come = nodes_[std::size_t(nearest)].cost_to_come +
+                        EdgeCost(node_cost, nodes_[std::size_t(nearest)].node_cost,
+                                 PoseDistance(nodes_[std::size_t(nearest)].pose, candidate, rw));
+  for (int i : near) {
+    if (i == nearest) continue;
+    const Node& q = nodes_[std::size_t(i)];
+    const double c = NodeCost(candidate, i);
+    const double total = q.cost_to_come + EdgeCost(c, q.node_cost, PoseDistance(q.pose, candidate, rw));
+    if (total < cost_to_come && navigability_.IsMotionFree(q.pose.position, candidate.position)) {
+      parent = i;
+      node_cost = c;
+      cost_to_come = total;
+    }
+  }
+  const int added = int(nodes_.size());
+  nodes_.push_back(Node{candidate, parent, node_cost, cost_to_come});
+  children_.emplace_back();
+  children_[std::size_t(parent)].push_back(added);
+  Rewire(added, parent, near);
+  return added;
+}
+
+// A near node is re-parented under the new one if that makes it cheaper (eq. 10 along the edge).
+void ScenicPlanner::Rewire(int added, int parent, const std::vector<int>& near) {
+  const double rw = options_.rotation_weight;
+  const Node fresh = nodes_[std::size_t(added)];
+  for (int i : near) {
+    if (i == parent || i == 0) continue;
+    Node& q = nodes_[std::size_t(i)];
+    const double c = NodeCost(q.pose, added);
+    const double total = fresh.cost_to_come + EdgeCost(c, fresh.node_cost, PoseDistance(fresh.pose, q.pose, rw));
+    if (total < q.cost_to_come && navigability_.IsMotionFree(fresh.pose.position, q.pose.position)) {
+      auto& siblings = children_[std::size_t(q.parent)];
+      siblings.erase(std::find(siblings.begin(), siblings.end(), i));
+      q.parent = added;
+      q.node_cost = c;
+      q.cost_to_come = total;
+      children_[std::size_t(added)].push_back(i);
+      PropagateCosts(i);
+    }
+  }
+}
+
+// The path to `goal_node`, or when the budget ran out (-1), the best partial path: to the node
+// nearest the goal.
+void ScenicPlanner::ExtractPath(int goal_node, const Pose& goal, PlanResult* result) const {
+  int end = goal_node;
+  if (end < 0) {
+    end = Nearest(goal);
+    result->status = nodes_.size() > 1 ? PlanResult::Status::kPartial : PlanResult::Status::kNoPath;
+  } else {
+    result->status = PlanResult::Status::kReachedGoal;
+  }
+  for (int v = end; v >= 0; v = nodes_[std::size_t(v)].parent) result->path.push_back(nodes_[std::size_t(v)].pose);
+  std::reverse(result->path.begin(), result->path.end());
+  result->cost = nodes_[std::size_t(end)].cost_to_come;
+  result->length = PathLength(result->path);
+}
+
 PlanResult ScenicPlanner::Solve(const PlanRequest& request) {
   const auto start_time = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count(); };
@@ -87,7 +170,6 @@ PlanResult ScenicPlanner::Solve(const PlanRequest& request) {
     result.status = PlanResult::Status::kInvalidGoal;
     return result;
   }
-  const double rw = options_.rotation_weight;
   nodes_.push_back(Node{request.start, -1, NodeCost(request.start, -1), 0.0});
   children_.emplace_back();
   double diagonal = 10.0;
@@ -97,87 +179,18 @@ PlanResult ScenicPlanner::Solve(const PlanRequest& request) {
   int iteration = 0;
   for (; iteration < request.max_iterations && elapsed() < request.time_budget; ++iteration) {
     const Pose sample = unit(rng_) < options_.goal_bias ? request.goal : sampler_(&rng_);
-    // Nearest vertex.
-    int nearest = 0;
-    double best = std::numeric_limits<double>::infinity();
-    for (std::size_t i = 0; i < nodes_.size(); ++i) {
-      const double d = PoseDistance(nodes_[i].pose, sample, rw);
-      if (d < best) {
-        best = d;
-        nearest = int(i);
-      }
-    }
+    const int nearest = Nearest(sample);
     const Pose candidate = Steer(nodes_[std::size_t(nearest)].pose, sample);
     if (!navigability_.IsMotionFree(nodes_[std::size_t(nearest)].pose.position, candidate.position)) continue;
-    // Choose the parent within the shrinking radius that gives the cheapest cost-to-come.
-    const double n = double(nodes_.size()) + 1;
-    const double radius = std::clamp(options_.rewire_factor * diagonal * std::pow(std::log(n) / n, 0.25),
-                                     options_.step, 3 * options_.step);
-    std::vector<int> near;
-    for (std::size_t i = 0; i < nodes_.size(); ++i)
-      if (PoseDistance(nodes_[i].pose, candidate, rw) <= radius) near.push_back(int(i));
-    int parent = nearest;
-    double node_cost = NodeCost(candidate, nearest);
-    double cost_to_come = nodes_[std::size_t(nearest)].cost_to_come +
-                          EdgeCost(node_cost, nodes_[std::size_t(nearest)].node_cost,
-                                   PoseDistance(nodes_[std::size_t(nearest)].pose, candidate, rw));
-    for (int i : near) {
-      if (i == nearest) continue;
-      const Node& q = nodes_[std::size_t(i)];
-      const double c = NodeCost(candidate, i);
-      const double total = q.cost_to_come + EdgeCost(c, q.node_cost, PoseDistance(q.pose, candidate, rw));
-      if (total < cost_to_come && navigability_.IsMotionFree(q.pose.position, candidate.position)) {
-        parent = i;
-        node_cost = c;
-        cost_to_come = total;
-      }
-    }
-    const int added = int(nodes_.size());
-    nodes_.push_back(Node{candidate, parent, node_cost, cost_to_come});
-    children_.emplace_back();
-    children_[std::size_t(parent)].push_back(added);
-    // Rewire: a near node is re-parented under the new one if that makes it cheaper.
-    for (int i : near) {
-      if (i == parent || i == 0) continue;
-      Node& q = nodes_[std::size_t(i)];
-      const double c = NodeCost(q.pose, added);
-      const double total = cost_to_come + EdgeCost(c, node_cost, PoseDistance(candidate, q.pose, rw));
-      if (total < q.cost_to_come && navigability_.IsMotionFree(candidate.position, q.pose.position)) {
-        auto& siblings = children_[std::size_t(q.parent)];
-        siblings.erase(std::find(siblings.begin(), siblings.end(), i));
-        q.parent = added;
-        q.node_cost = c;
-        q.cost_to_come = total;
-        children_[std::size_t(added)].push_back(i);
-        PropagateCosts(i);
-      }
-    }
-    if (PoseDistance(candidate, request.goal, rw) <= request.goal_tolerance) {
+    const int added = Insert(candidate, nearest, diagonal);
+    if (PoseDistance(candidate, request.goal, options_.rotation_weight) <= request.goal_tolerance) {
       goal_node = added;
       ++iteration;
       break;
     }
   }
   result.iterations = iteration;
-  int end = goal_node;
-  if (end < 0) {
-    // Budget exhausted: the best partial path, to the node nearest the goal.
-    double best = std::numeric_limits<double>::infinity();
-    for (std::size_t i = 0; i < nodes_.size(); ++i) {
-      const double d = PoseDistance(nodes_[i].pose, request.goal, rw);
-      if (d < best) {
-        best = d;
-        end = int(i);
-      }
-    }
-    result.status = nodes_.size() > 1 ? PlanResult::Status::kPartial : PlanResult::Status::kNoPath;
-  } else {
-    result.status = PlanResult::Status::kReachedGoal;
-  }
-  for (int v = end; v >= 0; v = nodes_[std::size_t(v)].parent) result.path.push_back(nodes_[std::size_t(v)].pose);
-  std::reverse(result.path.begin(), result.path.end());
-  result.cost = nodes_[std::size_t(end)].cost_to_come;
-  result.length = PathLength(result.path);
+  ExtractPath(goal_node, request.goal, &result);
   result.seconds = elapsed();
   return result;
 }

@@ -64,6 +64,11 @@ class ScenicPlanner : public Planner {
   double NodeCost(const Pose& pose, int parent) const;
   Pose Steer(const Pose& from, const Pose& to) const;
   void PropagateCosts(int node);
+  int Nearest(const Pose& sample) const;
+  // Adds `candidate` under the cheapest parent within the rewire radius, then rewires; its index.
+  int Insert(const Pose& candidate, int nearest, double diagonal);
+  void Rewire(int added, int parent, const std::vector<int>& near);
+  void ExtractPath(int goal_node, const Pose& goal, PlanResult* result) const;
 
   const VoxelMap& map_;
   PoseSampler sampler_;

@@ -124,78 +124,81 @@ std::vector<std::size_t> SmcGoalEstimator::AffectedParticles(const VoxelMap& map
   return affected;
 }
 
-SmcIterationReport SmcGoalEstimator::Iterate(const VoxelMap& map, const NbvCostEvaluator& evaluator,
-                                             const Eigen::Vector3d& agent_position, bool map_changed,
-                                             const IntegrationReport* changes) {
-  SmcIterationReport report;
-  const bool first = particles_.empty() || resolution_ != map.resolution();
-  // Reachable space depends only on voxel states: a change of points alone keeps it.
-  const bool states_changed = map_changed && (changes == nullptr || !changes->state_changes.empty());
-  if (first || states_changed) {
-    const Navigability navigability(map, options_.navigability);
-    Navigability::Reachable reachable = navigability.ReachableFrom(agent_position);
-    if (reachable.status != Navigability::ReachStatus::kOk) {
-      report.status = reachable.status == Navigability::ReachStatus::kStartBlocked
-                          ? SmcIterationReport::Status::kAgentBlocked
-                          : SmcIterationReport::Status::kAgentOutsideMap;
-      return report;  // nothing changed
-    }
-    std::vector<std::uint64_t> eligible;
-    if (options_.state_space.space == StateSpace::kSe2) {
-      const std::optional<VoxelKey> layer = map.KeyOf({0, 0, options_.state_space.se2_height});
-      for (std::uint64_t k : reachable.voxels)
-        if (layer && UnpackKey(k)[2] == (*layer)[2]) eligible.push_back(k);
-    } else {
-      eligible = reachable.voxels;
-    }
-    if (eligible.empty()) {
-      report.status = SmcIterationReport::Status::kNoReachableSpace;
-      return report;
-    }
-    reachable_ = std::move(reachable);
-    sample_voxels_ = std::move(eligible);
-    resolution_ = map.resolution();
+// Step 1 of Iterate: the reachable voxels from the agent, and those eligible for sampling.
+// Returns false (with the report's status set, nothing changed) when there are none.
+bool SmcGoalEstimator::UpdateReachable(const VoxelMap& map, const Eigen::Vector3d& agent_position,
+                                       SmcIterationReport* report) {
+  const Navigability navigability(map, options_.navigability);
+  Navigability::Reachable reachable = navigability.ReachableFrom(agent_position);
+  if (reachable.status != Navigability::ReachStatus::kOk) {
+    report->status = reachable.status == Navigability::ReachStatus::kStartBlocked
+                         ? SmcIterationReport::Status::kAgentBlocked
+                         : SmcIterationReport::Status::kAgentOutsideMap;
+    return false;
   }
-  report.reachable_voxels = reachable_.voxels.size();
-  const std::size_t n = std::size_t(options_.particles);
-  const std::size_t rays = evaluator.rays_per_view();
+  std::vector<std::uint64_t> eligible;
+  if (options_.state_space.space == StateSpace::kSe2) {
+    const std::optional<VoxelKey> layer = map.KeyOf({0, 0, options_.state_space.se2_height});
+    for (std::uint64_t k : reachable.voxels)
+      if (layer && UnpackKey(k)[2] == (*layer)[2]) eligible.push_back(k);
+  } else {
+    eligible = reachable.voxels;
+  }
+  if (eligible.empty()) {
+    report->status = SmcIterationReport::Status::kNoReachableSpace;
+    return false;
+  }
+  reachable_ = std::move(reachable);
+  sample_voxels_ = std::move(eligible);
+  resolution_ = map.resolution();
+  return true;
+}
 
-  // 1. Costs of the current set.
+// Step 2 of Iterate: the costs of the current set (all of them the first time; after a map change
+// the particles it invalidated, redrawn, and those whose view it touched).
+void SmcGoalEstimator::ScoreCurrentSet(const VoxelMap& map, const NbvCostEvaluator& evaluator, bool first,
+                                       bool map_changed, const IntegrationReport* changes, SmcIterationReport* report) {
+  const std::size_t n = std::size_t(options_.particles);
   if (first) {
     particles_.assign(n, Particle{});
     for (Particle& p : particles_) p.pose = UniformPose();
     std::vector<std::size_t> all(n);
     std::iota(all.begin(), all.end(), 0);
-    Score(evaluator, all, &report);
-    report.new_particles_scored = n;
-  } else if (map_changed) {
-    // Particles that the map change made invalid are replaced by fresh uniform ones.
-    std::vector<std::size_t> rescore;
-    std::vector<bool> marked(n, false);
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!Valid(particles_[i].pose)) {
-        particles_[i].pose = UniformPose();
-        marked[i] = true;
-        ++report.redrawn;
-      }
-    }
-    if (changes != nullptr) {
-      for (std::size_t i : AffectedParticles(map, evaluator, *changes)) marked[i] = true;
-    } else {
-      std::fill(marked.begin(), marked.end(), true);
-    }
-    for (std::size_t i = 0; i < n; ++i)
-      if (marked[i]) rescore.push_back(i);
-    Score(evaluator, rescore, &report);
-    report.rescored_particles = rescore.size();
-    report.kept_scores = n - rescore.size();
-    report.rays_saved = report.kept_scores * rays;
-  } else {
-    report.kept_scores = n;  // nothing to re-score: no saving to claim either
+    Score(evaluator, all, report);
+    report->new_particles_scored = n;
+    return;
   }
-  UpdateWeightsAndGoal();
+  if (!map_changed) {
+    report->kept_scores = n;  // nothing to re-score: no saving to claim either
+    return;
+  }
+  // Particles that the map change made invalid are replaced by fresh uniform ones.
+  std::vector<std::size_t> rescore;
+  std::vector<bool> marked(n, false);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!Valid(particles_[i].pose)) {
+      particles_[i].pose = UniformPose();
+      marked[i] = true;
+      ++report->redrawn;
+    }
+  }
+  if (changes != nullptr) {
+    for (std::size_t i : AffectedParticles(map, evaluator, *changes)) marked[i] = true;
+  } else {
+    std::fill(marked.begin(), marked.end(), true);
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    if (marked[i]) rescore.push_back(i);
+  Score(evaluator, rescore, report);
+  report->rescored_particles = rescore.size();
+  report->kept_scores = n - rescore.size();
+  report->rays_saved = report->kept_scores * evaluator.rays_per_view();
+}
 
-  // 2. Resampling: I_p best kept, I_q by weight plus noise, I_u uniform.
+// Step 4 of Iterate: I_p best kept, I_q drawn by weight (systematic resampling) and moved by
+// noise, I_u uniform; then the new particles are scored.
+void SmcGoalEstimator::Resample(const NbvCostEvaluator& evaluator, SmcIterationReport* report) {
+  const std::size_t n = std::size_t(options_.particles);
   std::vector<std::size_t> order(n);
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(),
@@ -225,28 +228,51 @@ SmcIterationReport SmcGoalEstimator::Iterate(const VoxelMap& map, const NbvCostE
       }
       chosen = std::min(j, n - 1);
     }
-    Pose moved;
-    bool valid = false;
-    for (int attempt = 0; attempt <= options_.max_redraws && !valid; ++attempt) {
-      moved = PerturbPose(options_.state_space, particles_[chosen].pose, options_.position_sigma, options_.yaw_sigma,
-                          options_.pitch_sigma, &rng_);
-      valid = Valid(moved);
-      if (!valid) ++report.redrawn;
-    }
-    next.push_back(Particle{valid ? moved : UniformPose(), 0, 0});
+    next.push_back(Particle{NoisyCopy(particles_[chosen].pose, report), 0, 0});
   }
   for (std::size_t k = 0; k < n_u; ++k) next.push_back(Particle{UniformPose(), 0, 0});
   particles_.swap(next);
   std::vector<std::size_t> fresh(n - n_p);
   std::iota(fresh.begin(), fresh.end(), n_p);
-  Score(evaluator, fresh, &report);
-  report.new_particles_scored += fresh.size();
-  report.kept_best = n_p;
-  report.resampled = n_q;
-  report.uniform = n_u;
-  UpdateWeightsAndGoal();
+  Score(evaluator, fresh, report);
+  report->new_particles_scored += fresh.size();
+  report->kept_best = n_p;
+  report->resampled = n_q;
+  report->uniform = n_u;
+}
 
-  // Spread of the set (it must not collapse: the planner samples from all of it).
+// A particle of I_q: the pose moved by gaussian noise, redrawn while it leaves reachable space,
+// then a uniform pose instead.
+Pose SmcGoalEstimator::NoisyCopy(const Pose& pose, SmcIterationReport* report) {
+  for (int attempt = 0; attempt <= options_.max_redraws; ++attempt) {
+    const Pose moved = PerturbPose(options_.state_space, pose, options_.position_sigma, options_.yaw_sigma,
+                                   options_.pitch_sigma, &rng_);
+    if (Valid(moved)) return moved;
+    ++report->redrawn;
+  }
+  return UniformPose();
+}
+
+SmcIterationReport SmcGoalEstimator::Iterate(const VoxelMap& map, const NbvCostEvaluator& evaluator,
+                                             const Eigen::Vector3d& agent_position, bool map_changed,
+                                             const IntegrationReport* changes) {
+  SmcIterationReport report;
+  const bool first = particles_.empty() || resolution_ != map.resolution();
+  // Reachable space depends only on voxel states: a change of points alone keeps it.
+  const bool states_changed = map_changed && (changes == nullptr || !changes->state_changes.empty());
+  if ((first || states_changed) && !UpdateReachable(map, agent_position, &report)) return report;  // nothing changed
+  report.reachable_voxels = reachable_.voxels.size();
+  ScoreCurrentSet(map, evaluator, first, map_changed, changes, &report);
+  UpdateWeightsAndGoal();  // 3. weights (eq. 1) and the goal
+  Resample(evaluator, &report);
+  UpdateWeightsAndGoal();
+  MeasureSpread(&report);
+  return report;
+}
+
+// The spread of the set (it must not collapse: the planner samples from all of it).
+void SmcGoalEstimator::MeasureSpread(SmcIterationReport* report) const {
+  const std::size_t n = particles_.size();
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const Particle& p : particles_) mean += p.pose.position;
   mean /= double(n);
@@ -256,9 +282,8 @@ SmcIterationReport SmcGoalEstimator::Iterate(const VoxelMap& map, const NbvCostE
     squares += (p.pose.position - mean).squaredNorm();
     if ((p.pose.position - goal_->pose.position).norm() < 0.5) ++near_goal;
   }
-  report.spread = std::sqrt(squares / double(n));
-  report.fraction_near_goal = double(near_goal) / double(n);
-  return report;
+  report->spread = std::sqrt(squares / double(n));
+  report->fraction_near_goal = double(near_goal) / double(n);
 }
 
 Pose SmcGoalEstimator::SampleForPlanner(std::mt19937_64* rng) const {

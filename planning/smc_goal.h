@@ -97,6 +97,12 @@ class SmcGoalEstimator {
   bool Valid(const Pose& pose) const;
   void Score(const NbvCostEvaluator& evaluator, const std::vector<std::size_t>& indices, SmcIterationReport* report);
   void UpdateWeightsAndGoal();
+  bool UpdateReachable(const VoxelMap& map, const Eigen::Vector3d& agent_position, SmcIterationReport* report);
+  void ScoreCurrentSet(const VoxelMap& map, const NbvCostEvaluator& evaluator, bool first, bool map_changed,
+                       const IntegrationReport* changes, SmcIterationReport* report);
+  void Resample(const NbvCostEvaluator& evaluator, SmcIterationReport* report);
+  Pose NoisyCopy(const Pose& pose, SmcIterationReport* report);
+  void MeasureSpread(SmcIterationReport* report) const;
   std::vector<std::size_t> AffectedParticles(const VoxelMap& map, const NbvCostEvaluator& evaluator,
                                              const IntegrationReport& changes) const;
 

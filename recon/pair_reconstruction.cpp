@@ -167,9 +167,21 @@ void TriangulateMatches(const PinholeCamera& camera, const Pose& left, const Pos
   report.seconds_triangulation += SecondsSince(start);
 }
 
-ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
-                                     const Pose& right_pose, const PinholeCamera& camera,
-                                     const ReconstructionOptions& options) {
+namespace {
+
+// A pre-warp hypothesis and the flow both ways under it: the plane at infinity (rotation only),
+// and with kFixationPlane also the plane through the principal rays' meeting point. Each pixel
+// keeps the match of the hypothesis with the smallest forward-backward error: a fixation plane far
+// from the surface seen adds displacement instead of removing it, so it is a second opinion, not
+// a replacement.
+struct Hypothesis {
+  Eigen::Matrix3d h = Eigen::Matrix3d::Identity();
+  bool warp = false;
+  cv::Mat forward, backward;
+};
+
+void CheckPairInputs(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
+                     const PinholeCamera& camera, const ReconstructionOptions& options) {
   options.Check();
   camera.Check();
   if (left.width <= 0 || left.height <= 0 || left.pixels.size() != std::size_t(left.width) * std::size_t(left.height))
@@ -181,34 +193,16 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
   if (left.width < 16 || left.height < 16) throw std::invalid_argument("ReconstructPair: images smaller than 16 x 16");
   if (!left_pose.IsFinite() || !right_pose.IsFinite()) throw std::invalid_argument("ReconstructPair: pose is not finite");
 
-  ReconstructionResult result;
-  result.report.degenerate_reason = DegenerateGeometryReason(left_pose, right_pose, options);
-  if (!result.report.degenerate_reason.empty()) return result;
-  const cv::Mat a = ToMat(left), b = ToMat(right);
-  for (const auto& [image, name] : {std::pair{a, "left"}, std::pair{b, "right"}}) {
-    cv::Scalar mean, stddev;
-    cv::meanStdDev(image, mean, stddev);
-    if (stddev[0] < 1.0) {
-      result.report.degenerate_reason = std::string(name) + " image has no texture (blank)";
-      return result;
-    }
-  }
+}
 
-  const auto start = std::chrono::steady_clock::now();
+std::vector<Hypothesis> FlowHypotheses(const cv::Mat& a, const cv::Mat& b, const Pose& left_pose, const Pose& right_pose,
+                                       const PinholeCamera& camera, const ReconstructionOptions& options,
+                                       ReconstructionReport* report) {
   cv::Ptr<cv::DISOpticalFlow> dis = cv::DISOpticalFlow::create(options.dis_preset);
   dis->setPatchSize(options.dis_patch_size);
   dis->setPatchStride(std::max(1, options.dis_patch_size / 3));
   dis->setFinestScale(options.dis_finest_scale);
   dis->setVariationalRefinementIterations(options.dis_variational_iterations);
-  // The pre-warp hypotheses: the plane at infinity (rotation only), and with kFixationPlane also
-  // the plane through the principal rays' meeting point. Each pixel keeps the match of the
-  // hypothesis with the smallest forward-backward error: a fixation plane far from the surface
-  // seen adds displacement instead of removing it, so it is a second opinion, not a replacement.
-  struct Hypothesis {
-    Eigen::Matrix3d h = Eigen::Matrix3d::Identity();
-    bool warp = false;
-    cv::Mat forward, backward;
-  };
   std::vector<Hypothesis> hypotheses;
   if (options.prewarp == ReconstructionOptions::Prewarp::kNone) {
     hypotheses.push_back({});
@@ -216,7 +210,7 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
     hypotheses.push_back({PrewarpHomography(left_pose, right_pose, camera, 0.0), true, {}, {}});
     if (options.prewarp == ReconstructionOptions::Prewarp::kFixationPlane) {
       const double fixation_depth = FixationDepth(left_pose, right_pose, camera);
-      result.report.prewarp_depth = fixation_depth;
+      report->prewarp_depth = fixation_depth;
       if (fixation_depth > 0) hypotheses.push_back({PrewarpHomography(left_pose, right_pose, camera, fixation_depth), true, {}, {}});
     }
   }
@@ -237,14 +231,23 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
     dis->calc(a, b_matched, hypothesis.forward);
     dis->calc(b_matched, a, hypothesis.backward);
   }
+  return hypotheses;
+}
+
+// The matches that pass the texture, image-bounds and forward-backward rules, on a pixel grid
+// subsampled to about twice the point budget (some are rejected later).
+std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> SelectMatches(const cv::Mat& a, const GrayImage& left,
+                                                                       const std::vector<Hypothesis>& hypotheses,
+                                                                       const PinholeCamera& camera,
+                                                                       const ReconstructionOptions& options,
+                                                                       ReconstructionReport* report_out) {
+  ReconstructionReport& report = *report_out;
   cv::Mat gx, gy;
   cv::Sobel(a, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
   cv::Sobel(a, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
 
-  // Pixel grid subsampled to about twice the budget (some matches are rejected).
   const int stride = SamplingStride(camera, options.point_budget);
   std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> matches;
-  ReconstructionReport& report = result.report;
   for (int v = stride / 2; v < left.height; v += stride) {
     for (int u = stride / 2; u < left.width; u += stride) {
       ++report.pixels_sampled;
@@ -285,8 +288,32 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
       matches.emplace_back(p, best);
     }
   }
-  report.matched = matches.size();
-  report.seconds_matching = SecondsSince(start);
+  return matches;
+}
+
+}  // namespace
+
+ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
+                                     const Pose& right_pose, const PinholeCamera& camera,
+                                     const ReconstructionOptions& options) {
+  CheckPairInputs(left, right, left_pose, right_pose, camera, options);
+  ReconstructionResult result;
+  result.report.degenerate_reason = DegenerateGeometryReason(left_pose, right_pose, options);
+  if (!result.report.degenerate_reason.empty()) return result;
+  const cv::Mat a = ToMat(left), b = ToMat(right);
+  for (const auto& [image, name] : {std::pair{a, "left"}, std::pair{b, "right"}}) {
+    cv::Scalar mean, stddev;
+    cv::meanStdDev(image, mean, stddev);
+    if (stddev[0] < 1.0) {
+      result.report.degenerate_reason = std::string(name) + " image has no texture (blank)";
+      return result;
+    }
+  }
+  const auto start = std::chrono::steady_clock::now();
+  const std::vector<Hypothesis> hypotheses = FlowHypotheses(a, b, left_pose, right_pose, camera, options, &result.report);
+  const auto matches = SelectMatches(a, left, hypotheses, camera, options, &result.report);
+  result.report.matched = matches.size();
+  result.report.seconds_matching = SecondsSince(start);
   TriangulateMatches(camera, left_pose, right_pose, matches, options, &result);
   return result;
 }

@@ -121,7 +121,9 @@ TEST_P(PlannerContractTest, OneExecutionRuleForEveryPlanner) {
   // Along the first edge: the move, the start and path[1] are collinear.
   const Eigen::Vector3d edge = result.path[1].position - request.start.position;
   const Eigen::Vector3d moved = move.position - request.start.position;
-  if (moved.norm() > 1e-9) EXPECT_NEAR(edge.normalized().dot(moved.normalized()), 1.0, 1e-6);
+  if (moved.norm() > 1e-9) {
+    EXPECT_NEAR(edge.normalized().dot(moved.normalized()), 1.0, 1e-6);
+  }
   // A goal within Delta_q whose straight motion is free is taken as it is (rotation unclamped).
   const Pose near_goal = Pose::FromPositionYawPitch({0.85, 1.5, 1.0}, 2.0);
   const Pose taken = ExecutedMove(space, request.start, result.path[1], near_goal, true, rule);
