@@ -100,6 +100,9 @@ class Mission {
   void ReplaceMap(VoxelMap map);
   // Rebuilds the ray-casting scene if the map changed since the last rebuild. Queries that cast
   // rays call it themselves; a caller that runs queries concurrently calls it after each change.
+  // If it throws (Embree out of memory), the old scene stays usable (MapScene's strong guarantee)
+  // but behind the map: the next Goal retries the rebuild, so such a caller must then call it
+  // again under its exclusive lock before queries run concurrently.
   void SyncScene();
 
   // ---- queries -------------------------------------------------------------------------------
