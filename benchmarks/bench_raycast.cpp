@@ -4,17 +4,21 @@
 // space (0.2 m clearance), pitch 0; 60 degree FOV, 32 x 24 = 768 rays per pose, 8 m range.
 // items_per_second = rays per second. Ratios of the same run go to stderr (ratio_summary.h).
 #include <algorithm>
+#include <functional>
 #include <cmath>
 #include <memory>
 #include <random>
 #include <vector>
 
 #include <benchmark/benchmark.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include "benchmarks/bench_room.h"
 #include "benchmarks/ratio_summary.h"
 #include "geometry/navigability.h"
 #include "raycast/nbv_cost.h"
+#include "raycast/ray_march.h"
 #include "raycast/renderer.h"
 
 namespace scenic {
@@ -133,6 +137,79 @@ void BM_SceneUpdate(benchmark::State& state) {
 }
 BENCHMARK(BM_SceneUpdate)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// Rays that may cross unobserved space (exploration gains): every ray walks voxel by voxel until
+// it meets a wall (the room's interior is empty here, so the counts are 0; the work per voxel
+// does not depend on its state). Ours: the dense state grid and the voxel march, counting the
+// unobserved voxels; the peer: OctoMap's castRay with ignoreUnknownCells = true (which only finds
+// the first occupied voxel). The same 768 rays per pose, 8 m range, in parallel over poses.
+void RunOverPoses(int threads, std::size_t poses, const std::function<void(std::size_t)>& one) {
+  tbb::task_arena arena(threads);
+  arena.execute([&] { tbb::parallel_for(std::size_t(0), poses, one); });
+}
+
+void BM_UnobservedMarch(benchmark::State& state) {
+  Fixture& f = Get();
+  static const DenseStateGrid grid(f.room.map);
+  const std::vector<Eigen::Vector3d> rays = CameraRayGrid(f.camera, 32, 24);
+  const std::size_t n = std::size_t(state.range(0));
+  std::vector<std::uint32_t> counts(n);
+  for (auto _ : state) {
+    RunOverPoses(int(state.range(1)), n, [&](std::size_t i) {
+      const Eigen::Matrix3d rotation = f.poses[i].rotation.toRotationMatrix();
+      std::uint32_t unobserved = 0;
+      for (const Eigen::Vector3d& g : rays) unobserved += MarchRay(grid, f.poses[i].position, rotation * g, 8.0).unobserved;
+      counts[i] = unobserved;
+    });
+    benchmark::DoNotOptimize(counts.data());
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(n * rays.size()));
+  state.counters["unobserved_per_ray"] = double(counts[0]) / double(rays.size());
+}
+BENCHMARK(BM_UnobservedMarch)
+    ->ArgNames({"poses", "threads"})
+    ->ArgsProduct({{1000}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+void BM_CastRayIgnoreUnknown_OctoMap(benchmark::State& state) {
+  Fixture& f = Get();
+  const std::vector<Eigen::Vector3d> rays = CameraRayGrid(f.camera, 32, 24);
+  const std::size_t n = std::size_t(state.range(0));
+  const octomap::OcTree& tree = f.room.map.octree();
+  std::vector<std::uint32_t> hits(n);
+  for (auto _ : state) {
+    RunOverPoses(int(state.range(1)), n, [&](std::size_t i) {
+      const Eigen::Matrix3d rotation = f.poses[i].rotation.toRotationMatrix();
+      const Eigen::Vector3d& o = f.poses[i].position;
+      std::uint32_t count = 0;
+      for (const Eigen::Vector3d& g : rays) {
+        const Eigen::Vector3d d = (rotation * g).normalized();
+        octomap::point3d end;
+        count += tree.castRay(octomap::point3d(float(o.x()), float(o.y()), float(o.z())),
+                              octomap::point3d(float(d.x()), float(d.y()), float(d.z())), end,
+                              /*ignoreUnknownCells=*/true, 8.0);
+      }
+      hits[i] = count;
+    });
+    benchmark::DoNotOptimize(hits.data());
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(n * rays.size()));
+}
+BENCHMARK(BM_CastRayIgnoreUnknown_OctoMap)
+    ->ArgNames({"poses", "threads"})
+    ->ArgsProduct({{200}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+void BM_DenseStateGrid(benchmark::State& state) {
+  Fixture& f = Get();
+  for (auto _ : state) {
+    const DenseStateGrid grid(f.room.map);
+    benchmark::DoNotOptimize(&grid);
+  }
+}
+BENCHMARK(BM_DenseStateGrid)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_Render(benchmark::State& state) {
   static const EmbreeDevice device;
   static const MeshScene scene(device, BenchRoomMesh());
@@ -166,5 +243,11 @@ int main(int argc, char** argv) {
        Ratio{"full_cost_vs_first_hit_2_threads", "BM_NbvCost_Embree/particles:5000/threads:2/real_time",
              "BM_FirstHit_Embree/particles:5000/threads:2/real_time", "items_per_second", 0.8},
        Ratio{"full_cost_vs_first_hit_1_thread", "BM_NbvCost_Embree/particles:5000/threads:1/real_time",
-             "BM_FirstHit_Embree/particles:5000/threads:1/real_time", "items_per_second", 0.8}});
+             "BM_FirstHit_Embree/particles:5000/threads:1/real_time", "items_per_second", 0.8},
+       Ratio{"unobserved_march_vs_octomap_castray_2_threads", "BM_UnobservedMarch/poses:1000/threads:2/real_time",
+             "BM_CastRayIgnoreUnknown_OctoMap/poses:200/threads:2/real_time"},
+       Ratio{"unobserved_march_vs_octomap_castray_1_thread", "BM_UnobservedMarch/poses:1000/threads:1/real_time",
+             "BM_CastRayIgnoreUnknown_OctoMap/poses:200/threads:1/real_time"},
+       Ratio{"unobserved_march_2_vs_1_thread", "BM_UnobservedMarch/poses:1000/threads:2/real_time",
+             "BM_UnobservedMarch/poses:1000/threads:1/real_time"}});
 }

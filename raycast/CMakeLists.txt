@@ -7,6 +7,7 @@ add_library(scenic_raycast
   mesh_scene.cpp
   renderer.cpp
   visibility.cpp
+  ray_march.cpp
 )
 scenic_stage(scenic_raycast raycast)
 target_link_libraries(scenic_raycast PUBLIC scenic_geometry embree TBB::tbb)
