@@ -10,6 +10,8 @@ add_library(scenic_planning
   collaboration.cpp
   execution.cpp
   planner_registry.cpp
+  rhnbv_planner.cpp
+  frontier_planner.cpp
 )
 scenic_stage(scenic_planning planning)
 target_include_directories(scenic_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})

@@ -44,6 +44,9 @@ class Planner {
   virtual PlanResult Solve(const PlanRequest& request) = 0;
   // Forgets what previous Solve calls built (trees, roadmaps).
   virtual void Clear() = 0;
+  // A goal-directed planner plans to request.goal; an exploration planner (rhnbv, frontier)
+  // chooses its own goal, ignores request.goal and ends its path there.
+  virtual bool goal_directed() const { return true; }
 };
 
 // Sum of position distances between successive poses.

@@ -3,12 +3,15 @@
 #include <array>
 #include <stdexcept>
 
+#include "planning/frontier_planner.h"
 #include "planning/ompl_planners.h"
+#include "planning/rhnbv_planner.h"
 
 namespace scenic {
 namespace {
 
-constexpr std::array<PlannerKind, 3> kAllKinds = {PlannerKind::kScenic, PlannerKind::kRrtStar, PlannerKind::kPrm};
+constexpr std::array<PlannerKind, 5> kAllKinds = {PlannerKind::kScenic, PlannerKind::kRrtStar, PlannerKind::kPrm,
+                                                  PlannerKind::kRhnbv, PlannerKind::kFrontier};
 
 }  // namespace
 
@@ -19,6 +22,8 @@ const char* ToString(PlannerKind kind) {
     case PlannerKind::kScenic: return "scenic";
     case PlannerKind::kRrtStar: return "rrtstar";
     case PlannerKind::kPrm: return "prm";
+    case PlannerKind::kRhnbv: return "rhnbv";
+    case PlannerKind::kFrontier: return "frontier";
   }
   return "?";
 }
@@ -49,6 +54,24 @@ std::unique_ptr<Planner> MakePlanner(PlannerKind kind, const VoxelMap& map, cons
     o.navigability = settings.navigability;
     o.seed = settings.seed;
     return std::make_unique<ScenicPlanner>(map, sampler, o);
+  }
+  if (kind == PlannerKind::kRhnbv) {
+    RhnbvOptions o;  // the paper's tree and gain parameters
+    o.camera = settings.camera;
+    o.state_space = settings.state_space;
+    o.navigability = settings.navigability;
+    o.seed_branch = settings.seed_branch;
+    o.seed = settings.seed;
+    return std::make_unique<RhnbvPlanner>(map, o);
+  }
+  if (kind == PlannerKind::kFrontier) {
+    FrontierOptions o;
+    o.camera = settings.camera;
+    o.state_space = settings.state_space;
+    o.navigability = settings.navigability;
+    o.range = settings.step;
+    o.seed = settings.seed;
+    return std::make_unique<FrontierPlanner>(map, o);
   }
   OmplPlannerOptions o;
   o.algorithm = kind == PlannerKind::kPrm ? OmplPlannerOptions::Algorithm::kPrm : OmplPlannerOptions::Algorithm::kRrtStar;

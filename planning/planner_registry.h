@@ -9,6 +9,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "geometry/navigability.h"
 #include "geometry/voxel_map.h"
@@ -23,6 +24,8 @@ enum class PlannerKind {
   kScenic,   // the scenic planner (Algorithm 1); SfM or collaborative tree
   kRrtStar,  // OMPL's RRT*
   kPrm,      // OMPL's PRM
+  kRhnbv,    // receding-horizon NBV (Bircher et al. 2016): an exploration planner
+  kFrontier, // frontier exploration (Yamauchi 1997) with RRT* to the viewpoint: an exploration planner
 };
 
 // Every kind, in the order help texts list them.
@@ -43,11 +46,13 @@ struct PlannerSettings {
   StereoCostOptions stereo;     // eq. 9 (scenic)
   TreeMode mode = TreeMode::kSfm;
   Pose other_agent;             // kCollaborative
+  PinholeCamera camera;         // rhnbv's gain and frontier's viewpoints
+  std::vector<Pose> seed_branch;  // rhnbv: the previous best branch after its executed first edge
   std::uint64_t seed = 1;
 };
 
 // The planner of `kind` on `map`. The scenic planner draws its samples from `sampler` (the
-// agent's SMC particle set), which must then be set; OMPL's ignore it. Map and sampler must
+// agent's SMC particle set), which must then be set; the others ignore it. Map and sampler must
 // outlive the planner. Throws std::invalid_argument for settings a planner refuses.
 std::unique_ptr<Planner> MakePlanner(PlannerKind kind, const VoxelMap& map, const PoseSampler& sampler,
                                      const PlannerSettings& settings);

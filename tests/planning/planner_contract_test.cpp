@@ -19,7 +19,8 @@ constexpr double kRes = 0.05;
 Eigen::Vector3d Cell(int i, int j, int k) { return {kRes * i + kRes / 2, kRes * j + kRes / 2, kRes * k + kRes / 2}; }
 
 // A 4 x 3 x 2 m room (shell occupied, inside empty) with a pillar between start and goal, and
-// points on the walls so that the stereo cost has geometry to look at.
+// points on the walls so that the stereo cost has geometry to look at. Its far end (x > 3.6 m)
+// is not observed yet, so that the exploration planners have something to explore.
 VoxelMap PillarRoom() {
   VoxelMap map;
   std::vector<Eigen::Vector3d> empty, occupied;
@@ -29,6 +30,7 @@ VoxelMap PillarRoom() {
       for (int k = 0; k < nz; ++k) {
         const bool shell = i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1;
         const bool pillar = i >= 36 && i < 44 && j >= 20 && j < 40;
+        if (!shell && i >= 72) continue;  // unobserved
         (shell || pillar ? occupied : empty).push_back(Cell(i, j, k));
       }
   map.SetVoxelStates(empty, VoxelState::kEmpty);
@@ -69,22 +71,27 @@ TEST_P(PlannerContractTest, SolveClearSolveAgainWithValidPaths) {
   const Navigability navigability(map, navigation);
   std::unique_ptr<Planner> planner = GetParam().make(map);
   PlanRequest request = AcrossThePillar(0.3);
+  const bool directed = planner->goal_directed();  // exploration planners choose their own goal
   for (int attempt = 0; attempt < 2; ++attempt) {
     const PlanResult result = planner->Solve(request);
     ASSERT_EQ(result.status, PlanResult::Status::kReachedGoal) << planner->name() << " attempt " << attempt;
     ASSERT_GE(result.path.size(), 2u);
     EXPECT_LT((result.path.front().position - request.start.position).norm(), 1e-6);
-    EXPECT_LE(PoseDistance(result.path.back(), request.goal, 0.2), request.goal_tolerance + 1e-6) << planner->name();
+    if (directed) {
+      EXPECT_LE(PoseDistance(result.path.back(), request.goal, 0.2), request.goal_tolerance + 1e-6) << planner->name();
+      EXPECT_GT(result.length, 2.4 - 0.7);  // the pillar is in the way: at least the straight line minus the tolerance
+    } else {
+      EXPECT_GT(result.length, 0.1) << planner->name();  // it goes somewhere to look at the unobserved end
+    }
     for (std::size_t i = 1; i < result.path.size(); ++i)
       ASSERT_TRUE(navigability.IsMotionFree(result.path[i - 1].position, result.path[i].position)) << planner->name() << " edge " << i;
-    EXPECT_GT(result.length, 2.4 - 0.7);  // the pillar is in the way: at least the straight line minus the tolerance
     EXPECT_LE(result.seconds, request.time_budget + 0.5);
     planner->Clear();
   }
-  // Budget respected: one iteration cannot reach a goal 2.4 m away.
+  // Budget respected: one iteration cannot reach a goal 2.4 m away (nor grow a tree with gain).
   request.max_iterations = 1;
   const PlanResult tiny = planner->Solve(request);
-  EXPECT_NE(tiny.status, PlanResult::Status::kReachedGoal) << planner->name();
+  if (directed) EXPECT_NE(tiny.status, PlanResult::Status::kReachedGoal) << planner->name();
   for (std::size_t i = 1; i < tiny.path.size(); ++i)
     EXPECT_TRUE(navigability.IsMotionFree(tiny.path[i - 1].position, tiny.path[i].position));
   // Invalid start and goal: statuses, no path.
@@ -93,7 +100,7 @@ TEST_P(PlannerContractTest, SolveClearSolveAgainWithValidPaths) {
   EXPECT_EQ(planner->Solve(request).status, PlanResult::Status::kInvalidStart);
   request.start = Pose::FromPositionYawPitch({0.8, 1.5, 1.0}, 0.0);
   request.goal = Pose::FromPositionYawPitch({0.02, 1.5, 1.0}, 0.0);  // in the wall
-  EXPECT_EQ(planner->Solve(request).status, PlanResult::Status::kInvalidGoal);
+  if (directed) EXPECT_EQ(planner->Solve(request).status, PlanResult::Status::kInvalidGoal);
 }
 
 // The one execution rule: whatever the planner's first edge (scenic's choose-parent edges reach
@@ -154,11 +161,11 @@ std::vector<PlannerFactory> Factories() {
 }
 
 TEST(PlannerRegistryTest, NamesRoundTripAndUnknownNamesAreRefused) {
-  ASSERT_EQ(AllPlannerKinds().size(), 3u);
+  ASSERT_EQ(AllPlannerKinds().size(), 5u);
   for (PlannerKind kind : AllPlannerKinds()) EXPECT_EQ(ParsePlannerKind(ToString(kind)), kind);
   EXPECT_FALSE(ParsePlannerKind("astar").has_value());
   EXPECT_FALSE(ParsePlannerKind("").has_value());
-  EXPECT_EQ(PlannerKindNames(), "scenic, rrtstar, prm");
+  EXPECT_EQ(PlannerKindNames(), "scenic, rrtstar, prm, rhnbv, frontier");
   const VoxelMap map = PillarRoom();
   EXPECT_THROW(MakePlanner(PlannerKind::kScenic, map, PoseSampler{}, PlannerSettings{}), std::invalid_argument);
   EXPECT_NO_THROW(MakePlanner(PlannerKind::kPrm, map, PoseSampler{}, PlannerSettings{}));
