@@ -25,10 +25,11 @@ bool Moved(const Pose& a, const Pose& b) {
 // collaborative decision the agent that moves and the partner that holds still.
 struct Proposal {
   std::vector<std::optional<Pose>> first;
+  std::vector<std::optional<Pose>> goals;  // exploration planners: the goal each chose (else the SMC's)
   std::vector<std::string> why_still;  // per agent: why it would not move
   int mover = -1, partner = -1;
   explicit Proposal(std::size_t agents)
-      : first(agents), why_still(agents, "the planner's first pose is its current pose") {}
+      : first(agents), goals(agents), why_still(agents, "the planner's first pose is its current pose") {}
 };
 
 // Scenic: the joint decision of section 3.3.2 (independent SfM trees or a collaborative pair).
@@ -72,6 +73,28 @@ Proposal ProposePaths(Run* run, PlannerKind kind, const std::vector<Pose>& goals
   return proposal;
 }
 
+// An exploration planner (rhnbv, frontier): each agent's own choice of goal and the path there.
+Proposal ProposeExploration(Run* run, PlannerKind kind) {
+  Mission& mission = run->mission;
+  Proposal proposal(mission.agents());
+  for (std::size_t i = 0; i < mission.agents(); ++i) {
+    PathQuery query;
+    query.agent = int(i);
+    query.planner = kind;
+    query.seconds = run->options.plan_seconds;
+    const PlanResult result = *mission.Path(query);  // exploration planners need no goal
+    if (result.seconds >= run->options.plan_seconds) ++run->time_capped_plans;
+    if (result.path.size() < 2) {
+      proposal.why_still[i] = std::string("its plan: ") + ToString(result.status);
+      continue;
+    }
+    proposal.first[i] = result.path[1];
+    proposal.goals[i] = result.path.back();
+  }
+  run->mode = "sfm";
+  return proposal;
+}
+
 // nbv-direct: straight to each agent's NBV, whatever lies between (no path, no stereo cost).
 // random: a random reachable pose one step away (the agent's own SMC set gives reachability).
 Proposal ProposeBaseline(Run* run, const std::vector<Pose>& goals, int iteration) {
@@ -99,6 +122,7 @@ Proposal ProposeBaseline(Run* run, const std::vector<Pose>& goals, int iteration
 Proposal Propose(Run* run, const std::vector<Pose>& goals, int iteration) {
   const std::optional<PlannerKind> kind = ParsePlannerKind(run->planner);
   if (kind == PlannerKind::kScenic) return ProposeScenic(run, goals);
+  if (kind && IsExplorationPlanner(*kind)) return ProposeExploration(run, *kind);
   if (kind) return ProposePaths(run, *kind, goals);
   return ProposeBaseline(run, goals, iteration);
 }
@@ -108,6 +132,11 @@ std::vector<Pose> Goals(Run* run) {
   Mission& mission = run->mission;
   std::vector<Pose> goals;
   run->spread = 0;
+  const std::optional<PlannerKind> kind = ParsePlannerKind(run->planner);
+  if (kind && IsExplorationPlanner(*kind)) {  // they choose their own goals: no SMC
+    for (std::size_t i = 0; i < mission.agents(); ++i) goals.push_back(mission.AgentPose(int(i)));
+    return goals;
+  }
   for (std::size_t i = 0; i < mission.agents(); ++i) {
     const GoalUpdate update = mission.Goal(int(i), true);
     goals.push_back(update.goal && update.report.status == SmcIterationReport::Status::kOk ? update.goal->pose
@@ -125,7 +154,8 @@ std::vector<Pose> Execute(Run* run, const Proposal& proposal, const std::vector<
   for (std::size_t i = 0; i < mission.agents(); ++i) {
     const Pose current = mission.AgentPose(int(i));
     const bool holds = int(i) == proposal.partner || (proposal.mover >= 0 && int(i) != proposal.mover);
-    next.push_back(holds ? current : mission.ExecutedMove(int(i), proposal.first[i], goals[i]));
+    const Pose& goal = proposal.goals[i] ? *proposal.goals[i] : goals[i];
+    next.push_back(holds ? current : mission.ExecutedMove(int(i), proposal.first[i], goal));
   }
   if (!run->options.snap_to_dataset) return next;
   for (std::size_t i = 0; i < next.size(); ++i) {

@@ -32,6 +32,7 @@ struct Mission::Agent {
   IntegrationReport pending;       // changes since then
   bool pending_overflow = false;   // too many to keep: re-score everything
   std::optional<Particle> goal;
+  std::vector<Pose> rhnbv_branch;  // rhnbv: the last best branch after its first edge (the next tree's seed)
 };
 
 Mission::Mission(const MissionOptions& options, const std::vector<Pose>& agent_poses)
@@ -191,8 +192,10 @@ PoseSampler Mission::SamplerOf(int agent) const {
 }
 
 std::optional<PlanResult> Mission::Path(const PathQuery& query) {
-  const Agent& agent = At(query.agent);
-  const std::optional<Pose> goal = query.goal ? query.goal : (agent.goal ? std::optional<Pose>(agent.goal->pose) : std::nullopt);
+  Agent& agent = At(query.agent);
+  const bool explores = IsExplorationPlanner(query.planner);  // chooses its own goal
+  std::optional<Pose> goal = query.goal ? query.goal : (agent.goal ? std::optional<Pose>(agent.goal->pose) : std::nullopt);
+  if (!goal && explores) goal = query.start ? *query.start : AgentPose(query.agent);
   if (!goal) return std::nullopt;
   if (query.start && !query.start->IsFinite()) throw std::invalid_argument("path: start must be finite");
   if (!goal->IsFinite()) throw std::invalid_argument("path: goal must be finite");
@@ -206,12 +209,19 @@ std::optional<PlanResult> Mission::Path(const PathQuery& query) {
       settings.other_agent = AgentPose(other);
     }
   }
+  if (query.planner == PlannerKind::kRhnbv) settings.seed_branch = agent.rhnbv_branch;
   PlanRequest request = options_.Budget(query.seconds);
   request.start = query.start ? *query.start : AgentPose(query.agent);
   request.goal = *goal;
   const std::unique_ptr<Planner> planner = MakePlanner(query.planner, map_, SamplerOf(query.agent), settings);
   if (query.planner == PlannerKind::kScenic) return planner->Solve(request);
-  std::lock_guard lock(OmplMutex());
+  if (query.planner == PlannerKind::kRhnbv) {
+    const PlanResult result = planner->Solve(request);
+    // Receding horizon: the first edge is executed, the rest of the best branch seeds the next tree.
+    agent.rhnbv_branch.assign(result.path.size() > 2 ? result.path.begin() + 2 : result.path.end(), result.path.end());
+    return result;
+  }
+  std::lock_guard lock(OmplMutex());  // RRT*, PRM, and frontier's RRT*
   return planner->Solve(request);
 }
 

@@ -110,7 +110,9 @@ class Mission {
   // since its last one or `force`; else the last goal.
   GoalUpdate Goal(int agent, bool force);
   // A path from the query's start to its goal. nullopt when the agent has no goal (and the query
-  // gives none) or, for the scenic planner, no particles to sample yet.
+  // gives none) or, for the scenic planner, no particles to sample yet. Exploration planners
+  // (rhnbv, frontier) need no goal: they choose their own and end their path there; rhnbv keeps
+  // its best branch for the agent's next call (receding horizon).
   std::optional<PlanResult> Path(const PathQuery& query);
   // The joint decision of section 3.3.2 over all agents from their poses to `goals` (default:
   // each agent's goal). nullopt when an agent has neither a goal nor particles.

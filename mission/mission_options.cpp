@@ -74,6 +74,7 @@ PlannerSettings MissionOptions::Planner(PlannerKind kind, int round, int agent) 
   s.stereo.sigma_baseline = weight_baseline;
   s.stereo.sigma_vergence = weight_vergence;
   s.stereo.sigma_intersection = weight_intersection;
+  s.camera = camera;
   s.seed = kind == PlannerKind::kScenic
                ? seed + std::uint64_t(round)
                : seed * 1000003 + std::uint64_t(round) * 31 + 1 + 7 * (std::uint64_t(agent) + 1);

@@ -34,6 +34,8 @@ std::optional<PlannerKind> ParsePlannerKind(std::string_view name) {
   return std::nullopt;
 }
 
+bool IsExplorationPlanner(PlannerKind kind) { return kind == PlannerKind::kRhnbv || kind == PlannerKind::kFrontier; }
+
 std::string PlannerKindNames(const char* separator) {
   std::string names;
   for (PlannerKind kind : kAllKinds) names += (names.empty() ? "" : separator) + std::string(ToString(kind));

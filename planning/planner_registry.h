@@ -33,7 +33,10 @@ std::span<const PlannerKind> AllPlannerKinds();
 const char* ToString(PlannerKind kind);
 // nullopt for an unknown name.
 std::optional<PlannerKind> ParsePlannerKind(std::string_view name);
-// "scenic, rrtstar, prm": for error messages and help.
+// rhnbv and frontier choose their own goals (Planner::goal_directed() is false); the others plan
+// to a goal they are given (the SMC's NBV).
+bool IsExplorationPlanner(PlannerKind kind);
+// "scenic, rrtstar, prm, rhnbv, frontier": for error messages and help.
 std::string PlannerKindNames(const char* separator = ", ");
 
 // What every planner is built from. The scenic planner reads all of it; OMPL's planners read the

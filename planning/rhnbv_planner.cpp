@@ -9,9 +9,10 @@
 namespace scenic {
 namespace {
 
-NavigabilityOptions KnownFreeSpace(NavigabilityOptions options) {
-  options.unobserved_is_obstacle = true;
-  return options;
+NavigabilityOptions TreeSpace(const RhnbvOptions& options) {
+  NavigabilityOptions n = options.navigability;
+  if (options.known_free_space_only) n.unobserved_is_obstacle = true;
+  return n;
 }
 
 }  // namespace
@@ -29,7 +30,7 @@ void RhnbvOptions::Check() const {
 }
 
 RhnbvPlanner::RhnbvPlanner(const VoxelMap& map, const RhnbvOptions& options)
-    : map_(map), options_(options), navigability_(map, KnownFreeSpace(options.navigability)), grid_(map),
+    : map_(map), options_(options), navigability_(map, TreeSpace(options)), grid_(map),
       rng_(options.seed) {
   options_.Check();
   // nbvplanner samples in a sphere around the root whose radius is the exploration box's diagonal.

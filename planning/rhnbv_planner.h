@@ -1,6 +1,6 @@
 // Receding-horizon next-best-view planning after Bircher et al., "Receding Horizon Next-Best-View
 // Planner for 3D Exploration", ICRA 2016 (ethz-asl/nbvplanner), the most used open NBV planner,
-// as a peer of the scenic planner. An RRT grows from the agent's pose in known free space; each
+// as a peer of the scenic planner. An RRT grows from the agent's pose in free space; each
 // node's gain is the unmapped volume its camera would see (raycast/ray_march.h); a node's value
 // is its parent's plus its gain discounted by exp(-lambda * distance from the root); the path is
 // the branch to the best node, of which only the first edge is executed (the execution rule);
@@ -32,7 +32,12 @@ struct RhnbvOptions {
   UnobservedGainOptions gain;      // range 1.5 m
   PinholeCamera camera;            // the agent's camera (the gain's frustum)
   StateSpaceOptions state_space;
-  NavigabilityOptions navigability;  // the tree grows in known free space (unobserved = obstacle)
+  NavigabilityOptions navigability;  // the tree's collision checks, as for every planner
+  // nbvplanner grows its tree in known free space only (unobserved = obstacle). Off by default:
+  // every planner here uses the same navigability, and after one stereo pair the known free space
+  // (a cone of carved rays) leaves a body of 0.2 m no room to leave its start (measured: in the
+  // quick experiment the tree never grew past its root and both agents stalled).
+  bool known_free_space_only = false;
   std::vector<Pose> seed_branch;   // the previous best branch without its executed first edge
   std::uint64_t seed = 1;
   void Check() const;

@@ -109,7 +109,8 @@ PlanResult Session::Path(PathQuery query, Deadline deadline) {
   RequireTime(deadline, "path");
   std::shared_lock map_lock(map_mutex_);
   const std::unique_lock agent_lock = LockAgent(query.agent);  // the sampler reads the agent's particles
-  if (!query.goal && !mission_.goal(query.agent))
+  const bool explores = IsExplorationPlanner(query.planner);  // they choose their own goal
+  if (!explores && !query.goal && !mission_.goal(query.agent))
     throw PreconditionError("path: agent " + std::to_string(query.agent) +
                             " has no goal yet (ask for one with goal, or give \"goal\")");
   if (query.planner == PlannerKind::kScenic && mission_.estimator(query.agent).particles().empty())
