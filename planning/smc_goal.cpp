@@ -50,7 +50,7 @@ Pose SmcGoalEstimator::UniformPose() {
   return RandomPose(options_.state_space, position, &rng_);
 }
 
-void SmcGoalEstimator::Score(const NbvCostEvaluator& evaluator, const std::vector<std::size_t>& indices,
+void SmcGoalEstimator::Score(const ViewCostEvaluator& evaluator, const std::vector<std::size_t>& indices,
                              SmcIterationReport* report) {
   if (indices.empty()) return;
   std::vector<Pose> poses;
@@ -76,7 +76,7 @@ void SmcGoalEstimator::UpdateWeightsAndGoal() {
   }
 }
 
-std::vector<std::size_t> SmcGoalEstimator::AffectedParticles(const VoxelMap& map, const NbvCostEvaluator& evaluator,
+std::vector<std::size_t> SmcGoalEstimator::AffectedParticles(const VoxelMap& map, const ViewCostEvaluator& evaluator,
                                                               const IntegrationReport& changes) const {
   // Changed voxels grouped into blocks of 8^3 voxels; each block is tested as its bounding sphere
   // against each particle's view frustum, conservatively (a sphere touching the frustum planes
@@ -156,7 +156,7 @@ bool SmcGoalEstimator::UpdateReachable(const VoxelMap& map, const Eigen::Vector3
 
 // Step 2 of Iterate: the costs of the current set (all of them the first time; after a map change
 // the particles it invalidated, redrawn, and those whose view it touched).
-void SmcGoalEstimator::ScoreCurrentSet(const VoxelMap& map, const NbvCostEvaluator& evaluator, bool first,
+void SmcGoalEstimator::ScoreCurrentSet(const VoxelMap& map, const ViewCostEvaluator& evaluator, bool first,
                                        bool map_changed, const IntegrationReport* changes, SmcIterationReport* report) {
   const std::size_t n = std::size_t(options_.particles);
   if (first) {
@@ -197,7 +197,7 @@ void SmcGoalEstimator::ScoreCurrentSet(const VoxelMap& map, const NbvCostEvaluat
 
 // Step 4 of Iterate: I_p best kept, I_q drawn by weight (systematic resampling) and moved by
 // noise, I_u uniform; then the new particles are scored.
-void SmcGoalEstimator::Resample(const NbvCostEvaluator& evaluator, SmcIterationReport* report) {
+void SmcGoalEstimator::Resample(const ViewCostEvaluator& evaluator, SmcIterationReport* report) {
   const std::size_t n = std::size_t(options_.particles);
   std::vector<std::size_t> order(n);
   std::iota(order.begin(), order.end(), 0);
@@ -253,7 +253,7 @@ Pose SmcGoalEstimator::NoisyCopy(const Pose& pose, SmcIterationReport* report) {
   return UniformPose();
 }
 
-SmcIterationReport SmcGoalEstimator::Iterate(const VoxelMap& map, const NbvCostEvaluator& evaluator,
+SmcIterationReport SmcGoalEstimator::Iterate(const VoxelMap& map, const ViewCostEvaluator& evaluator,
                                              const Eigen::Vector3d& agent_position, bool map_changed,
                                              const IntegrationReport* changes) {
   SmcIterationReport report;

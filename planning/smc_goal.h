@@ -12,6 +12,7 @@
 #include "geometry/voxel_map.h"
 #include "planning/state_space.h"
 #include "raycast/nbv_cost.h"
+#include "raycast/view_cost.h"
 
 namespace scenic {
 
@@ -74,8 +75,8 @@ class SmcGoalEstimator {
   //     hill-climbs towards the peaks by itself and a refinement would only spend rays twice;
   //  4. resampling into I_p, I_q, I_u, and scoring of the new particles, so that the set is
   //     always fully weighted for the planner.
-  // `evaluator` must be built on a scene of the current map.
-  SmcIterationReport Iterate(const VoxelMap& map, const NbvCostEvaluator& evaluator,
+  // `evaluator` (the paper's cost or an information gain) must reflect the current map.
+  SmcIterationReport Iterate(const VoxelMap& map, const ViewCostEvaluator& evaluator,
                              const Eigen::Vector3d& agent_position, bool map_changed,
                              const IntegrationReport* changes = nullptr);
 
@@ -95,15 +96,15 @@ class SmcGoalEstimator {
   Pose UniformPose();
   Eigen::Vector3d KeyCentre(const VoxelKey& key) const;
   bool Valid(const Pose& pose) const;
-  void Score(const NbvCostEvaluator& evaluator, const std::vector<std::size_t>& indices, SmcIterationReport* report);
+  void Score(const ViewCostEvaluator& evaluator, const std::vector<std::size_t>& indices, SmcIterationReport* report);
   void UpdateWeightsAndGoal();
   bool UpdateReachable(const VoxelMap& map, const Eigen::Vector3d& agent_position, SmcIterationReport* report);
-  void ScoreCurrentSet(const VoxelMap& map, const NbvCostEvaluator& evaluator, bool first, bool map_changed,
+  void ScoreCurrentSet(const VoxelMap& map, const ViewCostEvaluator& evaluator, bool first, bool map_changed,
                        const IntegrationReport* changes, SmcIterationReport* report);
-  void Resample(const NbvCostEvaluator& evaluator, SmcIterationReport* report);
+  void Resample(const ViewCostEvaluator& evaluator, SmcIterationReport* report);
   Pose NoisyCopy(const Pose& pose, SmcIterationReport* report);
   void MeasureSpread(SmcIterationReport* report) const;
-  std::vector<std::size_t> AffectedParticles(const VoxelMap& map, const NbvCostEvaluator& evaluator,
+  std::vector<std::size_t> AffectedParticles(const VoxelMap& map, const ViewCostEvaluator& evaluator,
                                              const IntegrationReport& changes) const;
 
   SmcOptions options_;

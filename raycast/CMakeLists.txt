@@ -8,6 +8,7 @@ add_library(scenic_raycast
   renderer.cpp
   visibility.cpp
   ray_march.cpp
+  exploration_gain.cpp
 )
 scenic_stage(scenic_raycast raycast)
 target_link_libraries(scenic_raycast PUBLIC scenic_geometry embree TBB::tbb)

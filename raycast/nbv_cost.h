@@ -11,6 +11,7 @@
 #include "geometry/types.h"
 #include "geometry/voxel_map.h"
 #include "raycast/map_scene.h"
+#include "raycast/view_cost.h"
 
 namespace scenic {
 
@@ -57,22 +58,22 @@ struct RayResult {
 
 // Thread safety: Evaluate may be called from one thread at a time per evaluator (it runs its
 // own parallel loop); the scene must not be rebuilt meanwhile.
-class NbvCostEvaluator {
+class NbvCostEvaluator : public ViewCostEvaluator {
  public:
   NbvCostEvaluator(const MapScene& scene, const PinholeCamera& camera, const NbvCostOptions& options = {});
 
   // C_view of every pose, in parallel over poses. Deterministic: the same inputs give
   // bit-identical costs for any thread count (each pose is summed by one task, in ray order).
   // A non-finite pose throws std::invalid_argument naming its index, before any work.
-  std::vector<double> Evaluate(std::span<const Pose> poses) const;
+  std::vector<double> Evaluate(std::span<const Pose> poses) const override;
   // Same, first hits only (no psi): the traversal cost alone, for benchmarks. Returns the
   // number of rays that hit a box.
   std::uint64_t CountHits(std::span<const Pose> poses) const;
   // Per-ray results of one pose.
   std::vector<RayResult> CastView(const Pose& pose) const;
 
-  std::size_t rays_per_view() const { return grid_.size(); }
-  const PinholeCamera& camera() const { return camera_; }
+  std::size_t rays_per_view() const override { return grid_.size(); }
+  const PinholeCamera& camera() const override { return camera_; }
   const NbvCostOptions& options() const { return options_; }
 
  private:

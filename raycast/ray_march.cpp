@@ -11,7 +11,7 @@
 
 namespace scenic {
 
-DenseStateGrid::DenseStateGrid(const VoxelMap& map, int margin) : resolution_(map.resolution()) {
+DenseStateGrid::DenseStateGrid(const VoxelMap& map, int margin, bool probabilities) : resolution_(map.resolution()) {
   const std::optional<AlignedBox> bounds = map.KnownBounds();
   if (!bounds) return;
   const std::optional<VoxelKey> lo = map.KeyOf(bounds->min), hi = map.KeyOf(bounds->max);
@@ -23,53 +23,39 @@ DenseStateGrid::DenseStateGrid(const VoxelMap& map, int margin) : resolution_(ma
   }
   cells_.assign(std::size_t(size_[0]) * std::size_t(size_[1]) * std::size_t(size_[2]), std::uint8_t(VoxelState::kUnobserved));
   for (VoxelState state : {VoxelState::kEmpty, VoxelState::kOccupied})
-    map.ForEachVoxel(state, [&](const VoxelKey& k) {
-      const std::size_t index = (std::size_t(int(k[2]) - lo_[2]) * std::size_t(size_[1]) + std::size_t(int(k[1]) - lo_[1])) *
-                                    std::size_t(size_[0]) +
-                                std::size_t(int(k[0]) - lo_[0]);
-      cells_[index] = std::uint8_t(state);
-    });
+    map.ForEachVoxel(state, [&](const VoxelKey& k) { cells_[Index(k[0], k[1], k[2])] = std::uint8_t(state); });
+  if (!probabilities) return;
+  probability_.assign(cells_.size(), 0.5f);
+  const octomap::OcTree& tree = map.octree();
+  const unsigned max_depth = tree.getTreeDepth();
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    const float p = float(it->getOccupancy());
+    const unsigned size = 1u << (max_depth - it.getDepth());
+    const VoxelKey base = it.getIndexKey();
+    for (unsigned dz = 0; dz < size; ++dz)
+      for (unsigned dy = 0; dy < size; ++dy)
+        for (unsigned dx = 0; dx < size; ++dx) {
+          const int x = base[0] + int(dx), y = base[1] + int(dy), z = base[2] + int(dz);
+          if (x >= lo_[0] && y >= lo_[1] && z >= lo_[2] && x <= hi_[0] && y <= hi_[1] && z <= hi_[2])
+            probability_[Index(x, y, z)] = p;
+        }
+  }
 }
 
 RayMarch MarchRay(const DenseStateGrid& grid, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
                   double range, std::vector<std::uint64_t>* keys) {
   RayMarch march;
-  const double r = grid.resolution();
-  const std::optional<VoxelKey> start = KeyAtResolution(r, origin);
-  const Eigen::Vector3d unit = direction.normalized();
-  if (!start || !unit.allFinite()) return march;
-  int key[3] = {int((*start)[0]), int((*start)[1]), int((*start)[2])};
-  int step[3];
-  double t_max[3], t_delta[3];
-  const Eigen::Vector3d centre = CentreAtResolution(r, *start);
-  for (int a = 0; a < 3; ++a) {
-    step[a] = unit(a) > 0 ? 1 : unit(a) < 0 ? -1 : 0;
-    if (step[a] != 0) {
-      t_max[a] = (centre(a) + step[a] * 0.5 * r - origin(a)) / unit(a);
-      t_delta[a] = r / std::abs(unit(a));
-    } else {
-      t_max[a] = t_delta[a] = std::numeric_limits<double>::max();
-    }
-  }
-  double t = 0;
-  while (t <= range) {
-    const VoxelState state = grid.At(key[0], key[1], key[2]);
-    ++march.voxels;
+  march.voxels = WalkRay(grid, origin, direction, range, [&](int x, int y, int z, VoxelState state) {
     if (state == VoxelState::kOccupied) {
       march.hit_occupied = true;
-      break;
+      return false;
     }
     if (state == VoxelState::kUnobserved) {
       ++march.unobserved;
-      if (keys)
-        keys->push_back(PackKey(VoxelKey(std::uint16_t(key[0]), std::uint16_t(key[1]), std::uint16_t(key[2]))));
+      if (keys) keys->push_back(PackKey(VoxelKey(std::uint16_t(x), std::uint16_t(y), std::uint16_t(z))));
     }
-    const int dim = t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
-    t = t_max[dim];
-    t_max[dim] += t_delta[dim];
-    key[dim] += step[dim];
-    if (key[dim] < 0 || key[dim] > 65535) break;
-  }
+    return true;
+  });
   return march;
 }
 
