@@ -114,6 +114,13 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
       {"plan-space", "yaw|se2|se3", "state space of the planners", space(&o->plan_space), show_space(&o->plan_space)},
       {"camera-height", "H", "SE(2): fixed camera height, metres", number(&o->camera_height), show(&o->camera_height)},
       {"step", "S", "planner step Delta_q, metres", number(&o->step), show(&o->step)},
+      {"gain", "NAME", "the SMC goal's view cost: " + ViewGainNames(),
+       [o](const std::string& v) {
+         const std::optional<ViewGain> gain = ParseViewGain(v);
+         if (!gain) throw std::invalid_argument("--gain must be one of " + ViewGainNames() + ", got " + v);
+         o->gain = *gain;
+       },
+       [o]() { return std::string(ToString(o->gain)); }},
       {"robot-radius", "R", "radius of each agent's body (navigability, cleared space), metres", number(&o->robot_radius),
        show(&o->robot_radius)},
       {"max-angle-step", "R", "largest rotation of one executed move, radians", number(&o->max_angle_step), show(&o->max_angle_step)},

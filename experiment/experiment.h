@@ -13,6 +13,7 @@
 #include "geometry/metrics.h"
 #include "geometry/types.h"
 #include "planning/state_space.h"
+#include "raycast/exploration_gain.h"
 
 namespace scenic {
 
@@ -33,6 +34,7 @@ struct ExperimentOptions {
   double snap_rotation_weight = 0.2;
   int batch_pairs = 1000;      // the batch baseline: consecutive dataset pairs, subsampled
   int particles = 1000;        // SMC particles per agent
+  ViewGain gain = ViewGain::kPaper;  // the SMC goal's view cost (--gain paper|unobserved|entropy|rear-side)
   std::vector<double> gammas = {0.7};  // NBV cost of unobserved rays; several values = the figure-7 sweep
   double alpha = 3.0;          // eq. 5
   double weight_baseline = 1.0, weight_vergence = 1.0, weight_intersection = 1.0;  // sigma_1..3 of eq. 9

@@ -20,7 +20,7 @@ nlohmann::json ParametersJson(const ExperimentOptions& o) {
           {"snap_rotation_weight", o.snap_rotation_weight}, {"batch_pairs", o.batch_pairs},
           {"max_angle_step", o.max_angle_step}, {"plan_iterations", o.plan_iterations},
           {"visibility_cell", o.visibility_cell},
-          {"particles", o.particles}, {"gammas", o.gammas}, {"alpha", o.alpha},
+          {"particles", o.particles}, {"gain", ToString(o.gain)}, {"gammas", o.gammas}, {"alpha", o.alpha},
           {"weights", {o.weight_baseline, o.weight_vergence, o.weight_intersection}},
           {"inlier_threshold", o.inlier_threshold},
           {"goal_space", ToString(o.goal_space)}, {"plan_space", ToString(o.plan_space)},

@@ -28,6 +28,7 @@ MissionOptions MissionFor(const ExperimentOptions& options, const PinholeCamera&
   MissionOptions m;
   m.camera = camera;
   m.gamma = gamma;
+  m.gain = options.gain;
   m.alpha = options.alpha;
   m.weight_baseline = options.weight_baseline;
   m.weight_vergence = options.weight_vergence;

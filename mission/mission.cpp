@@ -46,6 +46,8 @@ Mission::Mission(const MissionOptions& options, const std::vector<Pose>& agent_p
     if (!agent_poses[i].IsFinite()) throw std::invalid_argument("Mission: agent " + std::to_string(i) + "'s pose is not finite");
   scene_ = std::make_unique<MapScene>(device_, map_);
   evaluator_ = std::make_unique<NbvCostEvaluator>(*scene_, options_.camera, options_.Cost());
+  if (options_.gain != ViewGain::kPaper)
+    gain_evaluator_ = std::make_unique<ExplorationGainCost>(map_, options_.camera, options_.Gain());
   for (std::size_t i = 0; i < agent_poses.size(); ++i) {
     auto agent = std::make_unique<Agent>();
     agent->pose = agent_poses[i];
@@ -163,6 +165,7 @@ void Mission::ReplaceMap(VoxelMap map) {
 void Mission::SyncScene() {
   if (scene_version_ == version_) return;
   scene_->Rebuild(map_);  // strong guarantee: a throw leaves the old scene and version
+  if (gain_evaluator_) gain_evaluator_->Rebuild(map_);
   scene_version_ = version_;
 }
 
@@ -173,8 +176,12 @@ GoalUpdate Mission::Goal(int agent_index, bool force) {
   const bool changed = agent.seen_version != version_;
   if (changed || force || !agent.goal) {
     const bool first = agent.seen_version == 0;
-    const IntegrationReport* changes = first || agent.pending_overflow ? nullptr : &agent.pending;
-    update.report = agent.smc->Iterate(map_, *evaluator_, AgentPose(agent_index).position, changed, changes);
+    // The entropy gain reads log-odds that change without a state change (not in the change
+    // report): it re-scores every particle.
+    const bool exact_changes = options_.gain != ViewGain::kEntropy;
+    const IntegrationReport* changes = first || agent.pending_overflow || !exact_changes ? nullptr : &agent.pending;
+    const ViewCostEvaluator& cost = gain_evaluator_ ? static_cast<const ViewCostEvaluator&>(*gain_evaluator_) : *evaluator_;
+    update.report = agent.smc->Iterate(map_, cost, AgentPose(agent_index).position, changed, changes);
     update.iterated = true;
     ++agent.iterations;
     agent.seen_version = version_;
@@ -248,7 +255,7 @@ Pose Mission::ExecutedMove(int agent, const std::optional<Pose>& first_path_pose
 
 std::vector<double> Mission::Cost(std::span<const Pose> poses) const {
   if (scene_version_ != version_) throw std::logic_error("Mission::Cost: the scene is behind the map (call SyncScene)");
-  return evaluator_->Evaluate(poses);
+  return gain_evaluator_ ? gain_evaluator_->Evaluate(poses) : evaluator_->Evaluate(poses);
 }
 
 }  // namespace scenic

@@ -32,6 +32,7 @@
 #include "planning/smc_goal.h"
 #include "raycast/embree_device.h"
 #include "raycast/map_scene.h"
+#include "raycast/exploration_gain.h"
 #include "raycast/nbv_cost.h"
 #include "recon/pair_reconstruction.h"
 
@@ -121,7 +122,7 @@ class Mission {
   // The execution rule (planning/execution.h) for `agent`: the pose it moves to next, given the
   // first pose of its path (nullopt: none) and its goal.
   Pose ExecutedMove(int agent, const std::optional<Pose>& first_path_pose, const Pose& goal) const;
-  // C_view of each pose (eq. 4).
+  // C_view of each pose (eq. 4, or 1 - the information gain the options choose).
   std::vector<double> Cost(std::span<const Pose> poses) const;
   // A sampler over `agent`'s particle set (SAMPLENBVCOSTSPACE); valid while the mission lives.
   PoseSampler SamplerOf(int agent) const;
@@ -137,6 +138,7 @@ class Mission {
   EmbreeDevice device_;
   std::unique_ptr<MapScene> scene_;
   std::unique_ptr<NbvCostEvaluator> evaluator_;
+  std::unique_ptr<ExplorationGainCost> gain_evaluator_;  // options.gain != kPaper
   std::uint64_t version_ = 1, scene_version_ = 1;
   std::vector<std::unique_ptr<Agent>> agents_;
   mutable std::mutex poses_mutex_;

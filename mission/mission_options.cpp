@@ -35,6 +35,13 @@ NbvCostOptions MissionOptions::Cost() const {
   return o;
 }
 
+ExplorationGainOptions MissionOptions::Gain() const {
+  ExplorationGainOptions o;
+  o.gain = gain;
+  o.range = camera.far - camera.near;  // as far as the paper's cost looks
+  return o;
+}
+
 NavigabilityOptions MissionOptions::Body() const {
   NavigabilityOptions o;
   o.robot_radius = robot_radius;

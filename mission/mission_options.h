@@ -13,6 +13,7 @@
 #include "planning/planner_registry.h"
 #include "planning/smc_goal.h"
 #include "planning/state_space.h"
+#include "raycast/exploration_gain.h"
 #include "raycast/nbv_cost.h"
 
 namespace scenic {
@@ -21,6 +22,9 @@ struct MissionOptions {
   double resolution = 0.05;     // voxel edge (m)
   PinholeCamera camera;         // every agent's camera (the cost's rays, the matcher's intrinsics)
   double gamma = 0.7;           // NBV cost of unobserved rays (eq. 4)
+  // What the SMC goal scores views with: the paper's cost (eqs. 2-4) or an information gain
+  // (raycast/exploration_gain.h) over rays to the camera's far range.
+  ViewGain gain = ViewGain::kPaper;
   double alpha = 3.0;           // eq. 5
   double weight_baseline = 1.0, weight_vergence = 1.0, weight_intersection = 1.0;  // sigma_1..3 of eq. 9
   StateSpace goal_space = StateSpace::kYaw;  // SMC particles
@@ -38,6 +42,7 @@ struct MissionOptions {
   // ---- the translation, in one place ------------------------------------------------------
   VoxelMapOptions Map() const;
   NbvCostOptions Cost() const;
+  ExplorationGainOptions Gain() const;  // gain != kPaper
   NavigabilityOptions Body() const;
   // Agent `agent`'s SMC estimator: seeded seed + 17 agent.
   SmcOptions Smc(int agent) const;

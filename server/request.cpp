@@ -159,6 +159,12 @@ SessionRequest ParseConfigure(const nlohmann::json& r) {
   o.resolution = NumberOr(r, "resolution", o.resolution);
   o.alpha = NumberOr(r, "alpha", o.alpha);
   o.gamma = NumberOr(r, "gamma", o.gamma);
+  if (Field(r, "gain")) {
+    const std::string name = StringOr(r, "gain", "");
+    const std::optional<ViewGain> gain = ParseViewGain(name);
+    if (!gain) Invalid("gain must be one of " + ViewGainNames() + ", got \"" + name + "\"");
+    o.gain = *gain;
+  }
   if (const nlohmann::json* w = Field(r, "weights")) {
     if (!w->is_array() || w->size() != 3) Invalid("weights must be [baseline, vergence, intersection]");
     for (const auto& v : *w)
@@ -189,7 +195,8 @@ SessionRequest ParseConfigure(const nlohmann::json& r) {
 nlohmann::json ConfigureJson(const SessionRequest& s) {
   return {{"session", s.name}, {"agents", s.agents.size()}, {"resolution", s.options.resolution},
           {"state_space", ToString(s.options.goal_space)}, {"plan_space", ToString(s.options.plan_space)},
-          {"particles", s.options.particles}, {"plan_iterations", s.options.plan_iterations}};
+          {"particles", s.options.particles}, {"plan_iterations", s.options.plan_iterations},
+          {"gain", ToString(s.options.gain)}};
 }
 
 GrayImage DecodeImage(const std::vector<unsigned char>& bytes, const std::string& where) {

@@ -91,7 +91,7 @@ TEST(ProtocolTest, ConfigureObserveGoalPathAndPlanJointInProcess) {
   }
   const Json again = Reply(&protocol, {{"op", "goal"}, {"agent", 0}});
   EXPECT_FALSE(again["result"]["iterated"].get<bool>());  // the map has not changed
-  for (const char* planner : {"scenic", "rrtstar", "prm"}) {
+  for (const char* planner : {"scenic", "rrtstar", "prm", "rhnbv", "frontier"}) {
     const Json path = Reply(&protocol, {{"op", "path"}, {"agent", 0}, {"planner", planner}, {"time_budget", 20}});
     ASSERT_TRUE(path["ok"].get<bool>()) << path.dump();
     EXPECT_EQ(path["result"]["planner"], planner);
