@@ -124,8 +124,9 @@ def split_label(label):
 
 def band(ax, points, scale, colour, label):
     x = [p[0] for p in points]
-    ax.plot(x, [p[1] * scale for p in points], color=colour, marker=".", label=label)
-    ax.fill_between(x, [p[2] * scale for p in points], [p[3] * scale for p in points], color=colour, alpha=0.2)
+    line, = ax.plot(x, [p[1] * scale for p in points], color=colour, marker=".", label=label)
+    # The band in its line's colour (a planner without a fixed colour takes the next of the cycle).
+    ax.fill_between(x, [p[2] * scale for p in points], [p[3] * scale for p in points], color=line.get_color(), alpha=0.2)
 
 
 def aggregate_figures(path, out):
