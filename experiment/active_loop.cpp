@@ -54,42 +54,26 @@ Proposal ProposeScenic(Run* run, const std::vector<Pose>& goals) {
   return proposal;
 }
 
-// A path planner of the registry (RRT*, PRM), per agent, to its SMC goal.
+// A path planner of the registry per agent: RRT* and PRM to the agent's SMC goal; an exploration
+// planner (rhnbv, frontier) to the goal it chooses itself, which the execution rule then uses.
 Proposal ProposePaths(Run* run, PlannerKind kind, const std::vector<Pose>& goals) {
   Mission& mission = run->mission;
+  const bool explores = IsExplorationPlanner(kind);
   Proposal proposal(mission.agents());
   for (std::size_t i = 0; i < mission.agents(); ++i) {
     PathQuery query;
     query.agent = int(i);
     query.planner = kind;
-    query.goal = goals[i];
+    if (!explores) query.goal = goals[i];
     query.seconds = run->options.plan_seconds;
-    const PlanResult result = *mission.Path(query);  // a goal is given: always a result
-    if (result.seconds >= run->options.plan_seconds) ++run->time_capped_plans;
-    if (result.path.size() < 2) proposal.why_still[i] = std::string("its plan: ") + ToString(result.status);
-    if (result.path.size() >= 2) proposal.first[i] = result.path[1];
-  }
-  run->mode = "sfm";
-  return proposal;
-}
-
-// An exploration planner (rhnbv, frontier): each agent's own choice of goal and the path there.
-Proposal ProposeExploration(Run* run, PlannerKind kind) {
-  Mission& mission = run->mission;
-  Proposal proposal(mission.agents());
-  for (std::size_t i = 0; i < mission.agents(); ++i) {
-    PathQuery query;
-    query.agent = int(i);
-    query.planner = kind;
-    query.seconds = run->options.plan_seconds;
-    const PlanResult result = *mission.Path(query);  // exploration planners need no goal
+    const PlanResult result = *mission.Path(query);  // a goal is given or chosen: always a result
     if (result.seconds >= run->options.plan_seconds) ++run->time_capped_plans;
     if (result.path.size() < 2) {
       proposal.why_still[i] = std::string("its plan: ") + ToString(result.status);
       continue;
     }
     proposal.first[i] = result.path[1];
-    proposal.goals[i] = result.path.back();
+    if (explores) proposal.goals[i] = result.path.back();
   }
   run->mode = "sfm";
   return proposal;
@@ -122,7 +106,6 @@ Proposal ProposeBaseline(Run* run, const std::vector<Pose>& goals, int iteration
 Proposal Propose(Run* run, const std::vector<Pose>& goals, int iteration) {
   const std::optional<PlannerKind> kind = ParsePlannerKind(run->planner);
   if (kind == PlannerKind::kScenic) return ProposeScenic(run, goals);
-  if (kind && IsExplorationPlanner(*kind)) return ProposeExploration(run, *kind);
   if (kind) return ProposePaths(run, *kind, goals);
   return ProposeBaseline(run, goals, iteration);
 }

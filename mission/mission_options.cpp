@@ -38,7 +38,7 @@ NbvCostOptions MissionOptions::Cost() const {
 ExplorationGainOptions MissionOptions::Gain() const {
   ExplorationGainOptions o;
   o.gain = gain;
-  o.range = camera.far - camera.near;  // as far as the paper's cost looks
+  o.rays.range = camera.far - camera.near;  // as far as the paper's cost looks
   return o;
 }
 

@@ -29,7 +29,7 @@ struct RhnbvOptions {
   double extension_range = 1.0;    // m: the longest tree edge
   int initial_iterations = 30;     // nodes added before the best branch is taken
   int cutoff_iterations = 200;     // nodes at most while the best value is still zero
-  UnobservedGainOptions gain;      // range 1.5 m
+  GainRays gain;                   // range 1.5 m
   PinholeCamera camera;            // the agent's camera (the gain's frustum)
   StateSpaceOptions state_space;
   NavigabilityOptions navigability;  // the tree's collision checks, as for every planner

@@ -50,9 +50,7 @@ double RearSideRayGain(bool hit_occupied, bool next_unobserved) { return hit_occ
 void ExplorationGainOptions::Check() const {
   const OptionCheckFailure fail("ExplorationGainOptions");
   if (gain == ViewGain::kPaper) fail("gain", ToString(gain), "must be an information gain (the paper's cost is NbvCostEvaluator)");
-  if (!(range > 0 && range < 100)) fail("range", range, "must be in (0, 100) m");
-  if (rays_x < 1 || rays_x > 4096) fail("rays_x", rays_x, "must be in [1, 4096]");
-  if (rays_y < 1 || rays_y > 4096) fail("rays_y", rays_y, "must be in [1, 4096]");
+  rays.Check();
 }
 
 ExplorationGainCost::ExplorationGainCost(const VoxelMap& map, const PinholeCamera& camera,
@@ -60,7 +58,7 @@ ExplorationGainCost::ExplorationGainCost(const VoxelMap& map, const PinholeCamer
     : camera_(camera), options_(options) {
   options_.Check();
   camera_.Check();
-  grid_rays_ = CameraRayGrid(camera_, options_.rays_x, options_.rays_y);
+  grid_rays_ = CameraRayGrid(camera_, options_.rays.rays_x, options_.rays.rays_y);
   Rebuild(map);
 }
 
@@ -72,10 +70,11 @@ double ExplorationGainCost::RayGain(const Eigen::Vector3d& origin, const Eigen::
   const DenseStateGrid& grid = *grid_;
   switch (options_.gain) {
     case ViewGain::kUnobserved:
-      return UnobservedRayGain(MarchRay(grid, origin, direction, options_.range).unobserved, options_.range, grid.resolution());
+      return UnobservedRayGain(MarchRay(grid, origin, direction, options_.rays.range).unobserved, options_.rays.range, grid.resolution());
     case ViewGain::kEntropy: {
-      std::vector<double> probabilities;
-      WalkRay(grid, origin, direction, options_.range, [&](int x, int y, int z, VoxelState state) {
+      thread_local std::vector<double> probabilities;  // reused: this runs for every ray of every view
+      probabilities.clear();
+      WalkRay(grid, origin, direction, options_.rays.range, [&](int x, int y, int z, VoxelState state) {
         if (state == VoxelState::kOccupied) return false;
         probabilities.push_back(grid.Probability(x, y, z));
         return true;
@@ -84,7 +83,7 @@ double ExplorationGainCost::RayGain(const Eigen::Vector3d& origin, const Eigen::
     }
     case ViewGain::kRearSide: {
       bool hit = false, behind_unobserved = false;
-      WalkRay(grid, origin, direction, options_.range + grid.resolution(), [&](int, int, int, VoxelState state) {
+      WalkRay(grid, origin, direction, options_.rays.range + grid.resolution(), [&](int, int, int, VoxelState state) {
         if (hit) {  // the voxel right behind the surface
           behind_unobserved = state == VoxelState::kUnobserved;
           return false;

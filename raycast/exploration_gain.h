@@ -39,8 +39,7 @@ double RearSideRayGain(bool hit_occupied, bool next_unobserved);
 
 struct ExplorationGainOptions {
   ViewGain gain = ViewGain::kUnobserved;  // not kPaper
-  double range = 4.0;                     // m: how far a ray looks
-  int rays_x = 32, rays_y = 24;           // the ray grid (as the paper's cost)
+  GainRays rays{4.0};                     // the 32 x 24 grid of the paper's cost, 4 m
   void Check() const;
 };
 

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 
 #include <tbb/parallel_for.h>
 
@@ -59,15 +58,15 @@ RayMarch MarchRay(const DenseStateGrid& grid, const Eigen::Vector3d& origin, con
   return march;
 }
 
-void UnobservedGainOptions::Check() const {
-  const OptionCheckFailure fail("UnobservedGainOptions");
+void GainRays::Check() const {
+  const OptionCheckFailure fail("GainRays");
   if (!(range > 0 && range < 100)) fail("range", range, "must be in (0, 100) m");
   if (rays_x < 1 || rays_x > 4096) fail("rays_x", rays_x, "must be in [1, 4096]");
   if (rays_y < 1 || rays_y > 4096) fail("rays_y", rays_y, "must be in [1, 4096]");
 }
 
 double UnobservedGain(const DenseStateGrid& grid, const Pose& pose, const PinholeCamera& camera,
-                      const UnobservedGainOptions& options) {
+                      const GainRays& options) {
   const Eigen::Matrix3d rotation = pose.rotation.toRotationMatrix();
   std::vector<std::uint64_t> keys;
   for (const Eigen::Vector3d& g : CameraRayGrid(camera, options.rays_x, options.rays_y))
@@ -79,7 +78,7 @@ double UnobservedGain(const DenseStateGrid& grid, const Pose& pose, const Pinhol
 }
 
 std::vector<double> UnobservedGains(const DenseStateGrid& grid, std::span<const Pose> poses, const PinholeCamera& camera,
-                                    const UnobservedGainOptions& options) {
+                                    const GainRays& options) {
   options.Check();
   std::vector<double> gains(poses.size());
   tbb::parallel_for(std::size_t(0), poses.size(),

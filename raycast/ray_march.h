@@ -68,9 +68,11 @@ struct RayMarch {
 RayMarch MarchRay(const DenseStateGrid& grid, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
                   double range, std::vector<std::uint64_t>* keys = nullptr);
 
-struct UnobservedGainOptions {
-  double range = 1.5;  // metres: how far a camera's gain reaches (nbvplanner's gain/range)
-  int rays_x = 32, rays_y = 24;  // the ray grid over the image (cell centres, as the NBV cost's)
+// The rays of a gain: a grid over the image (cell centres, as the NBV cost's) and how far they
+// reach. Shared by the unmapped-volume gain below and the per-ray gains of exploration_gain.h.
+struct GainRays {
+  double range = 1.5;  // metres (nbvplanner's gain/range)
+  int rays_x = 32, rays_y = 24;
   void Check() const;
 };
 
@@ -78,10 +80,10 @@ struct UnobservedGainOptions {
 // 1, the others 0): the number of distinct unobserved voxels that some ray of the grid reaches
 // within the range through empty or unobserved space, times the voxel volume (m^3).
 double UnobservedGain(const DenseStateGrid& grid, const Pose& pose, const PinholeCamera& camera,
-                      const UnobservedGainOptions& options);
+                      const GainRays& options);
 // The same for many poses, in parallel over poses (TBB).
 std::vector<double> UnobservedGains(const DenseStateGrid& grid, std::span<const Pose> poses, const PinholeCamera& camera,
-                                    const UnobservedGainOptions& options);
+                                    const GainRays& options);
 
 // ---- Reference: OctoMap ------------------------------------------------------------------------
 // The same march the obvious way: OctoMap's castRay with ignoreUnknownCells = true to find the

@@ -154,8 +154,7 @@ SessionRequest ParseConfigure(const nlohmann::json& r) {
       Invalid(e.what());
     }
   }
-  s.agents = ParsePoses(Required(r, "agents"), "agents");
-  if (s.agents.empty() || s.agents.size() > 16) Invalid("agents must list 1 to 16 agents");
+  s.agents = ParsePoses(Required(r, "agents"), "agents");  // their number: Mission's check
   o.resolution = NumberOr(r, "resolution", o.resolution);
   o.alpha = NumberOr(r, "alpha", o.alpha);
   o.gamma = NumberOr(r, "gamma", o.gamma);

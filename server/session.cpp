@@ -115,7 +115,6 @@ PlanResult Session::Path(PathQuery query, Deadline deadline) {
                             " has no goal yet (ask for one with goal, or give \"goal\")");
   if (query.planner == PlannerKind::kScenic && mission_.estimator(query.agent).particles().empty())
     throw PreconditionError("path: the scenic planner samples the agent's particles: ask for a goal first");
-  if (query.mode == TreeMode::kCollaborative && query.other_agent >= 0) mission_.AgentPose(query.other_agent);
   query.seconds = std::max(1e-3, SecondsLeft(deadline));
   return *mission_.Path(query);
 }

@@ -43,8 +43,8 @@ VoxelMap Corridor(bool known_behind) {
 ExplorationGainOptions Options(ViewGain gain) {
   ExplorationGainOptions o;
   o.gain = gain;
-  o.range = 5.0;
-  o.rays_x = o.rays_y = 1;  // one ray, along the optical axis
+  o.rays.range = 5.0;
+  o.rays.rays_x = o.rays.rays_y = 1;  // one ray, along the optical axis
   return o;
 }
 

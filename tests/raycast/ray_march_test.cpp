@@ -53,7 +53,7 @@ TEST(RayMarchTest, GainIsZeroBehindAWallAndCountsDistinctVoxels) {
     for (int k = -20; k < 20; ++k) wall.push_back(Cell(5, j, k));
   PinholeCamera camera;
   camera.far = 4;
-  UnobservedGainOptions options;
+  GainRays options;
   options.range = 1.5;
   const Pose pose = Pose::FromPositionYawPitch(Cell(1, 0, 0), 0.0);
   map.SetVoxelStates(near, VoxelState::kEmpty);
