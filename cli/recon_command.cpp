@@ -1,4 +1,4 @@
-// `scenic recon --pair PAIR.json --out POINTS.ply [--map MAP]`
+// `scenic recon --pair PAIR.json --out POINTS.ply [--map MAP] [--matcher auto|dis|sgbm|both]`
 // PAIR.json: {"camera": {...}, "left": {"image": "path", "pose": {...}}, "right": {...}}, image
 // paths relative to the JSON file. Writes a PLY (binary little endian) with vertex properties
 // x y z cxx cxy cxz cyy cyz czz (float) and prints the report. With --map, the points are also
@@ -51,6 +51,7 @@ void WritePly(const ReconstructionResult& result, const std::filesystem::path& p
 
 int RunRecon(const std::vector<std::string>& args) {
   std::string pair_path, out_path, map_path;
+  ReconstructionOptions options;
   for (std::size_t i = 0; i < args.size(); ++i) {
     auto value = [&]() -> const std::string& {
       if (i + 1 >= args.size()) throw std::invalid_argument(args[i] + " needs a value");
@@ -59,8 +60,12 @@ int RunRecon(const std::vector<std::string>& args) {
     if (args[i] == "--pair") pair_path = value();
     else if (args[i] == "--out") out_path = value();
     else if (args[i] == "--map") map_path = value();
+    else if (args[i] == "--matcher") options.matcher = ParseMatcher(value());
     else if (args[i] == "--help") {
-      std::cout << "usage: scenic recon --pair PAIR.json --out POINTS.ply [--map MAP]\n";
+      std::cout << "usage: scenic recon --pair PAIR.json --out POINTS.ply [--map MAP] [--matcher auto|dis|sgbm|both]\n"
+                   "  --matcher: DIS optical flow, the rectified semi-global matcher, both (a pixel both match\n"
+                   "             keeps the match only if they agree), or auto (chosen by the pair's geometry;\n"
+                   "             the report says which ran and why). Default auto.\n";
       return 0;
     } else {
       throw std::invalid_argument("unknown option " + args[i]);
@@ -93,7 +98,7 @@ int RunRecon(const std::vector<std::string>& args) {
   VoxelMap map;
   if (!map_path.empty() && std::filesystem::exists(map_path)) map.Load(map_path);
 
-  const ReconstructionResult result = ReconstructPair(images[0], images[1], poses[0], poses[1], camera);
+  const ReconstructionResult result = ReconstructPair(images[0], images[1], poses[0], poses[1], camera, options);
   std::cout << result.report.ToString() << "\n";
   WritePly(result, out_path);
   std::cout << "wrote " << out_path << " (" << result.points.size() << " points)\n";

@@ -3,6 +3,8 @@
 add_library(scenic_recon
   triangulation.cpp
   pair_reconstruction.cpp
+  rectified_stereo.cpp
+  photometric.cpp
   synthetic_sensor.cpp
 )
 scenic_stage(scenic_recon recon)

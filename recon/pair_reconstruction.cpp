@@ -1,5 +1,6 @@
 #include "recon/pair_reconstruction.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -11,6 +12,7 @@
 
 #include "geometry/option_check.h"
 #include "geometry/ray_geometry.h"
+#include "recon/photometric.h"
 #include "recon/triangulation.h"
 
 namespace scenic {
@@ -80,6 +82,10 @@ void ReconstructionOptions::Check() const {
   if (!(pixel_sigma > 0) || !std::isfinite(pixel_sigma)) fail("pixel_sigma", pixel_sigma, "must be finite and positive");
   if (point_budget < 1) fail("point_budget", point_budget, "must be >= 1");
   if (!(min_baseline >= 0)) fail("min_baseline", min_baseline, "must be >= 0");
+  if (!(min_zncc >= -1 && min_zncc <= 1)) fail("min_zncc", min_zncc, "must be in [-1, 1]");
+  if (zncc_radius < 1 || zncc_radius > 15) fail("zncc_radius", zncc_radius, "must be in [1, 15]");
+  if (!(max_matcher_disagreement > 0)) fail("max_matcher_disagreement", max_matcher_disagreement, "must be positive");
+  sgbm.Check();
 }
 
 std::string ReconstructionReport::ToString() const {
@@ -87,7 +93,10 @@ std::string ReconstructionReport::ToString() const {
   if (!degenerate_reason.empty()) out << "degenerate pair: " << degenerate_reason << "\n";
   out << "pixels sampled " << pixels_sampled << ", low texture " << rejected_low_texture
       << ", forward-backward " << rejected_forward_backward << ", out of image " << rejected_out_of_image
+      << ", no disparity " << rejected_no_disparity << ", matchers disagree " << rejected_disagreement
+      << ", photometric " << rejected_photometric
       << ", matched " << matched << "\n"
+      << "matcher " << matcher << " (" << matcher_reason << ")\n"
       << "rejected: parallel " << rejected_parallel << ", behind camera " << rejected_behind_camera
       << ", reprojection " << rejected_reprojection << ", small angle " << rejected_small_angle
       << ", beyond range " << rejected_beyond_range << ", over budget " << dropped_by_budget << "\n"
@@ -178,6 +187,7 @@ struct Hypothesis {
   Eigen::Matrix3d h = Eigen::Matrix3d::Identity();
   bool warp = false;
   cv::Mat forward, backward;
+  GrayImage matched;  // the right image as matched (pre-warped), for the photometric check
 };
 
 void CheckPairInputs(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
@@ -228,70 +238,221 @@ std::vector<Hypothesis> FlowHypotheses(const cv::Mat& a, const cv::Mat& b, const
       // the reflected border map outside the right image and are rejected below.
       cv::warpPerspective(b, b_matched, hm, b.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REFLECT);
     }
+    hypothesis.matched = {b_matched.cols, b_matched.rows, std::vector<std::uint8_t>(b_matched.datastart, b_matched.dataend)};
     dis->calc(a, b_matched, hypothesis.forward);
     dis->calc(b_matched, a, hypothesis.backward);
   }
   return hypotheses;
 }
 
-// The matches that pass the texture, image-bounds and forward-backward rules, on a pixel grid
-// subsampled to about twice the point budget (some are rejected later).
+enum class MatchStatus { kMatched, kOutOfImage, kRejected, kPhotometric };
+struct PixelMatch {
+  MatchStatus status = MatchStatus::kRejected;
+  Eigen::Vector2d right = Eigen::Vector2d::Zero();
+};
+
+bool InsideImage(const Eigen::Vector2d& q, const GrayImage& image) {
+  return q.x() >= 0 && q.y() >= 0 && q.x() <= image.width - 1 && q.y() <= image.height - 1;
+}
+
+bool Correlates(const GrayImage& a, const Eigen::Vector2d& pa, const GrayImage& b, const Eigen::Vector2d& pb,
+                const ReconstructionOptions& options) {
+  if (options.min_zncc <= -1) return true;
+  const double zncc = PatchZncc(a, pa, b, pb, options.zncc_radius);
+  return zncc >= options.min_zncc;  // NaN (flat or at the border) fails
+}
+
+// DIS: the hypothesis with the smallest forward-backward error, if under the threshold.
+PixelMatch DisMatch(const std::vector<Hypothesis>& hypotheses, const Eigen::Vector2d& p, const GrayImage& left,
+                    const ReconstructionOptions& options) {
+  double best_error = INFINITY;
+  PixelMatch best{MatchStatus::kOutOfImage, p};
+  const Hypothesis* best_hypothesis = nullptr;
+  Eigen::Vector2d best_q = p;
+  for (const Hypothesis& hypothesis : hypotheses) {
+    const cv::Vec2f f = hypothesis.forward.at<cv::Vec2f>(int(p.y()), int(p.x()));
+    const Eigen::Vector2d q = p + Eigen::Vector2d(f[0], f[1]);
+    Eigen::Vector2d back;
+    if (!SampleFlow(hypothesis.backward, q.x(), q.y(), &back)) continue;
+    Eigen::Vector2d r = q;
+    if (hypothesis.warp) {  // back to the right image's own pixels
+      const Eigen::Vector3d mapped = hypothesis.h * Eigen::Vector3d(q.x(), q.y(), 1.0);
+      r = mapped.head<2>() / mapped.z();
+      if (!(mapped.z() > 0) || !InsideImage(r, left)) continue;
+    }
+    const double error = (q + back - p).norm();
+    if (error < best_error) {
+      best_error = error;
+      best = {MatchStatus::kMatched, r};
+      best_hypothesis = &hypothesis;
+      best_q = q;
+    }
+  }
+  if (best.status == MatchStatus::kMatched && best_error > options.max_forward_backward_error)
+    best.status = MatchStatus::kRejected;
+  if (best.status == MatchStatus::kMatched && !Correlates(left, p, best_hypothesis->matched, best_q, options))
+    best.status = MatchStatus::kPhotometric;
+  return best;
+}
+
+// The rectified path: the disparity at p mapped back to the right image.
+struct RectifiedMatcher {
+  StereoRectification rectification;
+  DisparityImage disparity;
+};
+
+PixelMatch SgbmMatch(const RectifiedMatcher& sgbm, const Eigen::Vector2d& p, const GrayImage& left,
+                     const ReconstructionOptions& options) {
+  const auto q = MatchThroughDisparity(sgbm.rectification, sgbm.disparity, p, options.sgbm.max_disparity_spread);
+  if (!q) return {MatchStatus::kRejected, p};
+  if (!InsideImage(q->right, left)) return {MatchStatus::kOutOfImage, q->right};
+  if (!Correlates(sgbm.disparity.rectified_left, q->left_rectified, sgbm.disparity.rectified_right, q->right_rectified, options))
+    return {MatchStatus::kPhotometric, q->right};
+  return {MatchStatus::kMatched, q->right};
+}
+
+// The matchers that ran for a pair (either may be absent).
+struct PairMatchers {
+  std::vector<Hypothesis> dis;
+  std::optional<RectifiedMatcher> sgbm;
+};
+
+// One sampled pixel through the matchers: the match kept, or nullopt with the report counted.
+std::optional<Eigen::Vector2d> MatchPixel(const PairMatchers& matchers, const Eigen::Vector2d& p, const GrayImage& left,
+                                          const ReconstructionOptions& options, ReconstructionReport* report) {
+  const bool use_dis = !matchers.dis.empty(), use_sgbm = matchers.sgbm.has_value();
+  const PixelMatch dis = use_dis ? DisMatch(matchers.dis, p, left, options) : PixelMatch{};
+  const PixelMatch sgbm = use_sgbm ? SgbmMatch(*matchers.sgbm, p, left, options) : PixelMatch{};
+  const bool dis_ok = use_dis && dis.status == MatchStatus::kMatched;
+  const bool sgbm_ok = use_sgbm && sgbm.status == MatchStatus::kMatched;
+  if (dis_ok && sgbm_ok) {
+    if ((dis.right - sgbm.right).norm() > options.max_matcher_disagreement) {
+      ++report->rejected_disagreement;
+      return std::nullopt;
+    }
+    return sgbm.right;
+  }
+  if (sgbm_ok) return sgbm.right;
+  if (dis_ok) return dis.right;
+  const bool out_of_image = (!use_dis || dis.status == MatchStatus::kOutOfImage) &&
+                            (!use_sgbm || sgbm.status == MatchStatus::kOutOfImage);
+  const bool photometric = (use_dis && dis.status == MatchStatus::kPhotometric) ||
+                           (use_sgbm && sgbm.status == MatchStatus::kPhotometric);
+  if (out_of_image) ++report->rejected_out_of_image;
+  else if (photometric) ++report->rejected_photometric;
+  else if (use_dis && dis.status == MatchStatus::kRejected) ++report->rejected_forward_backward;
+  else ++report->rejected_no_disparity;
+  return std::nullopt;
+}
+
+// The matches that pass the texture, image-bounds and matcher rules, on a pixel grid subsampled
+// to about twice the point budget (some are rejected later).
 std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> SelectMatches(const cv::Mat& a, const GrayImage& left,
-                                                                       const std::vector<Hypothesis>& hypotheses,
+                                                                       const PairMatchers& matchers,
                                                                        const PinholeCamera& camera,
                                                                        const ReconstructionOptions& options,
-                                                                       ReconstructionReport* report_out) {
-  ReconstructionReport& report = *report_out;
+                                                                       ReconstructionReport* report) {
   cv::Mat gx, gy;
   cv::Sobel(a, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
   cv::Sobel(a, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
-
   const int stride = SamplingStride(camera, options.point_budget);
   std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> matches;
   for (int v = stride / 2; v < left.height; v += stride) {
     for (int u = stride / 2; u < left.width; u += stride) {
-      ++report.pixels_sampled;
+      ++report->pixels_sampled;
       if (std::hypot(gx.at<float>(v, u), gy.at<float>(v, u)) < options.min_gradient) {
-        ++report.rejected_low_texture;
+        ++report->rejected_low_texture;
         continue;
       }
       const Eigen::Vector2d p(u, v);
-      double best_error = INFINITY;
-      Eigen::Vector2d best = p;
-      bool inside = false;
-      for (const Hypothesis& hypothesis : hypotheses) {
-        const cv::Vec2f f = hypothesis.forward.at<cv::Vec2f>(v, u);
-        const Eigen::Vector2d q = p + Eigen::Vector2d(f[0], f[1]);
-        Eigen::Vector2d back;
-        if (!SampleFlow(hypothesis.backward, q.x(), q.y(), &back)) continue;
-        Eigen::Vector2d r = q;
-        if (hypothesis.warp) {  // back to the right image's own pixels
-          const Eigen::Vector3d mapped = hypothesis.h * Eigen::Vector3d(q.x(), q.y(), 1.0);
-          r = mapped.head<2>() / mapped.z();
-          if (!(mapped.z() > 0) || r.x() < 0 || r.y() < 0 || r.x() > left.width - 1 || r.y() > left.height - 1) continue;
-        }
-        inside = true;
-        const double error = (q + back - p).norm();
-        if (error < best_error) {
-          best_error = error;
-          best = r;
-        }
-      }
-      if (!inside) {
-        ++report.rejected_out_of_image;
-        continue;
-      }
-      if (best_error > options.max_forward_backward_error) {
-        ++report.rejected_forward_backward;
-        continue;
-      }
-      matches.emplace_back(p, best);
+      if (const auto q = MatchPixel(matchers, p, left, options, report)) matches.emplace_back(p, *q);
     }
   }
   return matches;
 }
 
+// The rectified path's disparities over the camera's [near, far], or nullopt with the reason.
+std::optional<RectifiedMatcher> RunRectifiedMatcher(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
+                                                    const Pose& right_pose, const PinholeCamera& camera,
+                                                    const ReconstructionOptions& options, std::string* reason) {
+  auto rectification = RectifyPair(left_pose, right_pose, camera, reason);
+  if (!rectification) return std::nullopt;
+  const double max_depth = options.max_range > 0 ? std::min(options.max_range, camera.far) : camera.far;
+  const double min_depth = std::max(camera.near, 1e-3);
+  if (!(max_depth > min_depth)) {
+    *reason = "max_range below the camera's near";
+    return std::nullopt;
+  }
+  RectifiedMatcher matcher{*rectification, ComputeRectifiedDisparity(left, right, *rectification, camera, min_depth,
+                                                                     max_depth, options.sgbm)};
+  return matcher;
+}
+
+// The matchers the options (or, for kAuto, the pair's geometry) ask for. A rectified path that
+// cannot run falls back to DIS, and the report says so.
+PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv::Mat& a, const cv::Mat& b,
+                         const Pose& left_pose, const Pose& right_pose, const PinholeCamera& camera,
+                         const ReconstructionOptions& options, ReconstructionReport* report) {
+  using Matcher = ReconstructionOptions::Matcher;
+  Matcher matcher = options.matcher;
+  report->matcher_reason = "requested";
+  if (matcher == Matcher::kAuto) {
+    const MatcherChoice choice = ChooseMatcher(left_pose, right_pose, camera);
+    matcher = choice.matcher;
+    report->matcher_reason = choice.reason;
+  }
+  PairMatchers matchers;
+  if (matcher == Matcher::kSgbm || matcher == Matcher::kBoth) {
+    std::string why;
+    matchers.sgbm = RunRectifiedMatcher(left, right, left_pose, right_pose, camera, options, &why);
+    if (!matchers.sgbm) {
+      matcher = Matcher::kDis;
+      report->matcher_reason += "; rectified path impossible (" + why + "): DIS";
+    } else {
+      report->min_disparity = matchers.sgbm->disparity.min_disparity;
+      report->max_disparity = matchers.sgbm->disparity.max_disparity;
+    }
+  }
+  if (matcher == Matcher::kDis || matcher == Matcher::kBoth)
+    matchers.dis = FlowHypotheses(a, b, left_pose, right_pose, camera, options, report);
+  report->matcher = matcher == Matcher::kDis ? "dis" : matcher == Matcher::kSgbm ? "sgbm" : "dis+sgbm";
+  return matchers;
+}
+
 }  // namespace
+
+std::string ToString(ReconstructionOptions::Matcher matcher) {
+  using Matcher = ReconstructionOptions::Matcher;
+  switch (matcher) {
+    case Matcher::kAuto: return "auto";
+    case Matcher::kDis: return "dis";
+    case Matcher::kSgbm: return "sgbm";
+    case Matcher::kBoth: return "both";
+  }
+  return "?";
+}
+
+ReconstructionOptions::Matcher ParseMatcher(const std::string& name) {
+  using Matcher = ReconstructionOptions::Matcher;
+  for (const Matcher m : {Matcher::kAuto, Matcher::kDis, Matcher::kSgbm, Matcher::kBoth})
+    if (ToString(m) == name) return m;
+  throw std::invalid_argument("unknown matcher \"" + name + "\" (auto, dis, sgbm or both)");
+}
+
+MatcherChoice ChooseMatcher(const Pose& left, const Pose& right, const PinholeCamera& camera) {
+  using Matcher = ReconstructionOptions::Matcher;
+  std::string why;
+  if (!RectifyPair(left, right, camera, &why)) return {Matcher::kDis, "cannot rectify (" + why + ")"};
+  const double vergence = std::acos(std::clamp(left.OpticalAxis().dot(right.OpticalAxis()), -1.0, 1.0)) * 180.0 / M_PI;
+  std::ostringstream reason;
+  reason.precision(3);
+  if (vergence > kDisMaxVergenceDegrees) {
+    reason << "vergence " << vergence << " deg > " << kDisMaxVergenceDegrees << ": rectified";
+    return {Matcher::kSgbm, reason.str()};
+  }
+  reason << "vergence " << vergence << " deg <= " << kDisMaxVergenceDegrees << ": both";
+  return {Matcher::kBoth, reason.str()};
+}
 
 ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
                                      const Pose& right_pose, const PinholeCamera& camera,
@@ -310,8 +471,8 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
     }
   }
   const auto start = std::chrono::steady_clock::now();
-  const std::vector<Hypothesis> hypotheses = FlowHypotheses(a, b, left_pose, right_pose, camera, options, &result.report);
-  const auto matches = SelectMatches(a, left, hypotheses, camera, options, &result.report);
+  const PairMatchers matchers = RunMatchers(left, right, a, b, left_pose, right_pose, camera, options, &result.report);
+  const auto matches = SelectMatches(a, left, matchers, camera, options, &result.report);
   result.report.matched = matches.size();
   result.report.seconds_matching = SecondsSince(start);
   TriangulateMatches(camera, left_pose, right_pose, matches, options, &result);

@@ -11,18 +11,23 @@
 
 #include "geometry/types.h"
 #include "geometry/voxel_map.h"
+#include "recon/gray_image.h"
+#include "recon/rectified_stereo.h"
 
 namespace scenic {
 
-// An 8-bit grayscale image, row-major (the core stays free of OpenCV types at its interface).
-struct GrayImage {
-  int width = 0;
-  int height = 0;
-  std::vector<std::uint8_t> pixels;
-  std::uint8_t At(int u, int v) const { return pixels[std::size_t(v) * std::size_t(width) + std::size_t(u)]; }
-};
-
 struct ReconstructionOptions {
+  // Which matcher finds the correspondences:
+  //  kDis: DIS optical flow both ways with the pre-warp below (any relative pose);
+  //  kSgbm: the rectified path (rectified_stereo.h): semi-global matching on the rectified pair;
+  //  kBoth: both; a pixel both match keeps the rectified match when they agree within
+  //    max_matcher_disagreement and is dropped when they do not (one of them is wrong); a pixel
+  //    one of them matches keeps that match;
+  //  kAuto: chosen per pair from its geometry by ChooseMatcher.
+  enum class Matcher { kAuto, kDis, kSgbm, kBoth };
+  Matcher matcher = Matcher::kAuto;
+  SgbmOptions sgbm;
+  double max_matcher_disagreement = 1.0;  // pixels, in the right image
   // Matching: OpenCV DIS optical flow in both directions, from preset 0 = ultrafast, 1 = fast or
   // 2 = medium, then these overrides. Measured on a rendered 640 x 480 plane pair at 2 m with a
   // 0.3 m baseline (83 px disparity; README): medium with 8-px patches kept 37 % of the textured
@@ -47,6 +52,11 @@ struct ReconstructionOptions {
   enum class Prewarp { kNone, kRotation, kFixationPlane };
   Prewarp prewarp = Prewarp::kFixationPlane;
   double max_forward_backward_error = 1.0;  // pixels: the "bidirectional" consistency check
+  // Photometric check of every match (photometric.h): the ZNCC of the (2 r + 1)^2 patches around
+  // it, in the images as matched (DIS: the pre-warped right image; rectified path: the rectified
+  // pair), must reach min_zncc; flat patches fail. -1 turns it off.
+  double min_zncc = 0.5;
+  int zncc_radius = 3;
   double min_gradient = 2.0;                 // gray levels per pixel (Sobel / 8) at a kept pixel
   // Triangulation filters.
   double max_reprojection_error = 1.0;       // pixels, in either image
@@ -64,6 +74,9 @@ struct ReconstructionReport {
   std::size_t rejected_low_texture = 0;
   std::size_t rejected_forward_backward = 0;
   std::size_t rejected_out_of_image = 0;
+  std::size_t rejected_no_disparity = 0;    // the rectified path had no consistent disparity
+  std::size_t rejected_disagreement = 0;    // kBoth: the two matchers disagreed
+  std::size_t rejected_photometric = 0;     // the patches around the match do not correlate
   std::size_t matched = 0;  // passed both matching checks
   std::size_t rejected_parallel = 0;
   std::size_t rejected_behind_camera = 0;
@@ -73,6 +86,9 @@ struct ReconstructionReport {
   std::size_t dropped_by_budget = 0;
   std::size_t kept = 0;
   double prewarp_depth = 0;  // depth of the fixation-plane hypothesis (0: none)
+  std::string matcher;         // the matcher that ran: "dis", "sgbm" or "dis+sgbm"
+  std::string matcher_reason;  // why (the geometry that chose it, or "requested")
+  double min_disparity = 0, max_disparity = 0;  // the rectified path's searched range
   double seconds_matching = 0;
   double seconds_triangulation = 0;
   std::string ToString() const;
@@ -91,6 +107,20 @@ int SamplingStride(const PinholeCamera& camera, int point_budget);
 // Why a pair cannot give depth before looking at its pixels ("" if it can): a baseline under
 // options.min_baseline (the same centre: no motion or pure rotation).
 std::string DegenerateGeometryReason(const Pose& left, const Pose& right, const ReconstructionOptions& options);
+
+// Names of the matchers as the CLI spells them: "auto", "dis", "sgbm", "both".
+std::string ToString(ReconstructionOptions::Matcher matcher);
+ReconstructionOptions::Matcher ParseMatcher(const std::string& name);  // throws std::invalid_argument
+
+// The matcher for a pair by its geometry, and why. Rectification impossible (an epipole in or
+// near an image) -> DIS; vergence above kDisMaxVergenceDegrees, where DIS's pre-warp no longer
+// holds its matches -> the rectified path; otherwise both.
+constexpr double kDisMaxVergenceDegrees = 25.0;
+struct MatcherChoice {
+  ReconstructionOptions::Matcher matcher;
+  std::string reason;
+};
+MatcherChoice ChooseMatcher(const Pose& left, const Pose& right, const PinholeCamera& camera);
 
 // Pixel correspondences (left pixel, right pixel) to points: triangulation, the rejection rules
 // and covariances. Shared by the image path and the synthetic sensor.

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # End-to-end test of `scenic recon` on a pair rendered by `scenic render` from the built-in room:
-# a good pair writes a PLY with covariances and integrates into a map; bad input (missing image,
+# a good pair writes a PLY with covariances and integrates into a map; each --matcher runs and
+# the report names it; bad input (an unknown matcher, missing image,
 # sizes that differ, non-unit quaternion, non-positive focal length) exits non-zero naming the
 # field and writes nothing.
 set -u
@@ -27,6 +28,14 @@ head -c 400 "$dir/points.ply" | grep -q "property float czz" || fail "PLY lacks 
 n=$(head -c 400 "$dir/points.ply" | grep -a "element vertex" | awk '{print $3}')
 [ "$n" -gt 5000 ] || fail "only $n points"
 [ -s "$dir/map.scmap" ] || fail "no map"
+for m in dis sgbm both; do
+  out=$("$scenic" recon --pair "$dir/pair.json" --out "$dir/points_$m.ply" --matcher $m) || fail "--matcher $m: $out"
+  echo "$out" | grep -q "matcher $m\|matcher dis+sgbm" || fail "--matcher $m: report does not name it: $out"
+done
+echo "$out" | grep -q "matcher dis+sgbm (requested)" || fail "both: $out"
+if msg=$("$scenic" recon --pair "$dir/pair.json" --out "$dir/x.ply" --matcher census 2>&1); then fail "accepted --matcher census"; fi
+echo "$msg" | grep -q "unknown matcher" || fail "bad matcher message: $msg"
+[ ! -e "$dir/x.ply" ] || fail "wrote a PLY for a bad matcher"
 
 expect_error() {  # expect_error PHRASE PAIR_JSON
   local phrase="$1"

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <limits>
 
 #include <Eigen/Eigenvalues>
@@ -59,6 +60,7 @@ TEST_F(PlanePairTest, DerotationKeepsVergedPairsMatchable) {
   pair.right_pose.rotation = pair.right_pose.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(12.0 * M_PI / 180, Eigen::Vector3d::UnitY()));
   pair.right = Render(scene, pair.right_pose, camera);
   ReconstructionOptions with, without;
+  with.matcher = without.matcher = ReconstructionOptions::Matcher::kDis;  // DIS's pre-warp under test
   with.point_budget = without.point_budget = 1000000;  // count every match
   without.prewarp = ReconstructionOptions::Prewarp::kNone;
   const ReconstructionResult a = ReconstructPair(ToGray(pair.left), ToGray(pair.right), pair.left_pose, pair.right_pose, camera, with);
@@ -90,6 +92,7 @@ TEST_F(PlanePairTest, FixationPlanePrewarpMatchesVergedLongBaselines) {
   pair.left = Render(scene, pair.left_pose, camera);
   pair.right = Render(scene, pair.right_pose, camera);
   ReconstructionOptions plane, rotation;
+  plane.matcher = rotation.matcher = ReconstructionOptions::Matcher::kDis;  // DIS's pre-warp under test
   plane.point_budget = rotation.point_budget = 1000000;
   rotation.prewarp = ReconstructionOptions::Prewarp::kRotation;
   const ReconstructionResult a = ReconstructPair(ToGray(pair.left), ToGray(pair.right), pair.left_pose, pair.right_pose, camera, plane);
@@ -101,6 +104,46 @@ TEST_F(PlanePairTest, FixationPlanePrewarpMatchesVergedLongBaselines) {
   std::vector<double> errors;
   for (const auto& p : a.points) errors.push_back(std::abs(p.z()));
   EXPECT_LT(Median(errors), 0.01 * height);
+}
+
+// Wide verged pairs (35 and 45 degrees of vergence, baseline 0.63 d and 0.83 d), both cameras
+// turned to the point below the middle, the right view also 10 degrees off in yaw: where DIS's
+// pre-warp breaks down (issue 13), the rectified path keeps over half the budget, accurately.
+TEST_F(PlanePairTest, RectifiedPathMatchesWideVergedPairs) {
+  for (const double vergence_degrees : {35.0, 45.0}) {
+    const double height = 2.0, verge = 0.5 * vergence_degrees * M_PI / 180, half = height * std::tan(verge);
+    RenderedPair pair;
+    pair.left_pose = LookingDown(-half, 0.0, height);
+    pair.right_pose = LookingDown(half, 0.0, height);
+    pair.left_pose.rotation = pair.left_pose.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(verge, Eigen::Vector3d::UnitY()));
+    pair.right_pose.rotation = pair.right_pose.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(-verge, Eigen::Vector3d::UnitY())) *
+                               Eigen::Quaterniond(Eigen::AngleAxisd(10 * M_PI / 180, Eigen::Vector3d::UnitX()));
+    pair.left = Render(scene, pair.left_pose, camera);
+    pair.right = Render(scene, pair.right_pose, camera);
+    ReconstructionOptions dis, sgbm, automatic;
+    dis.matcher = ReconstructionOptions::Matcher::kDis;
+    sgbm.matcher = ReconstructionOptions::Matcher::kSgbm;
+    const auto run = [&](const ReconstructionOptions& options) {
+      return ReconstructPair(ToGray(pair.left), ToGray(pair.right), pair.left_pose, pair.right_pose, camera, options);
+    };
+    const ReconstructionResult a = run(sgbm), b = run(dis), c = run(automatic);
+    RecordProperty("points_sgbm_" + std::to_string(int(vergence_degrees)), std::to_string(a.points.size()));
+    RecordProperty("points_dis_" + std::to_string(int(vergence_degrees)), std::to_string(b.points.size()));
+    EXPECT_GT(a.points.size(), 10000u) << vergence_degrees << " deg: " << a.report.ToString();
+    EXPECT_EQ(c.report.matcher, "sgbm") << c.report.matcher_reason;
+    EXPECT_EQ(c.points.size(), a.points.size());
+    std::vector<double> errors;
+    std::size_t gross = 0;
+    for (const auto& p : a.points) {
+      errors.push_back(std::abs(p.z()));
+      gross += std::abs(p.z()) > 0.05;
+    }
+    ASSERT_FALSE(errors.empty());
+    EXPECT_LT(Median(errors), 0.01 * height);
+    EXPECT_LT(double(gross), 0.02 * double(a.points.size())) << gross << " gross errors";
+    std::cout << vergence_degrees << " deg: sgbm " << a.points.size() << ", dis " << b.points.size() << "\n"
+              << a.report.ToString() << "\n" << b.report.ToString() << "\n";
+  }
 }
 
 // The plane homography maps a left pixel to the right pixel of the same plane point (by hand: the

@@ -1,0 +1,242 @@
+#include "recon/rectified_stereo.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <tuple>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "geometry/option_check.h"
+#include "recon/pair_reconstruction.h"
+
+namespace scenic {
+namespace {
+
+// A rectified view may not look more than this far away from any corner of its original image:
+// beyond, the image stretches without bound (and at 90 degrees part of it is behind the view).
+constexpr double kMaxCornerAngle = 75.0 * M_PI / 180.0;
+
+Eigen::Matrix3d Intrinsics(double fx, double fy, double cx, double cy) {
+  Eigen::Matrix3d k;
+  k << fx, 0, cx, 0, fy, cy, 0, 0, 1;
+  return k;
+}
+
+cv::Mat ToCv(const Eigen::Matrix3d& m) {
+  cv::Mat out(3, 3, CV_64F);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) out.at<double>(r, c) = m(r, c);
+  return out;
+}
+
+// The centre of the bounding box of an image's corners turned into the rectified orientation
+// (projected with focal `f` and a zero principal point), or nullopt when a corner is too oblique.
+std::optional<Eigen::Vector2d> RotatedImageCentre(const Eigen::Matrix3d& camera_to_rectified, const PinholeCamera& camera,
+                                                  double f) {
+  Eigen::Vector2d lo(INFINITY, INFINITY), hi(-INFINITY, -INFINITY);
+  for (const double u : {0.0, double(camera.width - 1)})
+    for (const double v : {0.0, double(camera.height - 1)}) {
+      const Eigen::Vector3d ray = (camera_to_rectified * camera.PixelToRay(u, v)).normalized();
+      if (!(ray.z() > std::cos(kMaxCornerAngle))) return std::nullopt;
+      const Eigen::Vector2d x = f * ray.head<2>() / ray.z();
+      lo = lo.cwiseMin(x);
+      hi = hi.cwiseMax(x);
+    }
+  return 0.5 * (lo + hi);
+}
+
+void Remap(const GrayImage& image, const Eigen::Matrix3d& camera_to_rectified, const PinholeCamera& camera,
+           const Eigen::Matrix3d& rectified_k, const StereoRectification& r, cv::Mat* out) {
+  const cv::Mat source(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.pixels.data()));
+  cv::Mat map_x, map_y;
+  cv::initUndistortRectifyMap(ToCv(Intrinsics(camera.fx, camera.fy, camera.cx, camera.cy)), cv::noArray(),
+                              ToCv(camera_to_rectified), ToCv(rectified_k), cv::Size(r.width, r.height), CV_32FC1,
+                              map_x, map_y);
+  cv::remap(source, *out, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+}
+
+}  // namespace
+
+void SgbmOptions::Check() const {
+  const OptionCheckFailure fail("SgbmOptions");
+  if (block_size < 1 || block_size > 21 || block_size % 2 == 0) fail("block_size", block_size, "must be odd, in [1, 21]");
+  if (max_disparities < 16 || max_disparities % 16 != 0) fail("max_disparities", max_disparities, "must be a positive multiple of 16");
+  if (uniqueness_ratio < 0 || uniqueness_ratio > 100) fail("uniqueness_ratio", uniqueness_ratio, "must be in [0, 100]");
+  if (left_right_max_diff < 0) fail("left_right_max_diff", left_right_max_diff, "must be >= 0");
+  if (speckle_window < 0) fail("speckle_window", speckle_window, "must be >= 0");
+  if (speckle_range < 0) fail("speckle_range", speckle_range, "must be >= 0");
+  if (!(max_disparity_spread > 0)) fail("max_disparity_spread", max_disparity_spread, "must be positive");
+}
+
+std::optional<StereoRectification> RectifyPair(const Pose& left, const Pose& right, const PinholeCamera& camera,
+                                               std::string* reason) {
+  const Eigen::Vector3d baseline = right.position - left.position;
+  if (!(baseline.norm() > 0)) {
+    *reason = "zero baseline";
+    return std::nullopt;
+  }
+  const Eigen::Vector3d x = baseline.normalized();
+  const Eigen::Vector3d mean_axis = left.OpticalAxis() + right.OpticalAxis();
+  const Eigen::Vector3d z_raw = mean_axis - mean_axis.dot(x) * x;
+  if (!(z_raw.norm() > 1e-6)) {
+    *reason = "the views look along the baseline";
+    return std::nullopt;
+  }
+  const Eigen::Vector3d z = z_raw.normalized();
+  StereoRectification r;
+  r.rectified_rotation.col(0) = x;
+  r.rectified_rotation.col(1) = z.cross(x);
+  r.rectified_rotation.col(2) = z;
+  r.focal = camera.fx;
+  r.baseline = baseline.norm();
+  r.width = camera.width;
+  r.height = camera.height;
+  const Eigen::Matrix3d to_left = r.rectified_rotation.transpose() * left.rotation.toRotationMatrix();
+  const Eigen::Matrix3d to_right = r.rectified_rotation.transpose() * right.rotation.toRotationMatrix();
+  const auto centre_left = RotatedImageCentre(to_left, camera, r.focal);
+  const auto centre_right = RotatedImageCentre(to_right, camera, r.focal);
+  if (!centre_left || !centre_right) {
+    *reason = "an image corner is more than 75 degrees off the rectified view (epipole in or near the image)";
+    return std::nullopt;
+  }
+  const double mid_x = 0.5 * (r.width - 1), mid_y = 0.5 * (r.height - 1);
+  r.cx_left = mid_x - centre_left->x();
+  r.cx_right = mid_x - centre_right->x();
+  r.cy = mid_y - 0.5 * (centre_left->y() + centre_right->y());
+  const Eigen::Matrix3d k_inverse = Intrinsics(camera.fx, camera.fy, camera.cx, camera.cy).inverse();
+  r.left_rotation = to_left;
+  r.right_rotation = to_right;
+  r.left_to_rectified = Intrinsics(r.focal, r.focal, r.cx_left, r.cy) * to_left * k_inverse;
+  r.right_to_rectified = Intrinsics(r.focal, r.focal, r.cx_right, r.cy) * to_right * k_inverse;
+  return r;
+}
+
+std::optional<double> DisparityImage::At(double x, double y, double max_spread) const {
+  if (!(x >= 0 && y >= 0 && x <= width - 1 && y <= height - 1)) return std::nullopt;
+  const int x0 = std::min(int(x), width - 2), y0 = std::min(int(y), height - 2);
+  const double fx = x - x0, fy = y - y0;
+  double lo = INFINITY, hi = -INFINITY, value = 0;
+  for (int dy = 0; dy < 2; ++dy)
+    for (int dx = 0; dx < 2; ++dx) {
+      const float d = disparity[std::size_t(y0 + dy) * std::size_t(width) + std::size_t(x0 + dx)];
+      if (!std::isfinite(d)) return std::nullopt;
+      lo = std::min(lo, double(d));
+      hi = std::max(hi, double(d));
+      value += (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy) * d;
+    }
+  if (hi - lo > max_spread) return std::nullopt;
+  return value;
+}
+
+namespace {
+
+// SGBM over [min_disparity, min_disparity + span) (span a multiple of 16) for every left pixel;
+// invalid pixels NaN. OpenCV only matches left columns whose whole search range lies inside the
+// right image (none when the range is wider than the image, as for a verged pair before its range
+// is known), so both images are placed on one wider black canvas: the left at column offset oL,
+// the right at oR, with oR >= min + span - 1 (every left column then has its whole range) and
+// oL >= oR - min (a non-negative canvas disparity d + oL - oR).
+cv::Mat RunSgbm(const cv::Mat& a, const cv::Mat& b, int min_disparity, int span, const SgbmOptions& options) {
+  const int right_offset = std::max(0, min_disparity + span - 1);
+  const int left_offset = std::max(0, right_offset - min_disparity);
+  const int canvas_width = std::max(left_offset, right_offset) + a.cols;
+  cv::Mat left_canvas(a.rows, canvas_width, CV_8U, cv::Scalar(0)), right_canvas(a.rows, canvas_width, CV_8U, cv::Scalar(0));
+  a.copyTo(left_canvas(cv::Rect(left_offset, 0, a.cols, a.rows)));
+  b.copyTo(right_canvas(cv::Rect(right_offset, 0, b.cols, b.rows)));
+  const int canvas_min = min_disparity + left_offset - right_offset;
+  const int block = options.block_size;
+  cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(canvas_min, span, block, 8 * block * block,
+                                                        32 * block * block, options.left_right_max_diff, 0,
+                                                        options.uniqueness_ratio, options.speckle_window,
+                                                        options.speckle_range, cv::StereoSGBM::MODE_SGBM_3WAY);
+  cv::Mat fixed_point, disparity(a.size(), CV_32F);
+  sgbm->compute(left_canvas, right_canvas, fixed_point);
+  const int invalid = (canvas_min - 1) * 16;
+  const float shift = float(right_offset - left_offset);
+  for (int y = 0; y < a.rows; ++y) {
+    const short* in = fixed_point.ptr<short>(y) + left_offset;
+    float* out = disparity.ptr<float>(y);
+    for (int x = 0; x < a.cols; ++x) out[x] = in[x] > invalid ? float(in[x]) / 16.0f + shift : NAN;
+  }
+  return disparity;
+}
+
+int RoundUpTo16(double span) { return std::max(16, 16 * int(std::ceil(span / 16.0))); }
+
+// The disparities of the scene when [lo, hi] is wider than the matcher may search: SGBM on images
+// halved until the range fits, and the 1st to 99th percentile of what it found (with a margin of
+// two coarse pixels), at full scale. Returns [lo, hi] unchanged when nothing was found.
+std::pair<double, double> CoarseDisparityRange(const cv::Mat& a, const cv::Mat& b, double lo, double hi,
+                                               const SgbmOptions& options) {
+  cv::Mat ca = a, cb = b;
+  double scale = 1;
+  while ((hi - lo) / scale > options.max_disparities && ca.cols >= 64) {
+    cv::pyrDown(ca, ca);
+    cv::pyrDown(cb, cb);
+    scale *= 2;
+  }
+  const int coarse_min = int(std::floor(lo / scale));
+  const cv::Mat coarse = RunSgbm(ca, cb, coarse_min, RoundUpTo16(hi / scale - coarse_min + 1), options);
+  std::vector<float> found;
+  for (int y = 0; y < coarse.rows; ++y)
+    for (int x = 0; x < coarse.cols; ++x)
+      if (std::isfinite(coarse.at<float>(y, x))) found.push_back(coarse.at<float>(y, x));
+  if (found.size() < 16) return {lo, hi};
+  std::sort(found.begin(), found.end());
+  double p1 = found[found.size() / 100], p99 = found[found.size() - 1 - found.size() / 100];
+  const double limit = options.max_disparities / scale - 4;  // the full-scale pass searches at most this
+  if (p99 - p1 > limit) {  // keep the window around the median
+    const double median = found[found.size() / 2];
+    p1 = median - 0.5 * limit;
+    p99 = median + 0.5 * limit;
+  }
+  return {std::max(lo, (p1 - 2) * scale), std::min(hi, (p99 + 2) * scale)};
+}
+
+}  // namespace
+
+DisparityImage ComputeRectifiedDisparity(const GrayImage& left, const GrayImage& right,
+                                         const StereoRectification& r, const PinholeCamera& camera,
+                                         double min_depth, double max_depth, const SgbmOptions& options) {
+  options.Check();
+  if (!(min_depth > 0 && max_depth > min_depth)) throw std::invalid_argument("ComputeRectifiedDisparity: need 0 < min_depth < max_depth");
+  cv::Mat a, b;
+  Remap(left, r.left_rotation, camera, Intrinsics(r.focal, r.focal, r.cx_left, r.cy), r, &a);
+  Remap(right, r.right_rotation, camera, Intrinsics(r.focal, r.focal, r.cx_right, r.cy), r, &b);
+  // A disparity beyond the image width puts the right pixel outside the right view.
+  double lo = std::max(r.DisparityAtDepth(max_depth), -double(r.width - 1));
+  double hi = std::min(r.DisparityAtDepth(min_depth), double(r.width - 1));
+  if (hi - lo > options.max_disparities) std::tie(lo, hi) = CoarseDisparityRange(a, b, lo, hi, options);
+  const int min_disparity = int(std::floor(lo));
+  const int span = std::min(options.max_disparities, RoundUpTo16(hi - min_disparity + 1));
+  const cv::Mat disparity = RunSgbm(a, b, min_disparity, span, options);
+  DisparityImage out;
+  out.width = r.width;
+  out.height = r.height;
+  out.min_disparity = min_disparity;
+  out.max_disparity = min_disparity + span - 1;
+  out.disparity.assign(disparity.begin<float>(), disparity.end<float>());
+  out.rectified_left = {a.cols, a.rows, std::vector<std::uint8_t>(a.datastart, a.dataend)};
+  out.rectified_right = {b.cols, b.rows, std::vector<std::uint8_t>(b.datastart, b.dataend)};
+  return out;
+}
+
+std::optional<RectifiedMatch> MatchThroughDisparity(const StereoRectification& r, const DisparityImage& disparity,
+                                                    const Eigen::Vector2d& p, double max_spread) {
+  const Eigen::Vector3d rl = r.left_to_rectified * Eigen::Vector3d(p.x(), p.y(), 1.0);
+  if (!(rl.z() > 0)) return std::nullopt;
+  RectifiedMatch match;
+  match.left_rectified = rl.head<2>() / rl.z();
+  const std::optional<double> d = disparity.At(match.left_rectified.x(), match.left_rectified.y(), max_spread);
+  if (!d) return std::nullopt;
+  match.right_rectified = match.left_rectified - Eigen::Vector2d(*d, 0.0);
+  const Eigen::Vector3d original = r.right_to_rectified.inverse() * Eigen::Vector3d(match.right_rectified.x(), match.right_rectified.y(), 1.0);
+  if (!(original.z() > 0)) return std::nullopt;
+  match.right = original.head<2>() / original.z();
+  return match;
+}
+
+}  // namespace scenic

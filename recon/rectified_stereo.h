@@ -1,0 +1,90 @@
+// The rectified stereo path of the pair reconstruction: both views turned into one orientation
+// whose x axis is the baseline (epipolar lines become image rows), OpenCV's semi-global matcher on
+// the rectified pair with OpenCV's left-right check, and each disparity mapped back to a pixel
+// pair of the original images. The interface is free of OpenCV types, as the rest of recon/.
+//
+// Why our own rectifying rotation and not cv::stereoRectify: stereoRectify aligns the rectified
+// rows with the dominant axis of the baseline in the first camera, so a pair one above the other
+// comes out rectified in columns and a right camera to the left of the left one gives negative
+// disparities; the rotation below (Fusiello, Trucco & Verri 2000) always puts the right camera at
+// +x, so one matcher call serves every pair. The resampling is OpenCV's
+// (initUndistortRectifyMap with no distortion, remap). Each rectified view keeps its own principal
+// point, chosen so that the part of its original image in front of it is centred: for a verged
+// pair this keeps the overlap in the frame where a shared principal point would push it out.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "geometry/types.h"
+#include "recon/gray_image.h"
+
+namespace scenic {
+
+struct SgbmOptions {
+  int block_size = 5;             // odd, matched block side in pixels
+  int max_disparities = 256;      // disparities searched (multiple of 16): the near end of [near, far] is cut
+  int uniqueness_ratio = 10;      // percent margin of the best cost over the second best
+  int left_right_max_diff = 1;    // pixels: OpenCV's left-right consistency check (disp12MaxDiff)
+  int speckle_window = 100;       // pixels: blobs of disparities smaller than this are removed
+  int speckle_range = 2;          // disparity difference (pixels) inside one blob
+  double max_disparity_spread = 1.0;  // pixels: the four disparities around a sampled point must agree
+  void Check() const;             // throws std::invalid_argument naming the field
+};
+
+// Two pinhole views turned to one orientation (x along the baseline, z the mean of the two optical
+// axes made orthogonal to it) with the same focal length and row of principal point.
+struct StereoRectification {
+  Eigen::Matrix3d left_to_rectified = Eigen::Matrix3d::Identity();   // original pixel -> rectified pixel
+  Eigen::Matrix3d right_to_rectified = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d rectified_rotation = Eigen::Matrix3d::Identity();  // rectified camera axes in the world (columns)
+  Eigen::Matrix3d left_rotation = Eigen::Matrix3d::Identity();   // left camera frame -> rectified frame
+  Eigen::Matrix3d right_rotation = Eigen::Matrix3d::Identity();
+  double focal = 0;     // rectified pixels
+  double baseline = 0;  // metres, > 0
+  double cx_left = 0, cx_right = 0, cy = 0;
+  int width = 0, height = 0;
+  // Disparity x_left - x_right of a point at depth z (along the rectified optical axis).
+  double DisparityAtDepth(double z) const { return focal * baseline / z + (cx_left - cx_right); }
+  double DepthAtDisparity(double d) const { return focal * baseline / (d - (cx_left - cx_right)); }
+};
+
+// The rectification of a pair, or nullopt with `reason` set when a view cannot be turned into the
+// common orientation (part of its image would be behind the rectified camera: an epipole in or
+// near the image, e.g. motion along the optical axis) or the baseline is zero.
+std::optional<StereoRectification> RectifyPair(const Pose& left, const Pose& right, const PinholeCamera& camera,
+                                               std::string* reason);
+
+// A dense disparity image on the rectified left view (NaN where the matcher gave none).
+struct DisparityImage {
+  int width = 0, height = 0;
+  std::vector<float> disparity;
+  double min_disparity = 0, max_disparity = 0;  // the range searched
+  GrayImage rectified_left, rectified_right;     // the images matched (for the photometric check)
+  // Bilinear disparity at a rectified left pixel when the four neighbours are valid and within
+  // `max_spread` of each other (a sample across a depth edge is no sample).
+  std::optional<double> At(double x, double y, double max_spread) const;
+};
+
+// Rectifies both images and runs cv::StereoSGBM (3-way mode) over the disparities of depths
+// [min_depth, max_depth] (capped at options.max_disparities, dropping the nearest depths).
+DisparityImage ComputeRectifiedDisparity(const GrayImage& left, const GrayImage& right,
+                                         const StereoRectification& rectification, const PinholeCamera& camera,
+                                         double min_depth, double max_depth, const SgbmOptions& options);
+
+// A match through the disparity image: the left and right pixels in the rectified views and in
+// the original right image.
+struct RectifiedMatch {
+  Eigen::Vector2d left_rectified, right_rectified, right;
+};
+
+// The match of left original pixel `p` through the disparity image, or nullopt when p falls
+// outside the rectified view or has no valid disparity there.
+std::optional<RectifiedMatch> MatchThroughDisparity(const StereoRectification& rectification,
+                                                     const DisparityImage& disparity, const Eigen::Vector2d& p,
+                                                     double max_spread);
+
+}  // namespace scenic
