@@ -10,3 +10,8 @@ target_link_libraries(scenic_bench_room PUBLIC scenic_geometry)
 scenic_benchmark(bench_raycast scenic_raycast scenic_bench_room)
 scenic_benchmark(bench_recon scenic_recon scenic_raycast)
 scenic_benchmark(bench_planning scenic_planning scenic_bench_room)
+# The stereo grid (reconstruction quality per pair geometry and matcher; not a timing benchmark).
+add_executable(stereo_grid stereo_grid.cpp)
+scenic_stage_options(stereo_grid)
+target_include_directories(stereo_grid SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(stereo_grid PRIVATE scenic_experiment scenic_recon scenic_raycast nlohmann_json::nlohmann_json ${OpenCV_LIBS})

@@ -5,6 +5,7 @@ add_library(scenic_recon
   pair_reconstruction.cpp
   rectified_stereo.cpp
   photometric.cpp
+  covisibility.cpp
   synthetic_sensor.cpp
 )
 scenic_stage(scenic_recon recon)

@@ -409,6 +409,8 @@ PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv
       matcher = Matcher::kDis;
       report->matcher_reason += "; rectified path impossible (" + why + "): DIS";
     } else {
+      if (!matchers.sgbm->disparity.unreliable_reason.empty())
+        report->matcher_reason += "; rectified path: " + matchers.sgbm->disparity.unreliable_reason;
       report->min_disparity = matchers.sgbm->disparity.min_disparity;
       report->max_disparity = matchers.sgbm->disparity.max_disparity;
     }

@@ -11,6 +11,7 @@
 
 #include "geometry/option_check.h"
 #include "recon/pair_reconstruction.h"
+#include "recon/photometric.h"
 
 namespace scenic {
 namespace {
@@ -159,41 +160,70 @@ cv::Mat RunSgbm(const cv::Mat& a, const cv::Mat& b, int min_disparity, int span,
   for (int y = 0; y < a.rows; ++y) {
     const short* in = fixed_point.ptr<short>(y) + left_offset;
     float* out = disparity.ptr<float>(y);
-    for (int x = 0; x < a.cols; ++x) out[x] = in[x] > invalid ? float(in[x]) / 16.0f + shift : NAN;
+    // A disparity at either end of the range is a saturation (the true one may lie beyond): none.
+    for (int x = 0; x < a.cols; ++x)
+      out[x] = in[x] > invalid && in[x] > 16 * canvas_min + 16 && in[x] < 16 * (canvas_min + span - 2)
+                   ? float(in[x]) / 16.0f + shift
+                   : NAN;
   }
   return disparity;
 }
 
+GrayImage ToGray(const cv::Mat& image) {
+  return {image.cols, image.rows, std::vector<std::uint8_t>(image.datastart, image.dataend)};
+}
+
+constexpr double kCoarseMinZncc = 0.9;
+
 int RoundUpTo16(double span) { return std::max(16, 16 * int(std::ceil(span / 16.0))); }
 
-// The disparities of the scene when [lo, hi] is wider than the matcher may search: SGBM on images
-// halved until the range fits, and the 1st to 99th percentile of what it found (with a margin of
-// two coarse pixels), at full scale. Returns [lo, hi] unchanged when nothing was found.
-std::pair<double, double> CoarseDisparityRange(const cv::Mat& a, const cv::Mat& b, double lo, double hi,
+// The disparities of the scene when [lo, hi] is wider than the matcher may search: SGBM on the
+// images reduced 4 times (pyramid), over all of [lo, hi], and the window of max_disparities (less
+// a margin of two coarse pixels each side) that holds the most of what it found, at full scale.
+// Percentiles of the coarse disparities were tried first and missed the scene's range on 12 of
+// 90 room pairs of the stereo grid: wrong coarse matches spread them. Returns nullopt when under
+// kMinCoarseShare of the coarse pixels gave a correlating disparity: then the scene's range is
+// unknown, and a full-scale pass over a guessed window gave only wrong points on the grid (pairs
+// whose overlap is a strip at the image border, 100 % gross errors).
+constexpr double kMinCoarseShare = 0.01;
+std::optional<std::pair<double, double>> CoarseDisparityRange(const cv::Mat& a, const cv::Mat& b, double lo, double hi,
                                                const SgbmOptions& options) {
+  constexpr int kLevels = 2;
+  constexpr double kScale = 1 << kLevels;
   cv::Mat ca = a, cb = b;
-  double scale = 1;
-  while ((hi - lo) / scale > options.max_disparities && ca.cols >= 64) {
+  for (int level = 0; level < kLevels; ++level) {
     cv::pyrDown(ca, ca);
     cv::pyrDown(cb, cb);
-    scale *= 2;
   }
-  const int coarse_min = int(std::floor(lo / scale));
-  const cv::Mat coarse = RunSgbm(ca, cb, coarse_min, RoundUpTo16(hi / scale - coarse_min + 1), options);
-  std::vector<float> found;
+  const int coarse_min = int(std::floor(lo / kScale));
+  const int coarse_span = RoundUpTo16(hi / kScale - coarse_min + 1);
+  const cv::Mat coarse = RunSgbm(ca, cb, coarse_min, coarse_span, options);
+  std::vector<int> histogram(std::size_t(coarse_span) + 1, 0);
+  int found = 0;
+  const GrayImage ga = ToGray(ca), gb = ToGray(cb);
   for (int y = 0; y < coarse.rows; ++y)
-    for (int x = 0; x < coarse.cols; ++x)
-      if (std::isfinite(coarse.at<float>(y, x))) found.push_back(coarse.at<float>(y, x));
-  if (found.size() < 16) return {lo, hi};
-  std::sort(found.begin(), found.end());
-  double p1 = found[found.size() / 100], p99 = found[found.size() - 1 - found.size() / 100];
-  const double limit = options.max_disparities / scale - 4;  // the full-scale pass searches at most this
-  if (p99 - p1 > limit) {  // keep the window around the median
-    const double median = found[found.size() / 2];
-    p1 = median - 0.5 * limit;
-    p99 = median + 0.5 * limit;
+    for (int x = 0; x < coarse.cols; ++x) {
+      const float d = coarse.at<float>(y, x);
+      if (!std::isfinite(d)) continue;
+      // Only disparities whose patches correlate: SGBM also fills the part of the left view the
+      // right one does not show, and there its disparities are noise that can outvote the scene.
+      if (!(PatchZncc(ga, {double(x), double(y)}, gb, {x - double(d), double(y)}, 2) >= kCoarseMinZncc)) continue;
+      ++histogram[std::size_t(std::clamp(int(std::lround(d)) - coarse_min, 0, coarse_span))];
+      ++found;
+    }
+  if (found < kMinCoarseShare * coarse.rows * coarse.cols) return std::nullopt;
+  const int window = std::max(1, int(options.max_disparities / kScale) - 4);
+  int best_start = 0, best_count = -1, count = 0;
+  for (int i = 0; i < int(histogram.size()); ++i) {  // sliding window sum, ending at i
+    count += histogram[std::size_t(i)];
+    if (i >= window) count -= histogram[std::size_t(i - window)];
+    if (count > best_count) {
+      best_count = count;
+      best_start = std::max(0, i - window + 1);
+    }
   }
-  return {std::max(lo, (p1 - 2) * scale), std::min(hi, (p99 + 2) * scale)};
+  const double start = (coarse_min + best_start - 2) * kScale, end = (coarse_min + best_start + window + 1) * kScale;
+  return std::pair{std::max(lo, start), std::min(hi, end)};
 }
 
 }  // namespace
@@ -209,18 +239,26 @@ DisparityImage ComputeRectifiedDisparity(const GrayImage& left, const GrayImage&
   // A disparity beyond the image width puts the right pixel outside the right view.
   double lo = std::max(r.DisparityAtDepth(max_depth), -double(r.width - 1));
   double hi = std::min(r.DisparityAtDepth(min_depth), double(r.width - 1));
-  if (hi - lo > options.max_disparities) std::tie(lo, hi) = CoarseDisparityRange(a, b, lo, hi, options);
-  const int min_disparity = int(std::floor(lo));
-  const int span = std::min(options.max_disparities, RoundUpTo16(hi - min_disparity + 1));
-  const cv::Mat disparity = RunSgbm(a, b, min_disparity, span, options);
   DisparityImage out;
   out.width = r.width;
   out.height = r.height;
+  if (hi - lo > options.max_disparities) {
+    const auto range = CoarseDisparityRange(a, b, lo, hi, options);
+    if (!range) {
+      out.disparity.assign(std::size_t(r.width) * std::size_t(r.height), NAN);
+      out.unreliable_reason = "the coarse pass found no reliable disparities (overlap too small or too oblique)";
+      return out;
+    }
+    std::tie(lo, hi) = *range;
+  }
+  const int min_disparity = int(std::floor(lo));
+  const int span = std::min(options.max_disparities, RoundUpTo16(hi - min_disparity + 1));
+  const cv::Mat disparity = RunSgbm(a, b, min_disparity, span, options);
   out.min_disparity = min_disparity;
   out.max_disparity = min_disparity + span - 1;
   out.disparity.assign(disparity.begin<float>(), disparity.end<float>());
-  out.rectified_left = {a.cols, a.rows, std::vector<std::uint8_t>(a.datastart, a.dataend)};
-  out.rectified_right = {b.cols, b.rows, std::vector<std::uint8_t>(b.datastart, b.dataend)};
+  out.rectified_left = ToGray(a);
+  out.rectified_right = ToGray(b);
   return out;
 }
 

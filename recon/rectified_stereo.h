@@ -64,13 +64,17 @@ struct DisparityImage {
   std::vector<float> disparity;
   double min_disparity = 0, max_disparity = 0;  // the range searched
   GrayImage rectified_left, rectified_right;     // the images matched (for the photometric check)
+  std::string unreliable_reason;                 // non-empty: no disparities, and why
   // Bilinear disparity at a rectified left pixel when the four neighbours are valid and within
   // `max_spread` of each other (a sample across a depth edge is no sample).
   std::optional<double> At(double x, double y, double max_spread) const;
 };
 
 // Rectifies both images and runs cv::StereoSGBM (3-way mode) over the disparities of depths
-// [min_depth, max_depth] (capped at options.max_disparities, dropping the nearest depths).
+// [min_depth, max_depth]. When that range is wider than options.max_disparities, a coarse pass
+// (images reduced 4 times) finds the window of the scene's disparities first; when it finds none
+// reliably, every disparity is NaN and `unreliable_reason` says why. Disparities at either end of
+// the searched range are dropped (saturated: the true one may lie beyond).
 DisparityImage ComputeRectifiedDisparity(const GrayImage& left, const GrayImage& right,
                                          const StereoRectification& rectification, const PinholeCamera& camera,
                                          double min_depth, double max_depth, const SgbmOptions& options);

@@ -24,6 +24,7 @@ add_test(NAME cli/render_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/r
 scenic_test(recon triangulation_test scenic_recon)
 scenic_test(recon pair_reconstruction_test scenic_recon scenic_raycast)
 scenic_test(recon rectified_stereo_test scenic_recon scenic_raycast)
+scenic_test(recon covisibility_test scenic_recon scenic_raycast)
 add_test(NAME cli/recon_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/recon_cli_test.sh $<TARGET_FILE:scenic>)
 scenic_test(planning smc_goal_test scenic_planning)
 scenic_test(planning stereo_cost_test scenic_planning)

@@ -1,0 +1,346 @@
+// The stereo grid (issue 13): rendered pairs of the built-in room and gallery over a fixed grid
+// of baseline x vergence x surface depth, each reconstructed by every matcher (DIS, the rectified
+// path, both, and the automatic choice), scored against the mesh. Machine-readable output:
+//   OUT/stereo_grid.csv   one row per pair and matcher
+//   OUT/stereo_grid.json  per cell and matcher: medians and rates, and the targets checked
+// Plot with scripts/plot_stereo_grid.py OUT.
+//
+// A pair: a left pose of the scene's dataset whose central ray meets a surface at the cell's depth
+// d (within 15 %); the right camera b metres along the left image's x axis, turned by the cell's
+// vergence about its own y axis towards the left view's axis, then by a random offset (yaw 0-25,
+// pitch 0-10, roll 0-10 degrees, random signs). Vergence is therefore the turn before the offset;
+// the CSV also gives the angle between the two optical axes as rendered. The automatic matcher is
+// not run again: its result is that of the matcher ChooseMatcher names, which is deterministic.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "experiment/dataset.h"
+#include "geometry/metrics.h"
+#include "geometry/scenes.h"
+#include "raycast/renderer.h"
+#include "recon/covisibility.h"
+#include "recon/pair_reconstruction.h"
+
+namespace scenic {
+namespace {
+
+const double kBaselines[] = {0.05, 0.15, 0.3, 0.6, 1.0, 1.5};
+const double kVergences[] = {0, 10, 20, 30, 45};
+const double kDepths[] = {1.2, 2.0, 3.5};
+const std::vector<std::string> kMatchers = {"dis", "sgbm", "both", "auto"};
+constexpr double kGross = 0.05;  // metres from the surface
+
+// Where a gross error's left pixel lies, first rule that applies: the right camera does not see
+// its surface point (not co-visible); within 4 px of a depth edge of the left view (rendered depth
+// jumps by > 10 %); on weak texture (gradient under 2x the matcher's threshold); elsewhere.
+struct GrossCauses {
+  std::size_t not_covisible = 0, depth_edge = 0, weak_texture = 0, elsewhere = 0;
+};
+
+struct Views {
+  DepthImage left_depth, right_depth;
+  std::vector<float> gradient;  // left image, Sobel / 8 magnitude
+};
+
+bool NearDepthEdge(const DepthImage& depth, int u, int v, int radius) {
+  const float centre = depth.At(u, v);
+  for (int dv = -radius; dv <= radius; ++dv)
+    for (int du = -radius; du <= radius; ++du) {
+      const int x = u + du, y = v + dv;
+      if (x < 0 || y < 0 || x >= depth.width || y >= depth.height) continue;
+      const float d = depth.At(x, y);
+      if (!(d > 0) || std::abs(d - centre) > 0.1f * centre) return true;
+    }
+  return false;
+}
+
+struct Scored {
+  GrossCauses causes;
+  double searched_min = 0, searched_max = 0;  // the rectified path's disparity range (0, 0: not run)
+  std::size_t points = 0;
+  double recall = 0, median_relative_error = NAN, gross_rate = 0, confident_gross_rate = 0, seconds = 0;
+  std::string matcher_ran;
+};
+
+// Each point against the mesh: its distance along the left camera's ray to the first surface
+// (relative error), its distance to the mesh (gross beyond 5 cm), and for gross points the error
+// along the ray in units of the covariance's standard deviation along it.
+Scored Score(const ReconstructionResult& result, const Covisibility& covisible, const MeshSurface& surface,
+             const Pose& left, const Pose& right, const PinholeCamera& camera, const Views& views) {
+  Scored s;
+  s.points = result.points.size();
+  s.recall = covisible.Recall(result.report);
+  s.seconds = result.report.seconds_matching + result.report.seconds_triangulation;
+  s.matcher_ran = result.report.matcher;
+  s.searched_min = result.report.min_disparity;
+  s.searched_max = result.report.max_disparity;
+  std::vector<double> relative;
+  std::size_t gross = 0, confident = 0;
+  for (std::size_t i = 0; i < result.points.size(); ++i) {
+    const Eigen::Vector3d& p = result.points[i];
+    const Eigen::Vector3d ray = (p - left.position).normalized();
+    const double range = (p - left.position).norm();
+    const auto truth = surface.CastRay(left.position, ray, 50.0);
+    if (truth) relative.push_back(std::abs(range - *truth) / *truth);
+    if (surface.Distance(p) <= kGross) continue;
+    ++gross;
+    const Eigen::Vector2d px = camera.Project(left.WorldToCamera(p));
+    const int u = std::clamp(int(std::lround(px.x())), 0, camera.width - 1), v = std::clamp(int(std::lround(px.y())), 0, camera.height - 1);
+    if (!IsCovisible(views.left_depth, views.right_depth, left, right, camera, u, v)) ++s.causes.not_covisible;
+    else if (NearDepthEdge(views.left_depth, u, v, 4)) ++s.causes.depth_edge;
+    else if (views.gradient[std::size_t(v) * std::size_t(camera.width) + std::size_t(u)] < 2 * ReconstructionOptions{}.min_gradient) ++s.causes.weak_texture;
+    else ++s.causes.elsewhere;
+    const double sigma = std::sqrt(ray.dot(result.covariances[i] * ray));
+    const double error = truth ? std::abs(range - *truth) : INFINITY;
+    if (error > 4 * sigma) ++confident;
+  }
+  if (!relative.empty()) {
+    std::nth_element(relative.begin(), relative.begin() + long(relative.size() / 2), relative.end());
+    s.median_relative_error = relative[relative.size() / 2];
+  }
+  if (s.points) {
+    s.gross_rate = double(gross) / double(s.points);
+    s.confident_gross_rate = double(confident) / double(s.points);
+  }
+  return s;
+}
+
+Pose Turn(Pose pose, double yaw, double pitch, double roll) {
+  pose.rotation = pose.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitY())) *
+                  Eigen::Quaterniond(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitX())) *
+                  Eigen::Quaterniond(Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()));
+  return pose;
+}
+
+// A pair for the cell, or false after many tries (the scene has no such view).
+bool FindPair(const std::vector<Pose>& dataset, const MeshSurface& surface, double baseline, double vergence_degrees,
+              double depth, std::mt19937_64& rng, Pose* left, Pose* right) {
+  const double d = M_PI / 180;
+  std::uniform_int_distribution<std::size_t> pick(0, dataset.size() - 1);
+  std::uniform_real_distribution<double> unit(0, 1);
+  auto sign = [&] { return unit(rng) < 0.5 ? -1.0 : 1.0; };
+  for (int attempt = 0; attempt < 20000; ++attempt) {
+    const Pose candidate = dataset[pick(rng)];
+    const auto hit = surface.CastRay(candidate.position, candidate.OpticalAxis(), 20.0);
+    if (!hit || std::abs(*hit - depth) > 0.15 * depth) continue;
+    const Eigen::Vector3d side = candidate.rotation * Eigen::Vector3d::UnitX();
+    const auto blocked = surface.CastRay(candidate.position, side, baseline + 0.2);
+    const Eigen::Vector3d position = candidate.position + baseline * side;
+    if (blocked || surface.Distance(position) < 0.2) continue;
+    Pose turned = Turn(candidate, -vergence_degrees * d, 0, 0);  // towards the left view's axis
+    turned = Turn(turned, sign() * 25 * d * unit(rng), sign() * 10 * d * unit(rng), sign() * 10 * d * unit(rng));
+    turned.position = position;
+    *left = candidate;
+    *right = turned;
+    return true;
+  }
+  return false;
+}
+
+struct Row {
+  std::string scene;
+  double baseline, vergence, depth;
+  int pair;
+  double axes_angle, covisible_fraction;
+  double true_disparity_p5, true_disparity_p95;  // of co-visible grid pixels, rectified; NaN if not rectifiable
+  std::string matcher;
+  Scored scored;
+};
+
+std::vector<float> Gradient(const GrayImage& image) {
+  const cv::Mat gray(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.pixels.data()));
+  cv::Mat gx, gy, magnitude;
+  cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+  cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+  cv::magnitude(gx, gy, magnitude);
+  return std::vector<float>(magnitude.begin<float>(), magnitude.end<float>());
+}
+
+// The 5th and 95th percentile of the rectified disparities of the co-visible grid pixels, from the
+// rendered depth: the range the rectified path has to find.
+std::pair<double, double> TrueDisparities(const Views& views, const Pose& left, const Pose& right, const PinholeCamera& camera) {
+  std::string reason;
+  const auto r = RectifyPair(left, right, camera, &reason);
+  if (!r) return {NAN, NAN};
+  std::vector<double> d;
+  const int stride = SamplingStride(camera, ReconstructionOptions{}.point_budget);
+  for (int v = stride / 2; v < camera.height; v += stride)
+    for (int u = stride / 2; u < camera.width; u += stride) {
+      if (!IsCovisible(views.left_depth, views.right_depth, left, right, camera, u, v)) continue;
+      const Eigen::Vector3d world = left.CameraToWorld(double(views.left_depth.At(u, v)) * camera.PixelToRay(u, v));
+      const Eigen::Vector3d a = r->left_to_rectified * Eigen::Vector3d(u, v, 1.0);
+      const Eigen::Vector2d q = camera.Project(right.WorldToCamera(world));
+      const Eigen::Vector3d b = r->right_to_rectified * Eigen::Vector3d(q.x(), q.y(), 1.0);
+      d.push_back(a.x() / a.z() - b.x() / b.z());
+    }
+  if (d.empty()) return {NAN, NAN};
+  std::sort(d.begin(), d.end());
+  return {d[d.size() / 20], d[d.size() - 1 - d.size() / 20]};
+}
+
+ReconstructionOptions::Matcher MatcherOf(const std::string& name) { return ParseMatcher(name); }
+
+// What a grid run varies: pairs per cell, the seed of the pair geometry, the matchers, and the
+// reconstruction options they run with (to measure a rule's effect on the same pairs).
+struct GridOptions {
+  int pairs_per_cell = 2;
+  std::uint64_t seed = 1;
+  std::vector<std::string> matchers = kMatchers;
+  ReconstructionOptions reconstruction;
+};
+
+void RunScene(const std::string& name, const TriangleMesh& mesh, const GridOptions& grid, std::vector<Row>* rows) {
+  const int pairs_per_cell = grid.pairs_per_cell;
+  const EmbreeDevice device;
+  const MeshScene scene(device, mesh);
+  const MeshSurface surface(mesh);
+  DatasetOptions dataset_options;
+  dataset_options.poses = 8000;
+  const std::vector<Pose> dataset = MakeDataset(mesh, surface, dataset_options);
+  const PinholeCamera camera;
+  std::mt19937_64 rng(grid.seed);
+  int cell = 0;
+  const int cells = int(std::size(kBaselines) * std::size(kVergences) * std::size(kDepths));
+  for (const double depth : kDepths)
+    for (const double baseline : kBaselines)
+      for (const double vergence : kVergences) {
+        std::cerr << "\r" << name << ": cell " << ++cell << " of " << cells << std::flush;
+        for (int k = 0; k < pairs_per_cell; ++k) {
+          Pose left, right;
+          if (!FindPair(dataset, surface, baseline, vergence, depth, rng, &left, &right)) continue;
+          const RenderedImage a = Render(scene, left, camera), b = Render(scene, right, camera);
+          const GrayImage ga{a.width, a.height, a.gray}, gb{b.width, b.height, b.gray};
+          Views views{{a.width, a.height, a.depth}, {b.width, b.height, b.depth}, Gradient(ga)};
+          const Covisibility covisible = MeasureCovisibility(views.left_depth, views.right_depth, ga, left, right, camera);
+          const auto [p5, p95] = TrueDisparities(views, left, right, camera);
+          const double axes = std::acos(std::clamp(left.OpticalAxis().dot(right.OpticalAxis()), -1.0, 1.0)) * 180 / M_PI;
+          std::map<std::string, Scored> by_matcher;
+          for (const std::string& matcher : grid.matchers) {
+            Scored scored;
+            const std::string chosen = ToString(ChooseMatcher(left, right, camera).matcher);
+            if (matcher == "auto" && by_matcher.count(chosen)) {
+              scored = by_matcher.at(chosen);
+            } else {
+              ReconstructionOptions options = grid.reconstruction;
+              options.matcher = MatcherOf(matcher);
+              scored = Score(ReconstructPair(ga, gb, left, right, camera, options), covisible, surface, left, right, camera, views);
+            }
+            by_matcher[matcher] = scored;
+            rows->push_back({name, baseline, vergence, depth, k, axes, covisible.Fraction(), p5, p95, matcher, scored});
+          }
+        }
+      }
+  std::cerr << "\n";
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+nlohmann::json Summarise(const std::vector<Row>& rows) {
+  std::map<std::string, std::vector<const Row*>> cells;
+  for (const Row& r : rows) {
+    std::ostringstream key;
+    key << r.scene << "|" << r.baseline << "|" << r.vergence << "|" << r.depth << "|" << r.matcher;
+    cells[key.str()].push_back(&r);
+  }
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& [key, list] : cells) {
+    std::vector<double> points, recall, error, gross, confident, covisible, seconds;
+    for (const Row* r : list) {
+      points.push_back(double(r->scored.points));
+      recall.push_back(r->scored.recall);
+      if (std::isfinite(r->scored.median_relative_error)) error.push_back(r->scored.median_relative_error);
+      gross.push_back(r->scored.gross_rate);
+      confident.push_back(r->scored.confident_gross_rate);
+      covisible.push_back(r->covisible_fraction);
+      seconds.push_back(r->scored.seconds);
+    }
+    const Row& r = *list.front();
+    out.push_back({{"scene", r.scene}, {"baseline", r.baseline}, {"vergence", r.vergence}, {"depth", r.depth},
+                   {"matcher", r.matcher}, {"pairs", list.size()}, {"points", Median(points)},
+                   {"min_points", *std::min_element(points.begin(), points.end())}, {"recall", Median(recall)},
+                   {"median_relative_error", Median(error)}, {"gross_rate", Median(gross)},
+                   {"max_gross_rate", *std::max_element(gross.begin(), gross.end())},
+                   {"confident_gross_rate", Median(confident)},
+                   {"max_confident_gross_rate", *std::max_element(confident.begin(), confident.end())},
+                   {"covisible_fraction", Median(covisible)}, {"seconds", Median(seconds)}});
+  }
+  return out;
+}
+
+void WriteCsv(const std::vector<Row>& rows, const std::filesystem::path& path) {
+  std::ofstream out(path.string() + ".tmp");
+  out << "scene,baseline,vergence,depth,pair,axes_angle,covisible_fraction,matcher,matcher_ran,points,recall,"
+         "median_relative_error,gross_rate,confident_gross_rate,seconds,gross_not_covisible,gross_depth_edge,"
+         "gross_weak_texture,gross_elsewhere,true_disparity_p5,true_disparity_p95,searched_min,searched_max\n";
+  for (const Row& r : rows)
+    out << r.scene << "," << r.baseline << "," << r.vergence << "," << r.depth << "," << r.pair << "," << r.axes_angle
+        << "," << r.covisible_fraction << "," << r.matcher << "," << r.scored.matcher_ran << "," << r.scored.points
+        << "," << r.scored.recall << "," << r.scored.median_relative_error << "," << r.scored.gross_rate << ","
+        << r.scored.confident_gross_rate << "," << r.scored.seconds << "," << r.scored.causes.not_covisible << ","
+        << r.scored.causes.depth_edge << "," << r.scored.causes.weak_texture << "," << r.scored.causes.elsewhere << ","
+        << r.true_disparity_p5 << "," << r.true_disparity_p95 << "," << r.scored.searched_min << "," << r.scored.searched_max << "\n";
+  out.close();
+  std::filesystem::rename(path.string() + ".tmp", path);
+}
+
+}  // namespace
+}  // namespace scenic
+
+int main(int argc, char** argv) {
+  std::string out_dir = "stereo_grid";
+  scenic::GridOptions grid;
+  std::vector<std::string> scenes = {"room", "gallery"};
+  try {
+    for (int i = 1; i < argc; i += 2) {
+      const std::string flag = argv[i];
+      if (i + 1 >= argc) throw std::invalid_argument(flag + " needs a value");
+      const std::string value = argv[i + 1];
+      if (flag == "--out") out_dir = value;
+      else if (flag == "--pairs") grid.pairs_per_cell = std::stoi(value);
+      else if (flag == "--seed") grid.seed = std::stoull(value);
+      else if (flag == "--scenes") scenes = value == "both" ? scenes : std::vector<std::string>{value};
+      else if (flag == "--matchers") {
+        grid.matchers.clear();
+        std::stringstream list(value);
+        for (std::string m; std::getline(list, m, ',');) grid.matchers.push_back(scenic::ToString(scenic::ParseMatcher(m)));
+      } else if (flag == "--min-zncc") grid.reconstruction.min_zncc = std::stod(value);
+      else if (flag == "--zncc-radius") grid.reconstruction.zncc_radius = std::stoi(value);
+      else throw std::invalid_argument("unknown option " + flag);
+    }
+    for (const std::string& scene : scenes)
+      if (scene != "room" && scene != "gallery") throw std::invalid_argument("--scenes: room, gallery or both");
+    if (grid.pairs_per_cell < 1) throw std::invalid_argument("--pairs must be >= 1");
+    grid.reconstruction.Check();
+  } catch (const std::exception& e) {
+    std::cerr << "stereo_grid: " << e.what() << "\nusage: stereo_grid [--out DIR] [--pairs N] [--seed S] "
+                 "[--scenes room|gallery|both] [--matchers dis,sgbm,both,auto] [--min-zncc X] [--zncc-radius R]\n";
+    return 2;
+  }
+  std::vector<scenic::Row> rows;
+  for (const std::string& scene : scenes)
+    scenic::RunScene(scene, scene == "room" ? scenic::MakeDefaultRoom() : scenic::MakeGalleryScene(), grid, &rows);
+  std::filesystem::create_directories(out_dir);
+  scenic::WriteCsv(rows, std::filesystem::path(out_dir) / "stereo_grid.csv");
+  std::ofstream json(out_dir + "/stereo_grid.json.tmp");
+  json << scenic::Summarise(rows).dump(1) << "\n";
+  json.close();
+  std::filesystem::rename(out_dir + "/stereo_grid.json.tmp", out_dir + "/stereo_grid.json");
+  std::cerr << "wrote " << out_dir << "/stereo_grid.csv and stereo_grid.json (" << rows.size() << " rows)\n";
+  return 0;
+}
