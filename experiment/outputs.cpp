@@ -102,7 +102,8 @@ void ExperimentOutputs::Write(const std::filesystem::path& out) const {
   WriteFileAtomically(out / "summary.json", summary_.dump(2) + "\n");
   WriteFileAtomically(out / "pairs.csv",
                       "planner,gamma,pair,baseline_m,rotation_deg,baseline_to_axis_deg,matched,kept,"
-                      "rejected_small_angle,rejected_forward_backward,degenerate,short_baseline\n" + pair_rows_);
+                      "rejected_small_angle,rejected_forward_backward,degenerate,short_baseline,matcher,covisible_fraction,"
+                      "recall\n" + pair_rows_);
 }
 
 }  // namespace scenic

@@ -8,6 +8,7 @@
 
 #include "geometry/file_io.h"
 #include "geometry/metrics.h"
+#include "recon/covisibility.h"
 #include "recon/pair_reconstruction.h"
 #include "recon/synthetic_sensor.h"
 
@@ -69,6 +70,11 @@ void Run::Reconstruct(const Pose& left, const Pose& right) {
   const RenderedImage& a = *left_view;
   const RenderedImage& b = *right_view;
   ReconstructionResult result;
+  // What the pair could give at all (issue 13): its co-visible share, from the rendered depth.
+  ReconstructionOptions covisibility_rule;
+  if (options.synthetic_sensor) covisibility_rule.min_gradient = 0;  // no texture rendered: every co-visible pixel counts
+  const Covisibility covisible = MeasureCovisibility({a.width, a.height, a.depth}, {b.width, b.height, b.depth},
+                                                     {a.width, a.height, a.gray}, left, right, world.camera, covisibility_rule);
   if (options.synthetic_sensor) {
     result = SimulatePair({a.width, a.height, a.depth}, {b.width, b.height, b.depth}, left, right, world.camera,
                           ReconstructionOptions{}, options.seed + std::uint64_t(pairs));
@@ -88,7 +94,8 @@ void Run::Reconstruct(const Pose& left, const Pose& right) {
   pair_log << planner << ',' << gamma << ',' << pairs << ',' << baseline.norm() << ','
            << left.rotation.angularDistance(right.rotation) * 180 / M_PI << ',' << along * 180 / M_PI << ','
            << r.matched << ',' << r.kept << ',' << r.rejected_small_angle << ',' << r.rejected_forward_backward << ','
-           << r.degenerate_reason << ',' << short_baseline << '\n';
+           << r.degenerate_reason << ',' << short_baseline << ',' << (r.matcher.empty() ? "synthetic" : r.matcher) << ','
+           << covisible.Fraction() << ',' << covisible.Recall(r) << '\n';
   const int every = planner == "batch" ? std::max(options.metrics_every, options.batch_pairs / 20) : options.metrics_every;
   if (pairs % every == 0 || pairs == target_pairs || (planner == "batch" && pairs == options.pairs)) Measure();
 }

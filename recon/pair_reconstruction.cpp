@@ -444,16 +444,8 @@ ReconstructionOptions::Matcher ParseMatcher(const std::string& name) {
 MatcherChoice ChooseMatcher(const Pose& left, const Pose& right, const PinholeCamera& camera) {
   using Matcher = ReconstructionOptions::Matcher;
   std::string why;
-  if (!RectifyPair(left, right, camera, &why)) return {Matcher::kDis, "cannot rectify (" + why + ")"};
-  const double vergence = std::acos(std::clamp(left.OpticalAxis().dot(right.OpticalAxis()), -1.0, 1.0)) * 180.0 / M_PI;
-  std::ostringstream reason;
-  reason.precision(3);
-  if (vergence > kDisMaxVergenceDegrees) {
-    reason << "vergence " << vergence << " deg > " << kDisMaxVergenceDegrees << ": rectified";
-    return {Matcher::kSgbm, reason.str()};
-  }
-  reason << "vergence " << vergence << " deg <= " << kDisMaxVergenceDegrees << ": both";
-  return {Matcher::kBoth, reason.str()};
+  if (!RectifyPair(left, right, camera, &why)) return {Matcher::kDis, "cannot rectify (" + why + "): DIS"};
+  return {Matcher::kBoth, "rectifiable: both"};
 }
 
 ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose,

@@ -115,10 +115,11 @@ std::string DegenerateGeometryReason(const Pose& left, const Pose& right, const 
 std::string ToString(ReconstructionOptions::Matcher matcher);
 ReconstructionOptions::Matcher ParseMatcher(const std::string& name);  // throws std::invalid_argument
 
-// The matcher for a pair by its geometry, and why. Rectification impossible (an epipole in or
-// near an image) -> DIS; vergence above kDisMaxVergenceDegrees, where DIS's pre-warp no longer
-// holds its matches -> the rectified path; otherwise both.
-constexpr double kDisMaxVergenceDegrees = 25.0;
+// The matcher for a pair by its geometry, and why: both when the pair can be rectified, DIS when
+// it cannot (an epipole in or near an image: motion along the view). Decided on the stereo grid
+// (README, 360 pairs of room and gallery): "both" kept the most points in every cell (never under
+// 90 % of the better of DIS and the rectified path alone) and the fewest beyond 4 sigma of the two
+// image-filling matchers; a vergence threshold (rectified alone above 25 degrees) kept fewer.
 struct MatcherChoice {
   ReconstructionOptions::Matcher matcher;
   std::string reason;
