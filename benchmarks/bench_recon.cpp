@@ -1,6 +1,11 @@
-// One 640 x 480 pair of the built-in room end to end: DIS matching both ways, triangulation with
-// covariances, and integration of the points into a map. Target: under 150 ms on 2 cores.
+// One 640 x 480 pair of the built-in room end to end: matching, triangulation with covariances,
+// and integration of the points into a map. BM_ReconstructPair runs the default (automatic)
+// matcher; BM_PairByMatcher each matcher on the same pair, including DIS without the photometric
+// check (the DIS path as it was before issue 13). Targets: the rectified path under 200 ms end to
+// end on 2 cores; DIS no slower than before (ratio on stderr, time of the old path over the new).
 #include <chrono>
+
+#include "benchmarks/ratio_summary.h"
 
 #include <benchmark/benchmark.h>
 
@@ -69,6 +74,36 @@ void BM_ReconstructPair(benchmark::State& state) {
 }
 BENCHMARK(BM_ReconstructPair)->ArgName("populated")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// matcher: 0 = DIS without the photometric check, 1 = DIS, 2 = rectified, 3 = both. Integrated
+// into a map holding an earlier pair (the steady state).
+void BM_PairByMatcher(benchmark::State& state) {
+  const RoomPair& p = Pair();
+  ReconstructionOptions options;
+  const ReconstructionOptions::Matcher matchers[4] = {ReconstructionOptions::Matcher::kDis, ReconstructionOptions::Matcher::kDis,
+                                                      ReconstructionOptions::Matcher::kSgbm, ReconstructionOptions::Matcher::kBoth};
+  options.matcher = matchers[state.range(0)];
+  if (state.range(0) == 0) options.min_zncc = -1;
+  VoxelMap earlier;
+  IntegrateReconstruction(&earlier, SimulatePair(p.left_depth, p.right_depth, p.left_pose, p.right_pose, p.camera, options, 3),
+                          p.left_pose, p.right_pose);
+  const std::string earlier_bytes = earlier.Serialize();
+  ReconstructionReport report;
+  for (auto _ : state) {
+    state.PauseTiming();
+    VoxelMap map = VoxelMap::Deserialize(earlier_bytes);
+    state.ResumeTiming();
+    const ReconstructionResult result = ReconstructPair(p.left, p.right, p.left_pose, p.right_pose, p.camera, options);
+    IntegrateReconstruction(&map, result, p.left_pose, p.right_pose);
+    report = result.report;
+    state.PauseTiming();
+    map = VoxelMap();
+    state.ResumeTiming();
+  }
+  state.counters["points"] = double(report.kept);
+  state.counters["matching_ms"] = report.seconds_matching * 1000;
+}
+BENCHMARK(BM_PairByMatcher)->ArgName("matcher")->DenseRange(0, 3)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_SimulatePair(benchmark::State& state) {
   const RoomPair& p = Pair();
   std::size_t points = 0;
@@ -85,4 +120,14 @@ BENCHMARK(BM_SimulatePair)->Unit(benchmark::kMillisecond)->UseRealTime();
 }  // namespace
 }  // namespace scenic
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  using scenic::bench::Ratio;
+  return scenic::bench::RunWithRatios(
+      argc, argv,
+      {Ratio{"dis_before_over_dis_now_time", "BM_PairByMatcher/matcher:0/real_time", "BM_PairByMatcher/matcher:1/real_time",
+             "real_time", 0.0},
+       Ratio{"rectified_over_dis_time", "BM_PairByMatcher/matcher:2/real_time", "BM_PairByMatcher/matcher:1/real_time",
+             "real_time", 0.0},
+       Ratio{"both_over_dis_time", "BM_PairByMatcher/matcher:3/real_time", "BM_PairByMatcher/matcher:1/real_time",
+             "real_time", 0.0}});
+}

@@ -7,12 +7,35 @@
 namespace scenic {
 namespace {
 
-double Bilinear(const GrayImage& image, double u, double v) {
-  const int u0 = std::min(int(u), image.width - 2), v0 = std::min(int(v), image.height - 2);
-  const double fu = u - u0, fv = v - v0;
-  return (1 - fv) * ((1 - fu) * image.At(u0, v0) + fu * image.At(u0 + 1, v0)) +
-         fv * ((1 - fu) * image.At(u0, v0 + 1) + fu * image.At(u0 + 1, v0 + 1));
-}
+// Bilinear samples of an image at a fixed fractional offset from integer pixels.
+class Sampler {
+ public:
+  Sampler(const GrayImage& image, const Eigen::Vector2d& centre, int radius) : image_(image) {
+    u0_ = int(std::floor(centre.x()));
+    v0_ = int(std::floor(centre.y()));
+    fu_ = centre.x() - u0_;
+    fv_ = centre.y() - v0_;
+    // At the last column or row the weight of the pixel beyond is 0: step back one pixel instead.
+    if (u0_ + radius >= image.width - 1) {
+      --u0_;
+      fu_ += 1;
+    }
+    if (v0_ + radius >= image.height - 1) {
+      --v0_;
+      fv_ += 1;
+    }
+  }
+  double operator()(int du, int dv) const {
+    const std::uint8_t* row = image_.pixels.data() + std::size_t(v0_ + dv) * std::size_t(image_.width) + std::size_t(u0_ + du);
+    const std::uint8_t* next = row + image_.width;
+    return (1 - fv_) * ((1 - fu_) * row[0] + fu_ * row[1]) + fv_ * ((1 - fu_) * next[0] + fu_ * next[1]);
+  }
+
+ private:
+  const GrayImage& image_;
+  int u0_ = 0, v0_ = 0;
+  double fu_ = 0, fv_ = 0;
+};
 
 bool PatchInside(const GrayImage& image, const Eigen::Vector2d& p, int radius) {
   return p.x() - radius >= 0 && p.y() - radius >= 0 && p.x() + radius <= image.width - 1 &&
@@ -23,20 +46,23 @@ bool PatchInside(const GrayImage& image, const Eigen::Vector2d& p, int radius) {
 
 double PatchZncc(const GrayImage& a, const Eigen::Vector2d& pa, const GrayImage& b, const Eigen::Vector2d& pb, int radius) {
   if (!PatchInside(a, pa, radius) || !PatchInside(b, pb, radius) || a.width < 2 || b.width < 2) return NAN;
-  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+  // Every sample of a patch has the same fractional position: the bilinear weights are computed
+  // once per patch (a sample on the last row or column gets weight 0 for the pixel beyond it).
+  const Sampler sa(a, pa, radius), sb(b, pb, radius);
+  double sum_a = 0, sum_b = 0, saa = 0, sbb = 0, sab = 0;
   for (int dv = -radius; dv <= radius; ++dv)
     for (int du = -radius; du <= radius; ++du) {
-      const double x = Bilinear(a, pa.x() + du, pa.y() + dv), y = Bilinear(b, pb.x() + du, pb.y() + dv);
-      sa += x;
-      sb += y;
+      const double x = sa(du, dv), y = sb(du, dv);
+      sum_a += x;
+      sum_b += y;
       saa += x * x;
       sbb += y * y;
       sab += x * y;
     }
   const double n = double((2 * radius + 1) * (2 * radius + 1));
-  const double va = saa / n - (sa / n) * (sa / n), vb = sbb / n - (sb / n) * (sb / n);
+  const double va = saa / n - (sum_a / n) * (sum_a / n), vb = sbb / n - (sum_b / n) * (sum_b / n);
   if (!(va > 1e-6 && vb > 1e-6)) return NAN;
-  return (sab / n - (sa / n) * (sb / n)) / std::sqrt(va * vb);
+  return (sab / n - (sum_a / n) * (sum_b / n)) / std::sqrt(va * vb);
 }
 
 }  // namespace scenic
