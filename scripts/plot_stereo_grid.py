@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Heat maps and the target table of a stereo grid run (benchmarks/stereo_grid).
 
-usage: plot_stereo_grid.py DIR [--figures FIGDIR]
+usage: plot_stereo_grid.py DIR [--figures FIGDIR] [--matchers dis,sgbm,both,auto]
 
 Reads DIR/stereo_grid.csv; writes FIGDIR (default DIR)/stereo_grid_<scene>.png: per matcher (rows)
 and surface depth (columns), baseline x vergence cells coloured by the median points per pair,
@@ -110,6 +110,9 @@ def main(argv):
     figures = argv[argv.index("--figures") + 1] if "--figures" in argv else directory
     os.makedirs(figures, exist_ok=True)
     rows = load(directory)
+    if "--matchers" in argv:
+        keep = argv[argv.index("--matchers") + 1].split(",")
+        rows = [r for r in rows if r["matcher"] in keep]
     grouped = cells(rows)
     print("| scene | matcher | pairs | median points | median recall | target cells: pairs < 10 k points | ... of those with co-visible >= 50 % | gross, target cells | beyond 4 sigma, all | median s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
