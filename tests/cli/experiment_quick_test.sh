@@ -20,6 +20,14 @@ for p in scenic rrtstar prm batch; do
 done
 for f in ground_truth.ply dataset.ply scenic_particles_iter1.ply pairs.csv; do [ -s "$run/$f" ] || fail "no $f"; done
 grep -q "pair 8 of 8" "$dir/stderr" || fail "no progress lines"
+# pairs.csv tells a pair without overlap from a failed match: co-visible fraction in [0, 1], recall >= 0.
+$py - "$run/pairs.csv" <<'PY' || fail "pairs.csv lacks matcher/covisible_fraction/recall"
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+assert rows and all(r["matcher"] == "synthetic" for r in rows), rows[:1]
+assert all(0 <= float(r["covisible_fraction"]) <= 1 and float(r["recall"]) >= 0 for r in rows)
+assert any(float(r["covisible_fraction"]) > 0.3 for r in rows)
+PY
 # summary.json parses and names every planner with its final metrics; every PLY's size matches its header.
 $py - "$run" <<'PY' || fail "summary or PLY malformed"
 import json, os, re, struct, sys
