@@ -251,7 +251,8 @@ nlohmann::json ReportJson(const ObservationResult& o) {
   if (o.reconstruction) {
     j["reconstruction"] = {{"kept", o.reconstruction->kept}, {"matched", o.reconstruction->matched},
                            {"pixels_sampled", o.reconstruction->pixels_sampled},
-                           {"degenerate_reason", o.reconstruction->degenerate_reason}};
+                           {"degenerate_reason", o.reconstruction->degenerate_reason},
+                           {"matcher", o.reconstruction->matcher}, {"matcher_reason", o.reconstruction->matcher_reason}};
   }
   return j;
 }
