@@ -54,12 +54,14 @@ struct ReconstructionOptions {
   double max_forward_backward_error = 1.0;  // pixels: the "bidirectional" consistency check
   // Photometric check of every match (photometric.h): the ZNCC of the (2 r + 1)^2 patches around
   // it, in the images as matched (DIS: the pre-warped right image; rectified path: the rectified
-  // pair), must reach min_zncc; flat patches fail. -1 turns it off. Measured on the room's stereo
-  // grid (90 pairs, README): the rectified path's matches beyond 4 sigma fell from 4.6 % of its
-  // points (0.5, 7 x 7) to 3.3 % (0.7, 7 x 7), 0.83 % (0.85, 11 x 11), its median points per pair
-  // from 18.7 k to 17.1 k; smooth texture correlates well at wrong places on small patches.
-  double min_zncc = 0.85;
-  int zncc_radius = 5;
+  // pair), must reach min_zncc; flat patches fail. -1 turns it off. Chosen on the room's stereo
+  // grid (seed 1, one pair per cell; README), the rectified path's points beyond 4 sigma of their
+  // covariance / its median points per pair: 7 x 7 at 0.5: 4.6 % / 18.7 k, at 0.7: 3.3 % / 18.5 k;
+  // 11 x 11 at 0.85: 0.49 % / 17.7 k, at 0.9: 0.24 % / 15.9 k; 15 x 15 at 0.85: 0.22 % / 16.1 k,
+  // at 0.9: 0.09 % / 12.8 k. Smooth texture correlates well at wrong places on small patches. The
+  // issue's bound (0.2 %) decided; the grid's other seed and the gallery check it.
+  double min_zncc = 0.9;
+  int zncc_radius = 7;
   double min_gradient = 2.0;                 // gray levels per pixel (Sobel / 8) at a kept pixel
   // Triangulation filters.
   double max_reprojection_error = 1.0;       // pixels, in either image
