@@ -151,6 +151,22 @@ def coverage_per_gamma(curves, seeds, title, path):
     save(fig, path)
 
 
+def coverage_per_value(curves, key, title, path):
+    """Coverage bands of one planner per value of a study key (e.g. gain): curves =
+    [(value, points, seeds)]; each curve's legend names its seed count."""
+    fig, ax = plt.subplots(figsize=(6, 4.3))
+    colours = plt.cm.tab10(range(len(curves)))
+    for colour, (value, points, seeds) in zip(colours, sorted(curves, key=lambda c: str(c[0]))):
+        band(ax, points, 1.0, colour, f"{key} {value} ({seeds} seed{'s' if seeds != 1 else ''})")
+    ax.set_xlabel("stereo pairs")
+    ax.set_ylabel("coverage (fraction of visible ground truth)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    save(fig, path)
+
+
 def draw_aggregate(series, seeds, out, suffix="", title=""):
     """figure5<suffix>.png with bands, and figure7_gamma<suffix>.png when the runs swept gamma."""
     gammas = sorted({split_label(l)[1] for l in series if split_label(l)[1] is not None})
