@@ -134,14 +134,11 @@ def aggregate_figures(path, out):
     return draw_aggregate(series, seeds, out)
 
 
-def coverage_per_gamma(curves, seeds, title, path):
-    """Coverage bands of one planner per gamma: curves = [(gamma, points)] or [(gamma, points, seeds)]
-    (then each curve's legend names its seed count)."""
+def coverage_bands(labelled, title, path):
+    """Coverage bands of one planner, one per (label, colour, points) of `labelled`."""
     fig, ax = plt.subplots(figsize=(6, 4.3))
-    colours = plt.cm.viridis([i / max(1, len(curves) - 1) for i in range(len(curves))])
-    for colour, curve in zip(colours, sorted(curves, key=lambda c: c[0])):
-        label = f"γ = {curve[0]:g}" + (f" ({curve[2]} seed{'s' if curve[2] != 1 else ''})" if len(curve) > 2 else "")
-        band(ax, curve[1], 1.0, colour, label)
+    for label, colour, points in labelled:
+        band(ax, points, 1.0, colour, label)
     ax.set_xlabel("stereo pairs")
     ax.set_ylabel("coverage (fraction of visible ground truth)")
     ax.set_title(title)
@@ -149,22 +146,28 @@ def coverage_per_gamma(curves, seeds, title, path):
     ax.legend()
     fig.tight_layout()
     save(fig, path)
+
+
+def seeds_note(seeds):
+    return f" ({seeds} seed{'s' if seeds != 1 else ''})"
+
+
+def coverage_per_gamma(curves, seeds, title, path):
+    """Coverage bands of one planner per gamma: curves = [(gamma, points)] or [(gamma, points, seeds)]
+    (then each curve's legend names its seed count)."""
+    colours = plt.cm.viridis([i / max(1, len(curves) - 1) for i in range(len(curves))])
+    ordered = sorted(curves, key=lambda c: c[0])
+    coverage_bands([(f"γ = {c[0]:g}" + (seeds_note(c[2]) if len(c) > 2 else ""), colour, c[1])
+                    for colour, c in zip(colours, ordered)], title, path)
 
 
 def coverage_per_value(curves, key, title, path):
     """Coverage bands of one planner per value of a study key (e.g. gain): curves =
     [(value, points, seeds)]; each curve's legend names its seed count."""
-    fig, ax = plt.subplots(figsize=(6, 4.3))
     colours = plt.cm.tab10(range(len(curves)))
-    for colour, (value, points, seeds) in zip(colours, sorted(curves, key=lambda c: str(c[0]))):
-        band(ax, points, 1.0, colour, f"{key} {value} ({seeds} seed{'s' if seeds != 1 else ''})")
-    ax.set_xlabel("stereo pairs")
-    ax.set_ylabel("coverage (fraction of visible ground truth)")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    save(fig, path)
+    ordered = sorted(curves, key=lambda c: str(c[0]))
+    coverage_bands([(f"{key} {value}" + seeds_note(seeds), colour, points)
+                    for colour, (value, points, seeds) in zip(colours, ordered)], title, path)
 
 
 def draw_aggregate(series, seeds, out, suffix="", title=""):
