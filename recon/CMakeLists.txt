@@ -3,6 +3,7 @@
 add_library(scenic_recon
   triangulation.cpp
   pair_reconstruction.cpp
+  pair_matching.cpp
   rectified_stereo.cpp
   photometric.cpp
   covisibility.cpp

@@ -1,0 +1,56 @@
+// The matching half of the pair reconstruction (internal to recon/: it holds OpenCV types):
+// DIS's pre-warp hypotheses, the rectified path's disparities, and the per-pixel rules that turn
+// them into correspondences (forward-backward, disparity, photometric check, agreement of both).
+#pragma once
+
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "recon/pair_reconstruction.h"
+#include "recon/rectified_stereo.h"
+
+namespace scenic::pair_matching {
+
+// A pre-warp hypothesis and the flow both ways under it: the plane at infinity (rotation only),
+// and with kFixationPlane also the plane through the principal rays' meeting point. Each pixel
+// keeps the match of the hypothesis with the smallest forward-backward error: a fixation plane far
+// from the surface seen adds displacement instead of removing it, so it is a second opinion, not
+// a replacement.
+struct Hypothesis {
+  Eigen::Matrix3d h = Eigen::Matrix3d::Identity();
+  bool warp = false;
+  cv::Mat forward, backward;
+  GrayImage matched;  // the right image as matched (pre-warped), for the photometric check
+};
+
+// The rectified path: its rectification and disparities.
+struct RectifiedMatcher {
+  StereoRectification rectification;
+  DisparityImage disparity;
+};
+
+// The matchers that ran for a pair (either may be absent).
+struct PairMatchers {
+  std::vector<Hypothesis> dis;
+  std::optional<RectifiedMatcher> sgbm;
+};
+
+// The matchers the options (or, for kAuto, the pair's geometry) ask for, run on the pair (a, b
+// wrap left and right). A rectified path that cannot run falls back to DIS; the report says so.
+PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv::Mat& a, const cv::Mat& b,
+                         const Pose& left_pose, const Pose& right_pose, const PinholeCamera& camera,
+                         const ReconstructionOptions& options, ReconstructionReport* report);
+
+// The matches that pass the texture, image-bounds and matcher rules, on a pixel grid subsampled
+// to about twice the point budget (some are rejected later).
+std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> SelectMatches(const cv::Mat& a, const GrayImage& left,
+                                                                       const PairMatchers& matchers,
+                                                                       const PinholeCamera& camera,
+                                                                       const ReconstructionOptions& options,
+                                                                       ReconstructionReport* report);
+
+}  // namespace scenic::pair_matching
