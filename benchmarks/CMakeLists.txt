@@ -13,5 +13,4 @@ scenic_benchmark(bench_planning scenic_planning scenic_bench_room)
 # The stereo grid (reconstruction quality per pair geometry and matcher; not a timing benchmark).
 add_executable(stereo_grid stereo_grid.cpp)
 scenic_stage_options(stereo_grid)
-target_include_directories(stereo_grid SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(stereo_grid PRIVATE scenic_experiment scenic_recon scenic_raycast nlohmann_json::nlohmann_json ${OpenCV_LIBS})
+target_link_libraries(stereo_grid PRIVATE scenic_experiment scenic_recon scenic_raycast nlohmann_json::nlohmann_json)

@@ -23,8 +23,6 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "experiment/dataset.h"
 #include "geometry/metrics.h"
@@ -32,6 +30,7 @@
 #include "raycast/renderer.h"
 #include "recon/covisibility.h"
 #include "recon/pair_reconstruction.h"
+#include "recon/photometric.h"
 
 namespace scenic {
 namespace {
@@ -159,14 +158,6 @@ struct Row {
   Scored scored;
 };
 
-std::vector<float> Gradient(const GrayImage& image) {
-  const cv::Mat gray(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.pixels.data()));
-  cv::Mat gx, gy, magnitude;
-  cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
-  cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
-  cv::magnitude(gx, gy, magnitude);
-  return std::vector<float>(magnitude.begin<float>(), magnitude.end<float>());
-}
 
 // The 5th and 95th percentile of the rectified disparities of the co-visible grid pixels, from the
 // rendered depth: the range the rectified path has to find.
@@ -189,8 +180,6 @@ std::pair<double, double> TrueDisparities(const Views& views, const Pose& left, 
   std::sort(d.begin(), d.end());
   return {d[d.size() / 20], d[d.size() - 1 - d.size() / 20]};
 }
-
-ReconstructionOptions::Matcher MatcherOf(const std::string& name) { return ParseMatcher(name); }
 
 // What a grid run varies: pairs per cell, the seed of the pair geometry, the matchers, and the
 // reconstruction options they run with (to measure a rule's effect on the same pairs).
@@ -222,19 +211,19 @@ void RunScene(const std::string& name, const TriangleMesh& mesh, const GridOptio
           if (!FindPair(dataset, surface, baseline, vergence, depth, rng, &left, &right)) continue;
           const RenderedImage a = Render(scene, left, camera), b = Render(scene, right, camera);
           const GrayImage ga{a.width, a.height, a.gray}, gb{b.width, b.height, b.gray};
-          Views views{{a.width, a.height, a.depth}, {b.width, b.height, b.depth}, Gradient(ga)};
+          Views views{{a.width, a.height, a.depth}, {b.width, b.height, b.depth}, GradientMagnitude(ga)};
           const Covisibility covisible = MeasureCovisibility(views.left_depth, views.right_depth, ga, left, right, camera);
           const auto [p5, p95] = TrueDisparities(views, left, right, camera);
           const double axes = std::acos(std::clamp(left.OpticalAxis().dot(right.OpticalAxis()), -1.0, 1.0)) * 180 / M_PI;
           std::map<std::string, Scored> by_matcher;
+          const std::string chosen = ToString(ChooseMatcher(left, right, camera).matcher);
           for (const std::string& matcher : grid.matchers) {
             Scored scored;
-            const std::string chosen = ToString(ChooseMatcher(left, right, camera).matcher);
             if (matcher == "auto" && by_matcher.count(chosen)) {
               scored = by_matcher.at(chosen);
             } else {
               ReconstructionOptions options = grid.reconstruction;
-              options.matcher = MatcherOf(matcher);
+              options.matcher = ParseMatcher(matcher);
               scored = Score(ReconstructPair(ga, gb, left, right, camera, options), covisible, surface, left, right, camera, views);
             }
             by_matcher[matcher] = scored;

@@ -3,8 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
+#include "recon/photometric.h"
 
 namespace scenic {
 namespace {
@@ -44,10 +43,7 @@ Covisibility MeasureCovisibility(const DepthImage& left_depth, const DepthImage&
   if (left_depth.depth.size() != n || right_depth.depth.size() != n || left_gray.pixels.size() != n ||
       left_depth.width != camera.width || right_depth.width != camera.width || left_gray.width != camera.width)
     throw std::invalid_argument("MeasureCovisibility: image sizes differ from the camera's");
-  const cv::Mat gray(camera.height, camera.width, CV_8UC1, const_cast<std::uint8_t*>(left_gray.pixels.data()));
-  cv::Mat gx, gy;
-  cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
-  cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+  const std::vector<float> gradient = GradientMagnitude(left_gray);
   const int stride = SamplingStride(camera, options.point_budget);
   Covisibility c;
   for (int v = stride / 2; v < camera.height; v += stride)
@@ -55,7 +51,7 @@ Covisibility MeasureCovisibility(const DepthImage& left_depth, const DepthImage&
       ++c.sampled;
       if (!IsCovisible(left_depth, right_depth, left, right, camera, u, v)) continue;
       ++c.covisible;
-      if (std::hypot(gx.at<float>(v, u), gy.at<float>(v, u)) >= options.min_gradient) ++c.covisible_textured;
+      if (gradient[std::size_t(v) * std::size_t(camera.width) + std::size_t(u)] >= options.min_gradient) ++c.covisible_textured;
     }
   return c;
 }

@@ -180,20 +180,18 @@ std::optional<RectifiedMatcher> RunRectifiedMatcher(const GrayImage& left, const
 
 }  // namespace
 
-std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> SelectMatches(const cv::Mat& a, const GrayImage& left,
+std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> SelectMatches(const GrayImage& left,
                                                                        const PairMatchers& matchers,
                                                                        const PinholeCamera& camera,
                                                                        const ReconstructionOptions& options,
                                                                        ReconstructionReport* report) {
-  cv::Mat gx, gy;
-  cv::Sobel(a, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
-  cv::Sobel(a, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+  const std::vector<float> gradient = GradientMagnitude(left);
   const int stride = SamplingStride(camera, options.point_budget);
   std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> matches;
   for (int v = stride / 2; v < left.height; v += stride) {
     for (int u = stride / 2; u < left.width; u += stride) {
       ++report->pixels_sampled;
-      if (std::hypot(gx.at<float>(v, u), gy.at<float>(v, u)) < options.min_gradient) {
+      if (gradient[std::size_t(v) * std::size_t(left.width) + std::size_t(u)] < options.min_gradient) {
         ++report->rejected_low_texture;
         continue;
       }
@@ -231,7 +229,7 @@ PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv
   }
   if (matcher == Matcher::kDis || matcher == Matcher::kBoth)
     matchers.dis = FlowHypotheses(a, b, left_pose, right_pose, camera, options, report);
-  report->matcher = matcher == Matcher::kDis ? "dis" : matcher == Matcher::kSgbm ? "sgbm" : "dis+sgbm";
+  report->matcher = ToString(matcher);
   return matchers;
 }
 

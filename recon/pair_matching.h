@@ -47,7 +47,7 @@ PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv
 
 // The matches that pass the texture, image-bounds and matcher rules, on a pixel grid subsampled
 // to about twice the point budget (some are rejected later).
-std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> SelectMatches(const cv::Mat& a, const GrayImage& left,
+std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> SelectMatches(const GrayImage& left,
                                                                        const PairMatchers& matchers,
                                                                        const PinholeCamera& camera,
                                                                        const ReconstructionOptions& options,

@@ -197,7 +197,7 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
   }
   const auto start = std::chrono::steady_clock::now();
   const pair_matching::PairMatchers matchers = pair_matching::RunMatchers(left, right, a, b, left_pose, right_pose, camera, options, &result.report);
-  const auto matches = pair_matching::SelectMatches(a, left, matchers, camera, options, &result.report);
+  const auto matches = pair_matching::SelectMatches(left, matchers, camera, options, &result.report);
   result.report.matched = matches.size();
   result.report.seconds_matching = SecondsSince(start);
   TriangulateMatches(camera, left_pose, right_pose, matches, options, &result);

@@ -56,10 +56,12 @@ struct ReconstructionOptions {
   // it, in the images as matched (DIS: the pre-warped right image; rectified path: the rectified
   // pair), must reach min_zncc; flat patches fail. -1 turns it off. Chosen on the room's stereo
   // grid (seed 1, one pair per cell; README), the rectified path's points beyond 4 sigma of their
-  // covariance / its median points per pair: 7 x 7 at 0.5: 4.6 % / 18.7 k, at 0.7: 3.3 % / 18.5 k;
-  // 11 x 11 at 0.85: 0.49 % / 17.7 k, at 0.9: 0.24 % / 15.9 k; 15 x 15 at 0.85: 0.22 % / 16.1 k,
-  // at 0.9: 0.09 % / 12.8 k. Smooth texture correlates well at wrong places on small patches. The
-  // issue's bound (0.2 %) decided; the grid's other seed and the gallery check it.
+  // covariance / its median points per pair. With the first coarse range (percentiles): 7 x 7 at
+  // 0.5: 4.6 % / 18.7 k, at 0.7: 3.3 % / 18.4 k, at 0.85: 1.7 % / 18.0 k; 11 x 11 at 0.85: 0.83 % /
+  // 17.1 k. With the coarse window of rectified_stereo.cpp: 11 x 11 at 0.85: 0.49 % / 17.7 k, at
+  // 0.9: 0.24 % / 15.9 k; 15 x 15 at 0.85: 0.22 % / 16.1 k, at 0.9: 0.09 % / 12.8 k. Smooth texture
+  // correlates well at wrong places on small patches. The bound (0.2 %) decided; the grid's
+  // other seed and the gallery check it.
   double min_zncc = 0.9;
   int zncc_radius = 7;
   double min_gradient = 2.0;                 // gray levels per pixel (Sobel / 8) at a kept pixel
@@ -91,7 +93,7 @@ struct ReconstructionReport {
   std::size_t dropped_by_budget = 0;
   std::size_t kept = 0;
   double prewarp_depth = 0;  // depth of the fixation-plane hypothesis (0: none)
-  std::string matcher;         // the matcher that ran: "dis", "sgbm" or "dis+sgbm"
+  std::string matcher;         // the matcher that ran: "dis", "sgbm" or "both" (ToString)
   std::string matcher_reason;  // why (the geometry that chose it, or "requested")
   double min_disparity = 0, max_disparity = 0;  // the rectified path's searched range
   double seconds_matching = 0;
@@ -119,9 +121,10 @@ ReconstructionOptions::Matcher ParseMatcher(const std::string& name);  // throws
 
 // The matcher for a pair by its geometry, and why: both when the pair can be rectified, DIS when
 // it cannot (an epipole in or near an image: motion along the view). Decided on the stereo grid
-// (README, 360 pairs of room and gallery): "both" kept the most points in every cell (never under
-// 90 % of the better of DIS and the rectified path alone) and the fewest beyond 4 sigma of the two
-// image-filling matchers; a vergence threshold (rectified alone above 25 degrees) kept fewer.
+// (README, 360 pairs of room and gallery): "both" kept at least as many points as the better of DIS
+// and the rectified path alone in 161 of 180 cells and never under 90 % of it, with as few beyond
+// 4 sigma as the rectified path alone (0.06 %, seed 2); a vergence threshold (rectified alone above
+// 25 degrees, the first rule tried) kept fewer (median 13.6 k against 16.6 k on the room, seed 1).
 struct MatcherChoice {
   ReconstructionOptions::Matcher matcher;
   std::string reason;

@@ -2,6 +2,9 @@
 
 #include <cmath>
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include "recon/pair_reconstruction.h"
 
 namespace scenic {
@@ -63,6 +66,18 @@ double PatchZncc(const GrayImage& a, const Eigen::Vector2d& pa, const GrayImage&
   const double va = saa / n - (sum_a / n) * (sum_a / n), vb = sbb / n - (sum_b / n) * (sum_b / n);
   if (!(va > 1e-6 && vb > 1e-6)) return NAN;
   return (sab / n - (sum_a / n) * (sum_b / n)) / std::sqrt(va * vb);
+}
+
+std::vector<float> GradientMagnitude(const GrayImage& image) {
+  const cv::Mat gray(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.pixels.data()));
+  cv::Mat gx, gy;
+  cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+  cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+  std::vector<float> magnitude(std::size_t(image.width) * std::size_t(image.height));
+  for (int v = 0; v < image.height; ++v)
+    for (int u = 0; u < image.width; ++u)
+      magnitude[std::size_t(v) * std::size_t(image.width) + std::size_t(u)] = std::hypot(gx.at<float>(v, u), gy.at<float>(v, u));
+  return magnitude;
 }
 
 }  // namespace scenic

@@ -112,6 +112,7 @@ std::optional<StereoRectification> RectifyPair(const Pose& left, const Pose& rig
   r.right_rotation = to_right;
   r.left_to_rectified = Intrinsics(r.focal, r.focal, r.cx_left, r.cy) * to_left * k_inverse;
   r.right_to_rectified = Intrinsics(r.focal, r.focal, r.cx_right, r.cy) * to_right * k_inverse;
+  r.rectified_to_right = r.right_to_rectified.inverse();
   return r;
 }
 
@@ -155,14 +156,14 @@ cv::Mat RunSgbm(const cv::Mat& a, const cv::Mat& b, int min_disparity, int span,
                                                         options.speckle_range, cv::StereoSGBM::MODE_SGBM_3WAY);
   cv::Mat fixed_point, disparity(a.size(), CV_32F);
   sgbm->compute(left_canvas, right_canvas, fixed_point);
-  const int invalid = (canvas_min - 1) * 16;
   const float shift = float(right_offset - left_offset);
   for (int y = 0; y < a.rows; ++y) {
     const short* in = fixed_point.ptr<short>(y) + left_offset;
     float* out = disparity.ptr<float>(y);
     // A disparity at either end of the range is a saturation (the true one may lie beyond): none.
     for (int x = 0; x < a.cols; ++x)
-      out[x] = in[x] > invalid && in[x] > 16 * canvas_min + 16 && in[x] < 16 * (canvas_min + span - 2)
+      // (OpenCV's invalid value, 16 (min - 1), is below the lower end and goes with it.)
+      out[x] = in[x] > 16 * canvas_min + 16 && in[x] < 16 * (canvas_min + span - 2)
                    ? float(in[x]) / 16.0f + shift
                    : NAN;
   }
@@ -180,8 +181,10 @@ int RoundUpTo16(double span) { return std::max(16, 16 * int(std::ceil(span / 16.
 // The disparities of the scene when [lo, hi] is wider than the matcher may search: SGBM on the
 // images reduced 4 times (pyramid), over all of [lo, hi], and the window of max_disparities (less
 // a margin of two coarse pixels each side) that holds the most of what it found, at full scale.
-// Percentiles of the coarse disparities were tried first and missed the scene's range on 12 of
-// 90 room pairs of the stereo grid: wrong coarse matches spread them. Returns nullopt when under
+// Percentiles of the coarse disparities (1st to 99th) were tried first: on the room's stereo grid
+// (seed 1, 79 pairs searched) the median true disparity fell outside the searched window on 17,
+// with this window rule and the reliability rule below on 5 of 70; wrong coarse matches had
+// spread the percentiles. Returns nullopt when under
 // kMinCoarseShare of the coarse pixels gave a correlating disparity: then the scene's range is
 // unknown, and a full-scale pass over a guessed window gave only wrong points on the grid (pairs
 // whose overlap is a strip at the image border, 100 % gross errors).
@@ -271,7 +274,7 @@ std::optional<RectifiedMatch> MatchThroughDisparity(const StereoRectification& r
   const std::optional<double> d = disparity.At(match.left_rectified.x(), match.left_rectified.y(), max_spread);
   if (!d) return std::nullopt;
   match.right_rectified = match.left_rectified - Eigen::Vector2d(*d, 0.0);
-  const Eigen::Vector3d original = r.right_to_rectified.inverse() * Eigen::Vector3d(match.right_rectified.x(), match.right_rectified.y(), 1.0);
+  const Eigen::Vector3d original = r.rectified_to_right * Eigen::Vector3d(match.right_rectified.x(), match.right_rectified.y(), 1.0);
   if (!(original.z() > 0)) return std::nullopt;
   match.right = original.head<2>() / original.z();
   return match;

@@ -40,6 +40,7 @@ struct SgbmOptions {
 struct StereoRectification {
   Eigen::Matrix3d left_to_rectified = Eigen::Matrix3d::Identity();   // original pixel -> rectified pixel
   Eigen::Matrix3d right_to_rectified = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d rectified_to_right = Eigen::Matrix3d::Identity();  // its inverse (once per pair, not per pixel)
   Eigen::Matrix3d rectified_rotation = Eigen::Matrix3d::Identity();  // rectified camera axes in the world (columns)
   Eigen::Matrix3d left_rotation = Eigen::Matrix3d::Identity();   // left camera frame -> rectified frame
   Eigen::Matrix3d right_rotation = Eigen::Matrix3d::Identity();

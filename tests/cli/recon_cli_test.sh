@@ -30,9 +30,8 @@ n=$(head -c 400 "$dir/points.ply" | grep -a "element vertex" | awk '{print $3}')
 [ -s "$dir/map.scmap" ] || fail "no map"
 for m in dis sgbm both; do
   out=$("$scenic" recon --pair "$dir/pair.json" --out "$dir/points_$m.ply" --matcher $m) || fail "--matcher $m: $out"
-  echo "$out" | grep -q "matcher $m\|matcher dis+sgbm" || fail "--matcher $m: report does not name it: $out"
+  echo "$out" | grep -q "matcher $m (requested)" || fail "--matcher $m: report does not name it: $out"
 done
-echo "$out" | grep -q "matcher dis+sgbm (requested)" || fail "both: $out"
 if msg=$("$scenic" recon --pair "$dir/pair.json" --out "$dir/x.ply" --matcher census 2>&1); then fail "accepted --matcher census"; fi
 echo "$msg" | grep -q "unknown matcher" || fail "bad matcher message: $msg"
 [ ! -e "$dir/x.ply" ] || fail "wrote a PLY for a bad matcher"

@@ -130,7 +130,7 @@ TEST_F(PlanePairTest, RectifiedPathMatchesWideVergedPairs) {
     RecordProperty("points_sgbm_" + std::to_string(int(vergence_degrees)), std::to_string(a.points.size()));
     RecordProperty("points_dis_" + std::to_string(int(vergence_degrees)), std::to_string(b.points.size()));
     EXPECT_GT(a.points.size(), 10000u) << vergence_degrees << " deg: " << a.report.ToString();
-    EXPECT_EQ(c.report.matcher, "dis+sgbm") << c.report.matcher_reason;
+    EXPECT_EQ(c.report.matcher, "both") << c.report.matcher_reason;
     EXPECT_GE(c.points.size(), a.points.size() * 9 / 10);
     std::vector<double> errors;
     std::size_t gross = 0;
