@@ -5,6 +5,7 @@
 // items_per_second = rays per second. Ratios of the same run go to stderr (ratio_summary.h).
 #include <algorithm>
 #include <functional>
+#include <map>
 #include <cmath>
 #include <memory>
 #include <random>
@@ -118,24 +119,65 @@ void BM_NbvCost_Grain(benchmark::State& state) {
 }
 BENCHMARK(BM_NbvCost_Grain)->ArgName("grain")->Arg(1)->Arg(8)->Arg(64)->Arg(500)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// Rebuilding the scene after integrating a 20 k-point observation of one wall into the room map
-// (only the rebuild is timed; the integration is the map's cost, in bench_geometry).
-void BM_SceneUpdate(benchmark::State& state) {
-  static BenchRoom room = MakeBenchRoom();
-  static const bool integrated = [] {
-    const Eigen::Vector3d origin[1] = {{5.0, 4.0, 1.5}};
-    IntegrateWallObservation(&room.map, 20000, 0.01, 0.5, 7.5, 0.2, 2.8, origin);
-    return true;
-  }();
-  benchmark::DoNotOptimize(integrated);
-  const EmbreeDevice device;
-  MapScene scene(device, room.map);
+// The full cost (eq. 4) per scene layout: chunk edge in voxels, 0 for one scene of every box
+// (the first round's layout, the baseline the chunked scene may lose at most 10 % to).
+MapSceneOptions Layout(int chunk_voxels) {
+  MapSceneOptions options;
+  options.chunk_voxels = chunk_voxels;
+  return options;
+}
+
+void BM_NbvCost_Layout(benchmark::State& state) {
+  Fixture& f = Get();
+  static std::map<int, std::unique_ptr<MapScene>> scenes;
+  std::unique_ptr<MapScene>& scene = scenes[int(state.range(0))];
+  if (!scene) scene = std::make_unique<MapScene>(f.device, f.room.map, Layout(int(state.range(0))));
+  const std::span<const Pose> poses(f.poses.data(), 2000);
+  const NbvCostEvaluator evaluator(*scene, f.camera, Options(int(state.range(1))));
   for (auto _ : state) {
-    scene.Rebuild(room.map);
+    const std::vector<double> costs = evaluator.Evaluate(poses);
+    benchmark::DoNotOptimize(costs.data());
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(poses.size() * evaluator.rays_per_view()));
+  state.counters["chunks"] = double(scene->num_chunks());
+}
+BENCHMARK(BM_NbvCost_Layout)
+    ->ArgNames({"chunk", "threads"})
+    ->ArgsProduct({{0, 8, 16, 32}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// Following the map after a 20 k-point observation of one wall (y 0.5-7.5 m, z 0.2-2.8 m of the
+// x = 10 m wall, from the room's centre): Update with the observation's change report. In steady
+// state the scene's back buffer is one update behind, so before every iteration (untimed) the
+// scene is rebuilt for the map before an earlier observation (10 k points, y 0.5-4 m, z 0.2-1.5
+// m of the same wall) and updated with that one; then the timed Update brings it to the map
+// after both. Chunk 0 is the one-scene layout, which rebuilds whole (the first round's 87 ms).
+// The integration is the map's cost, in bench_geometry.
+void BM_SceneUpdate(benchmark::State& state) {
+  static BenchRoom first = MakeBenchRoom(), second = MakeBenchRoom(), third = MakeBenchRoom();
+  static const Eigen::Vector3d origin[1] = {{5.0, 4.0, 1.5}};
+  static const IntegrationReport earlier = [] {
+    IntegrateWallObservation(&third.map, 10000, 0.01, 0.5, 4.0, 0.2, 1.5, origin, 9);
+    return IntegrateWallObservation(&second.map, 10000, 0.01, 0.5, 4.0, 0.2, 1.5, origin, 9);
+  }();
+  static const IntegrationReport observation = IntegrateWallObservation(&third.map, 20000, 0.01, 0.5, 7.5, 0.2, 2.8, origin);
+  const EmbreeDevice device;
+  MapScene scene(device, first.map, Layout(int(state.range(0))));
+  SceneUpdateReport update;
+  for (auto _ : state) {
+    state.PauseTiming();
+    scene.Rebuild(first.map);
+    scene.Update(second.map, earlier);
+    state.ResumeTiming();
+    update = scene.Update(third.map, observation);
   }
   state.counters["boxes"] = double(scene.num_boxes());
+  state.counters["chunks"] = double(update.chunks);
+  state.counters["chunks_rebuilt"] = double(update.chunks_rebuilt);
+  state.counters["boxes_rebuilt"] = double(update.boxes_rebuilt);
 }
-BENCHMARK(BM_SceneUpdate)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_SceneUpdate)->ArgName("chunk")->Arg(0)->Arg(8)->Arg(16)->Arg(32)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // Rays that may cross unobserved space (exploration gains): every ray walks voxel by voxel until
 // it meets a wall (the room's interior is empty here, so the counts are 0; the work per voxel
@@ -244,6 +286,12 @@ int main(int argc, char** argv) {
              "BM_FirstHit_Embree/particles:5000/threads:2/real_time", "items_per_second", 0.8},
        Ratio{"full_cost_vs_first_hit_1_thread", "BM_NbvCost_Embree/particles:5000/threads:1/real_time",
              "BM_FirstHit_Embree/particles:5000/threads:1/real_time", "items_per_second", 0.8},
+       Ratio{"chunked_vs_single_scene_cost_2_threads", "BM_NbvCost_Layout/chunk:16/threads:2/real_time",
+             "BM_NbvCost_Layout/chunk:0/threads:2/real_time", "items_per_second", 0.9},
+       Ratio{"chunked_vs_single_scene_cost_1_thread", "BM_NbvCost_Layout/chunk:16/threads:1/real_time",
+             "BM_NbvCost_Layout/chunk:0/threads:1/real_time", "items_per_second", 0.9},
+       Ratio{"scene_update_full_over_incremental_time", "BM_SceneUpdate/chunk:0/real_time",
+             "BM_SceneUpdate/chunk:16/real_time", "real_time"},
        Ratio{"unobserved_march_vs_octomap_castray_2_threads", "BM_UnobservedMarch/poses:1000/threads:2/real_time",
              "BM_CastRayIgnoreUnknown_OctoMap/poses:200/threads:2/real_time"},
        Ratio{"unobserved_march_vs_octomap_castray_1_thread", "BM_UnobservedMarch/poses:1000/threads:1/real_time",

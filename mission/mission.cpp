@@ -12,10 +12,6 @@
 namespace scenic {
 namespace {
 
-// Beyond this many pending changes an agent re-scores all its particles instead (the same costs:
-// incremental re-scoring is exact), so that an agent nobody asks for a goal does not grow forever.
-constexpr std::size_t kMaxPendingChanges = 2'000'000;
-
 // OMPL's random generator is process-wide: one OMPL planning call at a time in the process.
 std::mutex& OmplMutex() {
   static std::mutex mutex;
@@ -29,8 +25,7 @@ struct Mission::Agent {
   std::unique_ptr<SmcGoalEstimator> smc;
   std::atomic<int> iterations{0};  // read by round() while other agents iterate
   std::uint64_t seen_version = 0;  // map version of its last iteration (0: never)
-  IntegrationReport pending;       // changes since then
-  bool pending_overflow = false;   // too many to keep: re-score everything
+  PendingChanges pending;          // changes since then (everything: re-score every particle)
   std::optional<Particle> goal;
   std::vector<Pose> rhnbv_branch;  // rhnbv: the last best branch after its first edge (the next tree's seed)
 };
@@ -91,16 +86,28 @@ void Mission::SetAgentPose(int agent, const Pose& pose) {
 const SmcGoalEstimator& Mission::estimator(int agent) const { return *At(agent).smc; }
 std::optional<Particle> Mission::goal(int agent) const { return At(agent).goal; }
 
+void PendingChanges::Add(const IntegrationReport& report) {
+  if (everything) return;
+  AppendChanges(report, &changes);
+  const std::size_t size = changes.state_changes.size() + changes.points_changed.size() + changes.frontier_added.size() +
+                           changes.frontier_removed.size();
+  if (size > kMaxChanges) Everything();
+}
+
+void PendingChanges::Everything() {
+  changes = IntegrationReport{};
+  everything = true;
+}
+
+void PendingChanges::Clear() {
+  changes = IntegrationReport{};
+  everything = false;
+}
+
 void Mission::AfterChange(const IntegrationReport& report) {
   ++version_;
-  for (auto& agent : agents_) {
-    if (agent->pending_overflow) continue;
-    AppendChanges(report, &agent->pending);
-    if (agent->pending.state_changes.size() + agent->pending.points_changed.size() > kMaxPendingChanges) {
-      agent->pending = IntegrationReport{};
-      agent->pending_overflow = true;
-    }
-  }
+  scene_pending_.Add(report);
+  for (auto& agent : agents_) agent->pending.Add(report);
 }
 
 IntegrationReport Mission::ObservePair(const ReconstructionResult& pair, const Pose& left, const Pose& right) {
@@ -156,17 +163,20 @@ void Mission::ReplaceMap(VoxelMap map) {
                                 std::to_string(options_.resolution));
   map_ = std::move(map);
   ++version_;
-  for (auto& agent : agents_) {
-    agent->pending = IntegrationReport{};
-    agent->pending_overflow = true;  // everything changed
-  }
+  scene_pending_.Everything();
+  for (auto& agent : agents_) agent->pending.Everything();
 }
 
 void Mission::SyncScene() {
   if (scene_version_ == version_) return;
-  scene_->Rebuild(map_);  // strong guarantee: a throw leaves the old scene and version
+  // Strong guarantee: a throw leaves the old scene, version and pending changes.
+  if (const IntegrationReport* changes = scene_pending_.Exact())
+    scene_->Update(map_, *changes);  // only the chunks the changes touch
+  else
+    scene_->Rebuild(map_);
   if (gain_evaluator_) gain_evaluator_->Rebuild(map_);
   scene_version_ = version_;
+  scene_pending_.Clear();
 }
 
 GoalUpdate Mission::Goal(int agent_index, bool force) {
@@ -179,14 +189,13 @@ GoalUpdate Mission::Goal(int agent_index, bool force) {
     // The entropy gain reads log-odds that change without a state change (not in the change
     // report): it re-scores every particle.
     const bool exact_changes = options_.gain != ViewGain::kEntropy;
-    const IntegrationReport* changes = first || agent.pending_overflow || !exact_changes ? nullptr : &agent.pending;
+    const IntegrationReport* changes = first || !exact_changes ? nullptr : agent.pending.Exact();
     const ViewCostEvaluator& cost = gain_evaluator_ ? static_cast<const ViewCostEvaluator&>(*gain_evaluator_) : *evaluator_;
     update.report = agent.smc->Iterate(map_, cost, AgentPose(agent_index).position, changed, changes);
     update.iterated = true;
     ++agent.iterations;
     agent.seen_version = version_;
-    agent.pending = IntegrationReport{};
-    agent.pending_overflow = false;
+    agent.pending.Clear();
     agent.goal = update.report.status == SmcIterationReport::Status::kOk ? agent.smc->goal() : std::nullopt;
   }
   update.goal = agent.goal;

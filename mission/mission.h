@@ -55,6 +55,20 @@ struct PathQuery {
   double seconds = 30;         // wall-time cap (at most the options' plan_seconds)
 };
 
+// Changes a consumer (an agent's estimator, the ray-casting scene) has not followed yet, gathered
+// with AppendChanges. Past kMaxChanges entries, or after the map was replaced, it keeps only the
+// fact that everything changed, so that a consumer nobody calls for does not grow forever.
+struct PendingChanges {
+  static constexpr std::size_t kMaxChanges = 2'000'000;
+  IntegrationReport changes;
+  bool everything = false;
+  void Add(const IntegrationReport& report);
+  void Everything();
+  void Clear();
+  // The changes, or nullptr when only "everything" is known.
+  const IntegrationReport* Exact() const { return everything ? nullptr : &changes; }
+};
+
 class Mission {
  public:
   // Throws std::invalid_argument for bad options or no / non-finite starting poses.
@@ -140,6 +154,7 @@ class Mission {
   std::unique_ptr<NbvCostEvaluator> evaluator_;
   std::unique_ptr<ExplorationGainCost> gain_evaluator_;  // options.gain != kPaper
   std::uint64_t version_ = 1, scene_version_ = 1;
+  PendingChanges scene_pending_;  // what the scene has not followed since scene_version_
   std::vector<std::unique_ptr<Agent>> agents_;
   mutable std::mutex poses_mutex_;
 };

@@ -1,18 +1,27 @@
 #include "raycast/map_scene.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <stdexcept>
+
+#include <tbb/parallel_for.h>
 
 namespace scenic {
 namespace {
 
+// The single scene's primitive order, kept across chunks: occupied before frontier, then by key.
+inline std::uint64_t RankOf(const MapScene::Box& box) {
+  return box.key | (box.kind == std::uint8_t(HitKind::kFrontier) ? std::uint64_t(1) << 48 : 0);
+}
+
 void BoxBounds(const RTCBoundsFunctionArguments* args) {
-  const auto* contents = static_cast<const MapScene::Contents*>(args->geometryUserPtr);
-  const float* lo = contents->boxes[args->primID].min;
-  const float size = float(contents->resolution);
+  const auto* chunk = static_cast<const MapScene::Chunk*>(args->geometryUserPtr);
+  const float* lo = chunk->boxes[args->primID].min;
+  const float size = chunk->box_size;
   RTCBounds* b = args->bounds_o;
   b->lower_x = lo[0];
   b->lower_y = lo[1];
@@ -23,11 +32,13 @@ void BoxBounds(const RTCBoundsFunctionArguments* args) {
 }
 
 // Slab test of one ray against one box. A ray whose origin (at tnear) is inside the box hits it
-// at tnear. Ties in t go to the lower primitive ID, so the first hit does not depend on the BVH.
-inline void IntersectOne(const MapScene::Contents& scene, unsigned prim, unsigned geom_id, bool prefetch, RTCRay& ray,
-                         RTCHit& hit) {
-  const float* lo = scene.boxes[prim].min;
-  const float size = float(scene.resolution);
+// at tnear. Ties in t go to the box of lower rank, so the first hit depends neither on the BVH
+// nor on the chunks.
+inline void IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned geom_id, unsigned inst_id,
+                         const MapIntersectContext& context, RTCRay& ray, RTCHit& hit) {
+  const MapScene::Box& box = chunk.boxes[prim];
+  const float* lo = box.min;
+  const float size = chunk.box_size;
   const float org[3] = {ray.org_x, ray.org_y, ray.org_z};
   const float dir[3] = {ray.dir_x, ray.dir_y, ray.dir_z};
   float t0 = ray.tnear, t1 = ray.tfar;
@@ -43,32 +54,34 @@ inline void IntersectOne(const MapScene::Contents& scene, unsigned prim, unsigne
     }
     t1 = std::min(t1, far_t);
   }
-  if (t0 > t1) return;
-  if (t0 > ray.tfar || (t0 == ray.tfar && hit.geomID != RTC_INVALID_GEOMETRY_ID && prim >= hit.primID)) return;
+  if (t0 > t1 || t0 > ray.tfar) return;
+  if (t0 == ray.tfar && hit.geomID != RTC_INVALID_GEOMETRY_ID &&
+      RankOf(box) >= RankOf(*context.scene->Resolve(hit).box))
+    return;
   ray.tfar = t0;
   // The closest box so far is usually the final hit (Embree traverses front to back): start
   // loading its points now, so the cost of the hit overlaps with the rest of the traversal.
-  const MapScene::Box& box = scene.boxes[prim];
-  if (prefetch && box.point_count > 0) {
-    const char* block = reinterpret_cast<const char*>(scene.blocks.data() + box.first_block);
+  if (context.prefetch_points && box.point_count > 0) {
+    const char* block = reinterpret_cast<const char*>(chunk.blocks.data() + box.first_block);
     __builtin_prefetch(block);
     __builtin_prefetch(block + 64);
   }
   hit.geomID = geom_id;
   hit.primID = prim;
-  hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  hit.instID[0] = inst_id;
   hit.u = hit.v = 0.0f;
   hit.Ng_x = hit.Ng_y = hit.Ng_z = 0.0f;
   if (entry_axis >= 0) (&hit.Ng_x)[entry_axis] = dir[entry_axis] > 0 ? -1.0f : 1.0f;
 }
 
 void BoxIntersect(const RTCIntersectFunctionNArguments* args) {
-  const auto* scene = static_cast<const MapScene::Contents*>(args->geometryUserPtr);
-  const bool prefetch = reinterpret_cast<const MapIntersectContext*>(args->context)->prefetch_points;
+  const auto* chunk = static_cast<const MapScene::Chunk*>(args->geometryUserPtr);
+  const auto& context = *reinterpret_cast<const MapIntersectContext*>(args->context);
+  const unsigned inst_id = args->context->instID[0];
   if (args->N == 1) {
     if (!args->valid[0]) return;
     auto* rayhit = reinterpret_cast<RTCRayHit*>(args->rayhit);
-    IntersectOne(*scene, args->primID, args->geomID, prefetch, rayhit->ray, rayhit->hit);
+    IntersectOne(*chunk, args->primID, args->geomID, inst_id, context, rayhit->ray, rayhit->hit);
     return;
   }
   // Packets (not used by Scenic, supported for completeness): gather, intersect, scatter.
@@ -88,12 +101,13 @@ void BoxIntersect(const RTCIntersectFunctionNArguments* args) {
     RTCHit hit;
     hit.geomID = RTCHitN_geomID(hits, args->N, i);
     hit.primID = RTCHitN_primID(hits, args->N, i);
-    IntersectOne(*scene, args->primID, args->geomID, prefetch, ray, hit);
-    if (hit.geomID == args->geomID && hit.primID == args->primID) {
+    hit.instID[0] = RTCHitN_instID(hits, args->N, i, 0);
+    IntersectOne(*chunk, args->primID, args->geomID, inst_id, context, ray, hit);
+    if (hit.geomID == args->geomID && hit.primID == args->primID && hit.instID[0] == inst_id) {
       RTCRayN_tfar(rays, args->N, i) = ray.tfar;
       RTCHitN_geomID(hits, args->N, i) = hit.geomID;
       RTCHitN_primID(hits, args->N, i) = hit.primID;
-      RTCHitN_instID(hits, args->N, i, 0) = RTC_INVALID_GEOMETRY_ID;
+      RTCHitN_instID(hits, args->N, i, 0) = inst_id;
       RTCHitN_Ng_x(hits, args->N, i) = hit.Ng_x;
       RTCHitN_Ng_y(hits, args->N, i) = hit.Ng_y;
       RTCHitN_Ng_z(hits, args->N, i) = hit.Ng_z;
@@ -103,12 +117,27 @@ void BoxIntersect(const RTCIntersectFunctionNArguments* args) {
   }
 }
 
+// `sorted` minus `remove` (both ascending) plus `add` (ascending, disjoint from the result).
+std::vector<std::uint64_t> Replace(const std::vector<std::uint64_t>& sorted, const std::vector<std::uint64_t>& remove,
+                                   const std::vector<std::uint64_t>& add) {
+  std::vector<std::uint64_t> kept, result;
+  std::set_difference(sorted.begin(), sorted.end(), remove.begin(), remove.end(), std::back_inserter(kept));
+  std::merge(kept.begin(), kept.end(), add.begin(), add.end(), std::back_inserter(result));
+  return result;
+}
+
+void SortUnique(std::vector<std::uint64_t>* keys) {
+  std::sort(keys->begin(), keys->end());
+  keys->erase(std::unique(keys->begin(), keys->end()), keys->end());
+}
+
 }  // namespace
 
-void InitMapIntersectContext(MapIntersectContext* context, bool prefetch_points) {
+void InitMapIntersectContext(MapIntersectContext* context, const MapScene& scene, bool prefetch_points) {
   rtcInitIntersectContext(&context->embree);
   context->embree.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
   context->prefetch_points = prefetch_points;
+  context->scene = &scene;
 }
 
 void MapSceneOptions::Check() const {
@@ -118,47 +147,53 @@ void MapSceneOptions::Check() const {
             << lambda_unit;
     throw std::invalid_argument(message.str());
   }
+  if (chunk_voxels != 0 && (chunk_voxels < 2 || chunk_voxels > 1024 || !std::has_single_bit(unsigned(chunk_voxels)))) {
+    throw std::invalid_argument("MapSceneOptions.chunk_voxels must be 0 (one scene) or a power of two in [2, 1024], got " +
+                                std::to_string(chunk_voxels));
+  }
 }
 
 MapScene::MapScene(const EmbreeDevice& device, const VoxelMap& map, const MapSceneOptions& options)
     : device_(device), options_(options) {
   options_.Check();
+  if (options_.chunk_voxels > 0) chunk_shift_ = std::countr_zero(unsigned(options_.chunk_voxels));
   Rebuild(map);
 }
 
 MapScene::~MapScene() = default;
 
-std::unique_ptr<MapScene::Contents> MapScene::BuildContents(const VoxelMap& map) const {
-  auto contents = std::make_unique<Contents>();
-  contents->resolution = map.resolution();
-  contents->lambda_unit = options_.lambda_unit > 0 ? options_.lambda_unit : contents->resolution * contents->resolution;
-  // Boxes in key order (occupied, then frontier) so that primitive IDs are deterministic.
-  std::vector<std::uint64_t> occupied;
-  occupied.reserve(map.NumOccupied());
-  map.ForEachVoxel(VoxelState::kOccupied, [&](const VoxelKey& key) { occupied.push_back(PackKey(key)); });
-  std::sort(occupied.begin(), occupied.end());
-  std::vector<std::uint64_t> frontier(map.frontier().begin(), map.frontier().end());
-  std::sort(frontier.begin(), frontier.end());
-  if (occupied.size() + frontier.size() > std::numeric_limits<std::uint32_t>::max() / 2)
-    throw std::length_error("MapScene: too many voxels for 32-bit primitive IDs");
+RTCScene MapScene::scene() const { return front_.scene.get(); }
+std::size_t MapScene::num_boxes() const { return generation_->num_boxes; }
+std::size_t MapScene::num_chunks() const { return generation_->ids.size(); }
 
-  std::vector<Box>& boxes = contents->boxes;
-  std::vector<PointBlock>& blocks = contents->blocks;
-  boxes.reserve(occupied.size() + frontier.size());
-  const double half = contents->resolution / 2;
-  const double scale = 1.0 / contents->lambda_unit;
+std::uint64_t MapScene::ChunkIdOf(std::uint64_t packed_key) const {
+  if (options_.chunk_voxels == 0) return 0;
+  const VoxelKey key = UnpackKey(packed_key);
+  return PackKey(VoxelKey(std::uint16_t(key[0] >> chunk_shift_), std::uint16_t(key[1] >> chunk_shift_),
+                          std::uint16_t(key[2] >> chunk_shift_)));
+}
+
+// One chunk's boxes from its occupied and frontier keys (each ascending), with the points' scaled
+// lambda e; no Embree call.
+std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, const ChunkKeys& keys) const {
+  if (keys.occupied.empty() && keys.frontier.empty()) return nullptr;
+  auto chunk = std::make_shared<Chunk>();
+  chunk->box_size = float(resolution_);
+  chunk->boxes.reserve(keys.occupied.size() + keys.frontier.size());
+  const double half = resolution_ / 2;
+  const double scale = 1.0 / lambda_unit_;
   auto add = [&](std::uint64_t packed, HitKind kind) {
     const Eigen::Vector3d c = map.CentreOf(UnpackKey(packed));
     Box box{};
     for (int a = 0; a < 3; ++a) box.min[a] = float(c(a) - half);
     box.key = packed;
     box.kind = std::uint8_t(kind);
-    box.first_block = std::uint32_t(blocks.size());
+    box.first_block = std::uint32_t(chunk->blocks.size());
     if (kind == HitKind::kOccupied) {
       std::uint32_t count = 0;
       for (const MapPoint& p : map.PointsIn(UnpackKey(packed))) {
-        if (count % kPointLanes == 0) blocks.push_back(PointBlock{});
-        PointBlock& block = blocks.back();
+        if (count % kPointLanes == 0) chunk->blocks.push_back(PointBlock{});
+        PointBlock& block = chunk->blocks.back();
         block.x[count % kPointLanes] = float(p.lambda_e.x() * scale);
         block.y[count % kPointLanes] = float(p.lambda_e.y() * scale);
         block.z[count % kPointLanes] = float(p.lambda_e.z() * scale);
@@ -166,36 +201,218 @@ std::unique_ptr<MapScene::Contents> MapScene::BuildContents(const VoxelMap& map)
       }
       box.point_count = count;
     }
-    boxes.push_back(box);
+    chunk->boxes.push_back(box);
   };
-  for (std::uint64_t k : occupied) add(k, HitKind::kOccupied);
-  for (std::uint64_t k : frontier) add(k, HitKind::kFrontier);
-  return contents;
+  for (std::uint64_t k : keys.occupied) add(k, HitKind::kOccupied);
+  for (std::uint64_t k : keys.frontier) add(k, HitKind::kFrontier);
+  return chunk;
+}
+
+std::vector<std::shared_ptr<const MapScene::Chunk>> MapScene::FillChunks(const VoxelMap& map,
+                                                                        const std::vector<ChunkKeys>& keys) const {
+  std::vector<std::shared_ptr<const Chunk>> chunks(keys.size());
+  tbb::parallel_for(std::size_t(0), keys.size(), [&](std::size_t c) { chunks[c] = FillChunk(map, keys[c]); });
+  return chunks;
+}
+
+// Attaches a chunk's boxes to `scene` as one user geometry (user pointer: the chunk) with ID `id`.
+void MapScene::Attach(RTCScene scene, const Chunk& chunk, unsigned id) const {
+  RTCGeometry geometry = rtcNewGeometry(device_.get(), RTC_GEOMETRY_TYPE_USER);
+  ThrowOnEmbreeError(device_.get(), "rtcNewGeometry (map chunk)");
+  rtcSetGeometryUserPrimitiveCount(geometry, unsigned(chunk.boxes.size()));
+  rtcSetGeometryUserData(geometry, const_cast<Chunk*>(&chunk));  // read only, by the callbacks
+  rtcSetGeometryBoundsFunction(geometry, BoxBounds, nullptr);
+  rtcSetGeometryIntersectFunction(geometry, BoxIntersect);
+  rtcCommitGeometry(geometry);
+  rtcAttachGeometryByID(scene, geometry, id);
+  rtcReleaseGeometry(geometry);
+  ThrowOnEmbreeError(device_.get(), "rtcAttachGeometryByID (map chunk)");
+}
+
+// A new, empty scene of the layout: the one-scene layout is static (one BVH, rebuilt whole); the
+// chunked one is dynamic, for which Embree keeps one BVH per geometry and rebuilds on commit only
+// those of geometries attached since, plus the level above them.
+SceneHandle MapScene::NewScene() const {
+  SceneHandle scene(rtcNewScene(device_.get()));
+  ThrowOnEmbreeError(device_.get(), "rtcNewScene (map scene)");
+  const bool chunked = options_.chunk_voxels > 0;
+  rtcSetSceneFlags(scene.get(), chunked ? RTC_SCENE_FLAG_DYNAMIC : RTC_SCENE_FLAG_NONE);
+  rtcSetSceneBuildQuality(scene.get(), chunked ? RTC_BUILD_QUALITY_LOW : RTC_BUILD_QUALITY_MEDIUM);
+  return scene;
+}
+
+// Brings `buffer` to the chunks of `target` (by geometry ID): detaches what changed, attaches
+// the new chunks, commits. If anything throws, the buffer is reset to an empty scene, so that
+// its next sync attaches everything (it never holds a half-committed state).
+void MapScene::Sync(Buffer* buffer, const std::vector<std::shared_ptr<const Chunk>>& target) const {
+  try {
+    if (!buffer->scene) buffer->scene = NewScene();
+    buffer->attached.resize(std::max(buffer->attached.size(), target.size()));
+    for (std::size_t id = 0; id < buffer->attached.size(); ++id) {
+      const Chunk* want = id < target.size() ? target[id].get() : nullptr;
+      if (buffer->attached[id].get() == want) continue;
+      if (buffer->attached[id]) rtcDetachGeometry(buffer->scene.get(), unsigned(id));
+      buffer->attached[id] = nullptr;
+      if (want) {
+        Attach(buffer->scene.get(), *want, unsigned(id));
+        buffer->attached[id] = target[id];
+      }
+    }
+    buffer->attached.resize(target.size());
+    rtcCommitScene(buffer->scene.get());
+    ThrowOnEmbreeError(device_.get(), "rtcCommitScene (map scene)");
+  } catch (...) {
+    buffer->scene.reset();
+    buffer->attached.clear();
+    throw;
+  }
+}
+
+// Makes `generation` what queries see: the back buffer is brought to it and committed, then
+// becomes the front. The old front becomes the back, one update behind.
+void MapScene::Publish(std::unique_ptr<Generation> generation) {
+  Sync(&back_, generation->by_geometry);
+  std::swap(front_, back_);  // nothing below throws
+  generation_ = std::move(generation);
 }
 
 void MapScene::Rebuild(const VoxelMap& map) {
-  std::unique_ptr<Contents> contents = BuildContents(map);
-  SceneHandle scene(rtcNewScene(device_.get()));
-  ThrowOnEmbreeError(device_.get(), "rtcNewScene");
-  if (!contents->boxes.empty()) {
-    RTCGeometry geometry = rtcNewGeometry(device_.get(), RTC_GEOMETRY_TYPE_USER);
-    ThrowOnEmbreeError(device_.get(), "rtcNewGeometry (map scene)");
-    rtcSetGeometryUserPrimitiveCount(geometry, unsigned(contents->boxes.size()));
-    rtcSetGeometryUserData(geometry, contents.get());
-    rtcSetGeometryBoundsFunction(geometry, BoxBounds, nullptr);
-    rtcSetGeometryIntersectFunction(geometry, BoxIntersect);
-    rtcCommitGeometry(geometry);
-    rtcAttachGeometry(scene.get(), geometry);
-    rtcReleaseGeometry(geometry);
-    ThrowOnEmbreeError(device_.get(), "rtcAttachGeometry (map scene)");
+  resolution_ = map.resolution();
+  lambda_unit_ = options_.lambda_unit > 0 ? options_.lambda_unit : resolution_ * resolution_;
+  // Keys grouped by chunk, ascending within each: chunk-major order of (chunk id, key).
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> occupied, frontier;
+  occupied.reserve(map.NumOccupied());
+  map.ForEachVoxel(VoxelState::kOccupied, [&](const VoxelKey& key) {
+    const std::uint64_t packed = PackKey(key);
+    occupied.emplace_back(ChunkIdOf(packed), packed);
+  });
+  for (std::uint64_t packed : map.frontier()) frontier.emplace_back(ChunkIdOf(packed), packed);
+  std::sort(occupied.begin(), occupied.end());
+  std::sort(frontier.begin(), frontier.end());
+  if (occupied.size() + frontier.size() > std::numeric_limits<std::uint32_t>::max() / 2)
+    throw std::length_error("MapScene: too many voxels for 32-bit primitive IDs");
+
+  auto generation = std::make_unique<Generation>();
+  std::vector<ChunkKeys> keys;
+  // Merge the two chunk-major lists so that chunk ids come out ascending.
+  std::size_t i = 0, j = 0;
+  while (i < occupied.size() || j < frontier.size()) {
+    const bool take_occupied = j == frontier.size() || (i < occupied.size() && occupied[i].first <= frontier[j].first);
+    const std::uint64_t id = take_occupied ? occupied[i].first : frontier[j].first;
+    generation->ids.push_back(id);
+    ChunkKeys& k = keys.emplace_back();
+    for (; i < occupied.size() && occupied[i].first == id; ++i) k.occupied.push_back(occupied[i].second);
+    for (; j < frontier.size() && frontier[j].first == id; ++j) k.frontier.push_back(frontier[j].second);
   }
-  rtcSetSceneFlags(scene.get(), RTC_SCENE_FLAG_NONE);
-  rtcSetSceneBuildQuality(scene.get(), RTC_BUILD_QUALITY_MEDIUM);
-  rtcCommitScene(scene.get());
-  ThrowOnEmbreeError(device_.get(), "rtcCommitScene (map scene)");
-  // Nothing below throws: the new scene and what it indexes replace the old ones together.
-  scene_ = std::move(scene);  // the old scene is released before its contents
-  contents_ = std::move(contents);
+  generation->by_geometry = FillChunks(map, keys);  // geometry ID = the chunk's rank
+  for (unsigned g = 0; g < generation->ids.size(); ++g) generation->geometry.push_back(g);
+  generation->num_boxes = occupied.size() + frontier.size();
+  // Both buffers from scratch: the back one first (a throw there leaves the scene as it was).
+  Buffer front, back;
+  Sync(&back, generation->by_geometry);
+  if (options_.chunk_voxels > 0) Sync(&front, generation->by_geometry);
+  front_ = std::move(back);
+  back_ = std::move(front);  // the one-scene layout keeps no back buffer: Update rebuilds whole
+  generation_ = std::move(generation);
+}
+
+SceneUpdateReport MapScene::Update(const VoxelMap& map, const IntegrationReport& changes) {
+  SceneUpdateReport report;
+  if (options_.chunk_voxels == 0 || map.resolution() != resolution_) {
+    Rebuild(map);
+    report.full = true;
+    report.chunks = report.chunks_rebuilt = num_chunks();
+    report.boxes_rebuilt = num_boxes();
+    return report;
+  }
+  // The candidates of each touched chunk: keys whose occupied or frontier membership may have
+  // changed (their final state is read from the map: the gathered lists may hold a key twice),
+  // and chunks whose points changed.
+  std::map<std::uint64_t, ChunkKeys> touched;
+  for (const VoxelChange& c : changes.state_changes)
+    if (c.before == VoxelState::kOccupied || c.after == VoxelState::kOccupied)
+      touched[ChunkIdOf(PackKey(c.key))].occupied.push_back(PackKey(c.key));
+  for (const VoxelKey& k : changes.points_changed) touched[ChunkIdOf(PackKey(k))];
+  for (const auto* list : {&changes.frontier_added, &changes.frontier_removed})
+    for (const VoxelKey& k : *list) touched[ChunkIdOf(PackKey(k))].frontier.push_back(PackKey(k));
+  report.chunks = num_chunks();
+  if (touched.empty()) return report;
+
+  const Generation& old = *generation_;
+  std::vector<std::uint64_t> ids;
+  std::vector<ChunkKeys> keys;
+  for (auto& [id, candidates] : touched) {
+    ids.push_back(id);
+    keys.push_back(std::move(candidates));
+  }
+  tbb::parallel_for(std::size_t(0), ids.size(), [&](std::size_t w) {
+    ChunkKeys& candidates = keys[w];
+    SortUnique(&candidates.occupied);
+    SortUnique(&candidates.frontier);
+    std::vector<std::uint64_t> occupied_before, frontier_before, occupied_now, frontier_now;
+    if (const Chunk* chunk = old.Find(ids[w]))
+      for (const Box& box : chunk->boxes)
+        (box.kind == std::uint8_t(HitKind::kOccupied) ? occupied_before : frontier_before).push_back(box.key);
+    for (std::uint64_t k : candidates.occupied)
+      if (map.StateOf(UnpackKey(k)) == VoxelState::kOccupied) occupied_now.push_back(k);
+    for (std::uint64_t k : candidates.frontier)
+      if (map.frontier().count(k) != 0) frontier_now.push_back(k);
+    candidates.occupied = Replace(occupied_before, candidates.occupied, occupied_now);
+    candidates.frontier = Replace(frontier_before, candidates.frontier, frontier_now);
+  });
+  std::vector<std::shared_ptr<const Chunk>> rebuilt = FillChunks(map, keys);  // null: the chunk is now empty
+
+  // The new generation: the old chunks merged with the rebuilt ones. A chunk keeps its geometry
+  // ID; a removed one frees it; a new one takes the lowest free ID.
+  auto generation = std::make_unique<Generation>();
+  generation->by_geometry = old.by_geometry;
+  std::vector<unsigned> free_ids;
+  std::vector<std::pair<std::uint64_t, unsigned>> kept;  // (chunk id, geometry ID)
+  std::size_t o = 0;
+  for (std::size_t w = 0; w <= ids.size(); ++w) {
+    const std::uint64_t end = w < ids.size() ? ids[w] : std::numeric_limits<std::uint64_t>::max();
+    for (; o < old.ids.size() && old.ids[o] < end; ++o) kept.emplace_back(old.ids[o], old.geometry[o]);
+    if (w == ids.size()) break;
+    ++report.chunks_rebuilt;
+    const bool existed = o < old.ids.size() && old.ids[o] == ids[w];
+    const unsigned geometry = existed ? old.geometry[o++] : std::numeric_limits<unsigned>::max();
+    if (rebuilt[w]) report.boxes_rebuilt += rebuilt[w]->boxes.size();
+    if (existed && rebuilt[w]) {
+      generation->by_geometry[geometry] = rebuilt[w];
+      kept.emplace_back(ids[w], geometry);
+    } else if (existed) {
+      generation->by_geometry[geometry] = nullptr;
+    }
+  }
+  for (unsigned g = 0; g < generation->by_geometry.size(); ++g)
+    if (!generation->by_geometry[g]) free_ids.push_back(g);
+  std::size_t next_free = 0;
+  for (std::size_t w = 0; w < ids.size(); ++w) {  // chunks that did not exist before
+    if (!rebuilt[w] || old.Find(ids[w])) continue;
+    unsigned geometry;
+    if (next_free < free_ids.size()) {
+      geometry = free_ids[next_free++];
+    } else {
+      geometry = unsigned(generation->by_geometry.size());
+      generation->by_geometry.emplace_back();
+    }
+    generation->by_geometry[geometry] = rebuilt[w];
+    kept.emplace_back(ids[w], geometry);
+  }
+  std::sort(kept.begin(), kept.end());
+  for (const auto& [id, geometry] : kept) {
+    generation->ids.push_back(id);
+    generation->geometry.push_back(geometry);
+    generation->num_boxes += generation->by_geometry[geometry]->boxes.size();
+  }
+  Publish(std::move(generation));
+  report.chunks = num_chunks();
+  return report;
+}
+
+const MapScene::Chunk* MapScene::Generation::Find(std::uint64_t id) const {
+  const auto at = std::lower_bound(ids.begin(), ids.end(), id);
+  return at != ids.end() && *at == id ? by_geometry[geometry[std::size_t(at - ids.begin())]].get() : nullptr;
 }
 
 }  // namespace scenic

@@ -7,6 +7,20 @@
 // (Embree 3.13.5, 136 k-voxel room, first hits, 1 thread): boxes ~5.6 M rays/s, exposed faces as
 // quads ~5.0, 12 triangles per cube ~2.6. Boxes also build fastest (~31 ms vs 326 ms for
 // triangles) and carry the voxel identity directly as the primitive ID.
+//
+// Layout: the boxes are partitioned into cubic chunks of `chunk_voxels` voxels per edge, each one
+// Embree user geometry of a dynamic scene, for which Embree keeps one BVH per geometry and, on
+// commit, rebuilds only those of the geometries attached since and the level above them. After
+// an observation only the chunks its change report touches are built anew. Measured against
+// instancing each chunk's own scene into a top-level scene (bench_raycast, 2000 views): instances
+// cost 13-16 % of the full cost's throughput for any chunk size from 8 to 64 voxels, the dynamic
+// scene nothing measurable. `chunk_voxels = 0` keeps the first round's layout, every box in one
+// static scene rebuilt whole: the oracle of the chunked one and the baseline of BM_SceneUpdate
+// and BM_NbvCost_Layout.
+//
+// Determinism: the first hit of a ray does not depend on the layout. Ties in t (a ray through an
+// edge shared by two boxes) go to the box of lower rank, occupied before frontier, then by packed
+// key: the order of the single scene's primitive IDs, across chunks as within one.
 #pragma once
 
 #include <cstdint>
@@ -25,24 +39,40 @@ struct MapSceneOptions {
   // lambda e is formed, so that the cost can tell good views from bad. 0 means the squared voxel
   // size: a point as uncertain as one voxel has lambda = 1.
   double lambda_unit = 0.0;
+  // Edge of a chunk in voxels: a power of two in [2, 1024], or 0 for one scene of every box.
+  // 16 (0.8 m at 5 cm) measured best in bench_raycast (README, "Incremental scene").
+  int chunk_voxels = 16;
   void Check() const;  // throws std::invalid_argument naming the field
 };
 
 enum class HitKind : std::uint8_t { kNone = 0, kOccupied = 1, kFrontier = 2 };
 
+class MapScene;
+
 // Embree intersect context extended with what the box callback needs to know: whether the
-// caller will read the hit's points (then the callback prefetches them).
+// caller will read the hit's points (then the callback prefetches them), and the scene (to rank
+// a tie against a box of another chunk).
 struct MapIntersectContext {
   RTCIntersectContext embree;  // first member: Embree passes a pointer to it to the callback
   bool prefetch_points = false;
+  const MapScene* scene = nullptr;
 };
-void InitMapIntersectContext(MapIntersectContext* context, bool prefetch_points);
+void InitMapIntersectContext(MapIntersectContext* context, const MapScene& scene, bool prefetch_points);
 
-// Thread safety: build (constructor or Rebuild), then query from many threads; Rebuild must not
-// run concurrently with queries.
-// Error policy: Rebuild gives the strong guarantee. The new boxes, point blocks and BVH are built
-// completely beside the old ones and swapped in only after Embree's commit succeeded; if anything
-// throws (an Embree error, memory), the scene answers exactly as before.
+// What an Update did, for benchmarks, tests and logs.
+struct SceneUpdateReport {
+  bool full = false;               // rebuilt from scratch (one-scene layout, or Rebuild)
+  std::size_t chunks = 0;          // chunks after the update
+  std::size_t chunks_rebuilt = 0;  // chunks built anew or removed
+  std::size_t boxes_rebuilt = 0;   // boxes in the chunks built anew
+};
+
+// Thread safety: build (constructor, Rebuild or Update), then query from many threads; Rebuild
+// and Update must not run concurrently with queries.
+// Error policy: Rebuild and Update give the strong guarantee. New chunks, their BVHs and the top
+// level are built completely beside the old ones (unchanged chunks are shared) and swapped in
+// only after every Embree commit succeeded; if anything throws (an Embree error, memory), the
+// scene answers exactly as before.
 class MapScene {
  public:
   MapScene(const EmbreeDevice& device, const VoxelMap& map, const MapSceneOptions& options = {});
@@ -50,21 +80,27 @@ class MapScene {
   MapScene(const MapScene&) = delete;
   MapScene& operator=(const MapScene&) = delete;
 
-  // Follows the map after an Integrate (strong guarantee, above). The scene is rebuilt from the map's occupied and frontier
-  // voxels: bench_raycast's BM_SceneUpdate shows this costs tens of milliseconds for the 136 k-voxel
-  // room, less than scoring one SMC iteration, and it keeps points, frontier and boxes consistent.
+  // Builds the scene from the map's occupied and frontier voxels.
   void Rebuild(const VoxelMap& map);
+  // Follows the map after the updates whose change lists `changes` holds (one report, or several
+  // gathered with AppendChanges since the scene last followed the map): the chunks holding a
+  // voxel that became or stopped being occupied or frontier, or whose points changed, are built
+  // anew from the map; the others are kept. The result equals Rebuild(map) ray for ray
+  // (tests/raycast/map_scene_test.cpp) when `changes` lists every change since then.
+  SceneUpdateReport Update(const VoxelMap& map, const IntegrationReport& changes);
 
-  RTCScene scene() const { return scene_.get(); }
-  std::size_t num_boxes() const { return contents_->boxes.size(); }
-  double resolution() const { return contents_->resolution; }
-  double lambda_unit() const { return contents_->lambda_unit; }
+  RTCScene scene() const;
+  std::size_t num_boxes() const;
+  std::size_t num_chunks() const;
+  double resolution() const { return resolution_; }
+  double lambda_unit() const { return lambda_unit_; }
+  const MapSceneOptions& options() const { return options_; }
 
   // One record per box, 32 bytes, so that the intersect callback and the cost of a hit read one
   // cache line: the box, its kind and key, and where its points are.
   struct alignas(32) Box {
     float min[3];                 // min corner; edge = resolution
-    std::uint32_t first_block;    // index of its first point block
+    std::uint32_t first_block;    // index of its first point block in its chunk
     std::uint64_t key;            // packed voxel key
     std::uint32_t point_count;
     std::uint8_t kind;            // HitKind
@@ -77,28 +113,63 @@ class MapScene {
     float y[kPointLanes];
     float z[kPointLanes];
   };
-
-  // What the BVH indexes; the Embree callbacks read it through the geometry's user pointer, so
-  // it lives on the heap and is replaced as a whole with the scene that points to it.
-  struct Contents {
-    double resolution = 0, lambda_unit = 0;
+  // One chunk: its boxes (occupied by key, then frontier by key) and their point blocks; the user
+  // data of its Embree geometry. Immutable once built; shared by the generations that hold it.
+  struct Chunk {
+    float box_size = 0;
     std::vector<Box> boxes;
     std::vector<PointBlock> blocks;
   };
 
-  const Box& box(std::uint32_t prim) const { return contents_->boxes[prim]; }
-  HitKind KindOf(std::uint32_t prim) const { return HitKind(contents_->boxes[prim].kind); }
-  std::uint64_t KeyOf(std::uint32_t prim) const { return contents_->boxes[prim].key; }
-  const PointBlock* blocks() const { return contents_->blocks.data(); }
-  float box_size() const { return float(contents_->resolution); }
+  // The box a first hit refers to, and the point blocks of its chunk (box->first_block indexes
+  // them). `hit` must be a hit of this scene (geomID valid).
+  struct HitBox {
+    const Box* box;
+    const PointBlock* blocks;
+  };
+  HitBox Resolve(const RTCHit& hit) const {
+    const Chunk& chunk = ChunkOfHit(hit);
+    return {&chunk.boxes[hit.primID], chunk.blocks.data()};
+  }
+  HitKind KindOf(const RTCHit& hit) const { return HitKind(ChunkOfHit(hit).boxes[hit.primID].kind); }
+  std::uint64_t KeyOf(const RTCHit& hit) const { return ChunkOfHit(hit).boxes[hit.primID].key; }
 
  private:
-  std::unique_ptr<Contents> BuildContents(const VoxelMap& map) const;
+  // The chunks queries see, replaced as a whole by Rebuild and Update.
+  struct Generation {
+    std::vector<std::uint64_t> ids;       // chunk ids, ascending (one-scene layout: {0} or none)
+    std::vector<unsigned> geometry;       // parallel to ids: the chunk's Embree geometry ID
+    std::vector<std::shared_ptr<const Chunk>> by_geometry;  // geometry ID -> chunk (null: free ID)
+    std::size_t num_boxes = 0;
+    const Chunk* Find(std::uint64_t id) const;  // nullptr when the chunk has no box
+  };
+  // An Embree scene and the chunks attached to it, by geometry ID.
+  struct Buffer {
+    std::vector<std::shared_ptr<const Chunk>> attached;
+    SceneHandle scene;  // declared last: released first, while the chunks it points to exist
+  };
+  struct ChunkKeys {
+    std::vector<std::uint64_t> occupied, frontier;  // ascending
+  };
+  const Chunk& ChunkOfHit(const RTCHit& hit) const { return *generation_->by_geometry[hit.geomID]; }
+  std::uint64_t ChunkIdOf(std::uint64_t packed_key) const;
+  std::shared_ptr<const Chunk> FillChunk(const VoxelMap& map, const ChunkKeys& keys) const;
+  std::vector<std::shared_ptr<const Chunk>> FillChunks(const VoxelMap& map, const std::vector<ChunkKeys>& keys) const;
+  SceneHandle NewScene() const;
+  void Attach(RTCScene scene, const Chunk& chunk, unsigned id) const;
+  void Sync(Buffer* buffer, const std::vector<std::shared_ptr<const Chunk>>& target) const;
+  void Publish(std::unique_ptr<Generation> generation);
 
   const EmbreeDevice& device_;
   MapSceneOptions options_;
-  std::unique_ptr<Contents> contents_;
-  SceneHandle scene_;  // declared after contents_: released first, while its user data still exists
+  double resolution_ = 0, lambda_unit_ = 0;
+  int chunk_shift_ = 0;  // log2(chunk_voxels); unused for the one-scene layout
+  // Two Embree scenes of the same layout: queries run on the front one; an update brings the
+  // back one (one update behind) to the new generation and swaps them, so that a failing commit
+  // never touches what queries see. Declared after generation_: released first, while the
+  // chunks their geometries point to exist.
+  std::unique_ptr<Generation> generation_;
+  Buffer front_, back_;
 };
 
 }  // namespace scenic

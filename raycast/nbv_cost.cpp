@@ -38,14 +38,14 @@ inline float ExpNonPositive(float x) {
 // Eq. 3 on the scene's structure of arrays: mean over the voxel's points of eq. 2, in blocks of
 // kPointLanes (the arrays are zero-padded), with the lanes beyond the point count weighted 0 and
 // the lanes summed in a fixed order, so that the loop vectorises and the result is deterministic.
-inline float VoxelRayCostSoA(const MapScene& scene, std::uint32_t prim, float rx, float ry, float rz) {
+inline float VoxelRayCostSoA(const MapScene::HitBox& hit, float rx, float ry, float rz) {
   constexpr std::uint32_t kLanes = MapScene::kPointLanes;
-  const MapScene::Box& box = scene.box(prim);
+  const MapScene::Box& box = *hit.box;
   const std::uint32_t count = box.point_count;
   if (count == 0) return 1.0f;
   float sum = 0.0f;
   for (std::uint32_t block = 0; block * kLanes < count; ++block) {
-    const MapScene::PointBlock& b = scene.blocks()[box.first_block + block];
+    const MapScene::PointBlock& b = hit.blocks[box.first_block + block];
     float phi[kLanes];
     for (std::uint32_t j = 0; j < kLanes; ++j) {  // vectorised: one SIMD block of points
       const float cx = b.y[j] * rz - b.z[j] * ry;
@@ -77,6 +77,7 @@ inline RTCRayHit CastRay(const MapScene& scene, MapIntersectContext* context, co
   rh.ray.flags = 0;
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(scene.scene(), &context->embree, &rh);
   return rh;
 }
@@ -157,15 +158,18 @@ double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
   const Eigen::Matrix3f rotation = pose.rotation.toRotationMatrix().cast<float>();
   const Eigen::Vector3f origin = pose.position.cast<float>();
   MapIntersectContext context;
-  InitMapIntersectContext(&context, /*prefetch_points=*/true);
+  InitMapIntersectContext(&context, scene_, /*prefetch_points=*/true);
   double sum = 0;
   for (std::size_t i = 0; i < grid_.size(); ++i) {
     const Eigen::Vector3f d = rotation * grid_[i].cast<float>();
     const RTCRayHit rh = CastRay(scene_, &context, origin, d, float(camera_.near), float(camera_.far));
     double cost = options_.gamma;
-    if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID && scene_.KindOf(rh.hit.primID) == HitKind::kOccupied) {
-      const float s = grid_inverse_norm_[i];
-      cost = double(VoxelRayCostSoA(scene_, rh.hit.primID, d.x() * s, d.y() * s, d.z() * s));
+    if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
+      const MapScene::HitBox hit = scene_.Resolve(rh.hit);
+      if (hit.box->kind == std::uint8_t(HitKind::kOccupied)) {
+        const float s = grid_inverse_norm_[i];
+        cost = double(VoxelRayCostSoA(hit, d.x() * s, d.y() * s, d.z() * s));
+      }
     }
     sum += cost;
   }
@@ -187,7 +191,7 @@ std::uint64_t NbvCostEvaluator::CountHits(std::span<const Pose> poses) const {
     const Eigen::Matrix3f rotation = poses[p].rotation.toRotationMatrix().cast<float>();
     const Eigen::Vector3f origin = poses[p].position.cast<float>();
     MapIntersectContext context;
-    InitMapIntersectContext(&context, /*prefetch_points=*/false);  // traversal only
+    InitMapIntersectContext(&context, scene_, /*prefetch_points=*/false);  // traversal only
     std::uint32_t count = 0;
     for (const Eigen::Vector3d& g : grid_) {
       const Eigen::Vector3f d = rotation * g.cast<float>();
@@ -206,7 +210,7 @@ std::vector<RayResult> NbvCostEvaluator::CastView(const Pose& pose) const {
   const Eigen::Matrix3f rotation = pose.rotation.toRotationMatrix().cast<float>();
   const Eigen::Vector3f origin = pose.position.cast<float>();
   MapIntersectContext context;
-  InitMapIntersectContext(&context, /*prefetch_points=*/true);
+  InitMapIntersectContext(&context, scene_, /*prefetch_points=*/true);
   std::vector<RayResult> results;
   for (std::size_t i = 0; i < grid_.size(); ++i) {
     const Eigen::Vector3f d = rotation * grid_[i].cast<float>();
@@ -214,11 +218,12 @@ std::vector<RayResult> NbvCostEvaluator::CastView(const Pose& pose) const {
     RayResult r;
     r.cost = options_.gamma;
     if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
-      r.kind = scene_.KindOf(rh.hit.primID);
-      r.key = scene_.KeyOf(rh.hit.primID);
+      const MapScene::HitBox hit = scene_.Resolve(rh.hit);
+      r.kind = HitKind(hit.box->kind);
+      r.key = hit.box->key;
       if (r.kind == HitKind::kOccupied) {
         const float s = grid_inverse_norm_[i];
-        r.cost = VoxelRayCostSoA(scene_, rh.hit.primID, d.x() * s, d.y() * s, d.z() * s);
+        r.cost = VoxelRayCostSoA(hit, d.x() * s, d.y() * s, d.z() * s);
       }
     }
     results.push_back(r);

@@ -1,0 +1,197 @@
+// The chunked, incremental MapScene against its oracles: a scene built from scratch and the
+// one-scene layout (chunk_voxels = 0), ray for ray, after a sequence of random observations.
+#include "raycast/map_scene.h"
+
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "raycast/nbv_cost.h"
+
+namespace scenic {
+namespace {
+
+constexpr double kResolution = 0.05;
+
+// A 3 x 2.5 x 1.5 m room: walls occupied, the inside empty but for a block left unobserved (so
+// that there is a frontier), as the map of a first few observations looks.
+VoxelMap MakeRoom() {
+  VoxelMap map;
+  std::vector<Eigen::Vector3d> empty, walls, unknown;
+  for (int i = 0; i < 60; ++i)
+    for (int j = 0; j < 50; ++j)
+      for (int k = 0; k < 30; ++k) {
+        const Eigen::Vector3d c = kResolution * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
+        const bool wall = i == 0 || j == 0 || k == 0 || i == 59 || j == 49 || k == 29;
+        (wall ? walls : empty).push_back(c);
+        if (i > 35 && j > 25 && k > 8 && !wall) unknown.push_back(c);
+      }
+  map.SetVoxelStates(empty, VoxelState::kEmpty);
+  map.SetVoxelStates(unknown, VoxelState::kUnobserved);
+  map.SetVoxelStates(walls, VoxelState::kOccupied);
+  return map;
+}
+
+// An observation from a random origin inside the room: points with random anisotropic
+// covariances on a random patch, either of a wall (new points in occupied voxels) or in the
+// unobserved block (new occupied voxels, free space and frontier carved towards them).
+IntegrationReport Observe(VoxelMap* map, std::mt19937_64* rng) {
+  std::uniform_real_distribution<double> u(0, 1), c(-0.5, 0.5), sigma(0.004, 0.05);
+  const Eigen::Vector3d origin(0.3 + 1.4 * u(*rng), 0.3 + 1.0 * u(*rng), 0.3 + 0.9 * u(*rng));
+  const double extent = 0.1 + 0.5 * u(*rng);
+  Eigen::Vector3d centre, spread;
+  if (u(*rng) < 0.5) {  // a wall: x = 0 or 3 m, or the floor
+    const int wall = int(u(*rng) * 3);
+    centre = Eigen::Vector3d(0.3 + 2.4 * u(*rng), 0.3 + 1.9 * u(*rng), 0.2 + 1.1 * u(*rng));
+    spread = Eigen::Vector3d(extent, extent, extent);
+    const int axis = wall == 2 ? 2 : 0;
+    centre(axis) = wall == 1 ? 2.975 : 0.025;
+    spread(axis) = 0.0;
+  } else {  // the unobserved block x > 1.8, y > 1.3, z > 0.45
+    centre = Eigen::Vector3d(1.9 + 1.0 * u(*rng), 1.4 + 1.0 * u(*rng), 0.5 + 0.9 * u(*rng));
+    spread = Eigen::Vector3d(extent, extent, 0.2 * extent);
+  }
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Matrix3d> covariances;
+  for (int p = 0; p < 400; ++p) {
+    points.push_back(centre + spread.cwiseProduct(Eigen::Vector3d(c(*rng), c(*rng), c(*rng))));
+    const Eigen::Matrix3d rotation =
+        Eigen::Quaterniond(Eigen::Vector4d(c(*rng), c(*rng), c(*rng), c(*rng)).normalized()).toRotationMatrix();
+    const Eigen::Vector3d s(sigma(*rng), sigma(*rng), sigma(*rng));
+    covariances.push_back(rotation * s.cwiseAbs2().asDiagonal() * rotation.transpose());
+  }
+  return map->Integrate(points, covariances, std::vector<Eigen::Vector3d>{origin});
+}
+
+std::vector<Pose> RandomPoses(std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> px(0.2, 2.8), py(0.2, 2.3), pz(0.2, 1.3), angle(-M_PI, M_PI),
+      pitch(-0.8, 0.8);
+  std::vector<Pose> poses;
+  for (int i = 0; i < 30; ++i) poses.push_back(Pose::FromPositionYawPitch({px(rng), py(rng), pz(rng)}, angle(rng), pitch(rng)));
+  return poses;
+}
+
+// Every ray's first hit and cost, bit for bit.
+std::vector<RayResult> CastAll(const MapScene& scene, const std::vector<Pose>& poses) {
+  PinholeCamera camera;
+  camera.far = 4.0;
+  const NbvCostEvaluator evaluator(scene, camera);
+  std::vector<RayResult> all;
+  for (const Pose& pose : poses) {
+    const std::vector<RayResult> rays = evaluator.CastView(pose);
+    all.insert(all.end(), rays.begin(), rays.end());
+  }
+  return all;
+}
+
+void ExpectSameRays(const std::vector<RayResult>& a, const std::vector<RayResult>& b, const std::string& what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  std::size_t different = 0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    different += a[i].kind != b[i].kind || a[i].key != b[i].key || a[i].cost != b[i].cost;
+  EXPECT_EQ(different, 0u) << what << ": " << different << " of " << a.size() << " rays differ";
+}
+
+MapSceneOptions Chunked(int voxels) {
+  MapSceneOptions options;
+  options.chunk_voxels = voxels;
+  return options;
+}
+
+TEST(MapSceneTest, IncrementalUpdatesEqualFreshScenesRayForRay) {
+  const EmbreeDevice device;
+  VoxelMap map = MakeRoom();
+  std::mt19937_64 rng(7);
+  const std::vector<Pose> poses = RandomPoses(11);
+  MapScene scene(device, map, Chunked(4));
+  std::size_t kept_somewhere = 0;
+  for (int step = 0; step < 12; ++step) {
+    IntegrationReport changes = Observe(&map, &rng);
+    if (step % 4 == 3) AppendChanges(Observe(&map, &rng), &changes);  // two observations, one update
+    if (step == 6) {  // a forced state (a prior), with voxels leaving the map: the octree is rebuilt
+      const std::vector<Eigen::Vector3d> cleared = {{0.025, 1.0, 0.5}, {1.5, 1.2, 0.025}, {2.9, 2.4, 1.4}};
+      AppendChanges(map.SetVoxelStates(cleared, VoxelState::kUnobserved), &changes);
+    }
+    const SceneUpdateReport report = scene.Update(map, changes);
+    EXPECT_FALSE(report.full);
+    EXPECT_GT(report.chunks_rebuilt, 0u);
+    kept_somewhere += report.chunks_rebuilt < report.chunks;
+    const MapScene fresh(device, map, Chunked(4));
+    const MapScene single(device, map, Chunked(0));
+    EXPECT_EQ(scene.num_boxes(), fresh.num_boxes());
+    EXPECT_EQ(scene.num_boxes(), single.num_boxes());
+    EXPECT_EQ(scene.num_chunks(), fresh.num_chunks());
+    const std::vector<RayResult> rays = CastAll(scene, poses);
+    ExpectSameRays(rays, CastAll(fresh, poses), "step " + std::to_string(step) + " vs a fresh chunked scene");
+    ExpectSameRays(rays, CastAll(single, poses), "step " + std::to_string(step) + " vs the one-scene layout");
+  }
+  EXPECT_GT(kept_somewhere, 6u);  // local observations leave most chunks alone
+}
+
+TEST(MapSceneTest, TheLayoutDoesNotChangeAnyFirstHit) {
+  const EmbreeDevice device;
+  VoxelMap map = MakeRoom();
+  std::mt19937_64 rng(3);
+  for (int i = 0; i < 5; ++i) Observe(&map, &rng);
+  const std::vector<Pose> poses = RandomPoses(5);
+  const std::vector<RayResult> single = CastAll(MapScene(device, map, Chunked(0)), poses);
+  std::size_t hits = 0;
+  for (const RayResult& r : single) hits += r.kind != HitKind::kNone;
+  EXPECT_GT(hits, single.size() / 2);
+  for (int voxels : {2, 8, 16, 64, 1024})
+    ExpectSameRays(CastAll(MapScene(device, map, Chunked(voxels)), poses), single, std::to_string(voxels) + "-voxel chunks");
+}
+
+TEST(MapSceneTest, AnUpdateWithoutRelevantChangesRebuildsNothing) {
+  const EmbreeDevice device;
+  VoxelMap map = MakeRoom();
+  MapScene scene(device, map, Chunked(8));
+  const std::size_t chunks = scene.num_chunks();
+  EXPECT_EQ(scene.Update(map, IntegrationReport{}).chunks_rebuilt, 0u);
+  // Free space carved deep inside known free space changes no box.
+  const std::vector<Eigen::Vector3d> inside = {{1.0, 1.0, 0.5}};
+  const IntegrationReport carving = map.SetVoxelStates(inside, VoxelState::kEmpty);
+  const SceneUpdateReport report = scene.Update(map, carving);
+  EXPECT_EQ(report.chunks_rebuilt, 0u);
+  EXPECT_EQ(report.chunks, chunks);
+  // The one-scene layout rebuilds whole.
+  MapScene single(device, map, Chunked(0));
+  EXPECT_TRUE(single.Update(map, carving).full);
+}
+
+TEST(MapSceneTest, ImpossibleChunkSizesAreRejected) {
+  for (int voxels : {-1, 1, 3, 12, 2048}) EXPECT_THROW(Chunked(voxels).Check(), std::invalid_argument) << voxels;
+  for (int voxels : {0, 2, 16, 1024}) EXPECT_NO_THROW(Chunked(voxels).Check()) << voxels;
+  const EmbreeDevice device;
+  EXPECT_THROW(MapScene(device, VoxelMap{}, Chunked(5)), std::invalid_argument);
+}
+
+// Embree's allocations fail while this monitor is installed: a real out-of-memory during a build.
+bool RefuseAllocations(void*, ssize_t bytes, bool) { return bytes <= 0; }
+
+TEST(MapSceneTest, AFailingUpdateLeavesTheOldSceneAnsweringAsBefore) {
+  const EmbreeDevice device;
+  VoxelMap map = MakeRoom();
+  std::mt19937_64 rng(9);
+  MapScene scene(device, map, Chunked(4));
+  const std::vector<Pose> poses = RandomPoses(2);
+  const std::vector<RayResult> before = CastAll(scene, poses);
+  const std::size_t boxes = scene.num_boxes(), chunks = scene.num_chunks();
+  IntegrationReport changes = Observe(&map, &rng);
+  AppendChanges(Observe(&map, &rng), &changes);
+  rtcSetDeviceMemoryMonitorFunction(device.get(), RefuseAllocations, nullptr);
+  EXPECT_THROW(scene.Update(map, changes), std::runtime_error);
+  rtcSetDeviceMemoryMonitorFunction(device.get(), nullptr, nullptr);
+  EXPECT_EQ(scene.num_boxes(), boxes);
+  EXPECT_EQ(scene.num_chunks(), chunks);
+  ExpectSameRays(CastAll(scene, poses), before, "after the failed update");
+  // The same changes applied again once the device can allocate.
+  scene.Update(map, changes);
+  ExpectSameRays(CastAll(scene, poses), CastAll(MapScene(device, map, Chunked(4)), poses), "after the retry");
+}
+
+}  // namespace
+}  // namespace scenic
