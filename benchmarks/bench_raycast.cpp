@@ -147,6 +147,39 @@ BENCHMARK(BM_NbvCost_Layout)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
+// Whether incremental updates keep the BVH as good as a fresh build: the full cost on a room map
+// after 60 streamed observations (1,000 points on random 1 x 1 m patches of the x = 10 m wall,
+// the scene updated after each), with the scene as the updates left it (updated:1) and rebuilt
+// from scratch (updated:0). Chunked layout (the default).
+void BM_NbvCost_AfterUpdates(benchmark::State& state) {
+  Fixture& f = Get();
+  static BenchRoom room = MakeBenchRoom();
+  static std::unique_ptr<MapScene> updated, fresh;
+  if (!updated) {
+    updated = std::make_unique<MapScene>(f.device, room.map);
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> y(0.5, 6.5), z(0.2, 1.8);
+    const Eigen::Vector3d origin[1] = {{5.0, 4.0, 1.5}};
+    for (int i = 0; i < 60; ++i) {
+      const double y0 = y(rng), z0 = z(rng);
+      updated->Update(room.map, IntegrateWallObservation(&room.map, 1000, 0.01, y0, y0 + 1, z0, z0 + 1, origin, 100 + i));
+    }
+    fresh = std::make_unique<MapScene>(f.device, room.map);
+  }
+  const MapScene& scene = state.range(0) ? *updated : *fresh;
+  const std::span<const Pose> poses(f.poses.data(), 2000);
+  const NbvCostEvaluator evaluator(scene, f.camera, Options(1));
+  double checksum = 0;
+  for (auto _ : state) {
+    const std::vector<double> costs = evaluator.Evaluate(poses);
+    checksum = costs[7];
+    benchmark::DoNotOptimize(costs.data());
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(poses.size() * evaluator.rays_per_view()));
+  state.counters["cost_7"] = checksum;
+}
+BENCHMARK(BM_NbvCost_AfterUpdates)->ArgName("updated")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 // Following the map after a 20 k-point observation of one wall (y 0.5-7.5 m, z 0.2-2.8 m of the
 // x = 10 m wall, from the room's centre): Update with the observation's change report. In steady
 // state the scene's back buffer is one update behind, so before every iteration (untimed) the
@@ -290,6 +323,8 @@ int main(int argc, char** argv) {
              "BM_NbvCost_Layout/chunk:0/threads:2/real_time", "items_per_second", 0.9},
        Ratio{"chunked_vs_single_scene_cost_1_thread", "BM_NbvCost_Layout/chunk:16/threads:1/real_time",
              "BM_NbvCost_Layout/chunk:0/threads:1/real_time", "items_per_second", 0.9},
+       Ratio{"cost_after_60_updates_vs_fresh_scene_1_thread", "BM_NbvCost_AfterUpdates/updated:1/real_time",
+             "BM_NbvCost_AfterUpdates/updated:0/real_time", "items_per_second", 0.9},
        Ratio{"scene_update_full_over_incremental_time", "BM_SceneUpdate/chunk:0/real_time",
              "BM_SceneUpdate/chunk:16/real_time", "real_time"},
        Ratio{"unobserved_march_vs_octomap_castray_2_threads", "BM_UnobservedMarch/poses:1000/threads:2/real_time",

@@ -162,9 +162,9 @@ MapScene::MapScene(const EmbreeDevice& device, const VoxelMap& map, const MapSce
 
 MapScene::~MapScene() = default;
 
-RTCScene MapScene::scene() const { return front_.scene.get(); }
+RTCScene MapScene::scene() const { return generation_->scene.get(); }
 std::size_t MapScene::num_boxes() const { return generation_->num_boxes; }
-std::size_t MapScene::num_chunks() const { return generation_->ids.size(); }
+std::size_t MapScene::num_chunks() const { return generation_->chunks.size(); }
 
 std::uint64_t MapScene::ChunkIdOf(std::uint64_t packed_key) const {
   if (options_.chunk_voxels == 0) return 0;
@@ -174,12 +174,12 @@ std::uint64_t MapScene::ChunkIdOf(std::uint64_t packed_key) const {
 }
 
 // One chunk's boxes from its occupied and frontier keys (each ascending), with the points' scaled
-// lambda e; no Embree call.
-std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, const ChunkKeys& keys) const {
-  if (keys.occupied.empty() && keys.frontier.empty()) return nullptr;
+// lambda e.
+std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, const std::vector<std::uint64_t>& occupied,
+                                                            const std::vector<std::uint64_t>& frontier) const {
   auto chunk = std::make_shared<Chunk>();
   chunk->box_size = float(resolution_);
-  chunk->boxes.reserve(keys.occupied.size() + keys.frontier.size());
+  chunk->boxes.reserve(occupied.size() + frontier.size());
   const double half = resolution_ / 2;
   const double scale = 1.0 / lambda_unit_;
   auto add = [&](std::uint64_t packed, HitKind kind) {
@@ -203,77 +203,52 @@ std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, 
     }
     chunk->boxes.push_back(box);
   };
-  for (std::uint64_t k : keys.occupied) add(k, HitKind::kOccupied);
-  for (std::uint64_t k : keys.frontier) add(k, HitKind::kFrontier);
+  for (std::uint64_t k : occupied) add(k, HitKind::kOccupied);
+  for (std::uint64_t k : frontier) add(k, HitKind::kFrontier);
   return chunk;
 }
 
+// Fills the chunks of `keys` in parallel (no Embree call).
 std::vector<std::shared_ptr<const MapScene::Chunk>> MapScene::FillChunks(const VoxelMap& map,
                                                                         const std::vector<ChunkKeys>& keys) const {
   std::vector<std::shared_ptr<const Chunk>> chunks(keys.size());
-  tbb::parallel_for(std::size_t(0), keys.size(), [&](std::size_t c) { chunks[c] = FillChunk(map, keys[c]); });
+  tbb::parallel_for(std::size_t(0), keys.size(), [&](std::size_t c) {
+    if (!keys[c].occupied.empty() || !keys[c].frontier.empty()) chunks[c] = FillChunk(map, keys[c].occupied, keys[c].frontier);
+  });
   return chunks;
 }
 
-// Attaches a chunk's boxes to `scene` as one user geometry (user pointer: the chunk) with ID `id`.
-void MapScene::Attach(RTCScene scene, const Chunk& chunk, unsigned id) const {
-  RTCGeometry geometry = rtcNewGeometry(device_.get(), RTC_GEOMETRY_TYPE_USER);
-  ThrowOnEmbreeError(device_.get(), "rtcNewGeometry (map chunk)");
-  rtcSetGeometryUserPrimitiveCount(geometry, unsigned(chunk.boxes.size()));
-  rtcSetGeometryUserData(geometry, const_cast<Chunk*>(&chunk));  // read only, by the callbacks
-  rtcSetGeometryBoundsFunction(geometry, BoxBounds, nullptr);
-  rtcSetGeometryIntersectFunction(geometry, BoxIntersect);
-  rtcCommitGeometry(geometry);
-  rtcAttachGeometryByID(scene, geometry, id);
-  rtcReleaseGeometry(geometry);
-  ThrowOnEmbreeError(device_.get(), "rtcAttachGeometryByID (map chunk)");
-}
-
-// A new, empty scene of the layout: the one-scene layout is static (one BVH, rebuilt whole); the
-// chunked one is dynamic, for which Embree keeps one BVH per geometry and rebuilds on commit only
-// those of geometries attached since, plus the level above them.
-SceneHandle MapScene::NewScene() const {
+// The scene of a generation: one user geometry per chunk (user pointer: the chunk, geometry ID:
+// its index), one static BVH over all of them. Measured against the two-level alternatives
+// (bench_raycast, and an SMC-heavy experiment run): instancing each chunk's own scene costs 13-16 %
+// of the full cost's throughput in the benchmark room and ~30 % of the SMC's time in the
+// experiment; Embree's two-level dynamic scene (RTC_BUILD_QUALITY_LOW) commits an update in 6 ms
+// but is 20-40 % slower for the SMC's views, and any LOW-quality BVH (two-level or not) changed
+// first hits against the MEDIUM one (the experiment with seed 1 diverged at pair 19; not traced
+// further), so neither is used: an update re-fills only the touched chunks and
+// rebuilds the one BVH. Commits run on this thread: a commit that fails inside a TBB task of
+// ours never returns (seen with a failing allocation: Embree's cancellation of its tasks spins).
+void MapScene::BuildScene(Generation* generation) const {
   SceneHandle scene(rtcNewScene(device_.get()));
   ThrowOnEmbreeError(device_.get(), "rtcNewScene (map scene)");
-  const bool chunked = options_.chunk_voxels > 0;
-  rtcSetSceneFlags(scene.get(), chunked ? RTC_SCENE_FLAG_DYNAMIC : RTC_SCENE_FLAG_NONE);
-  rtcSetSceneBuildQuality(scene.get(), chunked ? RTC_BUILD_QUALITY_LOW : RTC_BUILD_QUALITY_MEDIUM);
-  return scene;
-}
-
-// Brings `buffer` to the chunks of `target` (by geometry ID): detaches what changed, attaches
-// the new chunks, commits. If anything throws, the buffer is reset to an empty scene, so that
-// its next sync attaches everything (it never holds a half-committed state).
-void MapScene::Sync(Buffer* buffer, const std::vector<std::shared_ptr<const Chunk>>& target) const {
-  try {
-    if (!buffer->scene) buffer->scene = NewScene();
-    buffer->attached.resize(std::max(buffer->attached.size(), target.size()));
-    for (std::size_t id = 0; id < buffer->attached.size(); ++id) {
-      const Chunk* want = id < target.size() ? target[id].get() : nullptr;
-      if (buffer->attached[id].get() == want) continue;
-      if (buffer->attached[id]) rtcDetachGeometry(buffer->scene.get(), unsigned(id));
-      buffer->attached[id] = nullptr;
-      if (want) {
-        Attach(buffer->scene.get(), *want, unsigned(id));
-        buffer->attached[id] = target[id];
-      }
-    }
-    buffer->attached.resize(target.size());
-    rtcCommitScene(buffer->scene.get());
-    ThrowOnEmbreeError(device_.get(), "rtcCommitScene (map scene)");
-  } catch (...) {
-    buffer->scene.reset();
-    buffer->attached.clear();
-    throw;
+  for (std::size_t i = 0; i < generation->chunks.size(); ++i) {
+    const Chunk& chunk = *generation->chunks[i];
+    RTCGeometry geometry = rtcNewGeometry(device_.get(), RTC_GEOMETRY_TYPE_USER);
+    ThrowOnEmbreeError(device_.get(), "rtcNewGeometry (map chunk)");
+    rtcSetGeometryUserPrimitiveCount(geometry, unsigned(chunk.boxes.size()));
+    rtcSetGeometryUserData(geometry, const_cast<Chunk*>(&chunk));  // read only, by the callbacks
+    rtcSetGeometryBoundsFunction(geometry, BoxBounds, nullptr);
+    rtcSetGeometryIntersectFunction(geometry, BoxIntersect);
+    rtcCommitGeometry(geometry);
+    rtcAttachGeometryByID(scene.get(), geometry, unsigned(i));
+    rtcReleaseGeometry(geometry);
+    ThrowOnEmbreeError(device_.get(), "rtcAttachGeometryByID (map chunk)");
   }
-}
-
-// Makes `generation` what queries see: the back buffer is brought to it and committed, then
-// becomes the front. The old front becomes the back, one update behind.
-void MapScene::Publish(std::unique_ptr<Generation> generation) {
-  Sync(&back_, generation->by_geometry);
-  std::swap(front_, back_);  // nothing below throws
-  generation_ = std::move(generation);
+  rtcSetSceneFlags(scene.get(), RTC_SCENE_FLAG_NONE);
+  rtcSetSceneBuildQuality(scene.get(), RTC_BUILD_QUALITY_MEDIUM);
+  rtcCommitScene(scene.get());
+  ThrowOnEmbreeError(device_.get(), "rtcCommitScene (map scene)");
+  generation->scene = std::move(scene);
 }
 
 void MapScene::Rebuild(const VoxelMap& map) {
@@ -294,26 +269,26 @@ void MapScene::Rebuild(const VoxelMap& map) {
 
   auto generation = std::make_unique<Generation>();
   std::vector<ChunkKeys> keys;
+  auto slot = [&](std::uint64_t id) -> ChunkKeys& {
+    if (generation->ids.empty() || generation->ids.back() != id) {
+      generation->ids.push_back(id);
+      keys.emplace_back();
+    }
+    return keys.back();
+  };
   // Merge the two chunk-major lists so that chunk ids come out ascending.
   std::size_t i = 0, j = 0;
   while (i < occupied.size() || j < frontier.size()) {
     const bool take_occupied = j == frontier.size() || (i < occupied.size() && occupied[i].first <= frontier[j].first);
     const std::uint64_t id = take_occupied ? occupied[i].first : frontier[j].first;
-    generation->ids.push_back(id);
-    ChunkKeys& k = keys.emplace_back();
+    ChunkKeys& k = slot(id);
     for (; i < occupied.size() && occupied[i].first == id; ++i) k.occupied.push_back(occupied[i].second);
     for (; j < frontier.size() && frontier[j].first == id; ++j) k.frontier.push_back(frontier[j].second);
   }
-  generation->by_geometry = FillChunks(map, keys);  // geometry ID = the chunk's rank
-  for (unsigned g = 0; g < generation->ids.size(); ++g) generation->geometry.push_back(g);
+  generation->chunks = FillChunks(map, keys);
   generation->num_boxes = occupied.size() + frontier.size();
-  // Both buffers from scratch: the back one first (a throw there leaves the scene as it was).
-  Buffer front, back;
-  Sync(&back, generation->by_geometry);
-  if (options_.chunk_voxels > 0) Sync(&front, generation->by_geometry);
-  front_ = std::move(back);
-  back_ = std::move(front);  // the one-scene layout keeps no back buffer: Update rebuilds whole
-  generation_ = std::move(generation);
+  BuildScene(generation.get());
+  generation_ = std::move(generation);  // nothing below the builds throws
 }
 
 SceneUpdateReport MapScene::Update(const VoxelMap& map, const IntegrationReport& changes) {
@@ -328,91 +303,71 @@ SceneUpdateReport MapScene::Update(const VoxelMap& map, const IntegrationReport&
   // The candidates of each touched chunk: keys whose occupied or frontier membership may have
   // changed (their final state is read from the map: the gathered lists may hold a key twice),
   // and chunks whose points changed.
-  std::map<std::uint64_t, ChunkKeys> touched;
+  struct Touched {
+    std::vector<std::uint64_t> occupied, frontier;
+  };
+  std::map<std::uint64_t, Touched> touched;
   for (const VoxelChange& c : changes.state_changes)
     if (c.before == VoxelState::kOccupied || c.after == VoxelState::kOccupied)
       touched[ChunkIdOf(PackKey(c.key))].occupied.push_back(PackKey(c.key));
   for (const VoxelKey& k : changes.points_changed) touched[ChunkIdOf(PackKey(k))];
   for (const auto* list : {&changes.frontier_added, &changes.frontier_removed})
     for (const VoxelKey& k : *list) touched[ChunkIdOf(PackKey(k))].frontier.push_back(PackKey(k));
-  report.chunks = num_chunks();
-  if (touched.empty()) return report;
+  if (touched.empty()) {
+    report.chunks = num_chunks();
+    return report;
+  }
 
   const Generation& old = *generation_;
   std::vector<std::uint64_t> ids;
-  std::vector<ChunkKeys> keys;
-  for (auto& [id, candidates] : touched) {
+  std::vector<const Touched*> work;
+  for (const auto& [id, t] : touched) {
     ids.push_back(id);
-    keys.push_back(std::move(candidates));
+    work.push_back(&t);
   }
+  std::vector<ChunkKeys> keys(ids.size());
   tbb::parallel_for(std::size_t(0), ids.size(), [&](std::size_t w) {
-    ChunkKeys& candidates = keys[w];
+    Touched candidates = *work[w];
     SortUnique(&candidates.occupied);
     SortUnique(&candidates.frontier);
     std::vector<std::uint64_t> occupied_before, frontier_before, occupied_now, frontier_now;
-    if (const Chunk* chunk = old.Find(ids[w]))
-      for (const Box& box : chunk->boxes)
+    const auto at = std::lower_bound(old.ids.begin(), old.ids.end(), ids[w]);
+    if (at != old.ids.end() && *at == ids[w])
+      for (const Box& box : old.chunks[std::size_t(at - old.ids.begin())]->boxes)
         (box.kind == std::uint8_t(HitKind::kOccupied) ? occupied_before : frontier_before).push_back(box.key);
     for (std::uint64_t k : candidates.occupied)
       if (map.StateOf(UnpackKey(k)) == VoxelState::kOccupied) occupied_now.push_back(k);
     for (std::uint64_t k : candidates.frontier)
       if (map.frontier().count(k) != 0) frontier_now.push_back(k);
-    candidates.occupied = Replace(occupied_before, candidates.occupied, occupied_now);
-    candidates.frontier = Replace(frontier_before, candidates.frontier, frontier_now);
+    keys[w].occupied = Replace(occupied_before, candidates.occupied, occupied_now);
+    keys[w].frontier = Replace(frontier_before, candidates.frontier, frontier_now);
   });
   std::vector<std::shared_ptr<const Chunk>> rebuilt = FillChunks(map, keys);  // null: the chunk is now empty
 
-  // The new generation: the old chunks merged with the rebuilt ones. A chunk keeps its geometry
-  // ID; a removed one frees it; a new one takes the lowest free ID.
+  // The new generation: the old chunks merged with the rebuilt ones (removed when empty).
   auto generation = std::make_unique<Generation>();
-  generation->by_geometry = old.by_geometry;
-  std::vector<unsigned> free_ids;
-  std::vector<std::pair<std::uint64_t, unsigned>> kept;  // (chunk id, geometry ID)
   std::size_t o = 0;
-  for (std::size_t w = 0; w <= ids.size(); ++w) {
-    const std::uint64_t end = w < ids.size() ? ids[w] : std::numeric_limits<std::uint64_t>::max();
-    for (; o < old.ids.size() && old.ids[o] < end; ++o) kept.emplace_back(old.ids[o], old.geometry[o]);
-    if (w == ids.size()) break;
+  auto keep_old_until = [&](std::uint64_t end) {
+    for (; o < old.ids.size() && old.ids[o] < end; ++o) {
+      generation->ids.push_back(old.ids[o]);
+      generation->chunks.push_back(old.chunks[o]);
+    }
+  };
+  for (std::size_t w = 0; w < ids.size(); ++w) {
+    keep_old_until(ids[w]);
+    if (o < old.ids.size() && old.ids[o] == ids[w]) ++o;  // replaced or removed
     ++report.chunks_rebuilt;
-    const bool existed = o < old.ids.size() && old.ids[o] == ids[w];
-    const unsigned geometry = existed ? old.geometry[o++] : std::numeric_limits<unsigned>::max();
-    if (rebuilt[w]) report.boxes_rebuilt += rebuilt[w]->boxes.size();
-    if (existed && rebuilt[w]) {
-      generation->by_geometry[geometry] = rebuilt[w];
-      kept.emplace_back(ids[w], geometry);
-    } else if (existed) {
-      generation->by_geometry[geometry] = nullptr;
-    }
+    if (!rebuilt[w]) continue;
+    report.boxes_rebuilt += rebuilt[w]->boxes.size();
+    generation->ids.push_back(ids[w]);
+    generation->chunks.push_back(std::move(rebuilt[w]));
   }
-  for (unsigned g = 0; g < generation->by_geometry.size(); ++g)
-    if (!generation->by_geometry[g]) free_ids.push_back(g);
-  std::size_t next_free = 0;
-  for (std::size_t w = 0; w < ids.size(); ++w) {  // chunks that did not exist before
-    if (!rebuilt[w] || old.Find(ids[w])) continue;
-    unsigned geometry;
-    if (next_free < free_ids.size()) {
-      geometry = free_ids[next_free++];
-    } else {
-      geometry = unsigned(generation->by_geometry.size());
-      generation->by_geometry.emplace_back();
-    }
-    generation->by_geometry[geometry] = rebuilt[w];
-    kept.emplace_back(ids[w], geometry);
-  }
-  std::sort(kept.begin(), kept.end());
-  for (const auto& [id, geometry] : kept) {
-    generation->ids.push_back(id);
-    generation->geometry.push_back(geometry);
-    generation->num_boxes += generation->by_geometry[geometry]->boxes.size();
-  }
-  Publish(std::move(generation));
+  keep_old_until(std::numeric_limits<std::uint64_t>::max());  // chunk ids have 48 bits
+  for (const auto& chunk : generation->chunks) generation->num_boxes += chunk->boxes.size();
+  BuildScene(generation.get());
+  generation_ = std::move(generation);  // nothing below the builds throws
   report.chunks = num_chunks();
   return report;
-}
-
-const MapScene::Chunk* MapScene::Generation::Find(std::uint64_t id) const {
-  const auto at = std::lower_bound(ids.begin(), ids.end(), id);
-  return at != ids.end() && *at == id ? by_geometry[geometry[std::size_t(at - ids.begin())]].get() : nullptr;
 }
 
 }  // namespace scenic

@@ -9,14 +9,12 @@
 // triangles) and carry the voxel identity directly as the primitive ID.
 //
 // Layout: the boxes are partitioned into cubic chunks of `chunk_voxels` voxels per edge, each one
-// Embree user geometry of a dynamic scene, for which Embree keeps one BVH per geometry and, on
-// commit, rebuilds only those of the geometries attached since and the level above them. After
-// an observation only the chunks its change report touches are built anew. Measured against
-// instancing each chunk's own scene into a top-level scene (bench_raycast, 2000 views): instances
-// cost 13-16 % of the full cost's throughput for any chunk size from 8 to 64 voxels, the dynamic
-// scene nothing measurable. `chunk_voxels = 0` keeps the first round's layout, every box in one
-// static scene rebuilt whole: the oracle of the chunked one and the baseline of BM_SceneUpdate
-// and BM_NbvCost_Layout.
+// Embree user geometry; one static BVH indexes them all. After an observation only the chunks its
+// change report touches are filled anew from the map (the others are shared with the previous
+// generation), then the BVH is rebuilt: the part Embree does not let us do incrementally without
+// losing traversal speed or exactness (map_scene.cpp, BuildScene, has the measurements).
+// `chunk_voxels = 0` puts every box in one chunk, rebuilt whole: the first round's layout, the
+// oracle of the chunked one and the baseline of BM_SceneUpdate and BM_NbvCost_Layout.
 //
 // Determinism: the first hit of a ray does not depend on the layout. Ties in t (a ray through an
 // edge shared by two boxes) go to the box of lower rank, occupied before frontier, then by packed
@@ -135,41 +133,28 @@ class MapScene {
   std::uint64_t KeyOf(const RTCHit& hit) const { return ChunkOfHit(hit).boxes[hit.primID].key; }
 
  private:
-  // The chunks queries see, replaced as a whole by Rebuild and Update.
+  // What queries see, replaced as a whole by Rebuild and Update.
   struct Generation {
-    std::vector<std::uint64_t> ids;       // chunk ids, ascending (one-scene layout: {0} or none)
-    std::vector<unsigned> geometry;       // parallel to ids: the chunk's Embree geometry ID
-    std::vector<std::shared_ptr<const Chunk>> by_geometry;  // geometry ID -> chunk (null: free ID)
+    std::vector<std::uint64_t> ids;                    // chunk ids, ascending (one-scene layout: {0})
+    std::vector<std::shared_ptr<const Chunk>> chunks;  // parallel to ids; index = geometry ID
     std::size_t num_boxes = 0;
-    const Chunk* Find(std::uint64_t id) const;  // nullptr when the chunk has no box
-  };
-  // An Embree scene and the chunks attached to it, by geometry ID.
-  struct Buffer {
-    std::vector<std::shared_ptr<const Chunk>> attached;
     SceneHandle scene;  // declared last: released first, while the chunks it points to exist
   };
   struct ChunkKeys {
     std::vector<std::uint64_t> occupied, frontier;  // ascending
   };
-  const Chunk& ChunkOfHit(const RTCHit& hit) const { return *generation_->by_geometry[hit.geomID]; }
+  const Chunk& ChunkOfHit(const RTCHit& hit) const { return *generation_->chunks[hit.geomID]; }
   std::uint64_t ChunkIdOf(std::uint64_t packed_key) const;
-  std::shared_ptr<const Chunk> FillChunk(const VoxelMap& map, const ChunkKeys& keys) const;
+  std::shared_ptr<const Chunk> FillChunk(const VoxelMap& map, const std::vector<std::uint64_t>& occupied,
+                                         const std::vector<std::uint64_t>& frontier) const;
   std::vector<std::shared_ptr<const Chunk>> FillChunks(const VoxelMap& map, const std::vector<ChunkKeys>& keys) const;
-  SceneHandle NewScene() const;
-  void Attach(RTCScene scene, const Chunk& chunk, unsigned id) const;
-  void Sync(Buffer* buffer, const std::vector<std::shared_ptr<const Chunk>>& target) const;
-  void Publish(std::unique_ptr<Generation> generation);
+  void BuildScene(Generation* generation) const;
 
   const EmbreeDevice& device_;
   MapSceneOptions options_;
   double resolution_ = 0, lambda_unit_ = 0;
   int chunk_shift_ = 0;  // log2(chunk_voxels); unused for the one-scene layout
-  // Two Embree scenes of the same layout: queries run on the front one; an update brings the
-  // back one (one update behind) to the new generation and swaps them, so that a failing commit
-  // never touches what queries see. Declared after generation_: released first, while the
-  // chunks their geometries point to exist.
   std::unique_ptr<Generation> generation_;
-  Buffer front_, back_;
 };
 
 }  // namespace scenic
