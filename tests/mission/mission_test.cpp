@@ -164,6 +164,32 @@ TEST(MissionTest, MovingClearsTheSweptBody) {
   EXPECT_EQ(mission.AgentPose(0).position, Eigen::Vector3d(2.0, 1.0, 1.0));
 }
 
+// The mission's scene follows the map incrementally (MapScene::Update with the changes gathered
+// since its last sync): after observations, moves and a sync between them, its costs equal those
+// of a scene built from scratch on the same map, bit for bit.
+TEST(MissionTest, TheSceneFollowsEveryChangeOfTheMap) {
+  MissionOptions options = SmallMission();
+  Mission mission(options, TwoAgents());
+  const Room room;
+  std::vector<Pose> views;
+  for (int i = 0; i < 24; ++i) views.push_back(Pose::FromPositionYawPitch({0.6 + 0.12 * i, 0.8 + 0.05 * i, 1.2}, 0.27 * i, 0.1));
+  auto expect_fresh_costs = [&](const char* when) {
+    const EmbreeDevice device;
+    mission.SyncScene();
+    const MapScene fresh(device, mission.map());
+    EXPECT_EQ(mission.Cost(views), NbvCostEvaluator(fresh, options.camera, options.Cost()).Evaluate(views)) << when;
+  };
+  // Half the walls, a sync (a cost query syncs), the other half and a move, then a sync.
+  const std::size_t half = room.points.size() / 2;
+  mission.ObservePoints({room.points.begin(), room.points.begin() + half},
+                        {room.covariances.begin(), room.covariances.begin() + half}, room.origins);
+  expect_fresh_costs("after the first half");
+  mission.ObservePoints({room.points.begin() + half, room.points.end()},
+                        {room.covariances.begin() + half, room.covariances.end()}, room.origins);
+  mission.MoveAgent(0, Pose::FromPositionYawPitch({1.8, 1.6, 1.2}, 0.5));
+  expect_fresh_costs("after the second half and a move");
+}
+
 TEST(MissionOptionsTest, CheckNamesTheFieldAndSeedsFollowTheRound) {
   MissionOptions o;
   o.gamma = 2;
