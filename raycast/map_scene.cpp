@@ -269,19 +269,13 @@ void MapScene::Rebuild(const VoxelMap& map) {
 
   auto generation = std::make_unique<Generation>();
   std::vector<ChunkKeys> keys;
-  auto slot = [&](std::uint64_t id) -> ChunkKeys& {
-    if (generation->ids.empty() || generation->ids.back() != id) {
-      generation->ids.push_back(id);
-      keys.emplace_back();
-    }
-    return keys.back();
-  };
   // Merge the two chunk-major lists so that chunk ids come out ascending.
   std::size_t i = 0, j = 0;
   while (i < occupied.size() || j < frontier.size()) {
     const bool take_occupied = j == frontier.size() || (i < occupied.size() && occupied[i].first <= frontier[j].first);
     const std::uint64_t id = take_occupied ? occupied[i].first : frontier[j].first;
-    ChunkKeys& k = slot(id);
+    generation->ids.push_back(id);
+    ChunkKeys& k = keys.emplace_back();
     for (; i < occupied.size() && occupied[i].first == id; ++i) k.occupied.push_back(occupied[i].second);
     for (; j < frontier.size() && frontier[j].first == id; ++j) k.frontier.push_back(frontier[j].second);
   }
@@ -303,10 +297,7 @@ SceneUpdateReport MapScene::Update(const VoxelMap& map, const IntegrationReport&
   // The candidates of each touched chunk: keys whose occupied or frontier membership may have
   // changed (their final state is read from the map: the gathered lists may hold a key twice),
   // and chunks whose points changed.
-  struct Touched {
-    std::vector<std::uint64_t> occupied, frontier;
-  };
-  std::map<std::uint64_t, Touched> touched;
+  std::map<std::uint64_t, ChunkKeys> touched;
   for (const VoxelChange& c : changes.state_changes)
     if (c.before == VoxelState::kOccupied || c.after == VoxelState::kOccupied)
       touched[ChunkIdOf(PackKey(c.key))].occupied.push_back(PackKey(c.key));
@@ -320,14 +311,14 @@ SceneUpdateReport MapScene::Update(const VoxelMap& map, const IntegrationReport&
 
   const Generation& old = *generation_;
   std::vector<std::uint64_t> ids;
-  std::vector<const Touched*> work;
+  std::vector<const ChunkKeys*> work;
   for (const auto& [id, t] : touched) {
     ids.push_back(id);
     work.push_back(&t);
   }
   std::vector<ChunkKeys> keys(ids.size());
   tbb::parallel_for(std::size_t(0), ids.size(), [&](std::size_t w) {
-    Touched candidates = *work[w];
+    ChunkKeys candidates = *work[w];
     SortUnique(&candidates.occupied);
     SortUnique(&candidates.frontier);
     std::vector<std::uint64_t> occupied_before, frontier_before, occupied_now, frontier_now;
@@ -355,7 +346,9 @@ SceneUpdateReport MapScene::Update(const VoxelMap& map, const IntegrationReport&
   };
   for (std::size_t w = 0; w < ids.size(); ++w) {
     keep_old_until(ids[w]);
-    if (o < old.ids.size() && old.ids[o] == ids[w]) ++o;  // replaced or removed
+    const bool existed = o < old.ids.size() && old.ids[o] == ids[w];
+    if (existed) ++o;  // replaced or removed
+    if (!existed && !rebuilt[w]) continue;  // touched, but empty before and after
     ++report.chunks_rebuilt;
     if (!rebuilt[w]) continue;
     report.boxes_rebuilt += rebuilt[w]->boxes.size();

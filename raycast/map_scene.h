@@ -61,7 +61,7 @@ void InitMapIntersectContext(MapIntersectContext* context, const MapScene& scene
 struct SceneUpdateReport {
   bool full = false;               // rebuilt from scratch (one-scene layout, or Rebuild)
   std::size_t chunks = 0;          // chunks after the update
-  std::size_t chunks_rebuilt = 0;  // chunks built anew or removed
+  std::size_t chunks_rebuilt = 0;  // chunks filled anew, added or removed
   std::size_t boxes_rebuilt = 0;   // boxes in the chunks built anew
 };
 
