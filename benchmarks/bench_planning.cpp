@@ -82,6 +82,21 @@ void BM_SmcReachability(benchmark::State& state) {
 }
 BENCHMARK(BM_SmcReachability)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// What a second agent pays for its reachable space on the same map version when the first one's
+// free grid (the distance transform) is shared (Mission's SharedFreeGrid): the search alone.
+void BM_SmcReachability_SharedGrid(benchmark::State& state) {
+  Fixture& f = Get();
+  const Navigability navigability(f.room.map, NavigabilityOptions{});
+  const Navigability::FreeGrid grid = navigability.ComputeFreeGrid();
+  std::size_t voxels = 0;
+  for (auto _ : state) {
+    voxels = navigability.ReachableFrom(grid, f.agent).voxels.size();
+    benchmark::DoNotOptimize(voxels);
+  }
+  state.counters["reachable_voxels"] = double(voxels);
+}
+BENCHMARK(BM_SmcReachability_SharedGrid)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 // A planning problem with the goal 5 m away in the benchmark room and the SMC set of 2000
 // particles as the scenic planner's sampler.
 struct PlanProblem {

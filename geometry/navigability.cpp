@@ -108,24 +108,18 @@ void SquaredDistanceTransform3d(std::vector<float>* grid, int nx, int ny, int nz
     for (int xi = 0; xi < nx; ++xi) transform_line(data + xi * sx + yi * sy, nz, sz);
 }
 
-Navigability::Reachable Navigability::ReachableFrom(const Eigen::Vector3d& start) const {
-  Reachable result;
-  const std::optional<VoxelKey> start_key = map_.KeyOf(start);
+Navigability::FreeGrid Navigability::ComputeFreeGrid() const {
+  FreeGrid grid;
+  grid.options = options_;
+  grid.resolution = map_.resolution();
   const std::optional<AlignedBox> bounds = map_.KnownBounds();
-  if (!start_key || !bounds) {
-    result.status = ReachStatus::kStartOutsideMap;
-    return result;
-  }
-  // Dense grid over the known voxels plus a margin wide enough that obstacles just outside the
-  // known bounds (frontier voxels) are inside the grid.
+  if (!bounds) return grid;
   const std::optional<VoxelKey> lo_key = map_.KeyOf(bounds->min + Eigen::Vector3d::Constant(map_.resolution() / 2));
   const std::optional<VoxelKey> hi_key = map_.KeyOf(bounds->max - Eigen::Vector3d::Constant(map_.resolution() / 2));
-  if (!lo_key || !hi_key) {
-    result.status = ReachStatus::kStartOutsideMap;
-    return result;
-  }
+  if (!lo_key || !hi_key) return grid;
   const int margin = 1;
-  int lo[3], dims[3];
+  int* lo = grid.lo;
+  int* dims = grid.dims;
   for (int a = 0; a < 3; ++a) {
     lo[a] = int((*lo_key)[a]) - margin;
     dims[a] = int((*hi_key)[a]) - int((*lo_key)[a]) + 1 + 2 * margin;
@@ -135,10 +129,6 @@ Navigability::Reachable Navigability::ReachableFrom(const Eigen::Vector3d& start
       if (int(k[a]) < lo[a] || int(k[a]) >= lo[a] + dims[a]) return false;
     return true;
   };
-  if (!inside(*start_key)) {
-    result.status = ReachStatus::kStartOutsideMap;
-    return result;
-  }
   const std::size_t n = std::size_t(dims[0]) * dims[1] * dims[2];
   auto index = [&](const VoxelKey& k) {
     return std::size_t(int(k[0]) - lo[0]) +
@@ -146,9 +136,10 @@ Navigability::Reachable Navigability::ReachableFrom(const Eigen::Vector3d& start
   };
   const float inf = std::numeric_limits<float>::infinity();
   std::vector<float> distance(n, inf);
-  std::vector<std::uint8_t> empty(n, 0);
+  std::vector<std::uint8_t>& navigable = grid.navigable;
+  navigable.assign(n, 0);
   map_.ForEachVoxel(VoxelState::kOccupied, [&](const VoxelKey& k) { distance[index(k)] = 0.0f; });
-  map_.ForEachVoxel(VoxelState::kEmpty, [&](const VoxelKey& k) { empty[index(k)] = 1; });
+  map_.ForEachVoxel(VoxelState::kEmpty, [&](const VoxelKey& k) { navigable[index(k)] = 1; });
   if (options_.unobserved_is_obstacle) {
     for (std::uint64_t packed : map_.frontier()) {
       const VoxelKey k = UnpackKey(packed);
@@ -159,7 +150,38 @@ Navigability::Reachable Navigability::ReachableFrom(const Eigen::Vector3d& start
   const double clearance_cells = clearance_ / map_.resolution();
   const float threshold = float(clearance_cells * clearance_cells);
   // Free iff no obstacle centre within the clearance (inclusive), as IsPositionFree.
-  auto navigable = [&](std::size_t i) { return empty[i] && distance[i] > threshold; };
+  for (std::size_t i = 0; i < n; ++i) navigable[i] = navigable[i] && distance[i] > threshold;
+  grid.valid = true;
+  return grid;
+}
+
+Navigability::Reachable Navigability::ReachableFrom(const Eigen::Vector3d& start) const {
+  return ReachableFrom(ComputeFreeGrid(), start);
+}
+
+Navigability::Reachable Navigability::ReachableFrom(const FreeGrid& grid, const Eigen::Vector3d& start) const {
+  if (grid.options.robot_radius != options_.robot_radius ||
+      grid.options.unobserved_is_obstacle != options_.unobserved_is_obstacle || grid.resolution != map_.resolution())
+    throw std::invalid_argument("Navigability::ReachableFrom: the free grid was computed with other options or resolution");
+  Reachable result;
+  const std::optional<VoxelKey> start_key = map_.KeyOf(start);
+  if (!start_key || !grid.valid) {
+    result.status = ReachStatus::kStartOutsideMap;
+    return result;
+  }
+  const int* lo = grid.lo;
+  const int* dims = grid.dims;
+  for (int a = 0; a < 3; ++a)
+    if (int((*start_key)[a]) < lo[a] || int((*start_key)[a]) >= lo[a] + dims[a]) {
+      result.status = ReachStatus::kStartOutsideMap;
+      return result;
+    }
+  const std::size_t n = grid.navigable.size();
+  auto index = [&](const VoxelKey& k) {
+    return std::size_t(int(k[0]) - lo[0]) +
+           std::size_t(dims[0]) * (std::size_t(int(k[1]) - lo[1]) + std::size_t(dims[1]) * std::size_t(int(k[2]) - lo[2]));
+  };
+  auto navigable = [&](std::size_t i) { return grid.navigable[i] != 0; };
 
   const std::size_t start_index = index(*start_key);
   if (!navigable(start_index)) {

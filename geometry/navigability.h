@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <mutex>
 #include <vector>
 
 #include <Eigen/Core>
@@ -50,11 +51,25 @@ class Navigability {
     std::vector<std::uint64_t> voxels;  // packed keys, sorted: empty voxels with a free centre
     bool Contains(const VoxelKey& key) const;
   };
+  // The dense grid ReachableFrom searches: the known bounds plus a one-voxel margin (so that
+  // obstacles just outside them, frontier voxels, are inside), 1 where an empty voxel's centre is
+  // free with the clearance (exact Euclidean distance transform). It depends on the map and the
+  // options only, not on the start: agents starting elsewhere in the same map can share one.
+  struct FreeGrid {
+    bool valid = false;  // false: the map knows no voxel
+    int lo[3] = {0, 0, 0}, dims[3] = {0, 0, 0};
+    std::vector<std::uint8_t> navigable;  // index x + dims[0] * (y + dims[1] * z), from lo
+    NavigabilityOptions options;          // what it was computed with
+    double resolution = 0;
+  };
+  FreeGrid ComputeFreeGrid() const;
   // Empty voxels whose centres are free and that connect to the start voxel through chains of
-  // face-adjacent such voxels (breadth-first search on a dense grid over the known bounds, with
-  // an exact Euclidean distance transform for the clearance). The start voxel itself must be
-  // such a voxel, otherwise the status says why and the set is empty.
+  // face-adjacent such voxels (breadth-first search on the free grid). The start voxel itself
+  // must be such a voxel, otherwise the status says why and the set is empty. The second form
+  // searches a grid computed before by ComputeFreeGrid of a Navigability with the same options
+  // on the same, unchanged map (std::invalid_argument if its options or resolution differ).
   Reachable ReachableFrom(const Eigen::Vector3d& start) const;
+  Reachable ReachableFrom(const FreeGrid& grid, const Eigen::Vector3d& start) const;
 
  private:
   bool IsFreeWithClearance(const Eigen::Vector3d& position, double clearance) const;
@@ -62,6 +77,23 @@ class Navigability {
   const VoxelMap& map_;
   NavigabilityOptions options_;
   double clearance_ = 0;
+};
+
+// A free grid computed once, on first use, by whichever thread asks first (Get is thread-safe):
+// what several agents' reachability searches on one map version share. Holds a reference to the
+// map, which must outlive it and not change while it is used.
+class SharedFreeGrid {
+ public:
+  SharedFreeGrid(const VoxelMap& map, const NavigabilityOptions& options) : navigability_(map, options) {}
+  const Navigability::FreeGrid& Get() const {
+    std::call_once(once_, [this] { grid_ = navigability_.ComputeFreeGrid(); });
+    return grid_;
+  }
+
+ private:
+  Navigability navigability_;
+  mutable std::once_flag once_;
+  mutable Navigability::FreeGrid grid_;
 };
 
 // The space a robot's body occupies is free, as the robot knows: sets every voxel within the

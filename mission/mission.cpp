@@ -40,6 +40,7 @@ Mission::Mission(const MissionOptions& options, const std::vector<Pose>& agent_p
   for (std::size_t i = 0; i < agent_poses.size(); ++i)
     if (!agent_poses[i].IsFinite()) throw std::invalid_argument("Mission: agent " + std::to_string(i) + "'s pose is not finite");
   scene_ = std::make_unique<MapScene>(device_, map_);
+  free_grid_ = std::make_unique<SharedFreeGrid>(map_, options_.Body());
   evaluator_ = std::make_unique<NbvCostEvaluator>(*scene_, options_.camera, options_.Cost());
   if (options_.gain != ViewGain::kPaper)
     gain_evaluator_ = std::make_unique<ExplorationGainCost>(map_, options_.camera, options_.Gain());
@@ -175,6 +176,7 @@ void Mission::SyncScene() {
   else
     scene_->Rebuild(map_);
   if (gain_evaluator_) gain_evaluator_->Rebuild(map_);
+  free_grid_ = std::make_unique<SharedFreeGrid>(map_, options_.Body());  // computed on first use
   scene_version_ = version_;
   scene_pending_.Clear();
 }
@@ -191,7 +193,7 @@ GoalUpdate Mission::Goal(int agent_index, bool force) {
     const bool exact_changes = options_.gain != ViewGain::kEntropy;
     const IntegrationReport* changes = first || !exact_changes ? nullptr : agent.pending.Exact();
     const ViewCostEvaluator& cost = gain_evaluator_ ? static_cast<const ViewCostEvaluator&>(*gain_evaluator_) : *evaluator_;
-    update.report = agent.smc->Iterate(map_, cost, AgentPose(agent_index).position, changed, changes);
+    update.report = agent.smc->Iterate(map_, cost, AgentPose(agent_index).position, changed, changes, free_grid_.get());
     update.iterated = true;
     ++agent.iterations;
     agent.seen_version = version_;

@@ -155,6 +155,9 @@ class Mission {
   std::unique_ptr<ExplorationGainCost> gain_evaluator_;  // options.gain != kPaper
   std::uint64_t version_ = 1, scene_version_ = 1;
   PendingChanges scene_pending_;  // what the scene has not followed since scene_version_
+  // The free grid of the map at scene_version_, computed by the first agent whose SMC needs it
+  // and searched by the others (replaced by SyncScene, under the caller's exclusive lock).
+  std::unique_ptr<SharedFreeGrid> free_grid_;
   std::vector<std::unique_ptr<Agent>> agents_;
   mutable std::mutex poses_mutex_;
 };

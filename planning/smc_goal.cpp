@@ -127,9 +127,10 @@ std::vector<std::size_t> SmcGoalEstimator::AffectedParticles(const VoxelMap& map
 // Step 1 of Iterate: the reachable voxels from the agent, and those eligible for sampling.
 // Returns false (with the report's status set, nothing changed) when there are none.
 bool SmcGoalEstimator::UpdateReachable(const VoxelMap& map, const Eigen::Vector3d& agent_position,
-                                       SmcIterationReport* report) {
+                                       const SharedFreeGrid* free_grid, SmcIterationReport* report) {
   const Navigability navigability(map, options_.navigability);
-  Navigability::Reachable reachable = navigability.ReachableFrom(agent_position);
+  Navigability::Reachable reachable = free_grid ? navigability.ReachableFrom(free_grid->Get(), agent_position)
+                                                : navigability.ReachableFrom(agent_position);
   if (reachable.status != Navigability::ReachStatus::kOk) {
     report->status = reachable.status == Navigability::ReachStatus::kStartBlocked
                          ? SmcIterationReport::Status::kAgentBlocked
@@ -255,12 +256,12 @@ Pose SmcGoalEstimator::NoisyCopy(const Pose& pose, SmcIterationReport* report) {
 
 SmcIterationReport SmcGoalEstimator::Iterate(const VoxelMap& map, const ViewCostEvaluator& evaluator,
                                              const Eigen::Vector3d& agent_position, bool map_changed,
-                                             const IntegrationReport* changes) {
+                                             const IntegrationReport* changes, const SharedFreeGrid* free_grid) {
   SmcIterationReport report;
   const bool first = particles_.empty() || resolution_ != map.resolution();
   // Reachable space depends only on voxel states: a change of points alone keeps it.
   const bool states_changed = map_changed && (changes == nullptr || !changes->state_changes.empty());
-  if ((first || states_changed) && !UpdateReachable(map, agent_position, &report)) return report;  // nothing changed
+  if ((first || states_changed) && !UpdateReachable(map, agent_position, free_grid, &report)) return report;  // nothing changed
   report.reachable_voxels = reachable_.voxels.size();
   ScoreCurrentSet(map, evaluator, first, map_changed, changes, &report);
   UpdateWeightsAndGoal();  // 3. weights (eq. 1) and the goal

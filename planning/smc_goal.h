@@ -76,9 +76,12 @@ class SmcGoalEstimator {
   //  4. resampling into I_p, I_q, I_u, and scoring of the new particles, so that the set is
   //     always fully weighted for the planner.
   // `evaluator` (the paper's cost or an information gain) must reflect the current map.
+  // `free_grid`, if given, is the current map's free grid for this estimator's navigability
+  // options, shared with other agents (step 1 then searches it instead of computing its own; the
+  // result is the same).
   SmcIterationReport Iterate(const VoxelMap& map, const ViewCostEvaluator& evaluator,
                              const Eigen::Vector3d& agent_position, bool map_changed,
-                             const IntegrationReport* changes = nullptr);
+                             const IntegrationReport* changes = nullptr, const SharedFreeGrid* free_grid = nullptr);
 
   const std::vector<Particle>& particles() const { return particles_; }
   // The goal: the best particle after the last Iterate, its position moved to the centre of its
@@ -98,7 +101,7 @@ class SmcGoalEstimator {
   bool Valid(const Pose& pose) const;
   void Score(const ViewCostEvaluator& evaluator, const std::vector<std::size_t>& indices, SmcIterationReport* report);
   void UpdateWeightsAndGoal();
-  bool UpdateReachable(const VoxelMap& map, const Eigen::Vector3d& agent_position, SmcIterationReport* report);
+  bool UpdateReachable(const VoxelMap& map, const Eigen::Vector3d& agent_position, const SharedFreeGrid* free_grid, SmcIterationReport* report);
   void ScoreCurrentSet(const VoxelMap& map, const ViewCostEvaluator& evaluator, bool first, bool map_changed,
                        const IntegrationReport* changes, SmcIterationReport* report);
   void Resample(const ViewCostEvaluator& evaluator, SmcIterationReport* report);

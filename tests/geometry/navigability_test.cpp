@@ -117,6 +117,17 @@ TEST(NavigabilityTest, ReachabilityAcrossAWallWithADoor) {
   EXPECT_FALSE(Navigability(map, options).ReachableFrom(Cell(10, 10, 6)).Contains(*map.KeyOf(Cell(30, 10, 6))));
   EXPECT_EQ(Navigability(map, options).ReachableFrom(Cell(20, 0, 0)).status,
             Navigability::ReachStatus::kStartBlocked);
+
+  // A shared free grid (one distance transform for several starts) gives every start the same
+  // set and status as its own search; a grid of other options is refused.
+  const Navigability big(map, options);
+  const SharedFreeGrid shared(map, options);
+  for (const Eigen::Vector3d& start : {Cell(10, 10, 6), Cell(30, 10, 6), Cell(20, 0, 0), Cell(90, 0, 0)}) {
+    const Navigability::Reachable own = big.ReachableFrom(start), searched = big.ReachableFrom(shared.Get(), start);
+    EXPECT_EQ(searched.status, own.status);
+    EXPECT_EQ(searched.voxels, own.voxels);
+  }
+  EXPECT_THROW(navigability.ReachableFrom(shared.Get(), Cell(10, 10, 6)), std::invalid_argument);  // radius 0.1 vs 0.2
 }
 
 TEST(NavigabilityTest, DistanceTransformMatchesBruteForce) {
