@@ -49,17 +49,23 @@ NbvCostOptions Options(int threads) {
   return options;
 }
 
+// The timed loop of every full-cost benchmark: Evaluate(poses), items = rays. Returns the last
+// costs (for checksum counters).
+std::vector<double> TimeFullCost(benchmark::State& state, const NbvCostEvaluator& evaluator, std::span<const Pose> poses) {
+  std::vector<double> costs;
+  for (auto _ : state) {
+    costs = evaluator.Evaluate(poses);
+    benchmark::DoNotOptimize(costs.data());
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(poses.size() * evaluator.rays_per_view()));
+  return costs;
+}
+
 void BM_NbvCost_Embree(benchmark::State& state) {
   Fixture& f = Get();
   const std::span<const Pose> poses(f.poses.data(), std::size_t(state.range(0)));
   const NbvCostEvaluator evaluator(*f.scene, f.camera, Options(int(state.range(1))));
-  double checksum = 0;
-  for (auto _ : state) {
-    const std::vector<double> costs = evaluator.Evaluate(poses);
-    checksum = costs[0];
-    benchmark::DoNotOptimize(costs.data());
-  }
-  state.SetItemsProcessed(state.iterations() * std::int64_t(poses.size() * evaluator.rays_per_view()));
+  const double checksum = TimeFullCost(state, evaluator, poses)[0];
   state.counters["first_cost"] = checksum;
   state.counters["occupied_voxels"] = double(f.room.map.NumOccupied());
 }
@@ -111,11 +117,7 @@ void BM_NbvCost_Grain(benchmark::State& state) {
   NbvCostOptions options = Options(2);
   options.grain = int(state.range(0));
   const NbvCostEvaluator evaluator(*f.scene, f.camera, options);
-  for (auto _ : state) {
-    const std::vector<double> costs = evaluator.Evaluate(poses);
-    benchmark::DoNotOptimize(costs.data());
-  }
-  state.SetItemsProcessed(state.iterations() * std::int64_t(poses.size() * evaluator.rays_per_view()));
+  TimeFullCost(state, evaluator, poses);
 }
 BENCHMARK(BM_NbvCost_Grain)->ArgName("grain")->Arg(1)->Arg(8)->Arg(64)->Arg(500)->Unit(benchmark::kMillisecond)->UseRealTime();
 
@@ -134,11 +136,7 @@ void BM_NbvCost_Layout(benchmark::State& state) {
   if (!scene) scene = std::make_unique<MapScene>(f.device, f.room.map, Layout(int(state.range(0))));
   const std::span<const Pose> poses(f.poses.data(), 2000);
   const NbvCostEvaluator evaluator(*scene, f.camera, Options(int(state.range(1))));
-  for (auto _ : state) {
-    const std::vector<double> costs = evaluator.Evaluate(poses);
-    benchmark::DoNotOptimize(costs.data());
-  }
-  state.SetItemsProcessed(state.iterations() * std::int64_t(poses.size() * evaluator.rays_per_view()));
+  TimeFullCost(state, evaluator, poses);
   state.counters["chunks"] = double(scene->num_chunks());
 }
 BENCHMARK(BM_NbvCost_Layout)
@@ -169,13 +167,7 @@ void BM_NbvCost_AfterUpdates(benchmark::State& state) {
   const MapScene& scene = state.range(0) ? *updated : *fresh;
   const std::span<const Pose> poses(f.poses.data(), 2000);
   const NbvCostEvaluator evaluator(scene, f.camera, Options(1));
-  double checksum = 0;
-  for (auto _ : state) {
-    const std::vector<double> costs = evaluator.Evaluate(poses);
-    checksum = costs[7];
-    benchmark::DoNotOptimize(costs.data());
-  }
-  state.SetItemsProcessed(state.iterations() * std::int64_t(poses.size() * evaluator.rays_per_view()));
+  const double checksum = TimeFullCost(state, evaluator, poses)[7];
   state.counters["cost_7"] = checksum;
 }
 BENCHMARK(BM_NbvCost_AfterUpdates)->ArgName("updated")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();

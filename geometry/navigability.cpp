@@ -124,26 +124,17 @@ Navigability::FreeGrid Navigability::ComputeFreeGrid() const {
     lo[a] = int((*lo_key)[a]) - margin;
     dims[a] = int((*hi_key)[a]) - int((*lo_key)[a]) + 1 + 2 * margin;
   }
-  auto inside = [&](const VoxelKey& k) {
-    for (int a = 0; a < 3; ++a)
-      if (int(k[a]) < lo[a] || int(k[a]) >= lo[a] + dims[a]) return false;
-    return true;
-  };
   const std::size_t n = std::size_t(dims[0]) * dims[1] * dims[2];
-  auto index = [&](const VoxelKey& k) {
-    return std::size_t(int(k[0]) - lo[0]) +
-           std::size_t(dims[0]) * (std::size_t(int(k[1]) - lo[1]) + std::size_t(dims[1]) * std::size_t(int(k[2]) - lo[2]));
-  };
   const float inf = std::numeric_limits<float>::infinity();
   std::vector<float> distance(n, inf);
   std::vector<std::uint8_t>& navigable = grid.navigable;
   navigable.assign(n, 0);
-  map_.ForEachVoxel(VoxelState::kOccupied, [&](const VoxelKey& k) { distance[index(k)] = 0.0f; });
-  map_.ForEachVoxel(VoxelState::kEmpty, [&](const VoxelKey& k) { navigable[index(k)] = 1; });
+  map_.ForEachVoxel(VoxelState::kOccupied, [&](const VoxelKey& k) { distance[grid.IndexOf(k)] = 0.0f; });
+  map_.ForEachVoxel(VoxelState::kEmpty, [&](const VoxelKey& k) { navigable[grid.IndexOf(k)] = 1; });
   if (options_.unobserved_is_obstacle) {
     for (std::uint64_t packed : map_.frontier()) {
       const VoxelKey k = UnpackKey(packed);
-      if (inside(k)) distance[index(k)] = 0.0f;
+      if (grid.Contains(k)) distance[grid.IndexOf(k)] = 0.0f;
     }
   }
   SquaredDistanceTransform3d(&distance, dims[0], dims[1], dims[2]);
@@ -165,25 +156,16 @@ Navigability::Reachable Navigability::ReachableFrom(const FreeGrid& grid, const 
     throw std::invalid_argument("Navigability::ReachableFrom: the free grid was computed with other options or resolution");
   Reachable result;
   const std::optional<VoxelKey> start_key = map_.KeyOf(start);
-  if (!start_key || !grid.valid) {
+  if (!start_key || !grid.valid || !grid.Contains(*start_key)) {
     result.status = ReachStatus::kStartOutsideMap;
     return result;
   }
   const int* lo = grid.lo;
   const int* dims = grid.dims;
-  for (int a = 0; a < 3; ++a)
-    if (int((*start_key)[a]) < lo[a] || int((*start_key)[a]) >= lo[a] + dims[a]) {
-      result.status = ReachStatus::kStartOutsideMap;
-      return result;
-    }
   const std::size_t n = grid.navigable.size();
-  auto index = [&](const VoxelKey& k) {
-    return std::size_t(int(k[0]) - lo[0]) +
-           std::size_t(dims[0]) * (std::size_t(int(k[1]) - lo[1]) + std::size_t(dims[1]) * std::size_t(int(k[2]) - lo[2]));
-  };
   auto navigable = [&](std::size_t i) { return grid.navigable[i] != 0; };
 
-  const std::size_t start_index = index(*start_key);
+  const std::size_t start_index = grid.IndexOf(*start_key);
   if (!navigable(start_index)) {
     result.status = ReachStatus::kStartBlocked;
     return result;

@@ -61,6 +61,15 @@ class Navigability {
     std::vector<std::uint8_t> navigable;  // index x + dims[0] * (y + dims[1] * z), from lo
     NavigabilityOptions options;          // what it was computed with
     double resolution = 0;
+    bool Contains(const VoxelKey& k) const {
+      for (int a = 0; a < 3; ++a)
+        if (int(k[a]) < lo[a] || int(k[a]) >= lo[a] + dims[a]) return false;
+      return true;
+    }
+    std::size_t IndexOf(const VoxelKey& k) const {  // k must be contained
+      return std::size_t(int(k[0]) - lo[0]) +
+             std::size_t(dims[0]) * (std::size_t(int(k[1]) - lo[1]) + std::size_t(dims[1]) * std::size_t(int(k[2]) - lo[2]));
+    }
   };
   FreeGrid ComputeFreeGrid() const;
   // Empty voxels whose centres are free and that connect to the start voxel through chains of

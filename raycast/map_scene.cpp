@@ -175,13 +175,13 @@ std::uint64_t MapScene::ChunkIdOf(std::uint64_t packed_key) const {
 
 // One chunk's boxes from its occupied and frontier keys (each ascending), with the points' scaled
 // lambda e.
-std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, const std::vector<std::uint64_t>& occupied,
-                                                            const std::vector<std::uint64_t>& frontier) const {
+std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, const Generation& generation,
+                                                            const ChunkKeys& keys) {
   auto chunk = std::make_shared<Chunk>();
-  chunk->box_size = float(resolution_);
-  chunk->boxes.reserve(occupied.size() + frontier.size());
-  const double half = resolution_ / 2;
-  const double scale = 1.0 / lambda_unit_;
+  chunk->box_size = float(generation.resolution);
+  chunk->boxes.reserve(keys.occupied.size() + keys.frontier.size());
+  const double half = generation.resolution / 2;
+  const double scale = 1.0 / generation.lambda_unit;
   auto add = [&](std::uint64_t packed, HitKind kind) {
     const Eigen::Vector3d c = map.CentreOf(UnpackKey(packed));
     Box box{};
@@ -203,17 +203,17 @@ std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, 
     }
     chunk->boxes.push_back(box);
   };
-  for (std::uint64_t k : occupied) add(k, HitKind::kOccupied);
-  for (std::uint64_t k : frontier) add(k, HitKind::kFrontier);
+  for (std::uint64_t k : keys.occupied) add(k, HitKind::kOccupied);
+  for (std::uint64_t k : keys.frontier) add(k, HitKind::kFrontier);
   return chunk;
 }
 
 // Fills the chunks of `keys` in parallel (no Embree call).
-std::vector<std::shared_ptr<const MapScene::Chunk>> MapScene::FillChunks(const VoxelMap& map,
-                                                                        const std::vector<ChunkKeys>& keys) const {
+std::vector<std::shared_ptr<const MapScene::Chunk>> MapScene::FillChunks(const VoxelMap& map, const Generation& generation,
+                                                                        const std::vector<ChunkKeys>& keys) {
   std::vector<std::shared_ptr<const Chunk>> chunks(keys.size());
   tbb::parallel_for(std::size_t(0), keys.size(), [&](std::size_t c) {
-    if (!keys[c].occupied.empty() || !keys[c].frontier.empty()) chunks[c] = FillChunk(map, keys[c].occupied, keys[c].frontier);
+    if (!keys[c].occupied.empty() || !keys[c].frontier.empty()) chunks[c] = FillChunk(map, generation, keys[c]);
   });
   return chunks;
 }
@@ -252,8 +252,6 @@ void MapScene::BuildScene(Generation* generation) const {
 }
 
 void MapScene::Rebuild(const VoxelMap& map) {
-  resolution_ = map.resolution();
-  lambda_unit_ = options_.lambda_unit > 0 ? options_.lambda_unit : resolution_ * resolution_;
   // Keys grouped by chunk, ascending within each: chunk-major order of (chunk id, key).
   std::vector<std::pair<std::uint64_t, std::uint64_t>> occupied, frontier;
   occupied.reserve(map.NumOccupied());
@@ -268,6 +266,8 @@ void MapScene::Rebuild(const VoxelMap& map) {
     throw std::length_error("MapScene: too many voxels for 32-bit primitive IDs");
 
   auto generation = std::make_unique<Generation>();
+  generation->resolution = map.resolution();
+  generation->lambda_unit = options_.lambda_unit > 0 ? options_.lambda_unit : map.resolution() * map.resolution();
   std::vector<ChunkKeys> keys;
   // Merge the two chunk-major lists so that chunk ids come out ascending.
   std::size_t i = 0, j = 0;
@@ -279,7 +279,7 @@ void MapScene::Rebuild(const VoxelMap& map) {
     for (; i < occupied.size() && occupied[i].first == id; ++i) k.occupied.push_back(occupied[i].second);
     for (; j < frontier.size() && frontier[j].first == id; ++j) k.frontier.push_back(frontier[j].second);
   }
-  generation->chunks = FillChunks(map, keys);
+  generation->chunks = FillChunks(map, *generation, keys);
   generation->num_boxes = occupied.size() + frontier.size();
   BuildScene(generation.get());
   generation_ = std::move(generation);  // nothing below the builds throws
@@ -287,7 +287,7 @@ void MapScene::Rebuild(const VoxelMap& map) {
 
 SceneUpdateReport MapScene::Update(const VoxelMap& map, const IntegrationReport& changes) {
   SceneUpdateReport report;
-  if (options_.chunk_voxels == 0 || map.resolution() != resolution_) {
+  if (options_.chunk_voxels == 0 || map.resolution() != resolution()) {
     Rebuild(map);
     report.full = true;
     report.chunks = report.chunks_rebuilt = num_chunks();
@@ -311,14 +311,14 @@ SceneUpdateReport MapScene::Update(const VoxelMap& map, const IntegrationReport&
 
   const Generation& old = *generation_;
   std::vector<std::uint64_t> ids;
-  std::vector<const ChunkKeys*> work;
-  for (const auto& [id, t] : touched) {
+  std::vector<ChunkKeys*> work;
+  for (auto& [id, candidates] : touched) {
     ids.push_back(id);
-    work.push_back(&t);
+    work.push_back(&candidates);
   }
   std::vector<ChunkKeys> keys(ids.size());
   tbb::parallel_for(std::size_t(0), ids.size(), [&](std::size_t w) {
-    ChunkKeys candidates = *work[w];
+    ChunkKeys& candidates = *work[w];
     SortUnique(&candidates.occupied);
     SortUnique(&candidates.frontier);
     std::vector<std::uint64_t> occupied_before, frontier_before, occupied_now, frontier_now;
@@ -333,10 +333,11 @@ SceneUpdateReport MapScene::Update(const VoxelMap& map, const IntegrationReport&
     keys[w].occupied = Replace(occupied_before, candidates.occupied, occupied_now);
     keys[w].frontier = Replace(frontier_before, candidates.frontier, frontier_now);
   });
-  std::vector<std::shared_ptr<const Chunk>> rebuilt = FillChunks(map, keys);  // null: the chunk is now empty
-
   // The new generation: the old chunks merged with the rebuilt ones (removed when empty).
   auto generation = std::make_unique<Generation>();
+  generation->resolution = old.resolution;
+  generation->lambda_unit = old.lambda_unit;
+  std::vector<std::shared_ptr<const Chunk>> rebuilt = FillChunks(map, *generation, keys);  // null: now empty
   std::size_t o = 0;
   auto keep_old_until = [&](std::uint64_t end) {
     for (; o < old.ids.size() && old.ids[o] < end; ++o) {

@@ -38,7 +38,8 @@ struct MapSceneOptions {
   // size: a point as uncertain as one voxel has lambda = 1.
   double lambda_unit = 0.0;
   // Edge of a chunk in voxels: a power of two in [2, 1024], or 0 for one scene of every box.
-  // 16 (0.8 m at 5 cm) measured best in bench_raycast (README, "Incremental scene").
+  // 8, 16 and 32 measured within noise of each other in bench_raycast (README, "Incremental
+  // scene"); 16 (0.8 m at 5 cm) keeps the chunk count in the hundreds for a room.
   int chunk_voxels = 16;
   void Check() const;  // throws std::invalid_argument naming the field
 };
@@ -67,10 +68,10 @@ struct SceneUpdateReport {
 
 // Thread safety: build (constructor, Rebuild or Update), then query from many threads; Rebuild
 // and Update must not run concurrently with queries.
-// Error policy: Rebuild and Update give the strong guarantee. New chunks, their BVHs and the top
-// level are built completely beside the old ones (unchanged chunks are shared) and swapped in
-// only after every Embree commit succeeded; if anything throws (an Embree error, memory), the
-// scene answers exactly as before.
+// Error policy: Rebuild and Update give the strong guarantee. The new generation (the re-filled
+// chunks, the unchanged ones shared, and the BVH over them) is built completely beside the old one
+// and swapped in only after Embree's commit succeeded; if anything throws (an Embree error,
+// memory), the scene answers exactly as before, resolution included.
 class MapScene {
  public:
   MapScene(const EmbreeDevice& device, const VoxelMap& map, const MapSceneOptions& options = {});
@@ -90,9 +91,8 @@ class MapScene {
   RTCScene scene() const;
   std::size_t num_boxes() const;
   std::size_t num_chunks() const;
-  double resolution() const { return resolution_; }
-  double lambda_unit() const { return lambda_unit_; }
-  const MapSceneOptions& options() const { return options_; }
+  double resolution() const { return generation_->resolution; }
+  double lambda_unit() const { return generation_->lambda_unit; }
 
   // One record per box, 32 bytes, so that the intersect callback and the cost of a hit read one
   // cache line: the box, its kind and key, and where its points are.
@@ -129,8 +129,6 @@ class MapScene {
     const Chunk& chunk = ChunkOfHit(hit);
     return {&chunk.boxes[hit.primID], chunk.blocks.data()};
   }
-  HitKind KindOf(const RTCHit& hit) const { return HitKind(ChunkOfHit(hit).boxes[hit.primID].kind); }
-  std::uint64_t KeyOf(const RTCHit& hit) const { return ChunkOfHit(hit).boxes[hit.primID].key; }
 
  private:
   // What queries see, replaced as a whole by Rebuild and Update.
@@ -138,6 +136,7 @@ class MapScene {
     std::vector<std::uint64_t> ids;                    // chunk ids, ascending (one-scene layout: {0})
     std::vector<std::shared_ptr<const Chunk>> chunks;  // parallel to ids; index = geometry ID
     std::size_t num_boxes = 0;
+    double resolution = 0, lambda_unit = 0;  // of the map it was built from; the boxes' edge and lambda's unit
     SceneHandle scene;  // declared last: released first, while the chunks it points to exist
   };
   struct ChunkKeys {
@@ -145,14 +144,13 @@ class MapScene {
   };
   const Chunk& ChunkOfHit(const RTCHit& hit) const { return *generation_->chunks[hit.geomID]; }
   std::uint64_t ChunkIdOf(std::uint64_t packed_key) const;
-  std::shared_ptr<const Chunk> FillChunk(const VoxelMap& map, const std::vector<std::uint64_t>& occupied,
-                                         const std::vector<std::uint64_t>& frontier) const;
-  std::vector<std::shared_ptr<const Chunk>> FillChunks(const VoxelMap& map, const std::vector<ChunkKeys>& keys) const;
+  static std::shared_ptr<const Chunk> FillChunk(const VoxelMap& map, const Generation& generation, const ChunkKeys& keys);
+  static std::vector<std::shared_ptr<const Chunk>> FillChunks(const VoxelMap& map, const Generation& generation,
+                                                              const std::vector<ChunkKeys>& keys);
   void BuildScene(Generation* generation) const;
 
   const EmbreeDevice& device_;
   MapSceneOptions options_;
-  double resolution_ = 0, lambda_unit_ = 0;
   int chunk_shift_ = 0;  // log2(chunk_voxels); unused for the one-scene layout
   std::unique_ptr<Generation> generation_;
 };

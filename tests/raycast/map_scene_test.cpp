@@ -145,21 +145,28 @@ TEST(MapSceneTest, TheLayoutDoesNotChangeAnyFirstHit) {
     ExpectSameRays(CastAll(MapScene(device, map, Chunked(voxels)), poses), single, std::to_string(voxels) + "-voxel chunks");
 }
 
-TEST(MapSceneTest, AnUpdateWithoutRelevantChangesRebuildsNothing) {
+TEST(MapSceneTest, AnUpdateRebuildsOnlyTheChunksItsChangesTouch) {
   const EmbreeDevice device;
   VoxelMap map = MakeRoom();
   MapScene scene(device, map, Chunked(8));
   const std::size_t chunks = scene.num_chunks();
   EXPECT_EQ(scene.Update(map, IntegrationReport{}).chunks_rebuilt, 0u);
-  // Free space carved deep inside known free space changes no box.
-  const std::vector<Eigen::Vector3d> inside = {{1.0, 1.0, 0.5}};
-  const IntegrationReport carving = map.SetVoxelStates(inside, VoxelState::kEmpty);
-  const SceneUpdateReport report = scene.Update(map, carving);
-  EXPECT_EQ(report.chunks_rebuilt, 0u);
+  // One point into a wall voxel, no origin (nothing carved): its points change, no state does,
+  // so exactly its chunk is filled anew.
+  const std::vector<Eigen::Vector3d> point = {{0.025, 1.02, 0.51}};
+  const std::vector<Eigen::Matrix3d> covariance = {1e-4 * Eigen::Matrix3d::Identity()};
+  const IntegrationReport points_only = map.Integrate(point, covariance, {});
+  ASSERT_TRUE(points_only.state_changes.empty());
+  ASSERT_EQ(points_only.points_changed.size(), 1u);
+  const SceneUpdateReport report = scene.Update(map, points_only);
+  EXPECT_FALSE(report.full);
+  EXPECT_EQ(report.chunks_rebuilt, 1u);
   EXPECT_EQ(report.chunks, chunks);
+  const std::vector<Pose> poses = RandomPoses(4);
+  ExpectSameRays(CastAll(scene, poses), CastAll(MapScene(device, map, Chunked(8)), poses), "after the points-only update");
   // The one-scene layout rebuilds whole.
   MapScene single(device, map, Chunked(0));
-  EXPECT_TRUE(single.Update(map, carving).full);
+  EXPECT_TRUE(single.Update(map, points_only).full);
 }
 
 TEST(MapSceneTest, ImpossibleChunkSizesAreRejected) {
@@ -188,6 +195,16 @@ TEST(MapSceneTest, AFailingUpdateLeavesTheOldSceneAnsweringAsBefore) {
   EXPECT_EQ(scene.num_boxes(), boxes);
   EXPECT_EQ(scene.num_chunks(), chunks);
   ExpectSameRays(CastAll(scene, poses), before, "after the failed update");
+  // A failing rebuild for a map of another resolution keeps the old resolution too.
+  VoxelMapOptions coarse;
+  coarse.resolution = 0.1;
+  VoxelMap other(coarse);
+  other.SetVoxelStates(std::vector<Eigen::Vector3d>{{0.5, 0.5, 0.5}, {1.5, 0.5, 0.5}}, VoxelState::kOccupied);
+  rtcSetDeviceMemoryMonitorFunction(device.get(), RefuseAllocations, nullptr);
+  EXPECT_THROW(scene.Rebuild(other), std::runtime_error);
+  rtcSetDeviceMemoryMonitorFunction(device.get(), nullptr, nullptr);
+  EXPECT_EQ(scene.resolution(), kResolution);
+  ExpectSameRays(CastAll(scene, poses), before, "after the failed rebuild");
   // The same changes applied again once the device can allocate.
   scene.Update(map, changes);
   ExpectSameRays(CastAll(scene, poses), CastAll(MapScene(device, map, Chunked(4)), poses), "after the retry");
