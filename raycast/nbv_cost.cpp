@@ -159,20 +159,36 @@ double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
   const Eigen::Vector3f origin = pose.position.cast<float>();
   MapIntersectContext context;
   InitMapIntersectContext(&context, scene_, /*prefetch_points=*/true);
+  // Software pipelining: the points of ray i's hit are loaded while ray i + 1 is traversed, and
+  // ray i's psi is computed after that traversal, when they are in cache (a hit's points are
+  // otherwise a cache miss that the traversal cannot hide). The costs are still summed in ray
+  // order, so the result is bit-identical to computing each ray's cost at once.
+  struct Pending {
+    MapScene::HitBox hit{nullptr, nullptr};  // box null: the ray's cost is gamma
+    float rx = 0, ry = 0, rz = 0;             // unit ray direction
+  };
+  Pending pending;
+  bool has_pending = false;
   double sum = 0;
+  const auto finish = [&](const Pending& p) {
+    sum += p.hit.box ? double(VoxelRayCostSoA(p.hit, p.rx, p.ry, p.rz)) : options_.gamma;
+  };
   for (std::size_t i = 0; i < grid_.size(); ++i) {
     const Eigen::Vector3f d = rotation * grid_[i].cast<float>();
     const RTCRayHit rh = CastRay(scene_, &context, origin, d, float(camera_.near), float(camera_.far));
-    double cost = options_.gamma;
+    Pending next;
     if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
       const MapScene::HitBox hit = scene_.Resolve(rh.hit);
       if (hit.box->kind == std::uint8_t(HitKind::kOccupied)) {
         const float s = grid_inverse_norm_[i];
-        cost = double(VoxelRayCostSoA(hit, d.x() * s, d.y() * s, d.z() * s));
+        next = {hit, d.x() * s, d.y() * s, d.z() * s};
       }
     }
-    sum += cost;
+    if (has_pending) finish(pending);
+    pending = next;
+    has_pending = true;
   }
+  if (has_pending) finish(pending);
   return sum / double(grid_.size());  // eq. 4
 }
 

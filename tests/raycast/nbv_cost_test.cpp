@@ -152,6 +152,26 @@ TEST(NbvCostTest, EmbreeEqualsOctoMapReferenceExceptGrazingRays) {
   EXPECT_GT(compared_poses, 60u);
 }
 
+// Evaluate computes each hit's psi one ray late (software pipelining, nbv_cost.cpp); CastView
+// computes it at once. Summed in ray order, both must give the same bits.
+TEST(NbvCostTest, PipelinedEvaluateIsTheMeanOfCastViewBitForBit) {
+  const RandomMap random(5);
+  const EmbreeDevice device;
+  const MapScene scene(device, random.map);
+  const NbvCostEvaluator evaluator(scene, SmallRangeCamera());
+  const std::vector<double> costs = evaluator.Evaluate(random.poses);
+  std::size_t occupied_rays = 0;
+  for (std::size_t p = 0; p < random.poses.size(); ++p) {
+    std::vector<double> ray_costs;
+    for (const RayResult& r : evaluator.CastView(random.poses[p])) {
+      ray_costs.push_back(r.cost);
+      occupied_rays += r.kind == HitKind::kOccupied;
+    }
+    EXPECT_EQ(costs[p], ViewCost(ray_costs)) << "pose " << p;
+  }
+  EXPECT_GT(occupied_rays, random.poses.size() * 100);  // the comparison is about psi, not gamma
+}
+
 TEST(NbvCostTest, OneAndTwoThreadsGiveBitIdenticalCosts) {
   const RandomMap random(4);
   const EmbreeDevice device;
