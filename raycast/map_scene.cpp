@@ -226,7 +226,9 @@ std::vector<std::shared_ptr<const MapScene::Chunk>> MapScene::FillChunks(const V
 // but is 20-40 % slower for the SMC's views, and any LOW-quality BVH (two-level or not) changed
 // first hits against the MEDIUM one (the experiment with seed 1 diverged at pair 19; not traced
 // further), so neither is used: an update re-fills only the touched chunks and
-// rebuilds the one BVH. Commits run on this thread: a commit that fails inside a TBB task of
+// rebuilds the one BVH. Build quality HIGH rather than MEDIUM: for user geometry it costs no
+// measurable build time (BM_SceneUpdate 39-41 ms either way) and the full cost is 8-11 % faster
+// in the benchmark room, with the same first hits (tests, and the experiment's metrics at a seed). Commits run on this thread: a commit that fails inside a TBB task of
 // ours never returns (seen with a failing allocation: Embree's cancellation of its tasks spins).
 void MapScene::BuildScene(Generation* generation) const {
   SceneHandle scene(rtcNewScene(device_.get()));
@@ -245,7 +247,7 @@ void MapScene::BuildScene(Generation* generation) const {
     ThrowOnEmbreeError(device_.get(), "rtcAttachGeometryByID (map chunk)");
   }
   rtcSetSceneFlags(scene.get(), RTC_SCENE_FLAG_NONE);
-  rtcSetSceneBuildQuality(scene.get(), RTC_BUILD_QUALITY_MEDIUM);
+  rtcSetSceneBuildQuality(scene.get(), RTC_BUILD_QUALITY_HIGH);
   rtcCommitScene(scene.get());
   ThrowOnEmbreeError(device_.get(), "rtcCommitScene (map scene)");
   generation->scene = std::move(scene);
