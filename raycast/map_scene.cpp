@@ -35,7 +35,8 @@ void BoxBounds(const RTCBoundsFunctionArguments* args) {
 // at tnear. Ties in t go to the box of lower rank, so the first hit depends neither on the BVH
 // nor on the chunks.
 inline void IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned geom_id, unsigned inst_id,
-                         const MapIntersectContext& context, RTCRay& ray, RTCHit& hit) {
+                         const MapIntersectContext& context, const float* inverse_direction, RTCRay& ray,
+                         RTCHit& hit) {
   const MapScene::Box& box = chunk.boxes[prim];
   const float* lo = box.min;
   const float size = chunk.box_size;
@@ -44,7 +45,7 @@ inline void IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned g
   float t0 = ray.tnear, t1 = ray.tfar;
   int entry_axis = -1;
   for (int a = 0; a < 3; ++a) {
-    const float inv = 1.0f / dir[a];  // +-inf for an axis-parallel ray: the comparisons still work
+    const float inv = inverse_direction[a];
     float near_t = (lo[a] - org[a]) * inv, far_t = (lo[a] + size - org[a]) * inv;
     if (near_t > far_t) std::swap(near_t, far_t);
     if (std::isnan(near_t)) return;  // origin exactly on a slab plane of an axis-parallel ray
@@ -81,7 +82,8 @@ void BoxIntersect(const RTCIntersectFunctionNArguments* args) {
   if (args->N == 1) {
     if (!args->valid[0]) return;
     auto* rayhit = reinterpret_cast<RTCRayHit*>(args->rayhit);
-    IntersectOne(*chunk, args->primID, args->geomID, inst_id, context, rayhit->ray, rayhit->hit);
+    IntersectOne(*chunk, args->primID, args->geomID, inst_id, context, context.inverse_direction, rayhit->ray,
+                 rayhit->hit);
     return;
   }
   // Packets (not used by Scenic, supported for completeness): gather, intersect, scatter.
@@ -102,7 +104,8 @@ void BoxIntersect(const RTCIntersectFunctionNArguments* args) {
     hit.geomID = RTCHitN_geomID(hits, args->N, i);
     hit.primID = RTCHitN_primID(hits, args->N, i);
     hit.instID[0] = RTCHitN_instID(hits, args->N, i, 0);
-    IntersectOne(*chunk, args->primID, args->geomID, inst_id, context, ray, hit);
+    const float inverse_direction[3] = {1.0f / ray.dir_x, 1.0f / ray.dir_y, 1.0f / ray.dir_z};
+    IntersectOne(*chunk, args->primID, args->geomID, inst_id, context, inverse_direction, ray, hit);
     if (hit.geomID == args->geomID && hit.primID == args->primID && hit.instID[0] == inst_id) {
       RTCRayN_tfar(rays, args->N, i) = ray.tfar;
       RTCHitN_geomID(hits, args->N, i) = hit.geomID;

@@ -55,7 +55,15 @@ struct MapIntersectContext {
   RTCIntersectContext embree;  // first member: Embree passes a pointer to it to the callback
   bool prefetch_points = false;
   const MapScene* scene = nullptr;
+  // 1 / direction of the ray about to be cast with rtcIntersect1, set by the caller for each ray
+  // (SetRayDirection): the slab test of every box the ray meets uses it instead of dividing.
+  float inverse_direction[3] = {0, 0, 0};
 };
+inline void SetRayDirection(MapIntersectContext* context, float x, float y, float z) {
+  context->inverse_direction[0] = 1.0f / x;  // +-inf for an axis-parallel ray: the slab test still works
+  context->inverse_direction[1] = 1.0f / y;
+  context->inverse_direction[2] = 1.0f / z;
+}
 void InitMapIntersectContext(MapIntersectContext* context, const MapScene& scene, bool prefetch_points);
 
 // What an Update did, for benchmarks, tests and logs.

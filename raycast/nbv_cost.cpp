@@ -78,6 +78,7 @@ inline RTCRayHit CastRay(const MapScene& scene, MapIntersectContext* context, co
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  SetRayDirection(context, direction.x(), direction.y(), direction.z());
   rtcIntersect1(scene.scene(), &context->embree, &rh);
   return rh;
 }
