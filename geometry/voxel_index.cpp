@@ -76,20 +76,25 @@ void VoxelIndex::Clear() {
 }
 
 void VoxelIndex::Update(const std::vector<Entry>& added, const std::vector<std::uint64_t>& removed) {
-  // Validate the whole update first so that a broken contract changes nothing.
-  {
-    std::unordered_set<std::uint64_t> removed_set(removed.begin(), removed.end());
-    if (removed_set.size() != removed.size()) throw std::logic_error("VoxelIndex: key removed twice");
-    for (std::uint64_t key : removed) {
-      if (!centres_.count(key)) throw std::logic_error("VoxelIndex: removing a key that is not indexed");
-    }
-    std::unordered_set<std::uint64_t> added_set;
-    for (const Entry& e : added) {
-      if (!added_set.insert(e.key).second) throw std::logic_error("VoxelIndex: key added twice");
-      if (centres_.count(e.key) && !removed_set.count(e.key)) {
-        throw std::logic_error("VoxelIndex: adding a key that is already indexed");
-      }
-    }
+  // Validate the whole update first so that a broken contract changes nothing. Sorted key vectors
+  // rather than hash sets: the first update of a fresh map adds ~350 k frontier voxels at once,
+  // and a node allocation per key was a quarter of that update's index time.
+  std::vector<std::uint64_t> removed_sorted(removed);
+  std::sort(removed_sorted.begin(), removed_sorted.end());
+  if (std::adjacent_find(removed_sorted.begin(), removed_sorted.end()) != removed_sorted.end())
+    throw std::logic_error("VoxelIndex: key removed twice");
+  for (std::uint64_t key : removed) {
+    if (!centres_.count(key)) throw std::logic_error("VoxelIndex: removing a key that is not indexed");
+  }
+  std::vector<std::uint64_t> added_sorted;
+  added_sorted.reserve(added.size());
+  for (const Entry& e : added) added_sorted.push_back(e.key);
+  std::sort(added_sorted.begin(), added_sorted.end());
+  if (std::adjacent_find(added_sorted.begin(), added_sorted.end()) != added_sorted.end())
+    throw std::logic_error("VoxelIndex: key added twice");
+  for (const Entry& e : added) {
+    if (centres_.count(e.key) && !std::binary_search(removed_sorted.begin(), removed_sorted.end(), e.key))
+      throw std::logic_error("VoxelIndex: adding a key that is already indexed");
   }
   if (added.empty() && removed.empty()) return;
 
@@ -104,12 +109,18 @@ void VoxelIndex::Update(const std::vector<Entry>& added, const std::vector<std::
     }
     centres_.erase(key);
   }
+  // The added keys are not indexed now, so the sizes after the additions are known: when they
+  // will trigger a merge, the keys skip the small set (the merge empties it) and the table gets
+  // the merge's headroom at once instead of growing step by step and rehashing again there.
+  const std::size_t size_after = centres_.size() + added.size();
+  const bool merge = in_small_.size() + added.size() > std::max(kMinMergeSize, size_after / 8);
+  centres_.reserve(merge ? 2 * size_after : size_after);
   for (const Entry& e : added) {
     centres_.emplace(e.key, e.centre);
-    in_small_.insert(e.key);
+    if (!merge) in_small_.insert(e.key);
     small_changed = true;
   }
-  if (in_small_.size() > std::max(kMinMergeSize, centres_.size() / 8)) {
+  if (merge) {
     MergeIntoLarge();
   } else if (small_changed) {
     RebuildSmall();

@@ -379,9 +379,10 @@ void VoxelMap::ApplyOccupancy(const std::vector<std::uint64_t>& free_keys, const
                       }
                     });
   std::vector<std::uint64_t> touched;
-  std::vector<VoxelState> before;
+  std::vector<VoxelState> before, after;
   touched.reserve(all_touched.size());
   before.reserve(all_touched.size());
+  after.reserve(all_touched.size());
   for (std::size_t i = 0; i < all_touched.size(); ++i) {
     if (prior[i] == kSkip) continue;
     touched.push_back(all_touched[i]);
@@ -389,14 +390,18 @@ void VoxelMap::ApplyOccupancy(const std::vector<std::uint64_t>& free_keys, const
     // Lazy: inner nodes are brought up to date once below, not along every leaf's path (measured:
     // integration of a 20 k-point pair 131 -> 104 ms on the room map). The one pass over the
     // tree grows with the map; at room scale it is the cheaper choice.
-    tree_->updateNode(UnpackKey(all_touched[i]), (prior[i] & 0x10) != 0, /*lazy_eval=*/true);
+    const VoxelKey key = UnpackKey(all_touched[i]);
+    const octomap::OcTreeNode* node = tree_->updateNode(key, (prior[i] & 0x10) != 0, /*lazy_eval=*/true);
+    // Each key is updated once, so the leaf's value is final (pruning below merges only equal
+    // leaves): its state is read here instead of by a second search per key.
+    after.push_back(node != nullptr ? StateOfNode(node) : StateOf(key));
   }
   if (!touched.empty()) {
     tree_->updateInnerOccupancy();
     tree_->prune();
   }
   report.voxels_updated = touched.size();
-  FinishUpdate(touched, before, &report);
+  FinishUpdate(touched, before, after, &report);
 
 }
 
@@ -473,7 +478,7 @@ IntegrationReport VoxelMap::SetVoxelStates(std::span<const Eigen::Vector3d> posi
   }
   IntegrationReport report;
   report.voxels_updated = keys.size();
-  FinishUpdate(keys, before, &report);
+  FinishUpdate(keys, before, StatesOf(keys), &report);
   return report;
 }
 
@@ -509,8 +514,17 @@ void VoxelMap::RebuildTreeWithout(const std::vector<std::uint64_t>& sorted_keys)
   RecomputeKnownBounds();  // the removed voxels may have been the extreme ones
 }
 
-void VoxelMap::FinishUpdate(const std::vector<std::uint64_t>& touched,
-                            const std::vector<VoxelState>& before, IntegrationReport* report) {
+std::vector<VoxelState> VoxelMap::StatesOf(const std::vector<std::uint64_t>& keys) const {
+  std::vector<VoxelState> states(keys.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, keys.size(), 4096),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      for (std::size_t i = range.begin(); i != range.end(); ++i) states[i] = StateOf(UnpackKey(keys[i]));
+                    });
+  return states;
+}
+
+void VoxelMap::FinishUpdate(const std::vector<std::uint64_t>& touched, const std::vector<VoxelState>& before,
+                            const std::vector<VoxelState>& after_states, IntegrationReport* report) {
   std::vector<VoxelIndex::Entry> occupied_added;
   std::vector<std::uint64_t> occupied_removed;
   // Frontier status depends on a voxel's own state and on whether its face neighbours are
@@ -518,12 +532,7 @@ void VoxelMap::FinishUpdate(const std::vector<std::uint64_t>& touched,
   // neighbours.
   std::vector<std::uint64_t> changed;
   std::vector<std::uint64_t> emptiness_changed;
-  std::vector<VoxelState> after_states(touched.size());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, touched.size(), 4096),
-                    [&](const tbb::blocked_range<std::size_t>& range) {
-                      for (std::size_t i = range.begin(); i != range.end(); ++i)
-                        after_states[i] = StateOf(UnpackKey(touched[i]));
-                    });
+  changed.reserve(touched.size());
   for (std::size_t i = 0; i < touched.size(); ++i) {
     const VoxelKey key = UnpackKey(touched[i]);
     const VoxelState after = after_states[i];
@@ -543,7 +552,6 @@ void VoxelMap::FinishUpdate(const std::vector<std::uint64_t>& touched,
     }
   }
   occupied_index_.Update(occupied_added, occupied_removed);
-
   std::vector<std::uint64_t> frontier_candidates;
   const auto [lo, hi] = KeyBounds(changed, 1);
   if (!changed.empty() && BoxCells(lo, hi) <= KeyBitmap::kMaxCells) {
@@ -560,22 +568,27 @@ void VoxelMap::FinishUpdate(const std::vector<std::uint64_t>& touched,
   }
   std::vector<VoxelIndex::Entry> frontier_added;
   std::vector<std::uint64_t> frontier_removed;
-  std::vector<std::uint8_t> is_frontier_flags(frontier_candidates.size());
+  // Per candidate, in parallel (reads only): bit 0 whether it is a frontier voxel now, bit 1
+  // whether it was one.
+  std::vector<std::uint8_t> flags(frontier_candidates.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, frontier_candidates.size(), 4096),
                     [&](const tbb::blocked_range<std::size_t>& range) {
-                      for (std::size_t i = range.begin(); i != range.end(); ++i)
-                        is_frontier_flags[i] = ComputeIsFrontier(UnpackKey(frontier_candidates[i]));
+                      for (std::size_t i = range.begin(); i != range.end(); ++i) {
+                        const std::uint64_t k = frontier_candidates[i];
+                        flags[i] = std::uint8_t((ComputeIsFrontier(UnpackKey(k)) ? 1 : 0) | (frontier_.count(k) ? 2 : 0));
+                      }
                     });
+  // One reserve for the additions instead of rehashing as the set grows (a fresh map's first
+  // update adds ~350 k); nothing depends on the set's iteration order (its users sort).
+  frontier_.reserve(frontier_.size() + std::size_t(std::count(flags.begin(), flags.end(), std::uint8_t(1))));
   for (std::size_t c = 0; c < frontier_candidates.size(); ++c) {
     const std::uint64_t k = frontier_candidates[c];
     const VoxelKey key = UnpackKey(k);
-    const bool is_frontier = is_frontier_flags[c] != 0;
-    const bool was_frontier = frontier_.count(k) != 0;
-    if (is_frontier && !was_frontier) {
+    if (flags[c] == 1) {  // became a frontier voxel
       frontier_.insert(k);
       frontier_added.push_back({CentreOf(key), k});
       report->frontier_added.push_back(key);
-    } else if (!is_frontier && was_frontier) {
+    } else if (flags[c] == 2) {  // stopped being one
       frontier_.erase(k);
       frontier_removed.push_back(k);
       report->frontier_removed.push_back(key);

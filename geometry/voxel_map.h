@@ -184,8 +184,10 @@ class VoxelMap {
   // that raced between concurrent const readers.
   void ExtendKnownBounds(const VoxelKey& key);
   void RecomputeKnownBounds();  // one pass over the leaves: after the tree is rebuilt or loaded
-  void FinishUpdate(const std::vector<std::uint64_t>& touched,
-                    const std::vector<VoxelState>& before, IntegrationReport* report);
+  // `after` holds the touched voxels' states after the update (parallel to `touched`).
+  void FinishUpdate(const std::vector<std::uint64_t>& touched, const std::vector<VoxelState>& before,
+                    const std::vector<VoxelState>& after, IntegrationReport* report);
+  std::vector<VoxelState> StatesOf(const std::vector<std::uint64_t>& keys) const;  // in parallel
   void RebuildDerivedState();
   // Phase 1 of Integrate: the sorted, unique keys traversed by the rays from every origin to
   // every accepted point (end voxels excluded), computed in parallel.

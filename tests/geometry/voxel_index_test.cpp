@@ -73,8 +73,14 @@ TEST(VoxelIndexTest, EmptyIndexAndContractViolations) {
   index.Update({{{0, 0, 0}, 1}}, {});
   EXPECT_THROW(index.Update({{{0, 0, 0}, 1}}, {}), std::logic_error);
   EXPECT_THROW(index.Update({}, {2}), std::logic_error);
+  EXPECT_THROW(index.Update({{{0, 0, 0}, 5}, {{1, 0, 0}, 5}}, {}), std::logic_error);  // added twice
+  EXPECT_THROW(index.Update({}, {1, 1}), std::logic_error);                             // removed twice
   EXPECT_EQ(index.size(), 1u);
   EXPECT_TRUE(index.Contains(1));
+  EXPECT_FALSE(index.Contains(5));
+  index.Update({{{1, 0, 0}, 1}}, {1});  // removed and added again in one update: moved
+  EXPECT_EQ(index.size(), 1u);
+  EXPECT_NEAR(index.FindNearest({1, 0, 0})->distance, 0.0, 1e-12);
 }
 
 }  // namespace

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <limits>
+#include <map>
+#include <tuple>
 #include <random>
 #include <cmath>
 #include <optional>
@@ -268,6 +270,64 @@ TEST(VoxelMapTest, IncrementalFrontierAndIndexMatchBruteForce) {
     EXPECT_EQ(map.StateOf(UnpackKey(nearest->entry.key)), VoxelState::kOccupied);
     EXPECT_EQ(map.occupied_index().FindWithinRadius(p, 0.15).size(), within);
   }
+}
+
+// The change report of every update against a brute-force diff of the voxel states and the
+// frontier over the whole region the observations can reach (cells -1..20 on each axis), before
+// and after: the report's lists must be exactly those differences.
+TEST(VoxelMapTest, ChangeReportEqualsTheBruteForceDiffOfEveryUpdate) {
+  VoxelMap map;
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> cell(0, 19);
+  auto snapshot = [&map] {
+    std::map<std::uint64_t, VoxelState> states;
+    for (int i = -1; i <= 20; ++i)
+      for (int j = -1; j <= 20; ++j)
+        for (int k = -1; k <= 20; ++k) {
+          const VoxelKey key = *map.KeyOf(Cell(i, j, k));
+          states[PackKey(key)] = map.StateOf(key);
+        }
+    return states;
+  };
+  std::size_t changes_seen = 0;
+  for (int round = 0; round < 25; ++round) {
+    const std::map<std::uint64_t, VoxelState> before = snapshot();
+    const std::set<std::uint64_t> frontier_before(map.frontier().begin(), map.frontier().end());
+    IntegrationReport report;
+    if (round % 6 == 5) {
+      const Eigen::Vector3d forced[2] = {Cell(cell(rng), cell(rng), cell(rng)), Cell(cell(rng), cell(rng), cell(rng))};
+      report = map.SetVoxelStates(forced, VoxelState(round % 3));
+    } else {
+      std::vector<Eigen::Vector3d> points;
+      std::vector<Eigen::Matrix3d> covariances;
+      for (int i = 0; i < 30; ++i) {
+        points.push_back(Cell(cell(rng), cell(rng), cell(rng)));
+        covariances.push_back(kSmall);
+      }
+      const Eigen::Vector3d origins[2] = {Cell(cell(rng), cell(rng), cell(rng)), Cell(10, 10, 10)};
+      report = map.Integrate(points, covariances, origins);
+    }
+    const std::map<std::uint64_t, VoxelState> after = snapshot();
+    std::set<std::tuple<std::uint64_t, int, int>> expected, reported;
+    for (const auto& [key, state] : after)
+      if (state != before.at(key)) expected.insert({key, int(before.at(key)), int(state)});
+    for (const VoxelChange& c : report.state_changes) reported.insert({PackKey(c.key), int(c.before), int(c.after)});
+    EXPECT_EQ(reported, expected) << "round " << round;
+    EXPECT_EQ(report.state_changes.size(), reported.size()) << "a change reported twice, round " << round;
+    changes_seen += expected.size();
+
+    const std::set<std::uint64_t> frontier_after(map.frontier().begin(), map.frontier().end());
+    std::set<std::uint64_t> added, removed, reported_added, reported_removed;
+    std::set_difference(frontier_after.begin(), frontier_after.end(), frontier_before.begin(), frontier_before.end(),
+                        std::inserter(added, added.end()));
+    std::set_difference(frontier_before.begin(), frontier_before.end(), frontier_after.begin(), frontier_after.end(),
+                        std::inserter(removed, removed.end()));
+    for (const VoxelKey& k : report.frontier_added) reported_added.insert(PackKey(k));
+    for (const VoxelKey& k : report.frontier_removed) reported_removed.insert(PackKey(k));
+    EXPECT_EQ(reported_added, added) << "round " << round;
+    EXPECT_EQ(reported_removed, removed) << "round " << round;
+  }
+  EXPECT_GT(changes_seen, 1000u);  // the observations did change the map
 }
 
 // Oracle for the incrementally kept known bounds: OctoMap's leaves, each a box of its size.
