@@ -198,6 +198,7 @@ void BM_SceneUpdate(benchmark::State& state) {
     update = scene.Update(third.map, observation);
   }
   state.counters["boxes"] = double(scene.num_boxes());
+  state.counters["primitives"] = double(scene.num_runs());
   state.counters["chunks"] = double(update.chunks);
   state.counters["chunks_rebuilt"] = double(update.chunks_rebuilt);
   state.counters["boxes_rebuilt"] = double(update.boxes_rebuilt);

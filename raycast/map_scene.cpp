@@ -18,23 +18,22 @@ inline std::uint64_t RankOf(const MapScene::Box& box) {
   return box.key | (box.kind == std::uint8_t(HitKind::kFrontier) ? std::uint64_t(1) << 48 : 0);
 }
 
-void BoxBounds(const RTCBoundsFunctionArguments* args) {
+void RunBounds(const RTCBoundsFunctionArguments* args) {
   const auto* chunk = static_cast<const MapScene::Chunk*>(args->geometryUserPtr);
-  const float* lo = chunk->boxes[args->primID].min;
-  const float size = chunk->box_size;
+  const MapScene::Run& run = chunk->runs[args->primID];
   RTCBounds* b = args->bounds_o;
-  b->lower_x = lo[0];
-  b->lower_y = lo[1];
-  b->lower_z = lo[2];
-  b->upper_x = lo[0] + size;
-  b->upper_y = lo[1] + size;
-  b->upper_z = lo[2] + size;
+  b->lower_x = run.min[0];
+  b->lower_y = run.min[1];
+  b->lower_z = run.min[2];
+  b->upper_x = run.max[0];
+  b->upper_y = run.max[1];
+  b->upper_z = run.max[2];
 }
 
 // Slab test of one ray against one box. A ray whose origin (at tnear) is inside the box hits it
 // at tnear. Ties in t go to the box of lower rank, so the first hit depends neither on the BVH
 // nor on the chunks.
-inline void IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned geom_id, unsigned inst_id,
+inline bool IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned geom_id, unsigned inst_id,
                          const MapIntersectContext& context, const float* inverse_direction, RTCRay& ray,
                          RTCHit& hit) {
   const MapScene::Box& box = chunk.boxes[prim];
@@ -48,17 +47,17 @@ inline void IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned g
     const float inv = inverse_direction[a];
     float near_t = (lo[a] - org[a]) * inv, far_t = (lo[a] + size - org[a]) * inv;
     if (near_t > far_t) std::swap(near_t, far_t);
-    if (std::isnan(near_t)) return;  // origin exactly on a slab plane of an axis-parallel ray
+    if (std::isnan(near_t)) return false;  // origin exactly on a slab plane of an axis-parallel ray
     if (near_t > t0) {
       t0 = near_t;
       entry_axis = a;
     }
     t1 = std::min(t1, far_t);
   }
-  if (t0 > t1 || t0 > ray.tfar) return;
+  if (t0 > t1 || t0 > ray.tfar) return false;
   if (t0 == ray.tfar && hit.geomID != RTC_INVALID_GEOMETRY_ID &&
       RankOf(box) >= RankOf(*context.scene->Resolve(hit).box))
-    return;
+    return false;
   ray.tfar = t0;
   // The closest box so far is usually the final hit (Embree traverses front to back): start
   // loading its points now, so the cost of the hit overlaps with the rest of the traversal.
@@ -73,6 +72,46 @@ inline void IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned g
   hit.u = hit.v = 0.0f;
   hit.Ng_x = hit.Ng_y = hit.Ng_z = 0.0f;
   if (entry_axis >= 0) (&hit.Ng_x)[entry_axis] = dir[entry_axis] > 0 ? -1.0f : 1.0f;
+  return true;
+}
+
+// One ray against one run. The run's box contains each of its boxes' (the same float operations
+// on bounds that contain theirs), so a ray that misses it misses them all. Along the run the
+// boxes' entries are ordered, so the ray's first box is the one holding the point where it
+// enters the run; that index is estimated from the entry point and the boxes around it (two
+// either way: float error near a shared face, and a tie with the next box) get the exact per-box
+// test, which also decides ties by rank. Writes the hit's primID as the box's index in its chunk.
+inline bool IntersectRun(const MapScene::Chunk& chunk, unsigned run_index, unsigned geom_id, unsigned inst_id,
+                         const MapIntersectContext& context, const float* inverse_direction, RTCRay& ray,
+                         RTCHit& hit) {
+  const MapScene::Run& run = chunk.runs[run_index];
+  if (run.length == 1) return IntersectOne(chunk, run.first_box, geom_id, inst_id, context, inverse_direction, ray, hit);
+  const float org[3] = {ray.org_x, ray.org_y, ray.org_z};
+  float t0 = ray.tnear, t1 = ray.tfar;
+  for (int a = 0; a < 3; ++a) {
+    float near_t = (run.min[a] - org[a]) * inverse_direction[a], far_t = (run.max[a] - org[a]) * inverse_direction[a];
+    if (near_t > far_t) std::swap(near_t, far_t);
+    if (std::isnan(near_t)) {  // origin on a slab plane of an axis-parallel ray: let the boxes decide
+      t0 = ray.tnear;
+      t1 = ray.tfar;
+      break;
+    }
+    t0 = std::max(t0, near_t);
+    t1 = std::min(t1, far_t);
+  }
+  if (t0 > t1 || t0 > ray.tfar) return false;
+  const int axis = run.axis;
+  const float dir = (&ray.dir_x)[axis];
+  const float entry = org[axis] + t0 * dir;
+  const float offset = (entry - run.min[axis]) / chunk.box_size;
+  const int last = int(run.length) - 1;
+  const int estimate = std::isfinite(offset) ? std::clamp(int(std::floor(offset)), 0, last) : 0;
+  const int from = std::isfinite(offset) ? std::max(0, estimate - 2) : 0;
+  const int to = std::isfinite(offset) ? std::min(last, estimate + 2) : last;
+  bool updated = false;
+  for (int j = from; j <= to; ++j)
+    updated |= IntersectOne(chunk, run.first_box + unsigned(j), geom_id, inst_id, context, inverse_direction, ray, hit);
+  return updated;
 }
 
 void BoxIntersect(const RTCIntersectFunctionNArguments* args) {
@@ -82,7 +121,7 @@ void BoxIntersect(const RTCIntersectFunctionNArguments* args) {
   if (args->N == 1) {
     if (!args->valid[0]) return;
     auto* rayhit = reinterpret_cast<RTCRayHit*>(args->rayhit);
-    IntersectOne(*chunk, args->primID, args->geomID, inst_id, context, context.inverse_direction, rayhit->ray,
+    IntersectRun(*chunk, args->primID, args->geomID, inst_id, context, context.inverse_direction, rayhit->ray,
                  rayhit->hit);
     return;
   }
@@ -105,8 +144,7 @@ void BoxIntersect(const RTCIntersectFunctionNArguments* args) {
     hit.primID = RTCHitN_primID(hits, args->N, i);
     hit.instID[0] = RTCHitN_instID(hits, args->N, i, 0);
     const float inverse_direction[3] = {1.0f / ray.dir_x, 1.0f / ray.dir_y, 1.0f / ray.dir_z};
-    IntersectOne(*chunk, args->primID, args->geomID, inst_id, context, inverse_direction, ray, hit);
-    if (hit.geomID == args->geomID && hit.primID == args->primID && hit.instID[0] == inst_id) {
+    if (IntersectRun(*chunk, args->primID, args->geomID, inst_id, context, inverse_direction, ray, hit)) {
       RTCRayN_tfar(rays, args->N, i) = ray.tfar;
       RTCHitN_geomID(hits, args->N, i) = hit.geomID;
       RTCHitN_primID(hits, args->N, i) = hit.primID;
@@ -167,6 +205,7 @@ MapScene::~MapScene() = default;
 
 RTCScene MapScene::scene() const { return generation_->scene.get(); }
 std::size_t MapScene::num_boxes() const { return generation_->num_boxes; }
+std::size_t MapScene::num_runs() const { return generation_->num_runs; }
 std::size_t MapScene::num_chunks() const { return generation_->chunks.size(); }
 
 std::uint64_t MapScene::ChunkIdOf(std::uint64_t packed_key) const {
@@ -176,16 +215,70 @@ std::uint64_t MapScene::ChunkIdOf(std::uint64_t packed_key) const {
                           std::uint16_t(key[2] >> chunk_shift_)));
 }
 
+namespace {
+
+// The boxes of a chunk in run order along `axis`: sorted by the other two coordinates, then along
+// the axis; a run ends where the row changes or a voxel is missing.
+struct RunOrder {
+  std::vector<std::pair<std::uint64_t, HitKind>> boxes;  // packed key, kind
+  std::vector<std::uint16_t> lengths;
+};
+RunOrder OrderIntoRuns(const std::vector<std::pair<std::uint64_t, HitKind>>& boxes, int axis) {
+  const int b = (axis + 1) % 3, c = (axis + 2) % 3;
+  auto sort_key = [&](std::uint64_t packed) {
+    const VoxelKey k = UnpackKey(packed);
+    return (std::uint64_t(k[b]) << 32) | (std::uint64_t(k[c]) << 16) | std::uint64_t(k[axis]);
+  };
+  RunOrder order;
+  order.boxes = boxes;
+  std::sort(order.boxes.begin(), order.boxes.end(),
+            [&](const auto& x, const auto& y) { return sort_key(x.first) < sort_key(y.first); });
+  for (std::size_t i = 0; i < order.boxes.size(); ++i) {
+    const bool continues = i > 0 && sort_key(order.boxes[i].first) == sort_key(order.boxes[i - 1].first) + 1 &&
+                           order.lengths.back() < std::numeric_limits<std::uint16_t>::max();
+    if (continues) {
+      ++order.lengths.back();
+    } else {
+      order.lengths.push_back(1);
+    }
+  }
+  return order;
+}
+
+}  // namespace
+
 // One chunk's boxes from its occupied and frontier keys (each ascending), with the points' scaled
-// lambda e.
+// lambda e. With `runs`, grouped into runs along the axis that gives the fewest; without, in key
+// order (occupied, then frontier), each box its own run: the one-scene oracle layout.
 std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, const Generation& generation,
-                                                            const ChunkKeys& keys) {
+                                                            const ChunkKeys& keys, bool runs) {
+  std::vector<std::pair<std::uint64_t, HitKind>> boxes;
+  boxes.reserve(keys.occupied.size() + keys.frontier.size());
+  for (std::uint64_t k : keys.occupied) boxes.emplace_back(k, HitKind::kOccupied);
+  for (std::uint64_t k : keys.frontier) boxes.emplace_back(k, HitKind::kFrontier);
+  RunOrder order;
+  int axis = 0;
+  if (runs) {
+    for (int a = 0; a < 3; ++a) {
+      RunOrder candidate = OrderIntoRuns(boxes, a);
+      if (a == 0 || candidate.lengths.size() < order.lengths.size()) {
+        order = std::move(candidate);
+        axis = a;
+      }
+    }
+  } else {
+    order.boxes = std::move(boxes);
+    order.lengths.assign(order.boxes.size(), 1);
+  }
+
   auto chunk = std::make_shared<Chunk>();
-  chunk->box_size = float(generation.resolution);
-  chunk->boxes.reserve(keys.occupied.size() + keys.frontier.size());
+  const float size = float(generation.resolution);
+  chunk->box_size = size;
+  chunk->boxes.reserve(order.boxes.size());
+  chunk->runs.reserve(order.lengths.size());
   const double half = generation.resolution / 2;
   const double scale = 1.0 / generation.lambda_unit;
-  auto add = [&](std::uint64_t packed, HitKind kind) {
+  for (const auto& [packed, kind] : order.boxes) {
     const Eigen::Vector3d c = map.CentreOf(UnpackKey(packed));
     Box box{};
     for (int a = 0; a < 3; ++a) box.min[a] = float(c(a) - half);
@@ -205,18 +298,31 @@ std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, 
       box.point_count = count;
     }
     chunk->boxes.push_back(box);
-  };
-  for (std::uint64_t k : keys.occupied) add(k, HitKind::kOccupied);
-  for (std::uint64_t k : keys.frontier) add(k, HitKind::kFrontier);
+  }
+  std::uint32_t first = 0;
+  for (std::uint16_t length : order.lengths) {
+    const Box& head = chunk->boxes[first];
+    const Box& tail = chunk->boxes[first + length - 1u];
+    Run run{};
+    for (int a = 0; a < 3; ++a) {
+      run.min[a] = head.min[a];
+      run.max[a] = (a == axis ? tail.min[a] : head.min[a]) + size;  // as each box's own bound: min + size
+    }
+    run.first_box = first;
+    run.length = length;
+    run.axis = std::uint8_t(axis);
+    chunk->runs.push_back(run);
+    first += length;
+  }
   return chunk;
 }
 
 // Fills the chunks of `keys` in parallel (no Embree call).
 std::vector<std::shared_ptr<const MapScene::Chunk>> MapScene::FillChunks(const VoxelMap& map, const Generation& generation,
-                                                                        const std::vector<ChunkKeys>& keys) {
+                                                                        const std::vector<ChunkKeys>& keys, bool runs) {
   std::vector<std::shared_ptr<const Chunk>> chunks(keys.size());
   tbb::parallel_for(std::size_t(0), keys.size(), [&](std::size_t c) {
-    if (!keys[c].occupied.empty() || !keys[c].frontier.empty()) chunks[c] = FillChunk(map, generation, keys[c]);
+    if (!keys[c].occupied.empty() || !keys[c].frontier.empty()) chunks[c] = FillChunk(map, generation, keys[c], runs);
   });
   return chunks;
 }
@@ -240,9 +346,9 @@ void MapScene::BuildScene(Generation* generation) const {
     const Chunk& chunk = *generation->chunks[i];
     RTCGeometry geometry = rtcNewGeometry(device_.get(), RTC_GEOMETRY_TYPE_USER);
     ThrowOnEmbreeError(device_.get(), "rtcNewGeometry (map chunk)");
-    rtcSetGeometryUserPrimitiveCount(geometry, unsigned(chunk.boxes.size()));
+    rtcSetGeometryUserPrimitiveCount(geometry, unsigned(chunk.runs.size()));
     rtcSetGeometryUserData(geometry, const_cast<Chunk*>(&chunk));  // read only, by the callbacks
-    rtcSetGeometryBoundsFunction(geometry, BoxBounds, nullptr);
+    rtcSetGeometryBoundsFunction(geometry, RunBounds, nullptr);
     rtcSetGeometryIntersectFunction(geometry, BoxIntersect);
     rtcCommitGeometry(geometry);
     rtcAttachGeometryByID(scene.get(), geometry, unsigned(i));
@@ -284,8 +390,9 @@ void MapScene::Rebuild(const VoxelMap& map) {
     for (; i < occupied.size() && occupied[i].first == id; ++i) k.occupied.push_back(occupied[i].second);
     for (; j < frontier.size() && frontier[j].first == id; ++j) k.frontier.push_back(frontier[j].second);
   }
-  generation->chunks = FillChunks(map, *generation, keys);
+  generation->chunks = FillChunks(map, *generation, keys, options_.chunk_voxels != 0);
   generation->num_boxes = occupied.size() + frontier.size();
+  for (const auto& chunk : generation->chunks) generation->num_runs += chunk->runs.size();
   BuildScene(generation.get());
   generation_ = std::move(generation);  // nothing below the builds throws
 }
@@ -331,6 +438,8 @@ SceneUpdateReport MapScene::Update(const VoxelMap& map, const IntegrationReport&
     if (at != old.ids.end() && *at == ids[w])
       for (const Box& box : old.chunks[std::size_t(at - old.ids.begin())]->boxes)
         (box.kind == std::uint8_t(HitKind::kOccupied) ? occupied_before : frontier_before).push_back(box.key);
+    std::sort(occupied_before.begin(), occupied_before.end());  // the boxes are in run order
+    std::sort(frontier_before.begin(), frontier_before.end());
     for (std::uint64_t k : candidates.occupied)
       if (map.StateOf(UnpackKey(k)) == VoxelState::kOccupied) occupied_now.push_back(k);
     for (std::uint64_t k : candidates.frontier)
@@ -342,7 +451,7 @@ SceneUpdateReport MapScene::Update(const VoxelMap& map, const IntegrationReport&
   auto generation = std::make_unique<Generation>();
   generation->resolution = old.resolution;
   generation->lambda_unit = old.lambda_unit;
-  std::vector<std::shared_ptr<const Chunk>> rebuilt = FillChunks(map, *generation, keys);  // null: now empty
+  std::vector<std::shared_ptr<const Chunk>> rebuilt = FillChunks(map, *generation, keys, /*runs=*/true);  // null: now empty
   std::size_t o = 0;
   auto keep_old_until = [&](std::uint64_t end) {
     for (; o < old.ids.size() && old.ids[o] < end; ++o) {
@@ -362,7 +471,10 @@ SceneUpdateReport MapScene::Update(const VoxelMap& map, const IntegrationReport&
     generation->chunks.push_back(std::move(rebuilt[w]));
   }
   keep_old_until(std::numeric_limits<std::uint64_t>::max());  // chunk ids have 48 bits
-  for (const auto& chunk : generation->chunks) generation->num_boxes += chunk->boxes.size();
+  for (const auto& chunk : generation->chunks) {
+    generation->num_boxes += chunk->boxes.size();
+    generation->num_runs += chunk->runs.size();
+  }
   BuildScene(generation.get());
   generation_ = std::move(generation);  // nothing below the builds throws
   report.chunks = num_chunks();

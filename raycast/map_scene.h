@@ -9,7 +9,8 @@
 // triangles) and carry the voxel identity directly as the primitive ID.
 //
 // Layout: the boxes are partitioned into cubic chunks of `chunk_voxels` voxels per edge, each one
-// Embree user geometry; one static BVH indexes them all. After an observation only the chunks its
+// Embree user geometry whose primitives are runs of boxes along a row (Run); one static BVH
+// indexes them all. After an observation only the chunks its
 // change report touches are filled anew from the map (the others are shared with the previous
 // generation), then the BVH is rebuilt: the part Embree does not let us do incrementally without
 // losing traversal speed or exactness (map_scene.cpp, BuildScene, has the measurements).
@@ -98,6 +99,7 @@ class MapScene {
 
   RTCScene scene() const;
   std::size_t num_boxes() const;
+  std::size_t num_runs() const;  // Embree primitives
   std::size_t num_chunks() const;
   double resolution() const { return generation_->resolution; }
   double lambda_unit() const { return generation_->lambda_unit; }
@@ -119,11 +121,25 @@ class MapScene {
     float y[kPointLanes];
     float z[kPointLanes];
   };
-  // One chunk: its boxes (occupied by key, then frontier by key) and their point blocks; the user
-  // data of its Embree geometry. Immutable once built; shared by the generations that hold it.
+  // A run: consecutive boxes of one row of a chunk along one axis (their other two coordinates
+  // equal), the primitive Embree indexes. A wall of a chunk is 16 runs instead of 256 boxes, so
+  // the BVH an update rebuilds is over ~10x fewer primitives. The ray's first box of a run is
+  // decided by the same per-box slab test as before (map_scene.cpp, IntersectRun), so the first
+  // hit is that of the boxes themselves.
+  struct Run {
+    float min[3];                 // min corner of its first box
+    float max[3];                 // max corner of its last box
+    std::uint32_t first_box;      // its boxes are boxes[first_box, first_box + length), ascending along axis
+    std::uint16_t length;
+    std::uint8_t axis;
+  };
+  // One chunk: its boxes, their runs and their point blocks; the user data of its Embree geometry.
+  // Boxes are ordered run by run (the one-scene layout: occupied by key, then frontier by key,
+  // each box its own run). Immutable once built; shared by the generations that hold it.
   struct Chunk {
     float box_size = 0;
     std::vector<Box> boxes;
+    std::vector<Run> runs;
     std::vector<PointBlock> blocks;
   };
 
@@ -143,7 +159,7 @@ class MapScene {
   struct Generation {
     std::vector<std::uint64_t> ids;                    // chunk ids, ascending (one-scene layout: {0})
     std::vector<std::shared_ptr<const Chunk>> chunks;  // parallel to ids; index = geometry ID
-    std::size_t num_boxes = 0;
+    std::size_t num_boxes = 0, num_runs = 0;
     double resolution = 0, lambda_unit = 0;  // of the map it was built from; the boxes' edge and lambda's unit
     SceneHandle scene;  // declared last: released first, while the chunks it points to exist
   };
@@ -152,9 +168,10 @@ class MapScene {
   };
   const Chunk& ChunkOfHit(const RTCHit& hit) const { return *generation_->chunks[hit.geomID]; }
   std::uint64_t ChunkIdOf(std::uint64_t packed_key) const;
-  static std::shared_ptr<const Chunk> FillChunk(const VoxelMap& map, const Generation& generation, const ChunkKeys& keys);
+  static std::shared_ptr<const Chunk> FillChunk(const VoxelMap& map, const Generation& generation, const ChunkKeys& keys,
+                                                bool runs);
   static std::vector<std::shared_ptr<const Chunk>> FillChunks(const VoxelMap& map, const Generation& generation,
-                                                              const std::vector<ChunkKeys>& keys);
+                                                              const std::vector<ChunkKeys>& keys, bool runs);
   void BuildScene(Generation* generation) const;
 
   const EmbreeDevice& device_;
