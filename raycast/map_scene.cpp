@@ -18,16 +18,25 @@ inline std::uint64_t RankOf(const MapScene::Box& box) {
   return box.key | (box.kind == std::uint8_t(HitKind::kFrontier) ? std::uint64_t(1) << 48 : 0);
 }
 
+// The bounds Embree builds its BVH over: the run's, widened by a margin far above float rounding
+// (1/1000 of a voxel, plus 1e-6 of the coordinates) and far below a voxel. Embree's node tests
+// round differently from our slab test (fused multiply-adds), so with exact bounds it culled
+// nodes holding a box our test hits at its very edge (an origin on a voxel face, a tie at a
+// shared edge), and which box won depended on the BVH: with the margin every box our test hits
+// is tested, so the first hit is that of the boxes alone, whatever the BVH or the layout.
 void RunBounds(const RTCBoundsFunctionArguments* args) {
   const auto* chunk = static_cast<const MapScene::Chunk*>(args->geometryUserPtr);
   const MapScene::Run& run = chunk->runs[args->primID];
+  float extent = 0;
+  for (int a = 0; a < 3; ++a) extent = std::max({extent, std::abs(run.min[a]), std::abs(run.max[a])});
+  const float margin = 1e-3f * chunk->box_size + 1e-6f * extent;
   RTCBounds* b = args->bounds_o;
-  b->lower_x = run.min[0];
-  b->lower_y = run.min[1];
-  b->lower_z = run.min[2];
-  b->upper_x = run.max[0];
-  b->upper_y = run.max[1];
-  b->upper_z = run.max[2];
+  b->lower_x = run.min[0] - margin;
+  b->lower_y = run.min[1] - margin;
+  b->lower_z = run.min[2] - margin;
+  b->upper_x = run.max[0] + margin;
+  b->upper_y = run.max[1] + margin;
+  b->upper_z = run.max[2] + margin;
 }
 
 // Slab test of one ray against one box. A ray whose origin (at tnear) is inside the box hits it

@@ -131,6 +131,87 @@ TEST(MapSceneTest, IncrementalUpdatesEqualFreshScenesRayForRay) {
   EXPECT_GT(kept_somewhere, 6u);  // local observations leave most chunks alone
 }
 
+// One ray through the scene: the box it first hits (kind, key) and where, or kind kNone.
+struct FirstHit {
+  HitKind kind = HitKind::kNone;
+  std::uint64_t key = 0;
+  float t = 0;
+  bool operator==(const FirstHit&) const = default;
+};
+FirstHit Cast(const MapScene& scene, const Eigen::Vector3f& origin, const Eigen::Vector3f& direction) {
+  MapIntersectContext context;
+  InitMapIntersectContext(&context, scene, /*prefetch_points=*/false);
+  SetRayDirection(&context, direction.x(), direction.y(), direction.z());
+  RTCRayHit rh{};
+  rh.ray.org_x = origin.x();
+  rh.ray.org_y = origin.y();
+  rh.ray.org_z = origin.z();
+  rh.ray.dir_x = direction.x();
+  rh.ray.dir_y = direction.y();
+  rh.ray.dir_z = direction.z();
+  rh.ray.tnear = 0.0f;
+  rh.ray.tfar = 10.0f;
+  rh.ray.mask = 0xffffffffu;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(scene.scene(), &context.embree, &rh);
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return {};
+  const MapScene::HitBox hit = scene.Resolve(rh.hit);
+  return {HitKind(hit.box->kind), hit.box->key, rh.ray.tfar};
+}
+
+// The runs' shortcut (test the boxes around the entry point only) against the one-scene layout,
+// where every box is its own primitive, on the rays where it could go wrong: along a run's axis,
+// grazing a wall's face, from inside a wall, from origins on voxel faces, edges and corners, and
+// through the edges shared by neighbouring boxes of a run.
+TEST(MapSceneTest, RunsGiveTheBoxesFirstHitsOnAdversarialRays) {
+  const EmbreeDevice device;
+  VoxelMap map = MakeRoom();
+  std::mt19937_64 rng(5);
+  for (int i = 0; i < 4; ++i) Observe(&map, &rng);  // ragged surfaces and frontier, not only walls
+  const MapScene boxes(device, map, Chunked(0));
+  const MapScene runs(device, map, Chunked(16));
+  ASSERT_LT(runs.num_runs() * 4, runs.num_boxes());  // the walls did merge into runs
+  EXPECT_EQ(boxes.num_runs(), boxes.num_boxes());
+  const float h = float(kResolution);
+  std::vector<std::pair<Eigen::Vector3f, Eigen::Vector3f>> rays;
+  const std::vector<Eigen::Vector3f> axes = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  std::uniform_int_distribution<int> cell(0, 59);
+  std::uniform_real_distribution<float> u(-1, 1);
+  for (int n = 0; n < 3000; ++n) {
+    // An origin on the voxel lattice: a centre, a face, an edge or a corner, in any mix per axis.
+    Eigen::Vector3f origin;
+    for (int a = 0; a < 3; ++a) {
+      const int limit = a == 0 ? 60 : a == 1 ? 50 : 30;
+      const int i = cell(rng) % limit;
+      origin(a) = (rng() % 2 ? float(i) + 0.5f : float(i)) * h;
+    }
+    Eigen::Vector3f direction;
+    switch (n % 4) {
+      case 0: direction = axes[rng() % 6]; break;  // along a run, or across walls
+      case 1: direction = (axes[rng() % 6] + 1e-3f * Eigen::Vector3f(u(rng), u(rng), u(rng))).normalized(); break;
+      case 2: direction = (axes[rng() % 6] + axes[rng() % 6] + axes[rng() % 6]); break;  // through edges and corners
+      default: direction = Eigen::Vector3f(u(rng), u(rng), u(rng)); break;
+    }
+    if (direction.norm() < 1e-3f) continue;
+    rays.emplace_back(origin, direction.normalized());
+  }
+  std::size_t different = 0, hits = 0, inside_walls = 0;
+  for (const auto& [origin, direction] : rays) {
+    const FirstHit a = Cast(runs, origin, direction), b = Cast(boxes, origin, direction);
+    if (!(a == b) && ++different <= 5)
+      ADD_FAILURE() << "origin " << origin.transpose() << " direction " << direction.transpose() << ": runs hit kind "
+                    << int(a.kind) << " key " << a.key << " at " << a.t << ", boxes kind " << int(b.kind) << " key " << b.key
+                    << " at " << b.t;
+    hits += b.kind != HitKind::kNone;
+    inside_walls += b.kind != HitKind::kNone && b.t == 0.0f;
+  }
+  EXPECT_EQ(different, 0u) << different << " of " << rays.size() << " rays differ";
+  EXPECT_GT(hits, rays.size() * 9 / 10);
+  EXPECT_GT(inside_walls, 50u);  // origins in or on a wall, hit at tnear
+}
+
 TEST(MapSceneTest, TheLayoutDoesNotChangeAnyFirstHit) {
   const EmbreeDevice device;
   VoxelMap map = MakeRoom();
