@@ -87,9 +87,10 @@ inline bool IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned g
 // One ray against one run. The run's box contains each of its boxes' (the same float operations
 // on bounds that contain theirs), so a ray that misses it misses them all. Along the run the
 // boxes' entries are ordered, so the ray's first box is the one holding the point where it
-// enters the run; that index is estimated from the entry point and the boxes around it (two
-// either way: float error near a shared face, and a tie with the next box) get the exact per-box
-// test, which also decides ties by rank. Writes the hit's primID as the box's index in its chunk.
+// enters the run; that index is estimated from the entry point (its float error is ~1e-5 of a
+// voxel), and the estimate and its two neighbours (the entry point on a shared face: either box,
+// possibly tied) get the exact per-box test, which also decides ties by rank. Writes the hit's
+// primID as the box's index in its chunk.
 inline bool IntersectRun(const MapScene::Chunk& chunk, unsigned run_index, unsigned geom_id, unsigned inst_id,
                          const MapIntersectContext& context, const float* inverse_direction, RTCRay& ray,
                          RTCHit& hit) {
@@ -115,8 +116,8 @@ inline bool IntersectRun(const MapScene::Chunk& chunk, unsigned run_index, unsig
   const float offset = (entry - run.min[axis]) / chunk.box_size;
   const int last = int(run.length) - 1;
   const int estimate = std::isfinite(offset) ? std::clamp(int(std::floor(offset)), 0, last) : 0;
-  const int from = std::isfinite(offset) ? std::max(0, estimate - 2) : 0;
-  const int to = std::isfinite(offset) ? std::min(last, estimate + 2) : last;
+  const int from = std::isfinite(offset) ? std::max(0, estimate - 1) : 0;
+  const int to = std::isfinite(offset) ? std::min(last, estimate + 1) : last;
   bool updated = false;
   for (int j = from; j <= to; ++j)
     updated |= IntersectOne(chunk, run.first_box + unsigned(j), geom_id, inst_id, context, inverse_direction, ray, hit);
