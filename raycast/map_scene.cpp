@@ -39,31 +39,11 @@ void RunBounds(const RTCBoundsFunctionArguments* args) {
   b->upper_z = run.max[2] + margin;
 }
 
-// Slab test of one ray against one box. A ray whose origin (at tnear) is inside the box hits it
-// at tnear. Ties in t go to the box of lower rank, so the first hit depends neither on the BVH
-// nor on the chunks.
-inline bool IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned geom_id, unsigned inst_id,
-                         const MapIntersectContext& context, const float* inverse_direction, RTCRay& ray,
-                         RTCHit& hit) {
+// Records box `prim`, entered at t0 (through the face normal to entry_axis, -1 when the ray starts
+// inside), as the ray's hit unless the current hit is closer or ties with a lower rank.
+inline bool AcceptHit(const MapScene::Chunk& chunk, unsigned prim, unsigned geom_id, unsigned inst_id,
+                      const MapIntersectContext& context, float t0, int entry_axis, RTCRay& ray, RTCHit& hit) {
   const MapScene::Box& box = chunk.boxes[prim];
-  const float* lo = box.min;
-  const float size = chunk.box_size;
-  const float org[3] = {ray.org_x, ray.org_y, ray.org_z};
-  const float dir[3] = {ray.dir_x, ray.dir_y, ray.dir_z};
-  float t0 = ray.tnear, t1 = ray.tfar;
-  int entry_axis = -1;
-  for (int a = 0; a < 3; ++a) {
-    const float inv = inverse_direction[a];
-    float near_t = (lo[a] - org[a]) * inv, far_t = (lo[a] + size - org[a]) * inv;
-    if (near_t > far_t) std::swap(near_t, far_t);
-    if (std::isnan(near_t)) return false;  // origin exactly on a slab plane of an axis-parallel ray
-    if (near_t > t0) {
-      t0 = near_t;
-      entry_axis = a;
-    }
-    t1 = std::min(t1, far_t);
-  }
-  if (t0 > t1 || t0 > ray.tfar) return false;
   if (t0 == ray.tfar && hit.geomID != RTC_INVALID_GEOMETRY_ID &&
       RankOf(box) >= RankOf(*context.scene->Resolve(hit).box))
     return false;
@@ -80,47 +60,97 @@ inline bool IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned g
   hit.instID[0] = inst_id;
   hit.u = hit.v = 0.0f;
   hit.Ng_x = hit.Ng_y = hit.Ng_z = 0.0f;
-  if (entry_axis >= 0) (&hit.Ng_x)[entry_axis] = dir[entry_axis] > 0 ? -1.0f : 1.0f;
+  if (entry_axis >= 0) (&hit.Ng_x)[entry_axis] = (&ray.dir_x)[entry_axis] > 0 ? -1.0f : 1.0f;
   return true;
 }
 
-// One ray against one run. The run's box contains each of its boxes' (the same float operations
-// on bounds that contain theirs), so a ray that misses it misses them all. Along the run the
-// boxes' entries are ordered, so the ray's first box is the one holding the point where it
-// enters the run; that index is estimated from the entry point (its float error is ~1e-5 of a
-// voxel), and the estimate and its two neighbours (the entry point on a shared face: either box,
-// possibly tied) get the exact per-box test, which also decides ties by rank. Writes the hit's
-// primID as the box's index in its chunk.
+// One slab of the slab test: the ray's interval [near, far] between the planes lo and hi of
+// axis a. False (no interval) for an axis-parallel ray whose origin lies exactly on a plane.
+inline bool Slab(float lo, float hi, float org, float inv, float* near_t, float* far_t) {
+  *near_t = (lo - org) * inv;  // +-inf for an axis-parallel ray: the comparisons still work
+  *far_t = (hi - org) * inv;
+  if (*near_t > *far_t) std::swap(*near_t, *far_t);
+  return !std::isnan(*near_t);
+}
+
+// Slab test of one ray against one box. A ray whose origin (at tnear) is inside the box hits it
+// at tnear. Ties in t go to the box of lower rank, so the first hit depends neither on the BVH
+// nor on the chunks.
+inline bool IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned geom_id, unsigned inst_id,
+                         const MapIntersectContext& context, const float* inverse_direction, RTCRay& ray,
+                         RTCHit& hit) {
+  const float* lo = chunk.boxes[prim].min;
+  const float org[3] = {ray.org_x, ray.org_y, ray.org_z};
+  float t0 = ray.tnear, t1 = ray.tfar;
+  int entry_axis = -1;
+  for (int a = 0; a < 3; ++a) {
+    float near_t, far_t;
+    if (!Slab(lo[a], lo[a] + chunk.box_size, org[a], inverse_direction[a], &near_t, &far_t)) return false;
+    if (near_t > t0) {
+      t0 = near_t;
+      entry_axis = a;
+    }
+    t1 = std::min(t1, far_t);
+  }
+  if (t0 > t1 || t0 > ray.tfar) return false;
+  return AcceptHit(chunk, prim, geom_id, inst_id, context, t0, entry_axis, ray, hit);
+}
+
+// One ray against one run: the boxes' own slab test, with the two slabs that every box of the run
+// shares (the same bounds across the run's axis) computed once. The maxima and minima of the
+// slabs' distances are exact, so combining them in another order gives the per-box test's t.
+// Along the run the boxes' entries are ordered, so the ray's first box is the one holding the
+// point where it enters the run; that index is estimated from the entry point (its float error is
+// ~1e-5 of a voxel), and the estimate and its two neighbours (the entry point on a shared face:
+// either box, possibly tied) get the exact test, which also decides ties by rank. Writes the
+// hit's primID as the box's index in its chunk.
 inline bool IntersectRun(const MapScene::Chunk& chunk, unsigned run_index, unsigned geom_id, unsigned inst_id,
                          const MapIntersectContext& context, const float* inverse_direction, RTCRay& ray,
                          RTCHit& hit) {
   const MapScene::Run& run = chunk.runs[run_index];
   if (run.length == 1) return IntersectOne(chunk, run.first_box, geom_id, inst_id, context, inverse_direction, ray, hit);
   const float org[3] = {ray.org_x, ray.org_y, ray.org_z};
+  const int axis = run.axis;
+  // The shared slabs, in axis order as the per-box test takes them.
   float t0 = ray.tnear, t1 = ray.tfar;
+  int entry_axis = -1;
   for (int a = 0; a < 3; ++a) {
-    float near_t = (run.min[a] - org[a]) * inverse_direction[a], far_t = (run.max[a] - org[a]) * inverse_direction[a];
-    if (near_t > far_t) std::swap(near_t, far_t);
-    if (std::isnan(near_t)) {  // origin on a slab plane of an axis-parallel ray: let the boxes decide
-      t0 = ray.tnear;
-      t1 = ray.tfar;
-      break;
+    if (a == axis) continue;
+    float near_t, far_t;
+    if (!Slab(run.min[a], run.max[a], org[a], inverse_direction[a], &near_t, &far_t)) return false;  // as every box
+    if (near_t > t0) {
+      t0 = near_t;
+      entry_axis = a;
     }
-    t0 = std::max(t0, near_t);
     t1 = std::min(t1, far_t);
   }
-  if (t0 > t1 || t0 > ray.tfar) return false;
-  const int axis = run.axis;
-  const float dir = (&ray.dir_x)[axis];
-  const float entry = org[axis] + t0 * dir;
+  // The run as a whole along its axis (its bounds contain its boxes'): reject, or find the entry.
+  float run_near, run_far;
+  float entry_t = t0;
+  if (Slab(run.min[axis], run.max[axis], org[axis], inverse_direction[axis], &run_near, &run_far)) {
+    entry_t = std::max(t0, run_near);
+    if (entry_t > std::min(t1, run_far) || entry_t > ray.tfar) return false;
+  }
+  const float entry = org[axis] + entry_t * (&ray.dir_x)[axis];
   const float offset = (entry - run.min[axis]) / chunk.box_size;
   const int last = int(run.length) - 1;
-  const int estimate = std::isfinite(offset) ? std::clamp(int(std::floor(offset)), 0, last) : 0;
-  const int from = std::isfinite(offset) ? std::max(0, estimate - 1) : 0;
-  const int to = std::isfinite(offset) ? std::min(last, estimate + 1) : last;
+  const bool estimated = std::isfinite(offset);
+  const int estimate = estimated ? std::clamp(int(std::floor(offset)), 0, last) : 0;
+  const int from = estimated ? std::max(0, estimate - 1) : 0;
+  const int to = estimated ? std::min(last, estimate + 1) : last;
   bool updated = false;
-  for (int j = from; j <= to; ++j)
-    updated |= IntersectOne(chunk, run.first_box + unsigned(j), geom_id, inst_id, context, inverse_direction, ray, hit);
+  for (int j = from; j <= to; ++j) {
+    const unsigned prim = run.first_box + unsigned(j);
+    const float lo = chunk.boxes[prim].min[axis];
+    float near_t, far_t;
+    if (!Slab(lo, lo + chunk.box_size, org[axis], inverse_direction[axis], &near_t, &far_t)) continue;
+    const float box_t0 = std::max(t0, near_t);
+    const float box_t1 = std::min(t1, far_t);
+    if (box_t0 > box_t1 || box_t0 > ray.tfar) continue;
+    // (On an exact tie between two axes' distances the normal may name the other axis than the
+    // per-box test would; nothing reads the map scene's normals.)
+    updated |= AcceptHit(chunk, prim, geom_id, inst_id, context, box_t0, near_t > t0 ? axis : entry_axis, ray, hit);
+  }
   return updated;
 }
 
