@@ -6,7 +6,7 @@
 // Geometry choice: Embree user-geometry boxes with our own slab test. Measured on this machine
 // (Embree 3.13.5, 136 k-voxel room, first hits, 1 thread): boxes ~5.6 M rays/s, exposed faces as
 // quads ~5.0, 12 triangles per cube ~2.6. Boxes also build fastest (~31 ms vs 326 ms for
-// triangles) and carry the voxel identity directly as the primitive ID.
+// triangles). The primitive is a run of boxes (Run); a hit's primID names the box itself.
 //
 // Layout: the boxes are partitioned into cubic chunks of `chunk_voxels` voxels per edge, each one
 // Embree user geometry whose primitives are runs of boxes along a row (Run); one static BVH
@@ -17,9 +17,11 @@
 // `chunk_voxels = 0` puts every box in one chunk, rebuilt whole: the first round's layout, the
 // oracle of the chunked one and the baseline of BM_SceneUpdate and BM_NbvCost_Layout.
 //
-// Determinism: the first hit of a ray does not depend on the layout. Ties in t (a ray through an
-// edge shared by two boxes) go to the box of lower rank, occupied before frontier, then by packed
-// key: the order of the single scene's primitive IDs, across chunks as within one.
+// Determinism: the first hit of a ray does not depend on the layout or the BVH. Ties in t (a ray
+// through an edge shared by two boxes) go to the box of lower rank, occupied before frontier, then
+// by packed key: the order of the single scene's primitive IDs, across chunks as within one. The
+// bounds Embree sees are widened by a tiny margin so that its own rounding never culls a box the
+// slab test hits at its edge (map_scene.cpp, RunBounds).
 #pragma once
 
 #include <cstdint>
