@@ -221,6 +221,29 @@ void InitMapIntersectContext(MapIntersectContext* context, const MapScene& scene
   context->scene = &scene;
 }
 
+RTCRayHit CastMapRay(const MapScene& scene, MapIntersectContext* context, const Eigen::Vector3f& origin,
+                     const Eigen::Vector3f& direction, float near, float far) {
+  RTCRayHit rh;
+  rh.ray.org_x = origin.x();
+  rh.ray.org_y = origin.y();
+  rh.ray.org_z = origin.z();
+  rh.ray.dir_x = direction.x();
+  rh.ray.dir_y = direction.y();
+  rh.ray.dir_z = direction.z();
+  rh.ray.tnear = near;
+  rh.ray.tfar = far;
+  rh.ray.time = 0;
+  rh.ray.mask = 0xffffffffu;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  SetRayDirection(context, direction.x(), direction.y(), direction.z());
+  rtcIntersect1(scene.scene(), &context->embree, &rh);
+  return rh;
+}
+
 void MapSceneOptions::Check() const {
   if (!std::isfinite(lambda_unit) || lambda_unit < 0) {
     std::ostringstream message;

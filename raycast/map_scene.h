@@ -69,6 +69,13 @@ inline void SetRayDirection(MapIntersectContext* context, float x, float y, floa
 }
 void InitMapIntersectContext(MapIntersectContext* context, const MapScene& scene, bool prefetch_points);
 
+// One ray through `scene` from `origin` along `direction`, clipped to [near, far] in units of the
+// direction's length; sets the context's inverse direction first (the box test needs it). Returns
+// Embree's ray and hit: geomID RTC_INVALID_GEOMETRY_ID when nothing was hit, else
+// MapScene::Resolve(hit) gives the box and tfar the distance.
+RTCRayHit CastMapRay(const MapScene& scene, MapIntersectContext* context, const Eigen::Vector3f& origin,
+                     const Eigen::Vector3f& direction, float near, float far);
+
 // What an Update did, for benchmarks, tests and logs.
 struct SceneUpdateReport {
   bool full = false;               // rebuilt from scratch (one-scene layout, or Rebuild)

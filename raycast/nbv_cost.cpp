@@ -58,31 +58,6 @@ inline float VoxelRayCostSoA(const MapScene::HitBox& hit, float rx, float ry, fl
   return sum / float(count);
 }
 
-// One ray from `origin` along `direction` (camera-frame z = 1, so t is depth), clipped to
-// [near, far]; returns the hit (geomID RTC_INVALID_GEOMETRY_ID when none).
-inline RTCRayHit CastRay(const MapScene& scene, MapIntersectContext* context, const Eigen::Vector3f& origin,
-                         const Eigen::Vector3f& direction, float near, float far) {
-  RTCRayHit rh;
-  rh.ray.org_x = origin.x();
-  rh.ray.org_y = origin.y();
-  rh.ray.org_z = origin.z();
-  rh.ray.dir_x = direction.x();
-  rh.ray.dir_y = direction.y();
-  rh.ray.dir_z = direction.z();
-  rh.ray.tnear = near;
-  rh.ray.tfar = far;
-  rh.ray.time = 0;
-  rh.ray.mask = 0xffffffffu;
-  rh.ray.id = 0;
-  rh.ray.flags = 0;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-  SetRayDirection(context, direction.x(), direction.y(), direction.z());
-  rtcIntersect1(scene.scene(), &context->embree, &rh);
-  return rh;
-}
-
 void CheckPoses(std::span<const Pose> poses) {
   for (std::size_t i = 0; i < poses.size(); ++i) {
     if (!poses[i].IsFinite() || std::abs(poses[i].rotation.norm() - 1.0) > 1e-6) {
@@ -176,7 +151,7 @@ double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
   };
   for (std::size_t i = 0; i < grid_.size(); ++i) {
     const Eigen::Vector3f d = rotation * grid_[i].cast<float>();
-    const RTCRayHit rh = CastRay(scene_, &context, origin, d, float(camera_.near), float(camera_.far));
+    const RTCRayHit rh = CastMapRay(scene_, &context, origin, d, float(camera_.near), float(camera_.far));
     Pending next;
     if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
       const MapScene::HitBox hit = scene_.Resolve(rh.hit);
@@ -212,7 +187,7 @@ std::uint64_t NbvCostEvaluator::CountHits(std::span<const Pose> poses) const {
     std::uint32_t count = 0;
     for (const Eigen::Vector3d& g : grid_) {
       const Eigen::Vector3f d = rotation * g.cast<float>();
-      const RTCRayHit rh = CastRay(scene_, &context, origin, d, float(camera_.near), float(camera_.far));
+      const RTCRayHit rh = CastMapRay(scene_, &context, origin, d, float(camera_.near), float(camera_.far));
       count += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
     }
     hits[p] = count;
@@ -231,7 +206,7 @@ std::vector<RayResult> NbvCostEvaluator::CastView(const Pose& pose) const {
   std::vector<RayResult> results;
   for (std::size_t i = 0; i < grid_.size(); ++i) {
     const Eigen::Vector3f d = rotation * grid_[i].cast<float>();
-    const RTCRayHit rh = CastRay(scene_, &context, origin, d, float(camera_.near), float(camera_.far));
+    const RTCRayHit rh = CastMapRay(scene_, &context, origin, d, float(camera_.near), float(camera_.far));
     RayResult r;
     r.cost = options_.gamma;
     if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {

@@ -141,21 +141,7 @@ struct FirstHit {
 FirstHit Cast(const MapScene& scene, const Eigen::Vector3f& origin, const Eigen::Vector3f& direction) {
   MapIntersectContext context;
   InitMapIntersectContext(&context, scene, /*prefetch_points=*/false);
-  SetRayDirection(&context, direction.x(), direction.y(), direction.z());
-  RTCRayHit rh{};
-  rh.ray.org_x = origin.x();
-  rh.ray.org_y = origin.y();
-  rh.ray.org_z = origin.z();
-  rh.ray.dir_x = direction.x();
-  rh.ray.dir_y = direction.y();
-  rh.ray.dir_z = direction.z();
-  rh.ray.tnear = 0.0f;
-  rh.ray.tfar = 10.0f;
-  rh.ray.mask = 0xffffffffu;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-  rtcIntersect1(scene.scene(), &context.embree, &rh);
+  const RTCRayHit rh = CastMapRay(scene, &context, origin, direction, 0.0f, 10.0f);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return {};
   const MapScene::HitBox hit = scene.Resolve(rh.hit);
   return {HitKind(hit.box->kind), hit.box->key, rh.ray.tfar};
