@@ -173,8 +173,8 @@ void BM_NbvCost_AfterUpdates(benchmark::State& state) {
 BENCHMARK(BM_NbvCost_AfterUpdates)->ArgName("updated")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // Following the map after a 20 k-point observation of one wall (y 0.5-7.5 m, z 0.2-2.8 m of the
-// x = 10 m wall, from the room's centre): Update with the observation's change report. In steady
-// state the scene's back buffer is one update behind, so before every iteration (untimed) the
+// x = 10 m wall, from the room's centre): Update with the observation's change report. A scene
+// in use follows the map one observation at a time, so before every iteration (untimed) the
 // scene is rebuilt for the map before an earlier observation (10 k points, y 0.5-4 m, z 0.2-1.5
 // m of the same wall) and updated with that one; then the timed Update brings it to the map
 // after both. Chunk 0 is the one-scene layout, which rebuilds whole (the first round's 87 ms).

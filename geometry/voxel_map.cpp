@@ -22,12 +22,6 @@ namespace {
 
 double MaxEigenvalue(const MapPoint& p) { return double(p.lambda_e.norm()); }
 
-std::vector<std::uint64_t> SortedUnique(std::vector<std::uint64_t> keys) {
-  tbb::parallel_sort(keys.begin(), keys.end());
-  keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
-  return keys;
-}
-
 // A set of voxel keys inside a key bounding box, as a dense bitmap: concurrent insertion without
 // locks or hashing, and iteration in PackKey order (z, then y, then x) without sorting.
 class KeyBitmap {
@@ -98,6 +92,12 @@ std::size_t BoxCells(const std::array<int, 3>& lo, const std::array<int, 3>& hi)
 }
 
 }  // namespace
+
+std::vector<std::uint64_t> SortedUniqueKeys(std::vector<std::uint64_t> keys) {
+  tbb::parallel_sort(keys.begin(), keys.end());
+  keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+  return keys;
+}
 
 const char* ToString(VoxelState state) {
   switch (state) {
@@ -293,7 +293,7 @@ std::vector<std::uint64_t> VoxelMap::ComputeFreeKeys(std::span<const Eigen::Vect
   std::vector<std::uint64_t> keys = use_bitmap ? bitmap.SortedKeys() : std::vector<std::uint64_t>{};
   if (use_bitmap && local_keys.empty()) return keys;
   for (const auto& v : local_keys) keys.insert(keys.end(), v.begin(), v.end());
-  return SortedUnique(std::move(keys));
+  return SortedUniqueKeys(std::move(keys));
 }
 
 IntegrationReport VoxelMap::Integrate(std::span<const Eigen::Vector3d> points,
@@ -336,7 +336,7 @@ IntegrationReport VoxelMap::Integrate(std::span<const Eigen::Vector3d> points,
   report.points_accepted = accepted.size();
 
   // Phase 1b: compute the update (free keys along rays, occupied end keys), in parallel.
-  std::vector<std::uint64_t> occupied_keys = SortedUnique(end_keys);
+  std::vector<std::uint64_t> occupied_keys = SortedUniqueKeys(end_keys);
   std::vector<std::uint64_t> free_keys;
   if (!sensor_origins.empty() && !accepted.empty()) {
     free_keys = ComputeFreeKeys(points, accepted, end_keys, sensor_origins);
@@ -448,7 +448,7 @@ void VoxelMap::AssociatePoints(std::span<const Eigen::Vector3d> points, std::spa
     }
     points_changed.push_back(packed);
   }
-  for (std::uint64_t k : SortedUnique(std::move(points_changed))) report.points_changed.push_back(UnpackKey(k));
+  for (std::uint64_t k : SortedUniqueKeys(std::move(points_changed))) report.points_changed.push_back(UnpackKey(k));
 }
 
 IntegrationReport VoxelMap::SetVoxelStates(std::span<const Eigen::Vector3d> positions,
@@ -464,7 +464,7 @@ IntegrationReport VoxelMap::SetVoxelStates(std::span<const Eigen::Vector3d> posi
     }
     keys.push_back(PackKey(*key));
   }
-  keys = SortedUnique(std::move(keys));
+  keys = SortedUniqueKeys(std::move(keys));
   std::vector<VoxelState> before(keys.size());
   for (std::size_t i = 0; i < keys.size(); ++i) before[i] = StateOf(UnpackKey(keys[i]));
 
@@ -564,7 +564,7 @@ void VoxelMap::FinishUpdate(const std::vector<std::uint64_t>& touched, const std
     frontier_candidates = changed;
     for (std::uint64_t k : emptiness_changed)
       for (const VoxelKey& n : FaceNeighbours(UnpackKey(k))) frontier_candidates.push_back(PackKey(n));
-    frontier_candidates = SortedUnique(std::move(frontier_candidates));
+    frontier_candidates = SortedUniqueKeys(std::move(frontier_candidates));
   }
   std::vector<VoxelIndex::Entry> frontier_added;
   std::vector<std::uint64_t> frontier_removed;
@@ -636,7 +636,7 @@ void VoxelMap::RebuildDerivedState() {
     }
   }
   std::vector<VoxelIndex::Entry> frontier;
-  for (std::uint64_t k : SortedUnique(std::move(candidates))) {
+  for (std::uint64_t k : SortedUniqueKeys(std::move(candidates))) {
     frontier_.insert(k);
     frontier.push_back({CentreOf(UnpackKey(k)), k});
   }

@@ -35,6 +35,8 @@ inline VoxelKey UnpackKey(std::uint64_t packed) {
   return VoxelKey(std::uint16_t(packed & 0xffff), std::uint16_t((packed >> 16) & 0xffff),
                   std::uint16_t((packed >> 32) & 0xffff));
 }
+// Packed keys sorted ascending (in parallel), duplicates removed.
+std::vector<std::uint64_t> SortedUniqueKeys(std::vector<std::uint64_t> keys);
 
 // OctoMap's key arithmetic at depth 16 (OcTreeBaseImpl::coordToKeyChecked and keyToCoord), without
 // a tree: the one place for it, used by VoxelMap and by code that keeps keys without the map (the

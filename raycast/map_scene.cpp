@@ -41,8 +41,8 @@ void RunBounds(const RTCBoundsFunctionArguments* args) {
 
 // Records box `prim`, entered at t0 (through the face normal to entry_axis, -1 when the ray starts
 // inside), as the ray's hit unless the current hit is closer or ties with a lower rank.
-inline bool AcceptHit(const MapScene::Chunk& chunk, unsigned prim, unsigned geom_id, unsigned inst_id,
-                      const MapIntersectContext& context, float t0, int entry_axis, RTCRay& ray, RTCHit& hit) {
+inline bool AcceptHit(const MapScene::Chunk& chunk, unsigned prim, unsigned geom_id, const MapIntersectContext& context,
+                      float t0, int entry_axis, RTCRay& ray, RTCHit& hit) {
   const MapScene::Box& box = chunk.boxes[prim];
   if (t0 == ray.tfar && hit.geomID != RTC_INVALID_GEOMETRY_ID &&
       RankOf(box) >= RankOf(*context.scene->Resolve(hit).box))
@@ -57,7 +57,7 @@ inline bool AcceptHit(const MapScene::Chunk& chunk, unsigned prim, unsigned geom
   }
   hit.geomID = geom_id;
   hit.primID = prim;
-  hit.instID[0] = inst_id;
+  hit.instID[0] = RTC_INVALID_GEOMETRY_ID;  // the chunks are not instanced
   hit.u = hit.v = 0.0f;
   hit.Ng_x = hit.Ng_y = hit.Ng_z = 0.0f;
   if (entry_axis >= 0) (&hit.Ng_x)[entry_axis] = (&ray.dir_x)[entry_axis] > 0 ? -1.0f : 1.0f;
@@ -76,7 +76,7 @@ inline bool Slab(float lo, float hi, float org, float inv, float* near_t, float*
 // Slab test of one ray against one box. A ray whose origin (at tnear) is inside the box hits it
 // at tnear. Ties in t go to the box of lower rank, so the first hit depends neither on the BVH
 // nor on the chunks.
-inline bool IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned geom_id, unsigned inst_id,
+inline bool IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned geom_id,
                          const MapIntersectContext& context, const float* inverse_direction, RTCRay& ray,
                          RTCHit& hit) {
   const float* lo = chunk.boxes[prim].min;
@@ -93,7 +93,7 @@ inline bool IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned g
     t1 = std::min(t1, far_t);
   }
   if (t0 > t1 || t0 > ray.tfar) return false;
-  return AcceptHit(chunk, prim, geom_id, inst_id, context, t0, entry_axis, ray, hit);
+  return AcceptHit(chunk, prim, geom_id, context, t0, entry_axis, ray, hit);
 }
 
 // One ray against one run: the boxes' own slab test, with the two slabs that every box of the run
@@ -104,11 +104,11 @@ inline bool IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned g
 // ~1e-5 of a voxel), and the estimate and its two neighbours (the entry point on a shared face:
 // either box, possibly tied) get the exact test, which also decides ties by rank. Writes the
 // hit's primID as the box's index in its chunk.
-inline bool IntersectRun(const MapScene::Chunk& chunk, unsigned run_index, unsigned geom_id, unsigned inst_id,
+inline bool IntersectRun(const MapScene::Chunk& chunk, unsigned run_index, unsigned geom_id,
                          const MapIntersectContext& context, const float* inverse_direction, RTCRay& ray,
                          RTCHit& hit) {
   const MapScene::Run& run = chunk.runs[run_index];
-  if (run.length == 1) return IntersectOne(chunk, run.first_box, geom_id, inst_id, context, inverse_direction, ray, hit);
+  if (run.length == 1) return IntersectOne(chunk, run.first_box, geom_id, context, inverse_direction, ray, hit);
   const float org[3] = {ray.org_x, ray.org_y, ray.org_z};
   const int axis = run.axis;
   // The shared slabs, in axis order as the per-box test takes them.
@@ -149,7 +149,7 @@ inline bool IntersectRun(const MapScene::Chunk& chunk, unsigned run_index, unsig
     if (box_t0 > box_t1 || box_t0 > ray.tfar) continue;
     // (On an exact tie between two axes' distances the normal may name the other axis than the
     // per-box test would; nothing reads the map scene's normals.)
-    updated |= AcceptHit(chunk, prim, geom_id, inst_id, context, box_t0, near_t > t0 ? axis : entry_axis, ray, hit);
+    updated |= AcceptHit(chunk, prim, geom_id, context, box_t0, near_t > t0 ? axis : entry_axis, ray, hit);
   }
   return updated;
 }
@@ -157,12 +157,10 @@ inline bool IntersectRun(const MapScene::Chunk& chunk, unsigned run_index, unsig
 void BoxIntersect(const RTCIntersectFunctionNArguments* args) {
   const auto* chunk = static_cast<const MapScene::Chunk*>(args->geometryUserPtr);
   const auto& context = *reinterpret_cast<const MapIntersectContext*>(args->context);
-  const unsigned inst_id = args->context->instID[0];
   if (args->N == 1) {
     if (!args->valid[0]) return;
     auto* rayhit = reinterpret_cast<RTCRayHit*>(args->rayhit);
-    IntersectRun(*chunk, args->primID, args->geomID, inst_id, context, context.inverse_direction, rayhit->ray,
-                 rayhit->hit);
+    IntersectRun(*chunk, args->primID, args->geomID, context, context.inverse_direction, rayhit->ray, rayhit->hit);
     return;
   }
   // Packets (not used by Scenic, supported for completeness): gather, intersect, scatter.
@@ -184,11 +182,11 @@ void BoxIntersect(const RTCIntersectFunctionNArguments* args) {
     hit.primID = RTCHitN_primID(hits, args->N, i);
     hit.instID[0] = RTCHitN_instID(hits, args->N, i, 0);
     const float inverse_direction[3] = {1.0f / ray.dir_x, 1.0f / ray.dir_y, 1.0f / ray.dir_z};
-    if (IntersectRun(*chunk, args->primID, args->geomID, inst_id, context, inverse_direction, ray, hit)) {
+    if (IntersectRun(*chunk, args->primID, args->geomID, context, inverse_direction, ray, hit)) {
       RTCRayN_tfar(rays, args->N, i) = ray.tfar;
       RTCHitN_geomID(hits, args->N, i) = hit.geomID;
       RTCHitN_primID(hits, args->N, i) = hit.primID;
-      RTCHitN_instID(hits, args->N, i, 0) = inst_id;
+      RTCHitN_instID(hits, args->N, i, 0) = hit.instID[0];
       RTCHitN_Ng_x(hits, args->N, i) = hit.Ng_x;
       RTCHitN_Ng_y(hits, args->N, i) = hit.Ng_y;
       RTCHitN_Ng_z(hits, args->N, i) = hit.Ng_z;
@@ -205,11 +203,6 @@ std::vector<std::uint64_t> Replace(const std::vector<std::uint64_t>& sorted, con
   std::set_difference(sorted.begin(), sorted.end(), remove.begin(), remove.end(), std::back_inserter(kept));
   std::merge(kept.begin(), kept.end(), add.begin(), add.end(), std::back_inserter(result));
   return result;
-}
-
-void SortUnique(std::vector<std::uint64_t>* keys) {
-  std::sort(keys->begin(), keys->end());
-  keys->erase(std::unique(keys->begin(), keys->end()), keys->end());
 }
 
 }  // namespace
@@ -380,6 +373,13 @@ std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, 
   return chunk;
 }
 
+void MapScene::CountPrimitives(Generation* generation) {
+  for (const auto& chunk : generation->chunks) {
+    generation->num_boxes += chunk->boxes.size();
+    generation->num_runs += chunk->runs.size();
+  }
+}
+
 // Fills the chunks of `keys` in parallel (no Embree call).
 std::vector<std::shared_ptr<const MapScene::Chunk>> MapScene::FillChunks(const VoxelMap& map, const Generation& generation,
                                                                         const std::vector<ChunkKeys>& keys, bool runs) {
@@ -391,16 +391,15 @@ std::vector<std::shared_ptr<const MapScene::Chunk>> MapScene::FillChunks(const V
 }
 
 // The scene of a generation: one user geometry per chunk (user pointer: the chunk, geometry ID:
-// its index), one static BVH over all of them. Measured against the two-level alternatives
+// its index), one static BVH over all of their runs. Measured against the two-level alternatives
 // (bench_raycast, and an SMC-heavy experiment run): instancing each chunk's own scene costs 13-16 %
 // of the full cost's throughput in the benchmark room and ~30 % of the SMC's time in the
 // experiment; Embree's two-level dynamic scene (RTC_BUILD_QUALITY_LOW) commits an update in 6 ms
-// but is 20-40 % slower for the SMC's views, and any LOW-quality BVH (two-level or not) changed
-// first hits against the MEDIUM one (the experiment with seed 1 diverged at pair 19; not traced
-// further), so neither is used: an update re-fills only the touched chunks and
-// rebuilds the one BVH. Build quality HIGH rather than MEDIUM: for user geometry it costs no
-// measurable build time (BM_SceneUpdate 39-41 ms either way) and the full cost is 8-11 % faster
-// in the benchmark room, with the same first hits (tests, and the experiment's metrics at a seed). Commits run on this thread: a commit that fails inside a TBB task of
+// but is 20-40 % slower for the SMC's views; so an update re-fills only the touched chunks and
+// rebuilds the one BVH. (That LOW once changed first hits was Embree's culling at box edges, fixed
+// by RunBounds' margin; now every quality gives the same hits.) Build quality HIGH rather than
+// MEDIUM: for user geometry it costs no measurable build time and the full cost is 8-11 % faster
+// in the benchmark room. Commits run on this thread: a commit that fails inside a TBB task of
 // ours never returns (seen with a failing allocation: Embree's cancellation of its tasks spins).
 void MapScene::BuildScene(Generation* generation) const {
   SceneHandle scene(rtcNewScene(device_.get()));
@@ -453,9 +452,8 @@ void MapScene::Rebuild(const VoxelMap& map) {
     for (; i < occupied.size() && occupied[i].first == id; ++i) k.occupied.push_back(occupied[i].second);
     for (; j < frontier.size() && frontier[j].first == id; ++j) k.frontier.push_back(frontier[j].second);
   }
-  generation->chunks = FillChunks(map, *generation, keys, options_.chunk_voxels != 0);
-  generation->num_boxes = occupied.size() + frontier.size();
-  for (const auto& chunk : generation->chunks) generation->num_runs += chunk->runs.size();
+  generation->chunks = FillChunks(map, *generation, keys, UsesRuns());
+  CountPrimitives(generation.get());
   BuildScene(generation.get());
   generation_ = std::move(generation);  // nothing below the builds throws
 }
@@ -494,8 +492,8 @@ SceneUpdateReport MapScene::Update(const VoxelMap& map, const IntegrationReport&
   std::vector<ChunkKeys> keys(ids.size());
   tbb::parallel_for(std::size_t(0), ids.size(), [&](std::size_t w) {
     ChunkKeys& candidates = *work[w];
-    SortUnique(&candidates.occupied);
-    SortUnique(&candidates.frontier);
+    candidates.occupied = SortedUniqueKeys(std::move(candidates.occupied));
+    candidates.frontier = SortedUniqueKeys(std::move(candidates.frontier));
     std::vector<std::uint64_t> occupied_before, frontier_before, occupied_now, frontier_now;
     const auto at = std::lower_bound(old.ids.begin(), old.ids.end(), ids[w]);
     if (at != old.ids.end() && *at == ids[w])
@@ -514,7 +512,7 @@ SceneUpdateReport MapScene::Update(const VoxelMap& map, const IntegrationReport&
   auto generation = std::make_unique<Generation>();
   generation->resolution = old.resolution;
   generation->lambda_unit = old.lambda_unit;
-  std::vector<std::shared_ptr<const Chunk>> rebuilt = FillChunks(map, *generation, keys, /*runs=*/true);  // null: now empty
+  std::vector<std::shared_ptr<const Chunk>> rebuilt = FillChunks(map, *generation, keys, UsesRuns());  // null: now empty
   std::size_t o = 0;
   auto keep_old_until = [&](std::uint64_t end) {
     for (; o < old.ids.size() && old.ids[o] < end; ++o) {
@@ -534,10 +532,7 @@ SceneUpdateReport MapScene::Update(const VoxelMap& map, const IntegrationReport&
     generation->chunks.push_back(std::move(rebuilt[w]));
   }
   keep_old_until(std::numeric_limits<std::uint64_t>::max());  // chunk ids have 48 bits
-  for (const auto& chunk : generation->chunks) {
-    generation->num_boxes += chunk->boxes.size();
-    generation->num_runs += chunk->runs.size();
-  }
+  CountPrimitives(generation.get());
   BuildScene(generation.get());
   generation_ = std::move(generation);  // nothing below the builds throws
   report.chunks = num_chunks();

@@ -182,6 +182,9 @@ class MapScene {
   static std::vector<std::shared_ptr<const Chunk>> FillChunks(const VoxelMap& map, const Generation& generation,
                                                               const std::vector<ChunkKeys>& keys, bool runs);
   void BuildScene(Generation* generation) const;
+  static void CountPrimitives(Generation* generation);  // num_boxes and num_runs from its chunks
+  // Runs of boxes as primitives; the one-scene oracle layout keeps one box per primitive.
+  bool UsesRuns() const { return options_.chunk_voxels != 0; }
 
   const EmbreeDevice& device_;
   MapSceneOptions options_;

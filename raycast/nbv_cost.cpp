@@ -143,8 +143,7 @@ double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
     MapScene::HitBox hit{nullptr, nullptr};  // box null: the ray's cost is gamma
     float rx = 0, ry = 0, rz = 0;             // unit ray direction
   };
-  Pending pending;
-  bool has_pending = false;
+  Pending pending;  // ray i - 1 (the grid is never empty: Check)
   double sum = 0;
   const auto finish = [&](const Pending& p) {
     sum += p.hit.box ? double(VoxelRayCostSoA(p.hit, p.rx, p.ry, p.rz)) : options_.gamma;
@@ -160,11 +159,10 @@ double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
         next = {hit, d.x() * s, d.y() * s, d.z() * s};
       }
     }
-    if (has_pending) finish(pending);
+    if (i > 0) finish(pending);
     pending = next;
-    has_pending = true;
   }
-  if (has_pending) finish(pending);
+  finish(pending);
   return sum / double(grid_.size());  // eq. 4
 }
 

@@ -215,6 +215,20 @@ TEST(VoxelMapTest, BrokenContractThrowsAndChangesNothing) {
   EXPECT_THROW(VoxelMap{bad}, std::invalid_argument);
 }
 
+// `n` points at random voxel centres of the 20^3 cells from the origin, seen from a random cell
+// and from the block's centre.
+IntegrationReport IntegrateRandomCells(VoxelMap* map, std::mt19937* rng, int n) {
+  std::uniform_int_distribution<int> cell(0, 19);
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Matrix3d> covariances;
+  for (int i = 0; i < n; ++i) {
+    points.push_back(Cell(cell(*rng), cell(*rng), cell(*rng)));
+    covariances.push_back(kSmall);
+  }
+  const Eigen::Vector3d origins[2] = {Cell(cell(*rng), cell(*rng), cell(*rng)), Cell(10, 10, 10)};
+  return map->Integrate(points, covariances, origins);
+}
+
 // Frontier and indices must equal what a from-scratch scan of the tree gives, after many
 // incremental updates of every kind.
 TEST(VoxelMapTest, IncrementalFrontierAndIndexMatchBruteForce) {
@@ -222,14 +236,7 @@ TEST(VoxelMapTest, IncrementalFrontierAndIndexMatchBruteForce) {
   std::mt19937 rng(7);
   std::uniform_int_distribution<int> cell(0, 19);
   for (int round = 0; round < 30; ++round) {
-    std::vector<Eigen::Vector3d> points;
-    std::vector<Eigen::Matrix3d> covariances;
-    for (int i = 0; i < 40; ++i) {
-      points.push_back(Cell(cell(rng), cell(rng), cell(rng)));
-      covariances.push_back(kSmall);
-    }
-    const Eigen::Vector3d origins[2] = {Cell(cell(rng), cell(rng), cell(rng)), Cell(10, 10, 10)};
-    map.Integrate(points, covariances, origins);
+    IntegrateRandomCells(&map, &rng, 40);
     if (round % 5 == 4) {
       const Eigen::Vector3d forced[3] = {Cell(cell(rng), cell(rng), cell(rng)), Cell(cell(rng), cell(rng), cell(rng)),
                                          Cell(cell(rng), cell(rng), cell(rng))};
@@ -298,14 +305,7 @@ TEST(VoxelMapTest, ChangeReportEqualsTheBruteForceDiffOfEveryUpdate) {
       const Eigen::Vector3d forced[2] = {Cell(cell(rng), cell(rng), cell(rng)), Cell(cell(rng), cell(rng), cell(rng))};
       report = map.SetVoxelStates(forced, VoxelState(round % 3));
     } else {
-      std::vector<Eigen::Vector3d> points;
-      std::vector<Eigen::Matrix3d> covariances;
-      for (int i = 0; i < 30; ++i) {
-        points.push_back(Cell(cell(rng), cell(rng), cell(rng)));
-        covariances.push_back(kSmall);
-      }
-      const Eigen::Vector3d origins[2] = {Cell(cell(rng), cell(rng), cell(rng)), Cell(10, 10, 10)};
-      report = map.Integrate(points, covariances, origins);
+      report = IntegrateRandomCells(&map, &rng, 30);
     }
     const std::map<std::uint64_t, VoxelState> after = snapshot();
     std::set<std::tuple<std::uint64_t, int, int>> expected, reported;
