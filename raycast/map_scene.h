@@ -132,7 +132,7 @@ class MapScene {
   };
   // A run: consecutive boxes of one row of a chunk along one axis (their other two coordinates
   // equal), the primitive Embree indexes. A wall of a chunk is 16 runs instead of 256 boxes, so
-  // the BVH an update rebuilds is over ~10x fewer primitives. The ray's first box of a run is
+  // the BVH an update rebuilds is over fewer primitives (benchmark room: 144 k boxes, 16.2 k runs). The ray's first box of a run is
   // decided by the same per-box slab test as before (map_scene.cpp, IntersectRun), so the first
   // hit is that of the boxes themselves.
   struct Run {
