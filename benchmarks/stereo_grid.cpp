@@ -310,6 +310,8 @@ int main(int argc, char** argv) {
         for (std::string m; std::getline(list, m, ',');) grid.matchers.push_back(scenic::ToString(scenic::ParseMatcher(m)));
       } else if (flag == "--min-zncc") grid.reconstruction.min_zncc = std::stod(value);
       else if (flag == "--zncc-radius") grid.reconstruction.zncc_radius = std::stoi(value);
+      else if (flag == "--occlusion-radius") grid.reconstruction.occlusion_edge_radius = std::stoi(value);
+      else if (flag == "--unique-match") grid.reconstruction.require_unique_match = value == "on";
       else throw std::invalid_argument("unknown option " + flag);
     }
     for (const std::string& scene : scenes)
@@ -318,7 +320,7 @@ int main(int argc, char** argv) {
     grid.reconstruction.Check();
   } catch (const std::exception& e) {
     std::cerr << "stereo_grid: " << e.what() << "\nusage: stereo_grid [--out DIR] [--pairs N] [--seed S] "
-                 "[--scenes room|gallery|both] [--matchers dis,sgbm,both,auto] [--min-zncc X] [--zncc-radius R]\n";
+                 "[--scenes room|gallery|both] [--matchers dis,sgbm,both,auto] [--min-zncc X] [--zncc-radius R] [--occlusion-radius R] [--unique-match on|off]\n";
     return 2;
   }
   std::vector<scenic::Row> rows;

@@ -7,6 +7,7 @@
 #include <string>
 
 #include <opencv2/imgproc.hpp>
+#include <tbb/parallel_for.h>
 #include <opencv2/video/tracking.hpp>
 
 #include "recon/photometric.h"
@@ -71,7 +72,7 @@ std::vector<Hypothesis> FlowHypotheses(const cv::Mat& a, const cv::Mat& b, const
   return hypotheses;
 }
 
-enum class MatchStatus { kMatched, kOutOfImage, kRejected, kPhotometric };
+enum class MatchStatus { kMatched, kOutOfImage, kRejected, kPhotometric, kOcclusionEdge, kNotSearched };
 struct PixelMatch {
   MatchStatus status = MatchStatus::kRejected;
   Eigen::Vector2d right = Eigen::Vector2d::Zero();
@@ -125,13 +126,38 @@ PixelMatch DisMatch(const std::vector<Hypothesis>& hypotheses, const Eigen::Vect
 PixelMatch SgbmMatch(const RectifiedMatcher& sgbm, const Eigen::Vector2d& p, const GrayImage& left,
                      const ReconstructionOptions& options) {
   const auto q = MatchThroughDisparity(sgbm.rectification, sgbm.disparity, p, options.sgbm.max_disparity_spread);
-  if (!q) return {MatchStatus::kRejected, p};
+  if (!q) {
+    // Searched and refused (no consistent disparity), or never searched: outside the rectified
+    // view, or a pair whose coarse pass found no disparities.
+    const Eigen::Vector3d r = sgbm.rectification.left_to_rectified * Eigen::Vector3d(p.x(), p.y(), 1.0);
+    const double x = r.x() / r.z(), y = r.y() / r.z();
+    const bool searched = sgbm.disparity.unreliable_reason.empty() && r.z() > 0 && x >= 0 && y >= 0 &&
+                          x <= sgbm.disparity.width - 1 && y <= sgbm.disparity.height - 1;
+    return {searched ? MatchStatus::kRejected : MatchStatus::kNotSearched, p};
+  }
   if (!InsideImage(q->right, left)) return {MatchStatus::kOutOfImage, q->right};
+  if (!sgbm.near_edge.empty()) {
+    const int x = int(std::lround(q->left_rectified.x())), y = int(std::lround(q->left_rectified.y()));
+    if (sgbm.near_edge[std::size_t(y) * std::size_t(sgbm.disparity.width) + std::size_t(x)]) return {MatchStatus::kOcclusionEdge, q->right};
+  }
   if (!Correlates(sgbm.disparity.rectified_left, q->left_rectified, sgbm.disparity.rectified_right, q->right_rectified, options))
     return {MatchStatus::kPhotometric, q->right};
   return {MatchStatus::kMatched, q->right};
 }
 
+
+bool UniqueOnEpipolarLine(const EpipolarCheck& check, const Eigen::Vector2d& p, const Eigen::Vector2d& q,
+                          const ReconstructionOptions& options) {
+  if (!options.require_unique_match || options.min_zncc <= -1) return true;
+  const Eigen::Vector3d l = check.rectification.left_to_rectified * Eigen::Vector3d(p.x(), p.y(), 1.0);
+  const Eigen::Vector3d r = check.rectification.right_to_rectified * Eigen::Vector3d(q.x(), q.y(), 1.0);
+  if (!(l.z() > 0 && r.z() > 0)) return false;
+  const Eigen::Vector2d pl = l.head<2>() / l.z();
+  const double disparity = pl.x() - r.x() / r.z();
+  // A DIS match outside the searched range is compared with that range as well.
+  return UniqueAlongRow(check.left, check.right, pl, disparity, std::min(check.min_disparity, disparity - 1),
+                        std::max(check.max_disparity, disparity + 1), options.zncc_radius, options.min_zncc);
+}
 
 // One sampled pixel through the matchers: the match kept, or nullopt with the report counted.
 std::optional<Eigen::Vector2d> MatchPixel(const PairMatchers& matchers, const Eigen::Vector2d& p, const GrayImage& left,
@@ -139,17 +165,32 @@ std::optional<Eigen::Vector2d> MatchPixel(const PairMatchers& matchers, const Ei
   const bool use_dis = !matchers.dis.empty(), use_sgbm = matchers.sgbm.has_value();
   const PixelMatch dis = use_dis ? DisMatch(matchers.dis, p, left, options) : PixelMatch{};
   const PixelMatch sgbm = use_sgbm ? SgbmMatch(*matchers.sgbm, p, left, options) : PixelMatch{};
+  // An occlusion boundary is the scene's, not the matcher's: DIS is no more right there.
+  if (use_sgbm && sgbm.status == MatchStatus::kOcclusionEdge) {
+    ++report->rejected_occlusion_edge;
+    return std::nullopt;
+  }
   const bool dis_ok = use_dis && dis.status == MatchStatus::kMatched;
   const bool sgbm_ok = use_sgbm && sgbm.status == MatchStatus::kMatched;
-  if (dis_ok && sgbm_ok) {
-    if ((dis.right - sgbm.right).norm() > options.max_matcher_disagreement) {
-      ++report->rejected_disagreement;
+  // Where the rectified path searched and found no consistent disparity, DIS is not asked: its
+  // matches there were most of kBoth's confident gross errors on Aloe (0.33 % of the points against
+  // 0.03 % without them; the room's stereo grid: 0.010 % against 0.000 %, 21 % fewer points).
+  if (use_sgbm && sgbm.status == MatchStatus::kRejected) {
+    ++report->rejected_no_disparity;
+    return std::nullopt;
+  }
+  if (dis_ok && sgbm_ok && (dis.right - sgbm.right).norm() > options.max_matcher_disagreement) {
+    ++report->rejected_disagreement;
+    return std::nullopt;
+  }
+  if (dis_ok || sgbm_ok) {
+    const Eigen::Vector2d q = sgbm_ok ? sgbm.right : dis.right;
+    if (matchers.epipolar && !UniqueOnEpipolarLine(*matchers.epipolar, p, q, options)) {
+      ++report->rejected_ambiguous;
       return std::nullopt;
     }
-    return sgbm.right;
+    return q;
   }
-  if (sgbm_ok) return sgbm.right;
-  if (dis_ok) return dis.right;
   const bool out_of_image = (!use_dis || dis.status == MatchStatus::kOutOfImage) &&
                             (!use_sgbm || sgbm.status == MatchStatus::kOutOfImage);
   const bool photometric = (use_dis && dis.status == MatchStatus::kPhotometric) ||
@@ -174,8 +215,53 @@ std::optional<RectifiedMatcher> RunRectifiedMatcher(const GrayImage& left, const
     return std::nullopt;
   }
   RectifiedMatcher matcher{*rectification, ComputeRectifiedDisparity(left, right, *rectification, camera, min_depth,
-                                                                     max_depth, options.sgbm)};
+                                                                     max_depth, options.sgbm), {}};
+  if (options.occlusion_edge_radius > 0)
+    matcher.near_edge = NearDisparityEdges(matcher.disparity, options.occlusion_edge_step, options.occlusion_edge_radius,
+                                           options.occlusion_edge_at_invalid);
   return matcher;
+}
+
+// The rectified views of the uniqueness check: the rectified path's, or made for DIS alone when
+// the pair can be rectified (nullopt when it cannot: an epipole in or near the image).
+std::optional<EpipolarCheck> MakeEpipolarCheck(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
+                                               const Pose& right_pose, const PinholeCamera& camera,
+                                               const ReconstructionOptions& options, const PairMatchers& matchers) {
+  EpipolarCheck check;
+  if (matchers.sgbm) {
+    check.rectification = matchers.sgbm->rectification;
+    check.left = matchers.sgbm->disparity.rectified_left;
+    check.right = matchers.sgbm->disparity.rectified_right;
+  } else {
+    std::string why;
+    auto rectification = RectifyPair(left_pose, right_pose, camera, &why);
+    if (!rectification) return std::nullopt;
+    check.rectification = *rectification;
+    std::tie(check.left, check.right) = RectifyImages(left, right, *rectification, camera);
+  }
+  const StereoRectification& r = check.rectification;
+  if (matchers.sgbm && matchers.sgbm->disparity.max_disparity > matchers.sgbm->disparity.min_disparity) {
+    check.min_disparity = matchers.sgbm->disparity.min_disparity;
+    check.max_disparity = matchers.sgbm->disparity.max_disparity;
+  } else {
+    const double max_depth = options.max_range > 0 ? std::min(options.max_range, camera.far) : camera.far;
+    check.min_disparity = std::max(r.DisparityAtDepth(max_depth), -double(r.width - 1));
+    check.max_disparity = std::min(r.DisparityAtDepth(std::max(camera.near, 1e-3)), double(r.width - 1));
+  }
+  return check;
+}
+
+// The counters of the matching rules, summed over rows matched apart.
+void AddMatchingCounts(const ReconstructionReport& row, ReconstructionReport* report) {
+  report->pixels_sampled += row.pixels_sampled;
+  report->rejected_low_texture += row.rejected_low_texture;
+  report->rejected_forward_backward += row.rejected_forward_backward;
+  report->rejected_out_of_image += row.rejected_out_of_image;
+  report->rejected_no_disparity += row.rejected_no_disparity;
+  report->rejected_disagreement += row.rejected_disagreement;
+  report->rejected_photometric += row.rejected_photometric;
+  report->rejected_occlusion_edge += row.rejected_occlusion_edge;
+  report->rejected_ambiguous += row.rejected_ambiguous;
 }
 
 }  // namespace
@@ -187,17 +273,29 @@ std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> SelectMatches(const Gra
                                                                        ReconstructionReport* report) {
   const std::vector<float> gradient = GradientMagnitude(left);
   const int stride = SamplingStride(camera, options.point_budget);
-  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> matches;
-  for (int v = stride / 2; v < left.height; v += stride) {
+  using Matches = std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>;
+  // Rows are matched in parallel (the photometric and uniqueness checks are most of the time) and
+  // joined in row order: the matches and counts are those of one pass over the rows.
+  const int rows = (left.height - stride / 2 + stride - 1) / stride;
+  std::vector<Matches> row_matches(std::size_t(std::max(rows, 0)));
+  std::vector<ReconstructionReport> row_reports(row_matches.size());
+  tbb::parallel_for(0, int(row_matches.size()), [&](int row) {
+    const int v = stride / 2 + row * stride;
+    ReconstructionReport& counts = row_reports[std::size_t(row)];
     for (int u = stride / 2; u < left.width; u += stride) {
-      ++report->pixels_sampled;
+      ++counts.pixels_sampled;
       if (gradient[std::size_t(v) * std::size_t(left.width) + std::size_t(u)] < options.min_gradient) {
-        ++report->rejected_low_texture;
+        ++counts.rejected_low_texture;
         continue;
       }
       const Eigen::Vector2d p(u, v);
-      if (const auto q = MatchPixel(matchers, p, left, options, report)) matches.emplace_back(p, *q);
+      if (const auto q = MatchPixel(matchers, p, left, options, &counts)) row_matches[std::size_t(row)].emplace_back(p, *q);
     }
+  });
+  Matches matches;
+  for (std::size_t row = 0; row < row_matches.size(); ++row) {
+    AddMatchingCounts(row_reports[row], report);
+    matches.insert(matches.end(), row_matches[row].begin(), row_matches[row].end());
   }
   return matches;
 }
@@ -229,6 +327,7 @@ PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv
   }
   if (matcher == Matcher::kDis || matcher == Matcher::kBoth)
     matchers.dis = FlowHypotheses(a, b, left_pose, right_pose, camera, options, report);
+  if (options.require_unique_match) matchers.epipolar = MakeEpipolarCheck(left, right, left_pose, right_pose, camera, options, matchers);
   report->matcher = ToString(matcher);
   return matchers;
 }

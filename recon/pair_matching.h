@@ -31,12 +31,24 @@ struct Hypothesis {
 struct RectifiedMatcher {
   StereoRectification rectification;
   DisparityImage disparity;
+  std::vector<std::uint8_t> near_edge;  // NearDisparityEdges of the disparities (empty: rule off)
 };
 
-// The matchers that ran for a pair (either may be absent).
+// The rectified views in which every match's uniqueness along its epipolar line is checked
+// (UniqueAlongRow), over the disparities the rectified path searched (or, where it did not search,
+// those of the camera's [near, far] inside the image).
+struct EpipolarCheck {
+  StereoRectification rectification;
+  GrayImage left, right;
+  double min_disparity = 0, max_disparity = 0;
+};
+
+// The matchers that ran for a pair (either may be absent), and the uniqueness check where the
+// pair can be rectified.
 struct PairMatchers {
   std::vector<Hypothesis> dis;
   std::optional<RectifiedMatcher> sgbm;
+  std::optional<EpipolarCheck> epipolar;
 };
 
 // The matchers the options (or, for kAuto, the pair's geometry) ask for, run on the pair (a, b

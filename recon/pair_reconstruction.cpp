@@ -69,6 +69,8 @@ void ReconstructionOptions::Check() const {
   if (!(min_zncc >= -1 && min_zncc <= 1)) fail("min_zncc", min_zncc, "must be in [-1, 1]");
   if (zncc_radius < 1 || zncc_radius > 15) fail("zncc_radius", zncc_radius, "must be in [1, 15]");
   if (!(max_matcher_disagreement > 0)) fail("max_matcher_disagreement", max_matcher_disagreement, "must be positive");
+  if (occlusion_edge_radius < 0 || occlusion_edge_radius > 64) fail("occlusion_edge_radius", occlusion_edge_radius, "must be in [0, 64]");
+  if (!(occlusion_edge_step > 0) || !std::isfinite(occlusion_edge_step)) fail("occlusion_edge_step", occlusion_edge_step, "must be finite and positive");
   sgbm.Check();
 }
 
@@ -78,7 +80,7 @@ std::string ReconstructionReport::ToString() const {
   out << "pixels sampled " << pixels_sampled << ", low texture " << rejected_low_texture
       << ", forward-backward " << rejected_forward_backward << ", out of image " << rejected_out_of_image
       << ", no disparity " << rejected_no_disparity << ", matchers disagree " << rejected_disagreement
-      << ", photometric " << rejected_photometric
+      << ", photometric " << rejected_photometric << ", occlusion edge " << rejected_occlusion_edge << ", ambiguous " << rejected_ambiguous
       << ", matched " << matched << "\n"
       << "matcher " << matcher << " (" << matcher_reason << ")\n"
       << "rejected: parallel " << rejected_parallel << ", behind camera " << rejected_behind_camera

@@ -22,7 +22,9 @@ struct ReconstructionOptions {
   //  kSgbm: the rectified path (rectified_stereo.h): semi-global matching on the rectified pair;
   //  kBoth: both; a pixel both match keeps the rectified match when they agree within
   //    max_matcher_disagreement and is dropped when they do not (one of them is wrong); a pixel
-  //    one of them matches keeps that match;
+  //    only the rectified path matches keeps its match; a pixel only DIS matches keeps DIS's match
+  //    only where the rectified path did not search (outside its view, or no reliable range), not
+  //    where it searched and refused;
   //  kAuto: chosen per pair from its geometry by ChooseMatcher.
   enum class Matcher { kAuto, kDis, kSgbm, kBoth };
   Matcher matcher = Matcher::kAuto;
@@ -64,6 +66,16 @@ struct ReconstructionOptions {
   // other seed and the gallery check it.
   double min_zncc = 0.9;
   int zncc_radius = 7;
+  // Where the pair can be rectified, a match must also be the only place on its epipolar line
+  // where the photometric check passes (UniqueAlongRow in photometric.h): a repetitive texture
+  // passes the check one or two periods off as well (the chessboard of the real-pairs test).
+  bool require_unique_match = true;
+  // Occlusion boundaries (NearDisparityEdges in rectified_stereo.h): a rectified-path match within
+  // occlusion_edge_radius pixels of a disparity step over occlusion_edge_step pixels (and, with
+  // occlusion_edge_at_invalid, of the edge of a region without disparities) is refused. 0 = off.
+  int occlusion_edge_radius = 7;
+  double occlusion_edge_step = 2.0;
+  bool occlusion_edge_at_invalid = true;
   double min_gradient = 2.0;                 // gray levels per pixel (Sobel / 8) at a kept pixel
   // Triangulation filters.
   double max_reprojection_error = 1.0;       // pixels, in either image
@@ -84,6 +96,8 @@ struct ReconstructionReport {
   std::size_t rejected_no_disparity = 0;    // the rectified path had no consistent disparity
   std::size_t rejected_disagreement = 0;    // kBoth: the two matchers disagreed
   std::size_t rejected_photometric = 0;     // the patches around the match do not correlate
+  std::size_t rejected_occlusion_edge = 0;   // the rectified path's match lies at a disparity edge
+  std::size_t rejected_ambiguous = 0;       // the patches correlate elsewhere on the epipolar line too
   std::size_t matched = 0;  // passed both matching checks
   std::size_t rejected_parallel = 0;
   std::size_t rejected_behind_camera = 0;

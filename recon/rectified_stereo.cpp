@@ -174,6 +174,10 @@ GrayImage ToGray(const cv::Mat& image) {
   return {image.cols, image.rows, std::vector<std::uint8_t>(image.datastart, image.dataend)};
 }
 
+cv::Mat AsMat(const GrayImage& image) {
+  return cv::Mat(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.pixels.data()));
+}
+
 constexpr double kCoarseMinZncc = 0.9;
 
 int RoundUpTo16(double span) { return std::max(16, 16 * int(std::ceil(span / 16.0))); }
@@ -236,13 +240,12 @@ DisparityImage ComputeRectifiedDisparity(const GrayImage& left, const GrayImage&
                                          double min_depth, double max_depth, const SgbmOptions& options) {
   options.Check();
   if (!(min_depth > 0 && max_depth > min_depth)) throw std::invalid_argument("ComputeRectifiedDisparity: need 0 < min_depth < max_depth");
-  cv::Mat a, b;
-  Remap(left, r.left_rotation, camera, Intrinsics(r.focal, r.focal, r.cx_left, r.cy), r, &a);
-  Remap(right, r.right_rotation, camera, Intrinsics(r.focal, r.focal, r.cx_right, r.cy), r, &b);
+  DisparityImage out;
+  std::tie(out.rectified_left, out.rectified_right) = RectifyImages(left, right, r, camera);
+  const cv::Mat a = AsMat(out.rectified_left), b = AsMat(out.rectified_right);
   // A disparity beyond the image width puts the right pixel outside the right view.
   double lo = std::max(r.DisparityAtDepth(max_depth), -double(r.width - 1));
   double hi = std::min(r.DisparityAtDepth(min_depth), double(r.width - 1));
-  DisparityImage out;
   out.width = r.width;
   out.height = r.height;
   if (hi - lo > options.max_disparities) {
@@ -260,9 +263,39 @@ DisparityImage ComputeRectifiedDisparity(const GrayImage& left, const GrayImage&
   out.min_disparity = min_disparity;
   out.max_disparity = min_disparity + span - 1;
   out.disparity.assign(disparity.begin<float>(), disparity.end<float>());
-  out.rectified_left = ToGray(a);
-  out.rectified_right = ToGray(b);
   return out;
+}
+
+std::vector<std::uint8_t> NearDisparityEdges(const DisparityImage& image, double max_step, int radius,
+                                             bool invalid_is_edge) {
+  const int w = image.width, h = image.height;
+  cv::Mat edge(h, w, CV_8U, cv::Scalar(0));
+  const auto at = [&](int x, int y) { return image.disparity[std::size_t(y) * std::size_t(w) + std::size_t(x)]; };
+  const auto step = [&](float a, float b) {
+    const bool va = std::isfinite(a), vb = std::isfinite(b);
+    if (va && vb) return std::abs(a - b) > max_step;
+    return invalid_is_edge && va != vb;
+  };
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const float d = at(x, y);
+      if ((x + 1 < w && step(d, at(x + 1, y))) || (y + 1 < h && step(d, at(x, y + 1)))) {
+        edge.at<std::uint8_t>(y, x) = 1;
+        if (x + 1 < w) edge.at<std::uint8_t>(y, x + 1) = 1;
+        if (y + 1 < h) edge.at<std::uint8_t>(y + 1, x) = 1;
+      }
+    }
+  cv::Mat near;
+  cv::dilate(edge, near, cv::Mat::ones(2 * radius + 1, 2 * radius + 1, CV_8U));
+  return std::vector<std::uint8_t>(near.datastart, near.dataend);
+}
+
+std::pair<GrayImage, GrayImage> RectifyImages(const GrayImage& left, const GrayImage& right,
+                                              const StereoRectification& r, const PinholeCamera& camera) {
+  cv::Mat a, b;
+  Remap(left, r.left_rotation, camera, Intrinsics(r.focal, r.focal, r.cx_left, r.cy), r, &a);
+  Remap(right, r.right_rotation, camera, Intrinsics(r.focal, r.focal, r.cx_right, r.cy), r, &b);
+  return {ToGray(a), ToGray(b)};
 }
 
 std::optional<RectifiedMatch> MatchThroughDisparity(const StereoRectification& r, const DisparityImage& disparity,

@@ -13,8 +13,10 @@
 // pair this keeps the overlap in the frame where a shared principal point would push it out.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -71,6 +73,10 @@ struct DisparityImage {
   std::optional<double> At(double x, double y, double max_spread) const;
 };
 
+// Both images resampled into the rectified views (OpenCV remap, bilinear, black outside).
+std::pair<GrayImage, GrayImage> RectifyImages(const GrayImage& left, const GrayImage& right,
+                                              const StereoRectification& rectification, const PinholeCamera& camera);
+
 // Rectifies both images and runs cv::StereoSGBM (3-way mode) over the disparities of depths
 // [min_depth, max_depth]. When that range is wider than options.max_disparities, a coarse pass
 // (images reduced 4 times) finds the window of the scene's disparities first; when it finds none
@@ -79,6 +85,16 @@ struct DisparityImage {
 DisparityImage ComputeRectifiedDisparity(const GrayImage& left, const GrayImage& right,
                                          const StereoRectification& rectification, const PinholeCamera& camera,
                                          double min_depth, double max_depth, const SgbmOptions& options);
+
+// The occlusion-boundary mask of a disparity image (1 = near an edge): pixels within `radius`
+// (a square) of two neighbours whose disparities differ by more than `max_step` pixels, or, with
+// `invalid_is_edge`, of a valid pixel next to one without a disparity. Semi-global matching
+// carries the nearer surface's disparity a few pixels into the farther one beside it ("fattening"),
+// and the patches there correlate (they mostly hold the nearer surface): on Middlebury's Aloe (the
+// real-pairs test) 205 of the rectified path's 224 gross errors lay within 7 pixels of a true
+// depth edge, at the disparity of the surface across it.
+std::vector<std::uint8_t> NearDisparityEdges(const DisparityImage& disparity, double max_step, int radius,
+                                             bool invalid_is_edge);
 
 // A match through the disparity image: the left and right pixels in the rectified views and in
 // the original right image.

@@ -156,6 +156,85 @@ TEST(PatchZnccTest, HandComputedCases) {
   EXPECT_NEAR(PatchZncc(ramp, {7.5, 8}, ramp, {8, 8}, 3), 1.0, 1e-12);
 }
 
+// Oracle of UniqueAlongRow: PatchZncc at every whole step of the range (right patch inside the
+// image), then the same run rule.
+bool UniqueAlongRowOracle(const GrayImage& a, const GrayImage& b, const Eigen::Vector2d& p, double disparity,
+                          double lo, double hi, int radius, double min_zncc) {
+  std::vector<int> passing;
+  const int match = int(std::lround(hi - disparity));
+  for (int k = 0; k <= int(std::floor(hi - lo)); ++k) {
+    const double x = p.x() - hi + k;
+    if (x - radius < 0 || x + radius > b.width - 1) continue;
+    if (PatchZncc(a, p, b, {x, p.y()}, radius) >= min_zncc) passing.push_back(k);
+  }
+  int low = match, high = match;
+  const auto passes = [&](int k) { return std::find(passing.begin(), passing.end(), k) != passing.end(); };
+  while (passes(low - 1)) --low;
+  while (passes(high + 1)) ++high;
+  for (int k : passing)
+    if (k < low || k > high) return false;
+  return true;
+}
+
+GrayImage RowTexture(int width, int height, int period, std::uint32_t seed) {
+  GrayImage image{width, height, std::vector<std::uint8_t>(std::size_t(width) * std::size_t(height))};
+  std::mt19937 rng(seed);
+  std::vector<std::uint8_t> tile(std::size_t(period > 0 ? period : width) * std::size_t(height));
+  for (auto& t : tile) t = std::uint8_t(rng() % 200 + 20);
+  for (int v = 0; v < height; ++v)
+    for (int u = 0; u < width; ++u) {
+      const int tu = period > 0 ? u % period : u;
+      image.pixels[std::size_t(v * width + u)] = tile[std::size_t(v * (period > 0 ? period : width) + tu)];
+    }
+  return image;
+}
+
+// By hand: a row texture repeating every 24 pixels, shifted by 10: the match at 10 correlates
+// again at 34 and 58 (ambiguous); the same shift of a texture that does not repeat is unique.
+// Oracle: the fast path equals PatchZncc at every step on both images and random matches.
+TEST(UniqueAlongRowTest, RepeatingTextureIsAmbiguousAndTheFastPathIsTheOracle) {
+  for (int period : {24, 0}) {
+    const GrayImage a = RowTexture(120, 40, period, 9);
+    GrayImage b = a;  // b(x) = a(x + 10): disparity 10
+    for (int v = 0; v < 40; ++v)
+      for (int u = 0; u < 120; ++u) b.pixels[std::size_t(v * 120 + u)] = a.pixels[std::size_t(v * 120 + std::min(u + 10, 119))];
+    const Eigen::Vector2d p(80, 20);
+    EXPECT_NEAR(PatchZncc(a, p, b, {70, 20}, 5), 1.0, 1e-9);
+    EXPECT_EQ(UniqueAlongRow(a, b, p, 10.0, 0, 60, 5, 0.9), period == 0) << period;
+    // A range that does not reach the next period cannot see it.
+    EXPECT_TRUE(UniqueAlongRow(a, b, p, 10.0, 0, 20, 5, 0.9)) << period;
+    std::mt19937 rng(4);
+    std::uniform_real_distribution<double> x(6, 113), y(6, 33), d(0, 40);
+    for (int i = 0; i < 200; ++i) {
+      const Eigen::Vector2d q(x(rng), y(rng));
+      const double disparity = d(rng), lo = std::max(0.0, disparity - d(rng)), hi = disparity + d(rng);
+      EXPECT_EQ(UniqueAlongRow(a, b, q, disparity, lo, hi, 5, 0.6), UniqueAlongRowOracle(a, b, q, disparity, lo, hi, 5, 0.6))
+          << period << " " << q.transpose() << " " << disparity << " [" << lo << ", " << hi << "]";
+    }
+  }
+}
+
+// By hand: a disparity image with a step of 5 px between columns 9 and 10 and a hole at (30, 5):
+// the mask is the step's 2 radius + 2 columns, and with invalid_is_edge also the hole's square.
+TEST(NearDisparityEdgesTest, StepAndHole) {
+  DisparityImage d;
+  d.width = 40;
+  d.height = 12;
+  d.disparity.assign(480, 20.f);
+  for (int v = 0; v < 12; ++v)
+    for (int u = 10; u < 40; ++u) d.disparity[std::size_t(v * 40 + u)] = 25.f + 0.1f * float(u);  // a slanted far side
+  d.disparity[std::size_t(5 * 40 + 30)] = NAN;
+  const auto masked = [&](const std::vector<std::uint8_t>& m, int u, int v) { return m[std::size_t(v * 40 + u)] != 0; };
+  const auto step_only = NearDisparityEdges(d, 2.0, 3, false), with_holes = NearDisparityEdges(d, 2.0, 3, true);
+  for (int u = 0; u < 40; ++u) {
+    EXPECT_EQ(masked(step_only, u, 0), u >= 9 - 3 && u <= 10 + 3) << u;
+    EXPECT_EQ(masked(step_only, u, 5), u >= 9 - 3 && u <= 10 + 3) << u;  // a slope of 0.1 px/px is no edge
+    EXPECT_EQ(masked(with_holes, u, 5), (u >= 6 && u <= 13) || (u >= 29 - 3 && u <= 31 + 3)) << u;
+  }
+  EXPECT_FALSE(masked(with_holes, 30, 10));  // rows 2..8 around the hole at row 5 (radius 3 from rows 4..6)
+  EXPECT_TRUE(masked(with_holes, 30, 9));
+}
+
 TEST(SgbmOptionsTest, CheckNamesTheField) {
   SgbmOptions options;
   EXPECT_NO_THROW(options.Check());
