@@ -74,15 +74,18 @@ void BM_ReconstructPair(benchmark::State& state) {
 }
 BENCHMARK(BM_ReconstructPair)->ArgName("populated")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// matcher: 0 = DIS without the photometric check, 1 = DIS, 2 = rectified, 3 = both. Integrated
-// into a map holding an earlier pair (the steady state).
+// matcher: 0 = DIS without the photometric check, 1 = DIS, 2 = rectified, 3 = both, 4 = rectified
+// without the uniqueness check and the occlusion-boundary rule (the rectified path before them),
+// 5 = DIS without the uniqueness check. Integrated into a map holding an earlier pair (the steady state).
 void BM_PairByMatcher(benchmark::State& state) {
   const RoomPair& p = Pair();
   ReconstructionOptions options;
-  const ReconstructionOptions::Matcher matchers[4] = {ReconstructionOptions::Matcher::kDis, ReconstructionOptions::Matcher::kDis,
-                                                      ReconstructionOptions::Matcher::kSgbm, ReconstructionOptions::Matcher::kBoth};
+  using Matcher = ReconstructionOptions::Matcher;
+  const Matcher matchers[6] = {Matcher::kDis, Matcher::kDis, Matcher::kSgbm, Matcher::kBoth, Matcher::kSgbm, Matcher::kDis};
   options.matcher = matchers[state.range(0)];
   if (state.range(0) == 0) options.min_zncc = -1;
+  if (state.range(0) >= 4) options.require_unique_match = false;
+  if (state.range(0) == 4) options.occlusion_edge_radius = 0;
   VoxelMap earlier;
   IntegrateReconstruction(&earlier, SimulatePair(p.left_depth, p.right_depth, p.left_pose, p.right_pose, p.camera, options, 3),
                           p.left_pose, p.right_pose);
@@ -102,7 +105,7 @@ void BM_PairByMatcher(benchmark::State& state) {
   state.counters["points"] = double(report.kept);
   state.counters["matching_ms"] = report.seconds_matching * 1000;
 }
-BENCHMARK(BM_PairByMatcher)->ArgName("matcher")->DenseRange(0, 3)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_PairByMatcher)->ArgName("matcher")->DenseRange(0, 5)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_SimulatePair(benchmark::State& state) {
   const RoomPair& p = Pair();
@@ -129,5 +132,9 @@ int main(int argc, char** argv) {
        Ratio{"rectified_over_dis_time", "BM_PairByMatcher/matcher:2/real_time", "BM_PairByMatcher/matcher:1/real_time",
              "real_time", 0.0},
        Ratio{"both_over_dis_time", "BM_PairByMatcher/matcher:3/real_time", "BM_PairByMatcher/matcher:1/real_time",
-             "real_time", 0.0}});
+             "real_time", 0.0},
+       Ratio{"rectified_before_rules_over_now_time", "BM_PairByMatcher/matcher:4/real_time",
+             "BM_PairByMatcher/matcher:2/real_time", "real_time", 0.0},
+       Ratio{"dis_without_uniqueness_over_now_time", "BM_PairByMatcher/matcher:5/real_time",
+             "BM_PairByMatcher/matcher:1/real_time", "real_time", 0.0}});
 }

@@ -173,8 +173,9 @@ std::optional<Eigen::Vector2d> MatchPixel(const PairMatchers& matchers, const Ei
   const bool dis_ok = use_dis && dis.status == MatchStatus::kMatched;
   const bool sgbm_ok = use_sgbm && sgbm.status == MatchStatus::kMatched;
   // Where the rectified path searched and found no consistent disparity, DIS is not asked: its
-  // matches there were most of kBoth's confident gross errors on Aloe (0.33 % of the points against
-  // 0.03 % without them; the room's stereo grid: 0.010 % against 0.000 %, 21 % fewer points).
+  // matches there were most of kBoth's confident gross errors on Aloe (0.30 % of the points against
+  // 0.05 % without them). The price, on the room's stereo grid (seed 2, one pair per cell): median
+  // points 14.1 k -> 11.9 k, and 10 of 90 cells where DIS alone keeps over 10 % more (2 with them).
   if (use_sgbm && sgbm.status == MatchStatus::kRejected) {
     ++report->rejected_no_disparity;
     return std::nullopt;

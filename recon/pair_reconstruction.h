@@ -70,10 +70,14 @@ struct ReconstructionOptions {
   // where the photometric check passes (UniqueAlongRow in photometric.h): a repetitive texture
   // passes the check one or two periods off as well (the chessboard of the real-pairs test).
   bool require_unique_match = true;
-  // Occlusion boundaries (NearDisparityEdges in rectified_stereo.h): a rectified-path match within
-  // occlusion_edge_radius pixels of a disparity step over occlusion_edge_step pixels (and, with
-  // occlusion_edge_at_invalid, of the edge of a region without disparities) is refused. 0 = off.
-  int occlusion_edge_radius = 7;
+  // Occlusion boundaries (NearDisparityEdges in rectified_stereo.h): a match (of either matcher)
+  // within occlusion_edge_radius pixels of a disparity step of the rectified path over
+  // occlusion_edge_step pixels (and, with occlusion_edge_at_invalid, of the edge of a region
+  // without disparities) is refused. 0 = off. Measured on Aloe (the rectified path's points beyond
+  // 4 sigma / its points): off 1.66 % / 11.2 k; radius 7 with steps only 0.70 % / 8.4 k, with
+  // invalid edges too 0.03 % / 6.8 k; radius 4 with both 0.05 % / 9.4 k. The room's stereo grid
+  // (seed 1, median points of the rectified path): off 12.8 k, radius 4 10.8 k, radius 7 8.5 k.
+  int occlusion_edge_radius = 4;
   double occlusion_edge_step = 2.0;
   bool occlusion_edge_at_invalid = true;
   double min_gradient = 2.0;                 // gray levels per pixel (Sobel / 8) at a kept pixel
