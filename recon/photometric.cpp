@@ -1,6 +1,7 @@
 #include "recon/photometric.h"
 
 #include <cmath>
+#include <cstring>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -75,7 +76,10 @@ bool UniqueAlongRow(const GrayImage& left, const GrayImage& right, const Eigen::
   const double n = double(side * side);
   // The left patch, zero-mean.
   const Sampler sl(left, left_px, radius);
-  std::vector<float> patch(std::size_t(side * side));
+  // Buffers kept per thread: the check runs ~40 k times per pair.
+  thread_local std::vector<float> patch, band, vertical, cross, column_sum, column_squares;
+  thread_local std::vector<char> above;
+  patch.assign(std::size_t(side * side), 0.f);
   double mean = 0;
   for (int dv = -radius; dv <= radius; ++dv)
     for (int du = -radius; du <= radius; ++du) mean += (patch[std::size_t((dv + radius) * side + du + radius)] = float(sl(du, dv)));
@@ -101,43 +105,67 @@ bool UniqueAlongRow(const GrayImage& left, const GrayImage& right, const Eigen::
   const double bx = x0 - radius, by = left_px.y() - radius;
   const int ix = int(std::floor(bx)), iy = int(std::floor(by));
   const float fx = float(bx - ix), fy = float(by - iy);
-  std::vector<float> band(std::size_t(side) * std::size_t(columns));
+  // Vertical interpolation first, then horizontal, each a loop the compiler vectorises (the band was
+  // most of the check's time when every sample clamped its indices); the pixel past the last
+  // column repeats it, as the bilinear sampler gives that pixel weight 0.
+  constexpr int kLanes = 16, kVectors = 4, kBlock = kLanes * kVectors;
+  band.assign(std::size_t(side) * std::size_t(columns) + kBlock, 0.f);  // the last block reads past the last row
+  vertical.assign(std::size_t(columns) + 1, 0.f);
+  const int available = std::min(columns + 1, right.width - ix);
   for (int r = 0; r < side; ++r) {
-    const int y = std::min(iy + r, right.height - 2);
-    const float wy = iy + r > right.height - 2 ? 1.f : fy;
-    const std::uint8_t* row = right.pixels.data() + std::size_t(y) * std::size_t(right.width);
+    int y = iy + r;
+    float wy = fy;
+    if (y > right.height - 2) y = right.height - 2, wy = 1.f;
+    const std::uint8_t* row = right.pixels.data() + std::size_t(y) * std::size_t(right.width) + std::size_t(ix);
     const std::uint8_t* next = row + right.width;
-    for (int j = 0; j < columns; ++j) {
-      const int x = std::min(ix + j, right.width - 2);
-      const float wx = ix + j > right.width - 2 ? 1.f : fx;
-      const float top = (1 - wx) * row[x] + wx * row[x + 1], bottom = (1 - wx) * next[x] + wx * next[x + 1];
-      band[std::size_t(r * columns + j)] = (1 - wy) * top + wy * bottom;
-    }
+    for (int j = 0; j < available; ++j) vertical[std::size_t(j)] = (1 - wy) * float(row[j]) + wy * float(next[j]);
+    for (int j = available; j <= columns; ++j) vertical[std::size_t(j)] = vertical[std::size_t(available - 1)];
+    float* out = band.data() + std::size_t(r) * std::size_t(columns);
+    for (int j = 0; j < columns; ++j) out[j] = (1 - fx) * vertical[std::size_t(j)] + fx * vertical[std::size_t(j) + 1];
   }
-  // Cross-correlation with the zero-mean left patch (no right mean needed), and the right patches'
-  // sums from column sums.
-  std::vector<float> cross(std::size_t(count), 0.f), column_sum(std::size_t(columns), 0.f), column_squares(std::size_t(columns), 0.f);
+  // Cross-correlation with the zero-mean left patch (no right mean needed), in blocks of
+  // candidates held in registers across the whole patch (a pass per patch pixel over all candidates
+  // stored and reloaded them: half the check's time); the right patches' sums from column sums.
+  cross.assign(std::size_t(count) + kBlock, 0.f);
+  column_sum.assign(std::size_t(columns), 0.f);
+  column_squares.assign(std::size_t(columns), 0.f);
+  // GCC/Clang vector extensions (lowered to what -march allows); four independent accumulators, as
+  // one or two left the loop waiting on the multiply-add's latency.
+  using Floats = float __attribute__((vector_size(kLanes * sizeof(float))));
+  for (int k0 = 0; k0 < count; k0 += kBlock) {
+    Floats acc[kVectors] = {};
+    for (int r = 0; r < side; ++r) {
+      const float* b = band.data() + std::size_t(r) * std::size_t(columns) + std::size_t(k0);
+      const float* w = patch.data() + std::size_t(r * side);
+      for (int c = 0; c < side; ++c)
+        for (int i = 0; i < kVectors; ++i) {
+          Floats x;
+          std::memcpy(&x, b + c + i * kLanes, sizeof x);
+          acc[i] += w[c] * x;
+        }
+    }
+    std::memcpy(cross.data() + k0, acc, sizeof acc);
+  }
   for (int r = 0; r < side; ++r) {
-    const float* b = band.data() + std::size_t(r * columns);
+    const float* b = band.data() + std::size_t(r) * std::size_t(columns);
     for (int j = 0; j < columns; ++j) {
       column_sum[std::size_t(j)] += b[j];
       column_squares[std::size_t(j)] += b[j] * b[j];
     }
-    for (int c = 0; c < side; ++c) {
-      const float w = patch[std::size_t(r * side + c)];
-      const float* bc = b + c;
-      for (int k = 0; k < count; ++k) cross[std::size_t(k)] += w * bc[k];
-    }
   }
-  std::vector<char> above(static_cast<std::size_t>(count));
+  // ZNCC >= min_zncc without a square root or a division per candidate when min_zncc > 0 (both
+  // sides positive, squared).
+  above.assign(static_cast<std::size_t>(count), 0);
   double sum = 0, squares = 0;
   for (int j = 0; j < side - 1; ++j) sum += column_sum[std::size_t(j)], squares += column_squares[std::size_t(j)];
-  const double sigma_left = std::sqrt(variance);
+  // With s2 = n^2 var_right = n squares - sum^2: ZNCC = cross / sqrt(var_left s2).
+  const double bound = min_zncc * min_zncc * variance, flat = 1e-6 * n * n;
   for (int k = 0; k < count; ++k) {
     sum += column_sum[std::size_t(k + side - 1)];
     squares += column_squares[std::size_t(k + side - 1)];
-    const double vr = squares / n - (sum / n) * (sum / n);
-    above[std::size_t(k)] = vr > 1e-6 && cross[std::size_t(k)] / n / (sigma_left * std::sqrt(vr)) >= min_zncc;
+    const double s2 = n * squares - sum * sum, c = cross[std::size_t(k)];
+    above[std::size_t(k)] = s2 > flat && (min_zncc > 0 ? c > 0 && c * c >= bound * s2
+                                                       : c / std::sqrt(variance * s2) >= min_zncc);
     sum -= column_sum[std::size_t(k)];
     squares -= column_squares[std::size_t(k)];
   }
