@@ -7,8 +7,8 @@
 #include <string>
 
 #include <opencv2/imgproc.hpp>
-#include <tbb/parallel_for.h>
 #include <opencv2/video/tracking.hpp>
+#include <tbb/parallel_for.h>
 
 #include "recon/photometric.h"
 
@@ -203,14 +203,18 @@ std::optional<Eigen::Vector2d> MatchPixel(const PairMatchers& matchers, const Ei
   return std::nullopt;
 }
 
+// The depths the rectified path searches: the camera's [near, far], far cut to max_range.
+std::pair<double, double> SearchedDepths(const PinholeCamera& camera, const ReconstructionOptions& options) {
+  return {std::max(camera.near, 1e-3), options.max_range > 0 ? std::min(options.max_range, camera.far) : camera.far};
+}
+
 // The rectified path's disparities over the camera's [near, far], or nullopt with the reason.
 std::optional<RectifiedMatcher> RunRectifiedMatcher(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
                                                     const Pose& right_pose, const PinholeCamera& camera,
                                                     const ReconstructionOptions& options, std::string* reason) {
   auto rectification = RectifyPair(left_pose, right_pose, camera, reason);
   if (!rectification) return std::nullopt;
-  const double max_depth = options.max_range > 0 ? std::min(options.max_range, camera.far) : camera.far;
-  const double min_depth = std::max(camera.near, 1e-3);
+  const auto [min_depth, max_depth] = SearchedDepths(camera, options);
   if (!(max_depth > min_depth)) {
     *reason = "max_range below the camera's near";
     return std::nullopt;
@@ -240,14 +244,12 @@ std::optional<EpipolarCheck> MakeEpipolarCheck(const GrayImage& left, const Gray
     check.rectification = *rectification;
     std::tie(check.left, check.right) = RectifyImages(left, right, *rectification, camera);
   }
-  const StereoRectification& r = check.rectification;
   if (matchers.sgbm && matchers.sgbm->disparity.max_disparity > matchers.sgbm->disparity.min_disparity) {
     check.min_disparity = matchers.sgbm->disparity.min_disparity;
     check.max_disparity = matchers.sgbm->disparity.max_disparity;
   } else {
-    const double max_depth = options.max_range > 0 ? std::min(options.max_range, camera.far) : camera.far;
-    check.min_disparity = std::max(r.DisparityAtDepth(max_depth), -double(r.width - 1));
-    check.max_disparity = std::min(r.DisparityAtDepth(std::max(camera.near, 1e-3)), double(r.width - 1));
+    const auto [min_depth, max_depth] = SearchedDepths(camera, options);
+    std::tie(check.min_disparity, check.max_disparity) = check.rectification.DisparityRange(min_depth, max_depth);
   }
   return check;
 }

@@ -243,9 +243,7 @@ DisparityImage ComputeRectifiedDisparity(const GrayImage& left, const GrayImage&
   DisparityImage out;
   std::tie(out.rectified_left, out.rectified_right) = RectifyImages(left, right, r, camera);
   const cv::Mat a = AsMat(out.rectified_left), b = AsMat(out.rectified_right);
-  // A disparity beyond the image width puts the right pixel outside the right view.
-  double lo = std::max(r.DisparityAtDepth(max_depth), -double(r.width - 1));
-  double hi = std::min(r.DisparityAtDepth(min_depth), double(r.width - 1));
+  auto [lo, hi] = r.DisparityRange(min_depth, max_depth);
   out.width = r.width;
   out.height = r.height;
   if (hi - lo > options.max_disparities) {

@@ -13,6 +13,7 @@
 // pair this keeps the overlap in the frame where a shared principal point would push it out.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -53,6 +54,11 @@ struct StereoRectification {
   // Disparity x_left - x_right of a point at depth z (along the rectified optical axis).
   double DisparityAtDepth(double z) const { return focal * baseline / z + (cx_left - cx_right); }
   double DepthAtDisparity(double d) const { return focal * baseline / (d - (cx_left - cx_right)); }
+  // The disparities of depths [min_depth, max_depth] whose right pixel can lie in the right view
+  // (a disparity beyond the image width cannot): {low, high}.
+  std::pair<double, double> DisparityRange(double min_depth, double max_depth) const {
+    return {std::max(DisparityAtDepth(max_depth), -double(width - 1)), std::min(DisparityAtDepth(min_depth), double(width - 1))};
+  }
 };
 
 // The rectification of a pair, or nullopt with `reason` set when a view cannot be turned into the
