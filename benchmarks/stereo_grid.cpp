@@ -312,6 +312,7 @@ int main(int argc, char** argv) {
       else if (flag == "--zncc-radius") grid.reconstruction.zncc_radius = std::stoi(value);
       else if (flag == "--occlusion-radius") grid.reconstruction.occlusion_edge_radius = std::stoi(value);
       else if (flag == "--unique-match") grid.reconstruction.require_unique_match = value == "on";
+      else if (flag == "--min-rectified-share") grid.reconstruction.min_rectified_share = std::stod(value);
       else throw std::invalid_argument("unknown option " + flag);
     }
     for (const std::string& scene : scenes)
@@ -320,7 +321,7 @@ int main(int argc, char** argv) {
     grid.reconstruction.Check();
   } catch (const std::exception& e) {
     std::cerr << "stereo_grid: " << e.what() << "\nusage: stereo_grid [--out DIR] [--pairs N] [--seed S] "
-                 "[--scenes room|gallery|both] [--matchers dis,sgbm,both,auto] [--min-zncc X] [--zncc-radius R] [--occlusion-radius R] [--unique-match on|off]\n";
+                 "[--scenes room|gallery|both] [--matchers dis,sgbm,both,auto] [--min-zncc X] [--zncc-radius R] [--occlusion-radius R] [--unique-match on|off] [--min-rectified-share X]\n";
     return 2;
   }
   std::vector<scenic::Row> rows;

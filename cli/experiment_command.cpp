@@ -132,6 +132,12 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
          o->synthetic_sensor = v == "synthetic";
        },
        [o]() { return std::string(o->synthetic_sensor ? "synthetic" : "images"); }},
+      {"map-depths", "on|off", "the stereo disparity range from the map's depth in view, where it is known",
+       [o](const std::string& v) {
+         if (v != "on" && v != "off") throw std::invalid_argument("must be on or off");
+         o->map_depths = v == "on";
+       },
+       [o]() { return std::string(o->map_depths ? "on" : "off"); }},
       {"metrics-every", "N", "pairs between metric rows", integer(&o->metrics_every), show(&o->metrics_every)},
       {"particle-snapshots", "K[,K...]", "iterations whose particle sets are written as PLY",
        [o](const std::string& v) {

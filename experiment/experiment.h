@@ -49,6 +49,9 @@ struct ExperimentOptions {
   int plan_iterations = 1500;  // work budget of each planning call (tree iterations; PRM: termination checks)
   double plan_seconds = 30;    // a safety cap only: a call that hits it makes the run machine-dependent (counted in summary.json)
   bool synthetic_sensor = false;   // skip rendering and matching (fast sweeps)
+  // The rectified stereo path searches the disparities of the depths the map already holds in the
+  // left view (Mission::KnownDepths) instead of the camera's whole [near, far] (issue 13).
+  bool map_depths = true;
   int metrics_every = 10;          // pairs between metric rows of the active runs
   std::vector<int> particle_snapshots = {1, 10, 50};  // iterations whose particle sets are written
   std::uint64_t seed = 1;

@@ -26,7 +26,7 @@ nlohmann::json ParametersJson(const ExperimentOptions& o) {
           {"goal_space", ToString(o.goal_space)}, {"plan_space", ToString(o.plan_space)},
           {"camera_height", o.camera_height}, {"step", o.step}, {"robot_radius", o.robot_radius},
           {"plan_seconds", o.plan_seconds},
-          {"sensor", o.synthetic_sensor ? "synthetic" : "images"},
+          {"sensor", o.synthetic_sensor ? "synthetic" : "images"}, {"map_depths", o.map_depths},
           {"poses", o.snap_to_dataset ? "dataset" : "free"}};
 }
 

@@ -79,7 +79,13 @@ void Run::Reconstruct(const Pose& left, const Pose& right) {
     result = SimulatePair({a.width, a.height, a.depth}, {b.width, b.height, b.depth}, left, right, world.camera,
                           ReconstructionOptions{}, options.seed + std::uint64_t(pairs));
   } else {
-    result = ReconstructPair({a.width, a.height, a.gray}, {b.width, b.height, b.gray}, left, right, world.camera);
+    ReconstructionOptions reconstruction;
+    if (options.map_depths) {
+      mission.SyncScene();
+      reconstruction = mission.PairReconstructionOptions(left);
+    }
+    result = ReconstructPair({a.width, a.height, a.gray}, {b.width, b.height, b.gray}, left, right, world.camera,
+                             reconstruction);
   }
   mission.ObservePair(result, left, right);
   sensor_seconds += Seconds(t0);

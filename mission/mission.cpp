@@ -264,6 +264,20 @@ Pose Mission::ExecutedMove(int agent, const std::optional<Pose>& first_path_pose
   return scenic::ExecutedMove(options_.PlanSpace(), current, first_path_pose, goal, goal_free, options_.Execution());
 }
 
+std::optional<DepthRange> Mission::KnownDepths(const Pose& pose) const {
+  if (scene_version_ != version_) throw std::logic_error("Mission::KnownDepths: the scene is behind the map (call SyncScene)");
+  return KnownDepthRange(*scene_, pose, options_.camera);
+}
+
+ReconstructionOptions Mission::PairReconstructionOptions(const Pose& left) const {
+  ReconstructionOptions options;
+  if (const std::optional<DepthRange> known = KnownDepths(left)) {
+    options.known_min_depth = known->min;
+    options.known_max_depth = known->max;
+  }
+  return options;
+}
+
 std::vector<double> Mission::Cost(std::span<const Pose> poses) const {
   if (scene_version_ != version_) throw std::logic_error("Mission::Cost: the scene is behind the map (call SyncScene)");
   return gain_evaluator_ ? gain_evaluator_->Evaluate(poses) : evaluator_->Evaluate(poses);

@@ -33,6 +33,7 @@
 #include "raycast/embree_device.h"
 #include "raycast/map_scene.h"
 #include "raycast/exploration_gain.h"
+#include "raycast/map_depth.h"
 #include "raycast/nbv_cost.h"
 #include "recon/pair_reconstruction.h"
 
@@ -136,6 +137,14 @@ class Mission {
   // The execution rule (planning/execution.h) for `agent`: the pose it moves to next, given the
   // first pose of its path (nullopt: none) and its goal.
   Pose ExecutedMove(int agent, const std::optional<Pose>& first_path_pose, const Pose& goal) const;
+  // The depths the map already holds in the view of a camera at `pose` (KnownDepthRange of
+  // raycast/map_depth.h with the options' camera), for the rectified stereo path's disparity
+  // range; nullopt where it does not hold them. The scene must be in step with the map (SyncScene;
+  // std::logic_error otherwise, as Cost).
+  std::optional<DepthRange> KnownDepths(const Pose& pose) const;
+  // The reconstruction options for a pair whose left camera is at `left`: the defaults, with the
+  // map's known depths in that view (KnownDepths) where it holds them. Same precondition.
+  ReconstructionOptions PairReconstructionOptions(const Pose& left) const;
   // C_view of each pose (eq. 4, or 1 - the information gain the options choose).
   std::vector<double> Cost(std::span<const Pose> poses) const;
   // A sampler over `agent`'s particle set (SAMPLENBVCOSTSPACE); valid while the mission lives.

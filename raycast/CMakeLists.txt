@@ -9,6 +9,7 @@ add_library(scenic_raycast
   visibility.cpp
   ray_march.cpp
   exploration_gain.cpp
+  map_depth.cpp
 )
 scenic_stage(scenic_raycast raycast)
 target_link_libraries(scenic_raycast PUBLIC scenic_geometry embree TBB::tbb)

@@ -172,11 +172,14 @@ std::optional<Eigen::Vector2d> MatchPixel(const PairMatchers& matchers, const Ei
   }
   const bool dis_ok = use_dis && dis.status == MatchStatus::kMatched;
   const bool sgbm_ok = use_sgbm && sgbm.status == MatchStatus::kMatched;
-  // Where the rectified path searched and found no consistent disparity, DIS is not asked: its
-  // matches there were most of kBoth's confident gross errors on Aloe (0.30 % of the points against
-  // 0.05 % without them). The price, on the room's stereo grid (seed 2, one pair per cell): median
-  // points 14.1 k -> 11.9 k, and 10 of 90 cells where DIS alone keeps over 10 % more (2 with them).
-  if (use_sgbm && sgbm.status == MatchStatus::kRejected) {
+  // Where the rectified path searched and found no consistent disparity, DIS is not asked, unless
+  // the rectified path failed on the pair as a whole (min_rectified_share): DIS's matches there
+  // were most of kBoth's confident gross errors on Aloe (0.30 % of the points against 0.08 %;
+  // the rectified path gave 85 % of its textured pixels a disparity). Refusing them on every pair
+  // cost the room's stereo grid (seed 2, one pair per cell) 14.1 k -> 11.9 k median points and
+  // 10 of 90 cells where DIS alone keeps over 10 % more; per pair as here: 14.1 k, 3 of 90 cells,
+  // still 0.00 % beyond 4 sigma.
+  if (use_sgbm && sgbm.status == MatchStatus::kRejected && matchers.sgbm->textured_share >= options.min_rectified_share) {
     ++report->rejected_no_disparity;
     return std::nullopt;
   }
@@ -203,9 +206,29 @@ std::optional<Eigen::Vector2d> MatchPixel(const PairMatchers& matchers, const Ei
   return std::nullopt;
 }
 
-// The depths the rectified path searches: the camera's [near, far], far cut to max_range.
+// The share of the rectified left view's textured pixels (the pixels the image path samples) that
+// the rectified path gave a disparity.
+double TexturedShareWithDisparity(const DisparityImage& disparity, double min_gradient) {
+  if (disparity.rectified_left.pixels.empty()) return 0;
+  const std::vector<float> gradient = GradientMagnitude(disparity.rectified_left);
+  std::size_t textured = 0, given = 0;
+  for (std::size_t i = 0; i < gradient.size(); ++i) {
+    if (gradient[i] < min_gradient) continue;
+    ++textured;
+    given += std::isfinite(disparity.disparity[i]);
+  }
+  return textured ? double(given) / double(textured) : 0;
+}
+
+// The depths the rectified path searches: the camera's [near, far], far cut to max_range, and
+// cut to the map's known depths (widened by their margin) when the caller gave them.
 std::pair<double, double> SearchedDepths(const PinholeCamera& camera, const ReconstructionOptions& options) {
-  return {std::max(camera.near, 1e-3), options.max_range > 0 ? std::min(options.max_range, camera.far) : camera.far};
+  double near = std::max(camera.near, 1e-3), far = options.max_range > 0 ? std::min(options.max_range, camera.far) : camera.far;
+  if (options.known_max_depth > 0) {
+    near = std::max(near, options.known_min_depth / options.known_depth_margin);
+    far = std::min(far, options.known_max_depth * options.known_depth_margin);
+  }
+  return {near, far};
 }
 
 // The rectified path's disparities over the camera's [near, far], or nullopt with the reason.
@@ -216,11 +239,12 @@ std::optional<RectifiedMatcher> RunRectifiedMatcher(const GrayImage& left, const
   if (!rectification) return std::nullopt;
   const auto [min_depth, max_depth] = SearchedDepths(camera, options);
   if (!(max_depth > min_depth)) {
-    *reason = "max_range below the camera's near";
+    *reason = "no depths to search (max_range, or the map's known depths, outside the camera's [near, far])";
     return std::nullopt;
   }
   RectifiedMatcher matcher{*rectification, ComputeRectifiedDisparity(left, right, *rectification, camera, min_depth,
                                                                      max_depth, options.sgbm), {}};
+  matcher.textured_share = TexturedShareWithDisparity(matcher.disparity, options.min_gradient);
   if (options.occlusion_edge_radius > 0)
     matcher.near_edge = NearDisparityEdges(matcher.disparity, options.occlusion_edge_step, options.occlusion_edge_radius,
                                            options.occlusion_edge_at_invalid);
@@ -326,6 +350,13 @@ PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv
         report->matcher_reason += "; rectified path: " + matchers.sgbm->disparity.unreliable_reason;
       report->min_disparity = matchers.sgbm->disparity.min_disparity;
       report->max_disparity = matchers.sgbm->disparity.max_disparity;
+      report->rectified_share = matchers.sgbm->textured_share;
+      if (options.known_max_depth > 0) {
+        const auto [near, far] = SearchedDepths(camera, options);
+        std::ostringstream known;
+        known << "; depths from the map: " << near << " to " << far << " m";
+        report->matcher_reason += known.str();
+      }
     }
   }
   if (matcher == Matcher::kDis || matcher == Matcher::kBoth)

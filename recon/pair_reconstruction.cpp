@@ -69,6 +69,10 @@ void ReconstructionOptions::Check() const {
   if (!(min_zncc >= -1 && min_zncc <= 1)) fail("min_zncc", min_zncc, "must be in [-1, 1]");
   if (zncc_radius < 1 || zncc_radius > 15) fail("zncc_radius", zncc_radius, "must be in [1, 15]");
   if (!(max_matcher_disagreement > 0)) fail("max_matcher_disagreement", max_matcher_disagreement, "must be positive");
+  const bool depths_unknown = known_min_depth == 0 && known_max_depth == 0;
+  if (!depths_unknown && !(known_min_depth > 0 && known_max_depth > known_min_depth && std::isfinite(known_max_depth)))
+    fail("known_min_depth", known_min_depth, "and known_max_depth must be 0, 0 (unknown) or 0 < min < max, finite");
+  if (!(known_depth_margin >= 1) || !std::isfinite(known_depth_margin)) fail("known_depth_margin", known_depth_margin, "must be finite and >= 1");
   if (occlusion_edge_radius < 0 || occlusion_edge_radius > 64) fail("occlusion_edge_radius", occlusion_edge_radius, "must be in [0, 64]");
   if (!(occlusion_edge_step > 0) || !std::isfinite(occlusion_edge_step)) fail("occlusion_edge_step", occlusion_edge_step, "must be finite and positive");
   sgbm.Check();
@@ -82,7 +86,11 @@ std::string ReconstructionReport::ToString() const {
       << ", no disparity " << rejected_no_disparity << ", matchers disagree " << rejected_disagreement
       << ", photometric " << rejected_photometric << ", occlusion edge " << rejected_occlusion_edge << ", ambiguous " << rejected_ambiguous
       << ", matched " << matched << "\n"
-      << "matcher " << matcher << " (" << matcher_reason << ")\n"
+      << "matcher " << matcher << " (" << matcher_reason << ")";
+  if (max_disparity > min_disparity)
+    out << "; rectified path: disparities " << min_disparity << " to " << max_disparity << ", "
+        << 100 * rectified_share << " % of its textured pixels given one";
+  out << "\n"
       << "rejected: parallel " << rejected_parallel << ", behind camera " << rejected_behind_camera
       << ", reprojection " << rejected_reprojection << ", small angle " << rejected_small_angle
       << ", beyond range " << rejected_beyond_range << ", over budget " << dropped_by_budget << "\n"

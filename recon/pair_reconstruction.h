@@ -23,12 +23,19 @@ struct ReconstructionOptions {
   //  kBoth: both; a pixel both match keeps the rectified match when they agree within
   //    max_matcher_disagreement and is dropped when they do not (one of them is wrong); a pixel
   //    only the rectified path matches keeps its match; a pixel only DIS matches keeps DIS's match
-  //    only where the rectified path did not search (outside its view, or no reliable range), not
-  //    where it searched and refused;
+  //    where the rectified path did not search (outside its view, or no reliable range), and where
+  //    it searched and refused only on a pair it failed on as a whole (min_rectified_share);
   //  kAuto: chosen per pair from its geometry by ChooseMatcher.
   enum class Matcher { kAuto, kDis, kSgbm, kBoth };
   Matcher matcher = Matcher::kAuto;
   SgbmOptions sgbm;
+  // The depths (along the left optical axis) of the surfaces the map already holds in the left
+  // view, set per pair by a caller that has a map (KnownDepthRange in raycast/map_depth.h); 0, 0:
+  // unknown. When known, the rectified path searches the disparities of [min / known_depth_margin,
+  // max x known_depth_margin] (inside [near, far]) instead of the camera's whole [near, far], so
+  // most pairs need no coarse pass to find their window.
+  double known_min_depth = 0, known_max_depth = 0;
+  double known_depth_margin = 1.25;
   double max_matcher_disagreement = 1.0;  // pixels, in the right image
   // Matching: OpenCV DIS optical flow in both directions, from preset 0 = ultrafast, 1 = fast or
   // 2 = medium, then these overrides. Measured on a rendered 640 x 480 plane pair at 2 m with a
@@ -78,6 +85,10 @@ struct ReconstructionOptions {
   // invalid edges too 0.03 % / 6.8 k; radius 4 with both 0.05 % / 9.4 k. The room's stereo grid
   // (seed 1, median points of the rectified path): off 12.8 k, radius 4 10.8 k, radius 7 8.5 k.
   int occlusion_edge_radius = 4;
+  // kBoth: where the rectified path searched a pixel and gave it no disparity, DIS's match is kept
+  // only when the rectified path gave disparities to under this share of its textured pixels
+  // (it failed on the pair as a whole, and DIS is the fallback); above, the pixel is refused.
+  double min_rectified_share = 0.5;
   double occlusion_edge_step = 2.0;
   bool occlusion_edge_at_invalid = true;
   double min_gradient = 2.0;                 // gray levels per pixel (Sobel / 8) at a kept pixel
@@ -114,6 +125,7 @@ struct ReconstructionReport {
   std::string matcher;         // the matcher that ran: "dis", "sgbm" or "both" (ToString)
   std::string matcher_reason;  // why (the geometry that chose it, or "requested")
   double min_disparity = 0, max_disparity = 0;  // the rectified path's searched range
+  double rectified_share = 0;  // the rectified path: share of its textured pixels given a disparity
   double seconds_matching = 0;
   double seconds_triangulation = 0;
   std::string ToString() const;

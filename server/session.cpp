@@ -66,8 +66,15 @@ ObservationResult Session::ObserveImages(const GrayImage& left, const GrayImage&
   if (!left_pose.IsFinite() || !right_pose.IsFinite()) throw std::invalid_argument("observe_images: poses must be finite");
   if (agents_of_pair.size() > 2) throw std::invalid_argument("observe_images: agents lists at most two agents (left, right)");
   for (int a : agents_of_pair) mission_.AgentPose(a);  // std::invalid_argument for a bad index
-  // Matching runs outside the lock: it reads only the images.
-  const ReconstructionResult reconstruction = ReconstructPair(left, right, left_pose, right_pose, camera);
+  // The depths the map holds in view, read under the shared lock; matching runs outside the lock
+  // (it reads only the images and these options).
+  ReconstructionOptions reconstruction_options;
+  {
+    std::shared_lock lock(map_mutex_);
+    reconstruction_options = mission_.PairReconstructionOptions(left_pose);
+  }
+  const ReconstructionResult reconstruction =
+      ReconstructPair(left, right, left_pose, right_pose, camera, reconstruction_options);
   ObservationResult result;
   {
     std::unique_lock lock(map_mutex_);
