@@ -101,7 +101,10 @@ void Run::Reconstruct(const Pose& left, const Pose& right) {
            << left.rotation.angularDistance(right.rotation) * 180 / M_PI << ',' << along * 180 / M_PI << ','
            << r.matched << ',' << r.kept << ',' << r.rejected_small_angle << ',' << r.rejected_forward_backward << ','
            << r.degenerate_reason << ',' << short_baseline << ',' << (r.matcher.empty() ? "synthetic" : r.matcher) << ','
-           << covisible.Fraction() << ',' << covisible.Recall(r) << '\n';
+           << covisible.Fraction() << ',' << covisible.Recall(r) << ',' << r.rejected_low_texture << ','
+           << r.rejected_no_disparity << ',' << r.rejected_disagreement << ',' << r.rejected_photometric << ','
+           << r.rejected_occlusion_edge << ',' << r.rejected_ambiguous << ',' << r.rejected_reprojection << ','
+           << (r.matcher_reason.find("depths from the map") != std::string::npos) << '\n';
   const int every = planner == "batch" ? std::max(options.metrics_every, options.batch_pairs / 20) : options.metrics_every;
   if (pairs % every == 0 || pairs == target_pairs || (planner == "batch" && pairs == options.pairs)) Measure();
 }
