@@ -190,6 +190,30 @@ TEST(MissionTest, TheSceneFollowsEveryChangeOfTheMap) {
   expect_fresh_costs("after the second half and a move");
 }
 
+// The stereo range from the map's depth: before any observation nothing in view is known; after
+// the room is observed, a camera at its centre looking at the x = 4 m wall (2 m away) gets that
+// depth (the near face of its voxels), and the pair options carry it; the scene must be in step.
+TEST(MissionTest, PairOptionsCarryTheDepthsTheMapHoldsInView) {
+  const Room room;
+  Mission mission(SmallMission(), TwoAgents());
+  const Pose facing_wall = Pose::FromPositionYawPitch({2.0, 1.5, 1.2}, 0.0);
+  mission.SyncScene();
+  EXPECT_FALSE(mission.KnownDepths(facing_wall));
+  EXPECT_EQ(mission.PairReconstructionOptions(facing_wall).known_max_depth, 0.0);
+  mission.ObservePoints(room.points, room.covariances, room.origins);
+  EXPECT_THROW(mission.KnownDepths(facing_wall), std::logic_error);  // the scene is behind the map
+  mission.SyncScene();
+  const auto known = mission.KnownDepths(facing_wall);
+  ASSERT_TRUE(known);
+  EXPECT_GT(known->min, 1.85);  // the wall's voxels start within a voxel of x = 3.99 - 2
+  EXPECT_LE(known->min, 2.0);
+  EXPECT_LT(known->max, 2.0 + std::sqrt(3.0) * mission.options().resolution + 1e-9);
+  const ReconstructionOptions pair = mission.PairReconstructionOptions(facing_wall);
+  EXPECT_EQ(pair.known_min_depth, known->min);
+  EXPECT_EQ(pair.known_max_depth, known->max);
+  EXPECT_NO_THROW(pair.Check());
+}
+
 TEST(MissionOptionsTest, CheckNamesTheFieldAndSeedsFollowTheRound) {
   MissionOptions o;
   o.gamma = 2;
