@@ -111,7 +111,7 @@ void Run::Reconstruct(const Pose& left, const Pose& right) {
            << covisible.Fraction() << ',' << covisible.Recall(r) << ',' << r.rejected_low_texture << ','
            << r.rejected_no_disparity << ',' << r.rejected_disagreement << ',' << r.rejected_photometric << ','
            << r.rejected_occlusion_edge << ',' << r.rejected_ambiguous << ',' << r.rejected_reprojection << ','
-           << (r.matcher_reason.find("depths from the map") != std::string::npos) << ',' << CsvField(r.matcher_reason) << '\n';
+           << r.searched_known_depths << ',' << CsvField(r.matcher_reason) << '\n';
   const int every = planner == "batch" ? std::max(options.metrics_every, options.batch_pairs / 20) : options.metrics_every;
   if (pairs % every == 0 || pairs == target_pairs || (planner == "batch" && pairs == options.pairs)) Measure();
 }

@@ -10,6 +10,7 @@
 #include <opencv2/video/tracking.hpp>
 #include <tbb/parallel_for.h>
 
+#include "recon/opencv_image.h"
 #include "recon/photometric.h"
 
 namespace scenic {
@@ -65,7 +66,7 @@ std::vector<Hypothesis> FlowHypotheses(const cv::Mat& a, const cv::Mat& b, const
       // the reflected border map outside the right image and are rejected below.
       cv::warpPerspective(b, b_matched, hm, b.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REFLECT);
     }
-    hypothesis.matched = {b_matched.cols, b_matched.rows, std::vector<std::uint8_t>(b_matched.datastart, b_matched.dataend)};
+    hypothesis.matched = opencv::ToGray(b_matched);
     dis->calc(a, b_matched, hypothesis.forward);
     dis->calc(b_matched, a, hypothesis.backward);
   }
@@ -146,9 +147,10 @@ PixelMatch SgbmMatch(const RectifiedMatcher& sgbm, const Eigen::Vector2d& p, con
 }
 
 
+// The match p -> q (original pixels) in the check's rectified views, through UniqueAlongRow.
 bool UniqueOnEpipolarLine(const EpipolarCheck& check, const Eigen::Vector2d& p, const Eigen::Vector2d& q,
                           const ReconstructionOptions& options) {
-  if (!options.require_unique_match || options.min_zncc <= -1) return true;
+  if (options.min_zncc <= -1) return true;  // the photometric check is off, and with it this one
   const Eigen::Vector3d l = check.rectification.left_to_rectified * Eigen::Vector3d(p.x(), p.y(), 1.0);
   const Eigen::Vector3d r = check.rectification.right_to_rectified * Eigen::Vector3d(q.x(), q.y(), 1.0);
   if (!(l.z() > 0 && r.z() > 0)) return false;
@@ -351,7 +353,8 @@ PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv
       report->min_disparity = matchers.sgbm->disparity.min_disparity;
       report->max_disparity = matchers.sgbm->disparity.max_disparity;
       report->rectified_share = matchers.sgbm->textured_share;
-      if (options.known_max_depth > 0) {
+      report->searched_known_depths = options.known_max_depth > 0;
+      if (report->searched_known_depths) {
         const auto [near, far] = SearchedDepths(camera, options);
         std::ostringstream known;
         known << "; depths from the map: " << near << " to " << far << " m";

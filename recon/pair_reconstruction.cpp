@@ -11,6 +11,7 @@
 
 #include "geometry/option_check.h"
 #include "geometry/ray_geometry.h"
+#include "recon/opencv_image.h"
 #include "recon/pair_matching.h"
 #include "recon/triangulation.h"
 
@@ -21,9 +22,6 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-cv::Mat ToMat(const GrayImage& image) {
-  return cv::Mat(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.pixels.data()));
-}
 
 
 }  // namespace
@@ -69,6 +67,7 @@ void ReconstructionOptions::Check() const {
   if (!(min_zncc >= -1 && min_zncc <= 1)) fail("min_zncc", min_zncc, "must be in [-1, 1]");
   if (zncc_radius < 1 || zncc_radius > 15) fail("zncc_radius", zncc_radius, "must be in [1, 15]");
   if (!(max_matcher_disagreement > 0)) fail("max_matcher_disagreement", max_matcher_disagreement, "must be positive");
+  if (!(min_rectified_share >= 0 && min_rectified_share <= 1)) fail("min_rectified_share", min_rectified_share, "must be in [0, 1]");
   const bool depths_unknown = known_min_depth == 0 && known_max_depth == 0;
   if (!depths_unknown && !(known_min_depth > 0 && known_max_depth > known_min_depth && std::isfinite(known_max_depth)))
     fail("known_min_depth", known_min_depth, "and known_max_depth must be 0, 0 (unknown) or 0 < min < max, finite");
@@ -196,7 +195,7 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
   ReconstructionResult result;
   result.report.degenerate_reason = DegenerateGeometryReason(left_pose, right_pose, options);
   if (!result.report.degenerate_reason.empty()) return result;
-  const cv::Mat a = ToMat(left), b = ToMat(right);
+  const cv::Mat a = opencv::AsMat(left), b = opencv::AsMat(right);
   for (const auto& [image, name] : {std::pair{a, "left"}, std::pair{b, "right"}}) {
     cv::Scalar mean, stddev;
     cv::meanStdDev(image, mean, stddev);

@@ -37,6 +37,10 @@ struct ReconstructionOptions {
   double known_min_depth = 0, known_max_depth = 0;
   double known_depth_margin = 1.25;
   double max_matcher_disagreement = 1.0;  // pixels, in the right image
+  // kBoth: where the rectified path searched a pixel and gave it no disparity, DIS's match is kept
+  // only when the rectified path gave disparities to under this share of its textured pixels
+  // (it failed on the pair as a whole, and DIS is the fallback); above, the pixel is refused.
+  double min_rectified_share = 0.5;
   // Matching: OpenCV DIS optical flow in both directions, from preset 0 = ultrafast, 1 = fast or
   // 2 = medium, then these overrides. Measured on a rendered 640 x 480 plane pair at 2 m with a
   // 0.3 m baseline (83 px disparity; README): medium with 8-px patches kept 37 % of the textured
@@ -85,10 +89,6 @@ struct ReconstructionOptions {
   // invalid edges too 0.03 % / 6.8 k; radius 4 with both 0.05 % / 9.4 k. The room's stereo grid
   // (seed 1, median points of the rectified path): off 12.8 k, radius 4 10.8 k, radius 7 8.5 k.
   int occlusion_edge_radius = 4;
-  // kBoth: where the rectified path searched a pixel and gave it no disparity, DIS's match is kept
-  // only when the rectified path gave disparities to under this share of its textured pixels
-  // (it failed on the pair as a whole, and DIS is the fallback); above, the pixel is refused.
-  double min_rectified_share = 0.5;
   double occlusion_edge_step = 2.0;
   bool occlusion_edge_at_invalid = true;
   double min_gradient = 2.0;                 // gray levels per pixel (Sobel / 8) at a kept pixel
@@ -111,7 +111,7 @@ struct ReconstructionReport {
   std::size_t rejected_no_disparity = 0;    // the rectified path had no consistent disparity
   std::size_t rejected_disagreement = 0;    // kBoth: the two matchers disagreed
   std::size_t rejected_photometric = 0;     // the patches around the match do not correlate
-  std::size_t rejected_occlusion_edge = 0;   // the rectified path's match lies at a disparity edge
+  std::size_t rejected_occlusion_edge = 0;  // the pixel lies at an edge of the rectified disparities
   std::size_t rejected_ambiguous = 0;       // the patches correlate elsewhere on the epipolar line too
   std::size_t matched = 0;  // passed both matching checks
   std::size_t rejected_parallel = 0;
@@ -126,6 +126,7 @@ struct ReconstructionReport {
   std::string matcher_reason;  // why (the geometry that chose it, or "requested")
   double min_disparity = 0, max_disparity = 0;  // the rectified path's searched range
   double rectified_share = 0;  // the rectified path: share of its textured pixels given a disparity
+  bool searched_known_depths = false;  // the rectified path searched the map's known depths
   double seconds_matching = 0;
   double seconds_triangulation = 0;
   std::string ToString() const;

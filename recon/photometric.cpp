@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "recon/opencv_image.h"
 #include "recon/pair_reconstruction.h"
 
 namespace scenic {
@@ -181,7 +182,7 @@ bool UniqueAlongRow(const GrayImage& left, const GrayImage& right, const Eigen::
 }
 
 std::vector<float> GradientMagnitude(const GrayImage& image) {
-  const cv::Mat gray(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.pixels.data()));
+  const cv::Mat gray = opencv::AsMat(image);
   cv::Mat gx, gy;
   cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
   cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);

@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "geometry/option_check.h"
+#include "recon/opencv_image.h"
 #include "recon/pair_reconstruction.h"
 #include "recon/photometric.h"
 
@@ -51,7 +52,7 @@ std::optional<Eigen::Vector2d> RotatedImageCentre(const Eigen::Matrix3d& camera_
 
 void Remap(const GrayImage& image, const Eigen::Matrix3d& camera_to_rectified, const PinholeCamera& camera,
            const Eigen::Matrix3d& rectified_k, const StereoRectification& r, cv::Mat* out) {
-  const cv::Mat source(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.pixels.data()));
+  const cv::Mat source = opencv::AsMat(image);
   cv::Mat map_x, map_y;
   cv::initUndistortRectifyMap(ToCv(Intrinsics(camera.fx, camera.fy, camera.cx, camera.cy)), cv::noArray(),
                               ToCv(camera_to_rectified), ToCv(rectified_k), cv::Size(r.width, r.height), CV_32FC1,
@@ -170,14 +171,6 @@ cv::Mat RunSgbm(const cv::Mat& a, const cv::Mat& b, int min_disparity, int span,
   return disparity;
 }
 
-GrayImage ToGray(const cv::Mat& image) {
-  return {image.cols, image.rows, std::vector<std::uint8_t>(image.datastart, image.dataend)};
-}
-
-cv::Mat AsMat(const GrayImage& image) {
-  return cv::Mat(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.pixels.data()));
-}
-
 constexpr double kCoarseMinZncc = 0.9;
 
 int RoundUpTo16(double span) { return std::max(16, 16 * int(std::ceil(span / 16.0))); }
@@ -207,7 +200,7 @@ std::optional<std::pair<double, double>> CoarseDisparityRange(const cv::Mat& a, 
   const cv::Mat coarse = RunSgbm(ca, cb, coarse_min, coarse_span, options);
   std::vector<int> histogram(std::size_t(coarse_span) + 1, 0);
   int found = 0;
-  const GrayImage ga = ToGray(ca), gb = ToGray(cb);
+  const GrayImage ga = opencv::ToGray(ca), gb = opencv::ToGray(cb);
   for (int y = 0; y < coarse.rows; ++y)
     for (int x = 0; x < coarse.cols; ++x) {
       const float d = coarse.at<float>(y, x);
@@ -242,7 +235,7 @@ DisparityImage ComputeRectifiedDisparity(const GrayImage& left, const GrayImage&
   if (!(min_depth > 0 && max_depth > min_depth)) throw std::invalid_argument("ComputeRectifiedDisparity: need 0 < min_depth < max_depth");
   DisparityImage out;
   std::tie(out.rectified_left, out.rectified_right) = RectifyImages(left, right, r, camera);
-  const cv::Mat a = AsMat(out.rectified_left), b = AsMat(out.rectified_right);
+  const cv::Mat a = opencv::AsMat(out.rectified_left), b = opencv::AsMat(out.rectified_right);
   auto [lo, hi] = r.DisparityRange(min_depth, max_depth);
   out.width = r.width;
   out.height = r.height;
@@ -293,7 +286,7 @@ std::pair<GrayImage, GrayImage> RectifyImages(const GrayImage& left, const GrayI
   cv::Mat a, b;
   Remap(left, r.left_rotation, camera, Intrinsics(r.focal, r.focal, r.cx_left, r.cy), r, &a);
   Remap(right, r.right_rotation, camera, Intrinsics(r.focal, r.focal, r.cx_right, r.cy), r, &b);
-  return {ToGray(a), ToGray(b)};
+  return {opencv::ToGray(a), opencv::ToGray(b)};
 }
 
 std::optional<RectifiedMatch> MatchThroughDisparity(const StereoRectification& r, const DisparityImage& disparity,

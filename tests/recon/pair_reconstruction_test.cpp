@@ -290,6 +290,35 @@ TEST_F(PlanePairTest, BadInputThrows) {
   EXPECT_THROW(ReconstructPair(left, left, pair.left_pose, pair.right_pose, camera, options), std::invalid_argument);
 }
 
+// The options of the rules against confident mismatches and of the map's depths: each impossible
+// value is refused naming its field; unknown depths (0, 0) and a valid range pass.
+TEST(ReconstructionOptionsTest, CheckNamesTheRulesFields) {
+  const auto names = [](ReconstructionOptions o, const std::string& field) {
+    try {
+      o.Check();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what()).find(field) != std::string::npos;
+    }
+    return false;
+  };
+  ReconstructionOptions o;
+  EXPECT_NO_THROW(o.Check());
+  o.known_min_depth = 1.0, o.known_max_depth = 2.5;
+  EXPECT_NO_THROW(o.Check());
+  o.known_max_depth = 0.5;  // below the minimum
+  EXPECT_TRUE(names(o, "known_min_depth"));
+  o = {}, o.known_max_depth = 2.0;  // a maximum without a minimum
+  EXPECT_TRUE(names(o, "known_min_depth"));
+  o = {}, o.known_depth_margin = 0.9;
+  EXPECT_TRUE(names(o, "known_depth_margin"));
+  o = {}, o.occlusion_edge_radius = -1;
+  EXPECT_TRUE(names(o, "occlusion_edge_radius"));
+  o = {}, o.occlusion_edge_step = 0;
+  EXPECT_TRUE(names(o, "occlusion_edge_step"));
+  o = {}, o.min_rectified_share = 1.5;
+  EXPECT_TRUE(names(o, "min_rectified_share"));
+}
+
 TEST_F(PlanePairTest, IntegrationCarvesFromBothCameraCentres) {
   const RenderedPair pair = RenderPlanePair(scene, camera, 2.0, 0.3);
   const ReconstructionResult result =
