@@ -38,7 +38,7 @@ namespace {
 const double kBaselines[] = {0.05, 0.15, 0.3, 0.6, 1.0, 1.5};
 const double kVergences[] = {0, 10, 20, 30, 45};
 const double kDepths[] = {1.2, 2.0, 3.5};
-const std::vector<std::string> kMatchers = {"dis", "sgbm", "both", "auto"};
+const std::vector<std::string> kMatchers = {"dis", "sgbm", "both", "sweep", "auto"};
 constexpr double kGross = 0.05;  // metres from the surface
 
 // Where a gross error's left pixel lies, first rule that applies: the right camera does not see

@@ -5,6 +5,7 @@ add_library(scenic_recon
   pair_reconstruction.cpp
   pair_matching.cpp
   rectified_stereo.cpp
+  plane_sweep.cpp
   photometric.cpp
   covisibility.cpp
   synthetic_sensor.cpp

@@ -147,6 +147,44 @@ PixelMatch SgbmMatch(const RectifiedMatcher& sgbm, const Eigen::Vector2d& p, con
 }
 
 
+// The plane sweep's match of grid pixel p: its depth projected into the right image.
+PixelMatch SweepMatch(const PairMatchers& matchers, const Eigen::Vector2d& p, const GrayImage& left,
+                      ReconstructionReport* report) {
+  const PlaneSweep& sweep = *matchers.sweep;
+  const long k = sweep.Index(p);
+  if (k < 0) throw std::logic_error("SweepMatch: pixel off the sweep's grid");
+  switch (sweep.status[std::size_t(k)]) {
+    case SweepStatus::kMatched: break;
+    case SweepStatus::kOutOfImage: return {MatchStatus::kOutOfImage, p};
+    case SweepStatus::kNoMatch: return {MatchStatus::kPhotometric, p};
+    case SweepStatus::kOcclusionEdge: return {MatchStatus::kOcclusionEdge, p};
+    case SweepStatus::kAmbiguous: ++report->rejected_ambiguous; return {MatchStatus::kNotSearched, p};
+    case SweepStatus::kAtRangeEnd: return {MatchStatus::kRejected, p};
+  }
+  const Eigen::Vector3d world =
+      matchers.left_pose.CameraToWorld(double(sweep.depth[std::size_t(k)]) * matchers.camera.PixelToRay(p.x(), p.y()));
+  const Eigen::Vector3d in_right = matchers.right_pose.WorldToCamera(world);
+  if (!(in_right.z() > 0)) return {MatchStatus::kOutOfImage, p};
+  const Eigen::Vector2d q = matchers.camera.Project(in_right);
+  if (!InsideImage(q, left)) return {MatchStatus::kOutOfImage, q};
+  return {MatchStatus::kMatched, q};
+}
+
+// The plane sweep alone: its match or the counted reason.
+std::optional<Eigen::Vector2d> SweepPixel(const PairMatchers& matchers, const Eigen::Vector2d& p, const GrayImage& left,
+                                          ReconstructionReport* report) {
+  const PixelMatch m = SweepMatch(matchers, p, left, report);
+  switch (m.status) {
+    case MatchStatus::kMatched: return m.right;
+    case MatchStatus::kOutOfImage: ++report->rejected_out_of_image; break;
+    case MatchStatus::kPhotometric: ++report->rejected_photometric; break;
+    case MatchStatus::kOcclusionEdge: ++report->rejected_occlusion_edge; break;
+    case MatchStatus::kRejected: ++report->rejected_no_disparity; break;
+    case MatchStatus::kNotSearched: break;  // ambiguous, counted by SweepMatch
+  }
+  return std::nullopt;
+}
+
 // The match p -> q (original pixels) in the check's rectified views, through UniqueAlongRow.
 bool UniqueOnEpipolarLine(const EpipolarCheck& check, const Eigen::Vector2d& p, const Eigen::Vector2d& q,
                           const ReconstructionOptions& options) {
@@ -164,6 +202,7 @@ bool UniqueOnEpipolarLine(const EpipolarCheck& check, const Eigen::Vector2d& p, 
 // One sampled pixel through the matchers: the match kept, or nullopt with the report counted.
 std::optional<Eigen::Vector2d> MatchPixel(const PairMatchers& matchers, const Eigen::Vector2d& p, const GrayImage& left,
                                           const ReconstructionOptions& options, ReconstructionReport* report) {
+  if (matchers.sweep) return SweepPixel(matchers, p, left, report);
   const bool use_dis = !matchers.dis.empty(), use_sgbm = matchers.sgbm.has_value();
   const PixelMatch dis = use_dis ? DisMatch(matchers.dis, p, left, options) : PixelMatch{};
   const PixelMatch sgbm = use_sgbm ? SgbmMatch(*matchers.sgbm, p, left, options) : PixelMatch{};
@@ -251,6 +290,26 @@ std::optional<RectifiedMatcher> RunRectifiedMatcher(const GrayImage& left, const
     matcher.near_edge = NearDisparityEdges(matcher.disparity, options.occlusion_edge_step, options.occlusion_edge_radius,
                                            options.occlusion_edge_at_invalid);
   return matcher;
+}
+
+// The plane sweep over the searched depths on SelectMatches' grid, or nullopt (and the report
+// says why) when there are no depths to search.
+std::optional<PlaneSweep> RunPlaneSweep(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
+                                        const Pose& right_pose, const PinholeCamera& camera,
+                                        const ReconstructionOptions& options, ReconstructionReport* report) {
+  const auto [min_depth, max_depth] = SearchedDepths(camera, options);
+  if (!(max_depth > min_depth)) {
+    report->matcher_reason += "; plane sweep impossible (no depths to search): DIS";
+    return std::nullopt;
+  }
+  const SweepRules rules{options.zncc_radius, options.min_zncc, options.occlusion_edge_radius, options.occlusion_edge_step,
+                         options.occlusion_edge_at_invalid};
+  PlaneSweep sweep = SweepPair(left, right, left_pose, right_pose, camera, min_depth, max_depth,
+                               SamplingStride(camera, options.point_budget), rules, options.sweep);
+  report->sweep_planes = int(sweep.inverse_depths.size());
+  report->sweep_plane_step = sweep.largest_step;
+  report->searched_known_depths = options.known_max_depth > 0;
+  return sweep;
 }
 
 // The rectified views of the uniqueness check: the rectified path's, or made for DIS alone when
@@ -341,6 +400,9 @@ PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv
     report->matcher_reason = choice.reason;
   }
   PairMatchers matchers;
+  matchers.camera = camera;
+  matchers.left_pose = left_pose;
+  matchers.right_pose = right_pose;
   if (matcher == Matcher::kSgbm || matcher == Matcher::kBoth) {
     std::string why;
     matchers.sgbm = RunRectifiedMatcher(left, right, left_pose, right_pose, camera, options, &why);
@@ -362,9 +424,13 @@ PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv
       }
     }
   }
+  if (matcher == Matcher::kSweep) {
+    matchers.sweep = RunPlaneSweep(left, right, left_pose, right_pose, camera, options, report);
+    if (!matchers.sweep) matcher = Matcher::kDis;
+  }
   if (matcher == Matcher::kDis || matcher == Matcher::kBoth)
     matchers.dis = FlowHypotheses(a, b, left_pose, right_pose, camera, options, report);
-  if (options.require_unique_match) matchers.epipolar = MakeEpipolarCheck(left, right, left_pose, right_pose, camera, options, matchers);
+  if (options.require_unique_match && !matchers.sweep) matchers.epipolar = MakeEpipolarCheck(left, right, left_pose, right_pose, camera, options, matchers);
   report->matcher = ToString(matcher);
   return matchers;
 }
@@ -378,15 +444,16 @@ std::string ToString(ReconstructionOptions::Matcher matcher) {
     case Matcher::kDis: return "dis";
     case Matcher::kSgbm: return "sgbm";
     case Matcher::kBoth: return "both";
+    case Matcher::kSweep: return "sweep";
   }
   return "?";
 }
 
 ReconstructionOptions::Matcher ParseMatcher(const std::string& name) {
   using Matcher = ReconstructionOptions::Matcher;
-  for (const Matcher m : {Matcher::kAuto, Matcher::kDis, Matcher::kSgbm, Matcher::kBoth})
+  for (const Matcher m : {Matcher::kAuto, Matcher::kDis, Matcher::kSgbm, Matcher::kBoth, Matcher::kSweep})
     if (ToString(m) == name) return m;
-  throw std::invalid_argument("unknown matcher \"" + name + "\" (auto, dis, sgbm or both)");
+  throw std::invalid_argument("unknown matcher \"" + name + "\" (auto, dis, sgbm, both or sweep)");
 }
 
 MatcherChoice ChooseMatcher(const Pose& left, const Pose& right, const PinholeCamera& camera) {

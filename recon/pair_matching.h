@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 
 #include "recon/pair_reconstruction.h"
+#include "recon/plane_sweep.h"
 #include "recon/rectified_stereo.h"
 
 namespace scenic::pair_matching {
@@ -44,11 +45,14 @@ struct EpipolarCheck {
   double min_disparity = 0, max_disparity = 0;
 };
 
-// The matchers that ran for a pair (either may be absent), and the uniqueness check where the
+// The matchers that ran for a pair (any may be absent), and the uniqueness check where the
 // pair can be rectified.
 struct PairMatchers {
   std::vector<Hypothesis> dis;
   std::optional<RectifiedMatcher> sgbm;
+  std::optional<PlaneSweep> sweep;  // on the sampling grid of SelectMatches
+  PinholeCamera camera;             // the sweep's depths to right pixels
+  Pose left_pose, right_pose;
   std::optional<EpipolarCheck> epipolar;
 };
 

@@ -75,6 +75,7 @@ void ReconstructionOptions::Check() const {
   if (occlusion_edge_radius < 0 || occlusion_edge_radius > 64) fail("occlusion_edge_radius", occlusion_edge_radius, "must be in [0, 64]");
   if (!(occlusion_edge_step > 0) || !std::isfinite(occlusion_edge_step)) fail("occlusion_edge_step", occlusion_edge_step, "must be finite and positive");
   sgbm.Check();
+  sweep.Check();
 }
 
 std::string ReconstructionReport::ToString() const {
@@ -89,6 +90,7 @@ std::string ReconstructionReport::ToString() const {
   if (max_disparity > min_disparity)
     out << "; rectified path: disparities " << min_disparity << " to " << max_disparity << ", "
         << 100 * rectified_share << " % of its textured pixels given one";
+  if (sweep_planes > 0) out << "; plane sweep: " << sweep_planes << " planes, " << sweep_plane_step << " px apart";
   out << "\n"
       << "rejected: parallel " << rejected_parallel << ", behind camera " << rejected_behind_camera
       << ", reprojection " << rejected_reprojection << ", small angle " << rejected_small_angle

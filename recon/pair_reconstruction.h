@@ -12,6 +12,7 @@
 #include "geometry/types.h"
 #include "geometry/voxel_map.h"
 #include "recon/gray_image.h"
+#include "recon/plane_sweep.h"
 #include "recon/rectified_stereo.h"
 
 namespace scenic {
@@ -25,13 +26,16 @@ struct ReconstructionOptions {
   //    only the rectified path matches keeps its match; a pixel only DIS matches keeps DIS's match
   //    where the rectified path did not search (outside its view, or no reliable range), and where
   //    it searched and refused only on a pair it failed on as a whole (min_rectified_share);
+  //  kSweep: plane-sweep stereo (plane_sweep.h) over the searched depths; needs no
+  //    rectification (any relative pose with a baseline);
   //  kAuto: chosen per pair from its geometry by ChooseMatcher.
-  enum class Matcher { kAuto, kDis, kSgbm, kBoth };
+  enum class Matcher { kAuto, kDis, kSgbm, kBoth, kSweep };
   Matcher matcher = Matcher::kAuto;
   SgbmOptions sgbm;
+  PlaneSweepOptions sweep;
   // The depths (along the left optical axis) of the surfaces the map already holds in the left
   // view, set per pair by a caller that has a map (KnownDepthRange in raycast/map_depth.h); 0, 0:
-  // unknown. When known, the rectified path searches the disparities of [min / known_depth_margin,
+  // unknown. When known, the rectified path and the plane sweep search the disparities of [min / known_depth_margin,
   // max x known_depth_margin] (inside [near, far]) instead of the camera's whole [near, far], so
   // most pairs need no coarse pass to find their window.
   double known_min_depth = 0, known_max_depth = 0;
@@ -122,11 +126,13 @@ struct ReconstructionReport {
   std::size_t dropped_by_budget = 0;
   std::size_t kept = 0;
   double prewarp_depth = 0;  // depth of the fixation-plane hypothesis (0: none)
-  std::string matcher;         // the matcher that ran: "dis", "sgbm" or "both" (ToString)
+  std::string matcher;         // the matcher that ran: "dis", "sgbm", "both" or "sweep" (ToString)
   std::string matcher_reason;  // why (the geometry that chose it, or "requested")
   double min_disparity = 0, max_disparity = 0;  // the rectified path's searched range
+  int sweep_planes = 0;             // the plane sweep: planes swept (0: it did not run)
+  double sweep_plane_step = 0;      // and their spacing in right-image pixels (max_plane_step unless capped)
   double rectified_share = 0;  // the rectified path: share of its textured pixels given a disparity
-  bool searched_known_depths = false;  // the rectified path searched the map's known depths
+  bool searched_known_depths = false;  // the rectified path or the sweep searched the map's known depths
   double seconds_matching = 0;
   double seconds_triangulation = 0;
   std::string ToString() const;
@@ -146,7 +152,7 @@ int SamplingStride(const PinholeCamera& camera, int point_budget);
 // options.min_baseline (the same centre: no motion or pure rotation).
 std::string DegenerateGeometryReason(const Pose& left, const Pose& right, const ReconstructionOptions& options);
 
-// Names of the matchers as the CLI spells them: "auto", "dis", "sgbm", "both".
+// Names of the matchers as the CLI spells them: "auto", "dis", "sgbm", "both", "sweep".
 std::string ToString(ReconstructionOptions::Matcher matcher);
 ReconstructionOptions::Matcher ParseMatcher(const std::string& name);  // throws std::invalid_argument
 

@@ -1,0 +1,108 @@
+// Plane-sweep stereo (Collins 1996; Gallup et al. 2007, "Real-time plane-sweeping stereo with
+// multiple sweeping directions") for the pairs the rectified path cannot serve: an epipole in or
+// near an image (the second camera ahead of or behind the first along its view), which is where
+// most of scenic's pairs landed in the experiment (issue 13: 91 of 150 pairs on the room, seed 1;
+// DIS failed on 46 of the 47 co-visible ones among them). It needs no rectification: for each of a
+// set of planes fronto-parallel to the left camera, the right image is warped into the left view by
+// the plane's homography, and every sampled left pixel scores the plane by the ZNCC of its
+// (2 r + 1)^2 window against the warped window. A pixel keeps the plane with the best score when
+// the score passes the photometric check, when the planes passing it form one run (the sweep's
+// uniqueness rule, as UniqueAlongRow's on a rectified row), and when the best plane is not at an
+// end of the swept depths (the true one may lie beyond). The score's parabola through the best
+// plane and its two neighbours gives a sub-plane depth. Occlusion boundaries are refused as on the
+// rectified path (NearDisparityEdges, on the grid of sampled pixels).
+//
+// Deterministic: every plane's scores are computed alone and each pixel's curve is read in plane
+// order, whatever the number of threads.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "geometry/types.h"
+#include "recon/gray_image.h"
+
+namespace scenic {
+
+struct PlaneSweepOptions {
+  // The planes are spaced so that no sampled point of the left image moves more than this many
+  // pixels in the right image from one plane to the next (the sweep's counterpart of whole-pixel
+  // disparity steps), at most max_planes of them (then spaced wider, and the report says so).
+  double max_plane_step = 1.0;
+  int max_planes = 192;
+  void Check() const;  // throws std::invalid_argument naming the field
+};
+
+// The rules a sweep applies, shared with the rest of the image path (ReconstructionOptions).
+struct SweepRules {
+  int radius = 7;           // the ZNCC window is (2 radius + 1)^2 (zncc_radius)
+  double min_zncc = 0.9;    // the photometric check (min_zncc)
+  int occlusion_edge_radius = 4;      // pixels; 0 = off
+  double occlusion_edge_step = 2.0;   // pixels of displacement per pixel between grid neighbours
+  bool occlusion_edge_at_invalid = true;
+};
+
+enum class SweepStatus : std::uint8_t {
+  kMatched,
+  kOutOfImage,     // the window is inside the right image (and in front of it) for no plane
+  kNoMatch,        // no plane reaches min_zncc (or every window is flat)
+  kAmbiguous,      // the planes reaching min_zncc form more than one run
+  kAtRangeEnd,     // the best plane is the nearest or the farthest swept
+  kOcclusionEdge,  // near a step of the grid's depths or the edge of a region without them
+};
+
+// One pixel's score curve over the planes, read in plane order (the sweep keeps one per sampled
+// pixel and never the whole cost volume). Scores are ZNCC values; NaN for a plane where the window
+// leaves the right image or is flat.
+class SweepCurve {
+ public:
+  void Add(float score, bool inside, double min_zncc);
+  // The status of the curve after `planes` planes (kMatched, kOutOfImage, kNoMatch, kAmbiguous or
+  // kAtRangeEnd) and, when matched, the sub-plane index of the best score: the vertex of the
+  // parabola through the best plane and its neighbours, within half a plane of the best.
+  SweepStatus Classify(int planes, double* plane_index) const;
+  float best() const { return best_; }
+
+ private:
+  float best_ = -2, before_best_ = NAN, after_best_ = NAN, last_ = NAN;
+  int best_plane_ = -1, planes_seen_ = 0, runs_ = 0;
+  bool last_above_ = false, any_inside_ = false;
+};
+
+// The result on the grid of sampled pixels (u, v) = (stride / 2 + i stride, stride / 2 + j stride).
+struct PlaneSweep {
+  int stride = 1, columns = 0, rows = 0;
+  std::vector<double> inverse_depths;  // the planes, 1 / depth along the left optical axis, increasing
+  double largest_step = 0;             // pixels: the spacing the planes got (max_plane_step unless capped)
+  std::vector<SweepStatus> status;     // per grid pixel, row-major
+  std::vector<float> depth;            // per grid pixel: the depth along the left optical axis (NaN unless matched)
+  std::vector<float> score;            // per grid pixel: the best ZNCC (NaN if none)
+  // The grid pixel of left pixel p, or -1 when p is not a grid pixel.
+  long Index(const Eigen::Vector2d& p) const;
+};
+
+// The planes between min_depth and max_depth (0 < min_depth < max_depth): spaced uniformly in the
+// largest displacement over the image, per inverse depth, that a point of the left image (on a
+// 16 x 12 sample of pixels) has in the right image while it lies inside it (and in front of its
+// camera: elsewhere it cannot be matched). {inverse depths, increasing; the spacing in pixels}.
+std::pair<std::vector<double>, double> SweepPlanes(const Pose& left, const Pose& right, const PinholeCamera& camera,
+                                                   double min_depth, double max_depth, const PlaneSweepOptions& options);
+
+// The sweep of the left grid of `stride` over [min_depth, max_depth]. Throws std::invalid_argument
+// for different image sizes, a camera of another size, or a depth range that is not 0 < min < max.
+PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
+                     const PinholeCamera& camera, double min_depth, double max_depth, int stride,
+                     const SweepRules& rules, const PlaneSweepOptions& options);
+
+// The oracle of the sweep's score: the ZNCC of the left window around integer pixel p and the
+// right image sampled (bilinearly, in double) at h applied to each of the window's pixels; NaN when
+// a sample falls outside the right image or behind its camera (h's third coordinate <= 0), or a
+// window is flat (variance under 1e-6 gray levels^2).
+double WarpedWindowZncc(const GrayImage& left, const Eigen::Vector2i& p, const GrayImage& right,
+                        const Eigen::Matrix3d& h, int radius);
+
+}  // namespace scenic

@@ -1,0 +1,202 @@
+#include "recon/plane_sweep.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
+#include <gtest/gtest.h>
+
+#include "recon/pair_reconstruction.h"
+#include "recon/rectified_stereo.h"
+#include "recon_test_util.h"
+
+namespace scenic {
+namespace {
+
+// Whether the whole window around p lies in the left image and maps inside the right one, in front
+// of its camera (its four corners do: the region is convex).
+bool WindowInside(const Eigen::Matrix3d& h, const Eigen::Vector2i& p, int r, const PinholeCamera& camera) {
+  for (const int du : {-r, r})
+    for (const int dv : {-r, r}) {
+      const int u = p.x() + du, v = p.y() + dv;
+      if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) return false;
+      const Eigen::Vector3d x = h * Eigen::Vector3d(u, v, 1.0);
+      if (!(x.z() > 0)) return false;
+      const double qx = x.x() / x.z(), qy = x.y() / x.z();
+      if (!(qx >= 0 && qy >= 0 && qx <= camera.width - 1 && qy <= camera.height - 1)) return false;
+    }
+  return true;
+}
+
+SweepCurve CurveOf(const std::vector<float>& scores, double min_zncc = 0.9) {
+  SweepCurve curve;
+  for (const float s : scores) curve.Add(s, !std::isnan(s), min_zncc);
+  return curve;
+}
+
+// By hand: one peak at plane 2 (0.8, 0.95, 0.9): the parabola's vertex lies at
+// 2 + 0.5 (0.8 - 0.9) / (0.8 - 1.9 + 0.9) = 2 + 0.25.
+TEST(SweepCurveTest, HandBuiltCurves) {
+  double index = -1;
+  EXPECT_EQ(CurveOf({0.1f, 0.8f, 0.95f, 0.9f, 0.2f}).Classify(5, &index), SweepStatus::kMatched);
+  EXPECT_NEAR(index, 2.25, 1e-6);
+  // Two places on the sweep pass the check: the match could as well be either.
+  EXPECT_EQ(CurveOf({0.1f, 0.95f, 0.3f, 0.92f, 0.2f}).Classify(5, &index), SweepStatus::kAmbiguous);
+  // A plane where the window leaves the image (NaN) splits a run as well.
+  EXPECT_EQ(CurveOf({0.1f, 0.95f, NAN, 0.92f, 0.2f}).Classify(5, &index), SweepStatus::kAmbiguous);
+  // Nothing reaches the check; or the best is at the nearest or farthest plane.
+  EXPECT_EQ(CurveOf({0.1f, 0.5f, 0.8f, 0.3f}).Classify(4, &index), SweepStatus::kNoMatch);
+  EXPECT_EQ(CurveOf({0.97f, 0.91f, 0.3f, 0.2f}).Classify(4, &index), SweepStatus::kAtRangeEnd);
+  EXPECT_EQ(CurveOf({0.2f, 0.3f, 0.91f, 0.97f}).Classify(4, &index), SweepStatus::kAtRangeEnd);
+  // Flat windows everywhere (NaN) inside the image: no match; never inside: out of image.
+  EXPECT_EQ(CurveOf({NAN, NAN, NAN}).Classify(3, &index), SweepStatus::kOutOfImage);
+  SweepCurve flat;
+  for (int i = 0; i < 3; ++i) flat.Add(NAN, true, 0.9);
+  EXPECT_EQ(flat.Classify(3, &index), SweepStatus::kNoMatch);
+  // A flat top keeps the first best plane and no sub-plane offset beyond half a plane.
+  EXPECT_EQ(CurveOf({0.1f, 0.95f, 0.95f, 0.2f}).Classify(4, &index), SweepStatus::kMatched);
+  EXPECT_GE(index, 0.5);
+  EXPECT_LE(index, 1.5);
+}
+
+struct SweepScene {
+  EmbreeDevice device;
+  MeshScene scene{device, GroundPlane()};
+  PinholeCamera camera;
+  // From 3 m above the ground down to 2.2 m, a little to the side: the epipole is in the image.
+  Pose left = LookingDown(0.0, 0.0, 3.0);
+  Pose right = LookingDown(0.12, 0.06, 2.2);
+};
+
+TEST(SweepPlanesTest, EndsAreTheRangeAndNoSampledPointMovesMoreThanAStep) {
+  SweepScene s;
+  s.right.rotation = s.right.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()));
+  PlaneSweepOptions options;
+  options.max_planes = 4096;  // not capped
+  const auto [rho, step] = SweepPlanes(s.left, s.right, s.camera, 1.0, 6.0, options);
+  ASSERT_GE(rho.size(), 3u);
+  EXPECT_DOUBLE_EQ(rho.front(), 1 / 6.0);
+  EXPECT_DOUBLE_EQ(rho.back(), 1 / 1.0);
+  EXPECT_TRUE(std::is_sorted(rho.begin(), rho.end()));
+  EXPECT_LE(step, options.max_plane_step + 1e-12);
+  // At the sample pixels (16 x 12), consecutive planes move no projection more than ~a step (the
+  // spacing is exact per bin of 1/2048 of the range; a plane inside a bin may add one bin's share).
+  double largest = 0;
+  for (int sy = 0; sy < 12; ++sy)
+    for (int sx = 0; sx < 16; ++sx) {
+      const Eigen::Vector3d ray = s.camera.PixelToRay((sx + 0.5) * s.camera.width / 16, (sy + 0.5) * s.camera.height / 12);
+      for (std::size_t i = 0; i + 1 < rho.size(); ++i) {
+        const Eigen::Vector3d a = s.right.WorldToCamera(s.left.CameraToWorld(ray / rho[i]));
+        const Eigen::Vector3d b = s.right.WorldToCamera(s.left.CameraToWorld(ray / rho[i + 1]));
+        if (a.z() <= 0 || b.z() <= 0) continue;
+        const Eigen::Vector2d qa = s.camera.Project(a), qb = s.camera.Project(b);
+        const auto inside = [&](const Eigen::Vector2d& q) {
+          return q.x() >= 0 && q.y() >= 0 && q.x() <= s.camera.width - 1 && q.y() <= s.camera.height - 1;
+        };
+        if (!inside(qa) || !inside(qb)) continue;
+        largest = std::max(largest, (qa - qb).norm());
+      }
+    }
+  EXPECT_LE(largest, 1.1 * step);
+  EXPECT_GT(largest, 0.5 * step);  // and the spacing is not wastefully fine
+  // Capped: fewer planes, spaced wider, and said so.
+  options.max_planes = 8;
+  const auto [few, wide] = SweepPlanes(s.left, s.right, s.camera, 1.0, 6.0, options);
+  EXPECT_EQ(few.size(), 8u);
+  EXPECT_GT(wide, 1.0);
+  EXPECT_THROW(SweepPlanes(s.left, s.right, s.camera, 2.0, 1.0, {}), std::invalid_argument);
+  PlaneSweepOptions bad;
+  bad.max_plane_step = 0;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+  bad = {};
+  bad.max_planes = 2;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
+// The fast path (OpenCV's warp and integral images, the window's inside test per row) against the
+// oracle: every plane of a pixel's curve scored by WarpedWindowZncc, read by the same SweepCurve.
+// OpenCV's bilinear warp rounds sample positions to 1/32 pixel, so scores agree to a stated bound,
+// not bit for bit; the best plane agrees unless two planes are that close.
+TEST(PlaneSweepTest, FastScoresAreTheOracleCurve) {
+  SweepScene s;
+  s.right.rotation = s.right.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitX()));
+  const GrayImage a = ToGray(Render(s.scene, s.left, s.camera)), b = ToGray(Render(s.scene, s.right, s.camera));
+  SweepRules rules;
+  rules.occlusion_edge_radius = 0;
+  const PlaneSweep sweep = SweepPair(a, b, s.left, s.right, s.camera, 1.5, 5.0, 2, rules, {});
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> column(0, sweep.columns - 1), row(0, sweep.rows - 1);
+  int compared = 0, matched = 0, same_plane = 0;
+  double worst = 0;
+  for (int trial = 0; trial < 600; ++trial) {
+    const int i = column(rng), j = row(rng);
+    const Eigen::Vector2i p(1 + 2 * i, 1 + 2 * j);
+    const std::size_t k = std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i);
+    SweepCurve oracle;
+    for (const double rho : sweep.inverse_depths) {
+      const Eigen::Matrix3d h = PrewarpHomography(s.left, s.right, s.camera, 1 / rho);
+      const bool inside = WindowInside(h, p, rules.radius, s.camera);
+      oracle.Add(inside ? float(WarpedWindowZncc(a, p, b, h, rules.radius)) : NAN, inside, rules.min_zncc);
+    }
+    double oracle_index = 0;
+    const SweepStatus want = oracle.Classify(int(sweep.inverse_depths.size()), &oracle_index);
+    if (want == SweepStatus::kOutOfImage) continue;
+    ++compared;
+    if (!std::isnan(sweep.score[k]) && !std::isnan(oracle.best())) worst = std::max(worst, double(std::abs(sweep.score[k] - oracle.best())));
+    if (want != SweepStatus::kMatched || sweep.status[k] != SweepStatus::kMatched) continue;
+    ++matched;
+    const double oracle_depth = 1 / (sweep.inverse_depths[std::size_t(std::floor(oracle_index))]);
+    same_plane += std::abs(sweep.depth[k] - oracle_depth) / oracle_depth < 0.02;
+  }
+  EXPECT_GT(compared, 200);
+  EXPECT_GT(matched, 100);
+  EXPECT_LT(worst, 2e-3) << "largest score difference";
+  EXPECT_GE(same_plane, matched * 99 / 100);
+}
+
+// Motion along the view, which the rectified path cannot serve (an epipole in the image): the plane
+// sweep reconstructs the ground, accurately, with no confident gross errors; DIS is recorded.
+TEST(PlaneSweepTest, ForwardMotionReconstructsTheGround) {
+  SweepScene s;
+  std::string why;
+  ASSERT_FALSE(RectifyPair(s.left, s.right, s.camera, &why));
+  for (const double turn : {0.0, 0.25}) {
+    Pose right = s.right;
+    right.rotation = right.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitY()));
+    const GrayImage a = ToGray(Render(s.scene, s.left, s.camera)), b = ToGray(Render(s.scene, right, s.camera));
+    ReconstructionOptions options;
+    options.matcher = ReconstructionOptions::Matcher::kSweep;
+    const ReconstructionResult r = ReconstructPair(a, b, s.left, right, s.camera, options);
+    EXPECT_EQ(r.report.matcher, "sweep");
+    EXPECT_GT(r.report.sweep_planes, 10);
+    ASSERT_GT(r.points.size(), 5000u) << r.report.ToString();
+    std::vector<double> relative;
+    int confident_gross = 0;
+    for (std::size_t i = 0; i < r.points.size(); ++i) {
+      const double error = r.points[i].z();  // the ground is z = 0
+      relative.push_back(std::abs(error) / (s.left.position - r.points[i]).norm());
+      confident_gross += std::abs(error) > 0.05 && error * error > 16 * r.covariances[i](2, 2);
+    }
+    std::nth_element(relative.begin(), relative.begin() + long(relative.size() / 2), relative.end());
+    EXPECT_LT(relative[relative.size() / 2], 0.02) << "turn " << turn;
+    EXPECT_LT(confident_gross, int(0.002 * double(r.points.size())) + 1) << "turn " << turn << ": " << r.report.ToString();
+    options.matcher = ReconstructionOptions::Matcher::kDis;
+    RecordProperty(turn == 0 ? "dis_points_straight" : "dis_points_turned",
+                   std::to_string(ReconstructPair(a, b, s.left, right, s.camera, options).points.size()));
+    RecordProperty(turn == 0 ? "sweep_points_straight" : "sweep_points_turned", std::to_string(r.points.size()));
+  }
+}
+
+TEST(PlaneSweepTest, BadInputThrows) {
+  SweepScene s;
+  const GrayImage a = ToGray(Render(s.scene, s.left, s.camera));
+  const GrayImage small{4, 4, std::vector<std::uint8_t>(16, 0)};
+  EXPECT_THROW(SweepPair(a, small, s.left, s.right, s.camera, 1, 5, 2, {}, {}), std::invalid_argument);
+  EXPECT_THROW(SweepPair(a, a, s.left, s.right, s.camera, 0, 5, 2, {}, {}), std::invalid_argument);
+  EXPECT_THROW(SweepPair(a, a, s.left, s.right, s.camera, 1, 5, 0, {}, {}), std::invalid_argument);
+  EXPECT_EQ(ParseMatcher("sweep"), ReconstructionOptions::Matcher::kSweep);
+}
+
+}  // namespace
+}  // namespace scenic
