@@ -68,6 +68,8 @@ bool NearDepthEdge(const DepthImage& depth, int u, int v, int radius) {
 struct Scored {
   GrossCauses causes;
   double searched_min = 0, searched_max = 0;  // the rectified path's disparity range (0, 0: not run)
+  int sweep_planes = 0;                        // the plane sweep's planes and spacing (0: not run)
+  double sweep_step = 0;
   std::size_t points = 0;
   double recall = 0, median_relative_error = NAN, gross_rate = 0, confident_gross_rate = 0, seconds = 0;
   std::string matcher_ran;
@@ -85,6 +87,8 @@ Scored Score(const ReconstructionResult& result, const Covisibility& covisible, 
   s.matcher_ran = result.report.matcher;
   s.searched_min = result.report.min_disparity;
   s.searched_max = result.report.max_disparity;
+  s.sweep_planes = result.report.sweep_planes;
+  s.sweep_step = result.report.sweep_plane_step;
   std::vector<double> relative;
   std::size_t gross = 0, confident = 0;
   for (std::size_t i = 0; i < result.points.size(); ++i) {
@@ -148,6 +152,36 @@ bool FindPair(const std::vector<Pose>& dataset, const MeshSurface& surface, doub
   return false;
 }
 
+// A pair with the baseline along the view (--geometry along; an epipole in or near the image, where
+// the rectified path cannot serve): a left pose as above; the right camera b metres from it along
+// the left optical axis turned by `off_axis_degrees` about a random axis across it, ahead of or
+// behind the left camera (random), turned by the same random offset as above.
+bool FindAlongPair(const std::vector<Pose>& dataset, const MeshSurface& surface, double baseline, double off_axis_degrees,
+                   double depth, std::mt19937_64& rng, Pose* left, Pose* right) {
+  const double d = M_PI / 180;
+  std::uniform_int_distribution<std::size_t> pick(0, dataset.size() - 1);
+  std::uniform_real_distribution<double> unit(0, 1);
+  auto sign = [&] { return unit(rng) < 0.5 ? -1.0 : 1.0; };
+  for (int attempt = 0; attempt < 20000; ++attempt) {
+    const Pose candidate = dataset[pick(rng)];
+    const auto hit = surface.CastRay(candidate.position, candidate.OpticalAxis(), 20.0);
+    if (!hit || std::abs(*hit - depth) > 0.15 * depth) continue;
+    const double azimuth = 2 * M_PI * unit(rng);
+    const Eigen::Vector3d across = candidate.rotation * Eigen::Vector3d(std::cos(azimuth), std::sin(azimuth), 0.0);
+    const Eigen::Vector3d direction =
+        sign() * (Eigen::AngleAxisd(off_axis_degrees * d, across) * candidate.OpticalAxis());
+    const auto blocked = surface.CastRay(candidate.position, direction, baseline + 0.2);
+    const Eigen::Vector3d position = candidate.position + baseline * direction;
+    if (blocked || surface.Distance(position) < 0.2) continue;
+    Pose turned = Turn(candidate, sign() * 25 * d * unit(rng), sign() * 10 * d * unit(rng), sign() * 10 * d * unit(rng));
+    turned.position = position;
+    *left = candidate;
+    *right = turned;
+    return true;
+  }
+  return false;
+}
+
 struct Row {
   std::string scene;
   double baseline, vergence, depth;
@@ -187,6 +221,9 @@ struct GridOptions {
   int pairs_per_cell = 2;
   std::uint64_t seed = 1;
   std::vector<std::string> matchers = kMatchers;
+  // "side": the baseline across the view, the vergence cells (FindPair); "along": the baseline
+  // along it, the vergence column holding the baseline's angle off the optical axis (FindAlongPair).
+  std::string geometry = "side";
   ReconstructionOptions reconstruction;
 };
 
@@ -208,7 +245,9 @@ void RunScene(const std::string& name, const TriangleMesh& mesh, const GridOptio
         std::cerr << "\r" << name << ": cell " << ++cell << " of " << cells << std::flush;
         for (int k = 0; k < pairs_per_cell; ++k) {
           Pose left, right;
-          if (!FindPair(dataset, surface, baseline, vergence, depth, rng, &left, &right)) continue;
+          const bool found = grid.geometry == "along" ? FindAlongPair(dataset, surface, baseline, vergence, depth, rng, &left, &right)
+                                                      : FindPair(dataset, surface, baseline, vergence, depth, rng, &left, &right);
+          if (!found) continue;
           const RenderedImage a = Render(scene, left, camera), b = Render(scene, right, camera);
           const GrayImage ga{a.width, a.height, a.gray}, gb{b.width, b.height, b.gray};
           Views views{{a.width, a.height, a.depth}, {b.width, b.height, b.depth}, GradientMagnitude(ga)};
@@ -276,14 +315,14 @@ void WriteCsv(const std::vector<Row>& rows, const std::filesystem::path& path) {
   std::ofstream out(path.string() + ".tmp");
   out << "scene,baseline,vergence,depth,pair,axes_angle,covisible_fraction,matcher,matcher_ran,points,recall,"
          "median_relative_error,gross_rate,confident_gross_rate,seconds,gross_not_covisible,gross_depth_edge,"
-         "gross_weak_texture,gross_elsewhere,true_disparity_p5,true_disparity_p95,searched_min,searched_max\n";
+         "gross_weak_texture,gross_elsewhere,true_disparity_p5,true_disparity_p95,searched_min,searched_max,sweep_planes,sweep_step\n";
   for (const Row& r : rows)
     out << r.scene << "," << r.baseline << "," << r.vergence << "," << r.depth << "," << r.pair << "," << r.axes_angle
         << "," << r.covisible_fraction << "," << r.matcher << "," << r.scored.matcher_ran << "," << r.scored.points
         << "," << r.scored.recall << "," << r.scored.median_relative_error << "," << r.scored.gross_rate << ","
         << r.scored.confident_gross_rate << "," << r.scored.seconds << "," << r.scored.causes.not_covisible << ","
         << r.scored.causes.depth_edge << "," << r.scored.causes.weak_texture << "," << r.scored.causes.elsewhere << ","
-        << r.true_disparity_p5 << "," << r.true_disparity_p95 << "," << r.scored.searched_min << "," << r.scored.searched_max << "\n";
+        << r.true_disparity_p5 << "," << r.true_disparity_p95 << "," << r.scored.searched_min << "," << r.scored.searched_max << "," << r.scored.sweep_planes << "," << r.scored.sweep_step << "\n";
   out.close();
   std::filesystem::rename(path.string() + ".tmp", path);
 }
@@ -313,15 +352,17 @@ int main(int argc, char** argv) {
       else if (flag == "--occlusion-radius") grid.reconstruction.occlusion_edge_radius = std::stoi(value);
       else if (flag == "--unique-match") grid.reconstruction.require_unique_match = value == "on";
       else if (flag == "--min-rectified-share") grid.reconstruction.min_rectified_share = std::stod(value);
+      else if (flag == "--geometry") grid.geometry = value;
       else throw std::invalid_argument("unknown option " + flag);
     }
     for (const std::string& scene : scenes)
       if (scene != "room" && scene != "gallery") throw std::invalid_argument("--scenes: room, gallery or both");
     if (grid.pairs_per_cell < 1) throw std::invalid_argument("--pairs must be >= 1");
+    if (grid.geometry != "side" && grid.geometry != "along") throw std::invalid_argument("--geometry: side or along");
     grid.reconstruction.Check();
   } catch (const std::exception& e) {
     std::cerr << "stereo_grid: " << e.what() << "\nusage: stereo_grid [--out DIR] [--pairs N] [--seed S] "
-                 "[--scenes room|gallery|both] [--matchers dis,sgbm,both,auto] [--min-zncc X] [--zncc-radius R] [--occlusion-radius R] [--unique-match on|off] [--min-rectified-share X]\n";
+                 "[--scenes room|gallery|both] [--geometry side|along] [--matchers dis,sgbm,both,sweep,auto] [--min-zncc X] [--zncc-radius R] [--occlusion-radius R] [--unique-match on|off] [--min-rectified-share X]\n";
     return 2;
   }
   std::vector<scenic::Row> rows;

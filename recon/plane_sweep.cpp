@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <optional>
+#include <string>
 #include <tuple>
 
 #include <opencv2/core.hpp>
@@ -156,7 +158,7 @@ void RefuseOcclusionEdges(const std::vector<double>& plane_index, const SweepRul
 void PlaneSweepOptions::Check() const {
   const OptionCheckFailure fail("PlaneSweepOptions");
   if (!(max_plane_step > 0)) fail("max_plane_step", max_plane_step, "must be positive");
-  if (max_planes < 3 || max_planes > 4096) fail("max_planes", max_planes, "must be in [3, 4096]");
+  if (max_planes < 3 || max_planes > kMaxPlanes) fail("max_planes", max_planes, "must be in [3, 4096]");
 }
 
 void SweepCurve::Add(float score, bool inside, double min_zncc) {
@@ -245,14 +247,15 @@ std::pair<std::vector<double>, double> SweepPlanes(const Pose& left, const Pose&
   return {rho, total / (planes - 1)};
 }
 
-PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
-                     const PinholeCamera& camera, double min_depth, double max_depth, int stride, const SweepRules& rules,
-                     const PlaneSweepOptions& options) {
-  if (left.width != right.width || left.height != right.height || left.width != camera.width || left.height != camera.height)
-    throw std::invalid_argument("SweepPair: both images must have the camera's size");
-  if (stride < 1 || rules.radius < 1) throw std::invalid_argument("SweepPair: stride and radius must be >= 1");
+namespace {
+
+// The sweep over the given planes (inverse depths, increasing), with no choice of planes.
+PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
+                         const PinholeCamera& camera, std::vector<double> planes, double step, int stride,
+                         const SweepRules& rules) {
   PlaneSweep sweep;
-  std::tie(sweep.inverse_depths, sweep.largest_step) = SweepPlanes(left_pose, right_pose, camera, min_depth, max_depth, options);
+  sweep.inverse_depths = std::move(planes);
+  sweep.largest_step = step;
   const Grid g{stride, (left.width - stride / 2 + stride - 1) / stride, (left.height - stride / 2 + stride - 1) / stride, rules.radius};
   sweep.stride = stride;
   sweep.columns = g.columns;
@@ -268,20 +271,101 @@ PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& 
   tbb::parallel_for(0, bands, [&](int band) {
     SweepBand(a, b, homographies, g, lw, band * kBandGridRows, std::min(g.rows, (band + 1) * kBandGridRows), rules.min_zncc, &curves);
   });
-  const int planes = int(sweep.inverse_depths.size());
+  const int count = int(sweep.inverse_depths.size());
   sweep.status.resize(curves.size());
   sweep.depth.assign(curves.size(), NAN);
   sweep.score.resize(curves.size());
   std::vector<double> plane_index(curves.size(), NAN);
   for (std::size_t k = 0; k < curves.size(); ++k) {
     double index = 0;
-    sweep.status[k] = curves[k].Classify(planes, &index);
+    sweep.status[k] = curves[k].Classify(count, &index);
     sweep.score[k] = curves[k].best() > -2 ? curves[k].best() : NAN;
     if (sweep.status[k] != SweepStatus::kMatched) continue;
     plane_index[k] = index;
     sweep.depth[k] = float(1 / InverseDepthAt(sweep.inverse_depths, index));
   }
   RefuseOcclusionEdges(plane_index, rules, &sweep);
+  return sweep;
+}
+
+// The coarse pass: both images reduced 4 times (pyramid), every 4th plane of the full list swept
+// on every coarse pixel with 7 x 7 windows; the window of `max_planes` consecutive planes of the
+// full list holding the most coarse matches (less a margin of two coarse planes each side), or
+// nullopt when under kMinCoarseShare of the coarse pixels matched (the scene's depths unknown).
+constexpr int kCoarseLevels = 2, kCoarseFactor = 1 << kCoarseLevels, kCoarseRadius = 3;
+constexpr double kMinCoarseShare = 0.01;  // as the rectified path's coarse pass
+std::optional<std::pair<int, int>> CoarsePlaneWindow(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
+                                                     const Pose& right_pose, const PinholeCamera& camera,
+                                                     const std::vector<double>& planes, double min_zncc, int max_planes) {
+  cv::Mat ca = opencv::AsMat(left), cb = opencv::AsMat(right);
+  for (int level = 0; level < kCoarseLevels; ++level) {
+    cv::pyrDown(ca, ca);
+    cv::pyrDown(cb, cb);
+  }
+  PinholeCamera coarse = camera;  // pyrDown keeps pixel 0's centre: x_full = 4 x_coarse
+  coarse.fx /= kCoarseFactor;
+  coarse.fy /= kCoarseFactor;
+  coarse.cx /= kCoarseFactor;
+  coarse.cy /= kCoarseFactor;
+  coarse.width = ca.cols;
+  coarse.height = ca.rows;
+  std::vector<double> coarse_planes;
+  for (std::size_t i = 0; i < planes.size(); i += kCoarseFactor) coarse_planes.push_back(planes[i]);
+  if (coarse_planes.back() != planes.back()) coarse_planes.push_back(planes.back());
+  SweepRules rules;
+  rules.radius = kCoarseRadius;
+  rules.min_zncc = min_zncc;
+  rules.occlusion_edge_radius = 0;
+  const PlaneSweep sweep = SweepOnPlanes(opencv::ToGray(ca), opencv::ToGray(cb), left_pose, right_pose, coarse,
+                                         coarse_planes, 1.0, 1, rules);
+  std::vector<int> histogram(planes.size(), 0);
+  int found = 0;
+  for (std::size_t k = 0; k < sweep.status.size(); ++k) {
+    if (sweep.status[k] != SweepStatus::kMatched) continue;
+    const double rho = 1 / double(sweep.depth[k]);
+    const auto it = std::lower_bound(planes.begin(), planes.end(), rho);
+    ++histogram[std::size_t(std::clamp(int(it - planes.begin()), 0, int(planes.size()) - 1))];
+    ++found;
+  }
+  if (found < kMinCoarseShare * double(sweep.status.size())) return std::nullopt;
+  const int margin = 2 * kCoarseFactor, window = std::max(1, max_planes - 2 * margin);
+  int best_start = 0, best_count = -1, count = 0;
+  for (int i = 0; i < int(histogram.size()); ++i) {  // sliding window sum, ending at i
+    count += histogram[std::size_t(i)];
+    if (i >= window) count -= histogram[std::size_t(i - window)];
+    if (count > best_count) {
+      best_count = count;
+      best_start = std::max(0, i - window + 1);
+    }
+  }
+  const int first = std::max(0, best_start - margin);
+  return std::pair{first, std::min(int(planes.size()), first + max_planes)};
+}
+
+}  // namespace
+
+PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
+                     const PinholeCamera& camera, double min_depth, double max_depth, int stride, const SweepRules& rules,
+                     const PlaneSweepOptions& options) {
+  if (left.width != right.width || left.height != right.height || left.width != camera.width || left.height != camera.height)
+    throw std::invalid_argument("SweepPair: both images must have the camera's size");
+  if (stride < 1 || rules.radius < 1) throw std::invalid_argument("SweepPair: stride and radius must be >= 1");
+  options.Check();
+  PlaneSweepOptions all = options;
+  all.max_planes = kMaxPlanes;
+  auto [planes, step] = SweepPlanes(left_pose, right_pose, camera, min_depth, max_depth, all);
+  std::string coarse_reason;
+  if (int(planes.size()) > options.max_planes) {
+    const auto window = CoarsePlaneWindow(left, right, left_pose, right_pose, camera, planes, rules.min_zncc, options.max_planes);
+    if (window) {
+      planes = std::vector<double>(planes.begin() + window->first, planes.begin() + window->second);
+    } else {  // the whole range, spaced wider
+      std::tie(planes, step) = SweepPlanes(left_pose, right_pose, camera, min_depth, max_depth, options);
+      coarse_reason = "the coarse pass found no reliable depths: the whole range, planes spaced wider";
+    }
+  }
+  PlaneSweep sweep = SweepOnPlanes(left, right, left_pose, right_pose, camera, std::move(planes), step, stride, rules);
+  sweep.coarse_reason = coarse_reason;
   return sweep;
 }
 

@@ -18,6 +18,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -28,10 +29,15 @@
 
 namespace scenic {
 
+constexpr int kMaxPlanes = 4096;
+
 struct PlaneSweepOptions {
   // The planes are spaced so that no sampled point of the left image moves more than this many
   // pixels in the right image from one plane to the next (the sweep's counterpart of whole-pixel
-  // disparity steps), at most max_planes of them (then spaced wider, and the report says so).
+  // disparity steps). When the searched depths need more than max_planes, a coarse pass (images
+  // reduced 4 times, every 4th plane) finds the max_planes consecutive planes holding the scene,
+  // as the rectified path's coarse pass finds its disparities; when it finds nothing reliable, the
+  // whole range is swept with max_planes planes spaced wider (and the result says so).
   double max_plane_step = 1.0;
   int max_planes = 192;
   void Check() const;  // throws std::invalid_argument naming the field
@@ -78,6 +84,7 @@ struct PlaneSweep {
   int stride = 1, columns = 0, rows = 0;
   std::vector<double> inverse_depths;  // the planes, 1 / depth along the left optical axis, increasing
   double largest_step = 0;             // pixels: the spacing the planes got (max_plane_step unless capped)
+  std::string coarse_reason;           // non-empty: the coarse pass found nothing, and the spacing is wider
   std::vector<SweepStatus> status;     // per grid pixel, row-major
   std::vector<float> depth;            // per grid pixel: the depth along the left optical axis (NaN unless matched)
   std::vector<float> score;            // per grid pixel: the best ZNCC (NaN if none)
