@@ -460,7 +460,7 @@ ReconstructionOptions::Matcher ParseMatcher(const std::string& name) {
 MatcherChoice ChooseMatcher(const Pose& left, const Pose& right, const PinholeCamera& camera) {
   using Matcher = ReconstructionOptions::Matcher;
   std::string why;
-  if (!RectifyPair(left, right, camera, &why)) return {Matcher::kDis, "cannot rectify (" + why + "): DIS"};
+  if (!RectifyPair(left, right, camera, &why)) return {Matcher::kSweep, "cannot rectify (" + why + "): plane sweep"};
   return {Matcher::kBoth, "rectifiable: both"};
 }
 

@@ -156,12 +156,15 @@ std::string DegenerateGeometryReason(const Pose& left, const Pose& right, const 
 std::string ToString(ReconstructionOptions::Matcher matcher);
 ReconstructionOptions::Matcher ParseMatcher(const std::string& name);  // throws std::invalid_argument
 
-// The matcher for a pair by its geometry, and why: both when the pair can be rectified, DIS when
-// it cannot (an epipole in or near an image: motion along the view). Decided on the stereo grid
-// (README, 360 pairs of room and gallery): "both" kept at least as many points as the better of DIS
-// and the rectified path alone in 161 of 180 cells and never under 90 % of it, with as few beyond
-// 4 sigma as the rectified path alone (0.06 %, seed 2); a vergence threshold (rectified alone above
-// 25 degrees, the first rule tried) kept fewer (median 13.6 k against 16.6 k on the room, seed 1).
+// The matcher for a pair by its geometry, and why: both when the pair can be rectified, the plane
+// sweep when it cannot (an epipole in or near an image: motion along the view). Decided on the
+// stereo grid (README, 360 pairs of room and gallery): "both" kept at least as many points as the
+// better of DIS and the rectified path alone in 161 of 180 cells and never under 90 % of it, with
+// as few beyond 4 sigma as the rectified path alone (0.06 %, seed 2); a vergence threshold
+// (rectified alone above 25 degrees, the first rule tried) kept fewer (median 13.6 k against 16.6 k
+// on the room, seed 1). On the grid's pairs with the baseline along the view (--geometry along,
+// room, seed 2, all 90 unrectifiable) the sweep kept a median 14.3 k points against DIS's 880, and
+// 12 of the 78 pairs with a co-visible fraction of at least 30 % under 1,000 points against 33.
 struct MatcherChoice {
   ReconstructionOptions::Matcher matcher;
   std::string reason;

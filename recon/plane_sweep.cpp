@@ -20,7 +20,6 @@ namespace scenic {
 namespace {
 
 constexpr double kFlatVariance = 1e-6;  // gray levels^2, as PatchZncc
-constexpr int kBandGridRows = 32;       // grid rows matched by one task (the window's margin is re-warped per band)
 
 // ZNCC from window sums (n samples): NaN when either window is flat.
 double ZnccFromSums(double n, double sa, double saa, double sb, double sbb, double sab) {
@@ -84,48 +83,85 @@ LeftWindows LeftWindowSums(const cv::Mat& left, const Grid& g) {
   return w;
 }
 
-// One band of grid rows [j0, j1) through every plane, in plane order.
-void SweepBand(const cv::Mat& left, const cv::Mat& right, const std::vector<Eigen::Matrix3d>& homographies, const Grid& g,
-               const LeftWindows& lw, int j0, int j1, double min_zncc, std::vector<SweepCurve>* curves) {
-  const int r = g.radius, y_top = std::max(0, g.V(j0) - r), y_bottom = std::min(left.rows - 1, g.V(j1 - 1) + r);
-  const int band_rows = y_bottom - y_top + 1;
-  const cv::Mat left_band = left.rowRange(y_top, y_bottom + 1);
+// A part of the grid and the planes swept on it: grid columns [i0, i1), rows [j0, j1), planes
+// [p0, p1) of the sweep's list.
+struct Tile {
+  int i0, i1, j0, j1, p0, p1;
+};
+
+// One tile through its planes, in plane order: the right image warped into the tile's part of the
+// left view (with the windows' margin), and each grid pixel's window scored.
+void SweepTile(const cv::Mat& left, const cv::Mat& right, const std::vector<Eigen::Matrix3d>& homographies, const Grid& g,
+               const LeftWindows& lw, const Tile& t, double min_zncc, std::vector<SweepCurve>* curves) {
+  const int r = g.radius;
+  const int x0 = std::max(0, g.U(t.i0) - r), x1 = std::min(left.cols - 1, g.U(t.i1 - 1) + r);
+  const int y0 = std::max(0, g.V(t.j0) - r), y1 = std::min(left.rows - 1, g.V(t.j1 - 1) + r);
+  const cv::Mat left_tile = left(cv::Range(y0, y1 + 1), cv::Range(x0, x1 + 1));
   cv::Mat warped, product, sum, sq, cross;
   Eigen::Matrix3d shift = Eigen::Matrix3d::Identity();
-  shift(1, 2) = y_top;  // band pixel (x, y) is left pixel (x, y + y_top)
+  shift(0, 2) = x0;  // tile pixel (x, y) is left pixel (x + x0, y + y0)
+  shift(1, 2) = y0;
   const double n = double((2 * r + 1) * (2 * r + 1));
-  std::vector<Interval> inside(static_cast<std::size_t>(band_rows));
-  for (const Eigen::Matrix3d& h : homographies) {
-    const Eigen::Matrix3d hb = h * shift;
+  std::vector<Interval> inside(static_cast<std::size_t>(y1 - y0 + 1));
+  for (int plane = t.p0; plane < t.p1; ++plane) {
+    const Eigen::Matrix3d& h = homographies[std::size_t(plane)];
+    const Eigen::Matrix3d ht = h * shift;
     cv::Mat m(3, 3, CV_64F);
     for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) m.at<double>(a, b) = hb(a, b);
-    cv::warpPerspective(right, warped, m, cv::Size(left.cols, band_rows), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
-                        cv::BORDER_CONSTANT, 0);
-    cv::multiply(left_band, warped, product);
+      for (int b = 0; b < 3; ++b) m.at<double>(a, b) = ht(a, b);
+    cv::warpPerspective(right, warped, m, left_tile.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 0);
+    cv::multiply(left_tile, warped, product);
     cv::integral(warped, sum, sq, CV_64F, CV_64F);
     cv::integral(product, cross, CV_64F);
-    for (int y = 0; y < band_rows; ++y) inside[std::size_t(y)] = InsideInterval(h, y + y_top, right.cols, right.rows);
-    for (int j = j0; j < j1; ++j)
-      for (int i = 0; i < g.columns; ++i) {
+    for (int y = y0; y <= y1; ++y) inside[std::size_t(y - y0)] = InsideInterval(h, y, right.cols, right.rows);
+    for (int j = t.j0; j < t.j1; ++j)
+      for (int i = t.i0; i < t.i1; ++i) {
         const std::size_t k = std::size_t(j) * std::size_t(g.columns) + std::size_t(i);
         SweepCurve& curve = (*curves)[k];
-        const int u = g.U(i), v = g.V(j) - y_top;
+        const int u = g.U(i), v = g.V(j);
         if (std::isnan(lw.sum[k])) {
           curve.Add(NAN, false, min_zncc);
           continue;
         }
-        const Interval& top = inside[std::size_t(v - r)];
-        const Interval& bottom = inside[std::size_t(v + r)];
+        const Interval& top = inside[std::size_t(v - r - y0)];
+        const Interval& bottom = inside[std::size_t(v + r - y0)];
         if (!(u - r >= top.lo && u + r <= top.hi && u - r >= bottom.lo && u + r <= bottom.hi)) {
           curve.Add(NAN, false, min_zncc);
           continue;
         }
-        const double sb = WindowSum(sum, u - r, v - r, u + r, v + r), sbb = WindowSum(sq, u - r, v - r, u + r, v + r);
-        const double sab = WindowSum(cross, u - r, v - r, u + r, v + r);
+        const int a = u - r - x0, b = v - r - y0, c = u + r - x0, d = v + r - y0;
+        const double sb = WindowSum(sum, a, b, c, d), sbb = WindowSum(sq, a, b, c, d), sab = WindowSum(cross, a, b, c, d);
         curve.Add(float(ZnccFromSums(n, lw.sum[k], lw.sum_sq[k], sb, sbb, sab)), true, min_zncc);
       }
   }
+}
+
+// The grid cut into tiles of kTileGridPixels x kTileGridPixels, each given `planes(tile)`.
+constexpr int kTileGridPixels = 48;
+template <typename Planes>
+std::vector<Tile> CutIntoTiles(const Grid& g, Planes planes) {
+  std::vector<Tile> tiles;
+  for (int j0 = 0; j0 < g.rows; j0 += kTileGridPixels)
+    for (int i0 = 0; i0 < g.columns; i0 += kTileGridPixels) {
+      Tile t{i0, std::min(g.columns, i0 + kTileGridPixels), j0, std::min(g.rows, j0 + kTileGridPixels), 0, 0};
+      std::tie(t.p0, t.p1) = planes(t);
+      tiles.push_back(t);
+    }
+  return tiles;
+}
+
+// The start of the window of `window` consecutive bins holding the most.
+int DensestWindow(const std::vector<int>& histogram, int window) {
+  int best_start = 0, best_count = -1, count = 0;
+  for (int i = 0; i < int(histogram.size()); ++i) {  // sliding window sum, ending at i
+    count += histogram[std::size_t(i)];
+    if (i >= window) count -= histogram[std::size_t(i - window)];
+    if (count > best_count) {
+      best_count = count;
+      best_start = std::max(0, i - window + 1);
+    }
+  }
+  return best_start;
 }
 
 // Linear interpolation of the plane list at a fractional index.
@@ -159,6 +195,7 @@ void PlaneSweepOptions::Check() const {
   const OptionCheckFailure fail("PlaneSweepOptions");
   if (!(max_plane_step > 0)) fail("max_plane_step", max_plane_step, "must be positive");
   if (max_planes < 3 || max_planes > kMaxPlanes) fail("max_planes", max_planes, "must be in [3, 4096]");
+  if (min_planes_for_coarse_pass < 3) fail("min_planes_for_coarse_pass", min_planes_for_coarse_pass, "must be >= 3");
 }
 
 void SweepCurve::Add(float score, bool inside, double min_zncc) {
@@ -249,15 +286,15 @@ std::pair<std::vector<double>, double> SweepPlanes(const Pose& left, const Pose&
 
 namespace {
 
-// The sweep over the given planes (inverse depths, increasing), with no choice of planes.
+// The sweep over the given planes (inverse depths, increasing), each tile over its own range of
+// them (its curves' ends are its range's ends: a best plane at either is refused).
 PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
-                         const PinholeCamera& camera, std::vector<double> planes, double step, int stride,
-                         const SweepRules& rules) {
+                         const PinholeCamera& camera, std::vector<double> planes, double step, const Grid& g,
+                         const SweepRules& rules, const std::vector<Tile>& tiles) {
   PlaneSweep sweep;
   sweep.inverse_depths = std::move(planes);
   sweep.largest_step = step;
-  const Grid g{stride, (left.width - stride / 2 + stride - 1) / stride, (left.height - stride / 2 + stride - 1) / stride, rules.radius};
-  sweep.stride = stride;
+  sweep.stride = g.stride;
   sweep.columns = g.columns;
   sweep.rows = g.rows;
   cv::Mat a, b;
@@ -266,37 +303,41 @@ PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Po
   std::vector<Eigen::Matrix3d> homographies;
   for (const double rho : sweep.inverse_depths) homographies.push_back(PrewarpHomography(left_pose, right_pose, camera, 1 / rho));
   const LeftWindows lw = LeftWindowSums(a, g);
-  std::vector<SweepCurve> curves(std::size_t(g.columns) * std::size_t(g.rows));
-  const int bands = (g.rows + kBandGridRows - 1) / kBandGridRows;
-  tbb::parallel_for(0, bands, [&](int band) {
-    SweepBand(a, b, homographies, g, lw, band * kBandGridRows, std::min(g.rows, (band + 1) * kBandGridRows), rules.min_zncc, &curves);
-  });
-  const int count = int(sweep.inverse_depths.size());
-  sweep.status.resize(curves.size());
-  sweep.depth.assign(curves.size(), NAN);
-  sweep.score.resize(curves.size());
-  std::vector<double> plane_index(curves.size(), NAN);
-  for (std::size_t k = 0; k < curves.size(); ++k) {
-    double index = 0;
-    sweep.status[k] = curves[k].Classify(count, &index);
-    sweep.score[k] = curves[k].best() > -2 ? curves[k].best() : NAN;
-    if (sweep.status[k] != SweepStatus::kMatched) continue;
-    plane_index[k] = index;
-    sweep.depth[k] = float(1 / InverseDepthAt(sweep.inverse_depths, index));
-  }
+  const std::size_t pixels = std::size_t(g.columns) * std::size_t(g.rows);
+  std::vector<SweepCurve> curves(pixels);
+  tbb::parallel_for(0, int(tiles.size()), [&](int t) { SweepTile(a, b, homographies, g, lw, tiles[std::size_t(t)], rules.min_zncc, &curves); });
+  sweep.status.assign(pixels, SweepStatus::kNoMatch);
+  sweep.depth.assign(pixels, NAN);
+  sweep.score.assign(pixels, NAN);
+  std::vector<double> plane_index(pixels, NAN);
+  for (const Tile& t : tiles)
+    for (int j = t.j0; j < t.j1; ++j)
+      for (int i = t.i0; i < t.i1; ++i) {
+        const std::size_t k = std::size_t(j) * std::size_t(g.columns) + std::size_t(i);
+        double index = 0;
+        sweep.status[k] = t.p1 > t.p0 ? curves[k].Classify(t.p1 - t.p0, &index) : SweepStatus::kOutOfImage;
+        if (curves[k].best() > -2) sweep.score[k] = curves[k].best();
+        if (sweep.status[k] != SweepStatus::kMatched) continue;
+        plane_index[k] = t.p0 + index;
+        sweep.depth[k] = float(1 / InverseDepthAt(sweep.inverse_depths, plane_index[k]));
+      }
   RefuseOcclusionEdges(plane_index, rules, &sweep);
   return sweep;
 }
 
 // The coarse pass: both images reduced 4 times (pyramid), every 4th plane of the full list swept
-// on every coarse pixel with 7 x 7 windows; the window of `max_planes` consecutive planes of the
-// full list holding the most coarse matches (less a margin of two coarse planes each side), or
-// nullopt when under kMinCoarseShare of the coarse pixels matched (the scene's depths unknown).
+// on every coarse pixel with 7 x 7 windows. Per coarse pixel, the full list's plane of its match
+// (-1: none); nullopt when under kMinCoarseShare of the coarse pixels matched (the scene's depths
+// unknown).
 constexpr int kCoarseLevels = 2, kCoarseFactor = 1 << kCoarseLevels, kCoarseRadius = 3;
 constexpr double kMinCoarseShare = 0.01;  // as the rectified path's coarse pass
-std::optional<std::pair<int, int>> CoarsePlaneWindow(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
-                                                     const Pose& right_pose, const PinholeCamera& camera,
-                                                     const std::vector<double>& planes, double min_zncc, int max_planes) {
+struct CoarsePlanes {
+  int columns = 0, rows = 0;
+  std::vector<int> plane;
+};
+std::optional<CoarsePlanes> CoarsePass(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
+                                       const Pose& right_pose, const PinholeCamera& camera, const std::vector<double>& planes,
+                                       double min_zncc) {
   cv::Mat ca = opencv::AsMat(left), cb = opencv::AsMat(right);
   for (int level = 0; level < kCoarseLevels; ++level) {
     cv::pyrDown(ca, ca);
@@ -316,30 +357,56 @@ std::optional<std::pair<int, int>> CoarsePlaneWindow(const GrayImage& left, cons
   rules.radius = kCoarseRadius;
   rules.min_zncc = min_zncc;
   rules.occlusion_edge_radius = 0;
-  const PlaneSweep sweep = SweepOnPlanes(opencv::ToGray(ca), opencv::ToGray(cb), left_pose, right_pose, coarse,
-                                         coarse_planes, 1.0, 1, rules);
-  std::vector<int> histogram(planes.size(), 0);
+  const Grid g{1, coarse.width, coarse.height, kCoarseRadius};
+  const PlaneSweep sweep = SweepOnPlanes(opencv::ToGray(ca), opencv::ToGray(cb), left_pose, right_pose, coarse, coarse_planes,
+                                         1.0, g, rules, CutIntoTiles(g, [&](const Tile&) { return std::pair{0, int(coarse_planes.size())}; }));
+  CoarsePlanes out{g.columns, g.rows, std::vector<int>(sweep.status.size(), -1)};
   int found = 0;
   for (std::size_t k = 0; k < sweep.status.size(); ++k) {
     if (sweep.status[k] != SweepStatus::kMatched) continue;
-    const double rho = 1 / double(sweep.depth[k]);
-    const auto it = std::lower_bound(planes.begin(), planes.end(), rho);
-    ++histogram[std::size_t(std::clamp(int(it - planes.begin()), 0, int(planes.size()) - 1))];
+    const auto it = std::lower_bound(planes.begin(), planes.end(), 1 / double(sweep.depth[k]));
+    out.plane[k] = std::clamp(int(it - planes.begin()), 0, int(planes.size()) - 1);
     ++found;
   }
   if (found < kMinCoarseShare * double(sweep.status.size())) return std::nullopt;
-  const int margin = 2 * kCoarseFactor, window = std::max(1, max_planes - 2 * margin);
-  int best_start = 0, best_count = -1, count = 0;
-  for (int i = 0; i < int(histogram.size()); ++i) {  // sliding window sum, ending at i
-    count += histogram[std::size_t(i)];
-    if (i >= window) count -= histogram[std::size_t(i - window)];
-    if (count > best_count) {
-      best_count = count;
-      best_start = std::max(0, i - window + 1);
+  return out;
+}
+
+// A tile's planes from the coarse matches over its part of the image (and one coarse pixel
+// around): their span widened by two coarse planes each side, at most `max_planes` (then the
+// densest window of them); the `fallback` window where no coarse pixel there matched.
+std::pair<int, int> TilePlanes(const Grid& g, const Tile& t, const CoarsePlanes& coarse, int planes, int max_planes,
+                               std::pair<int, int> fallback) {
+  const int cx0 = std::max(0, (g.U(t.i0) - g.radius) / kCoarseFactor - 1);
+  const int cx1 = std::min(coarse.columns - 1, (g.U(t.i1 - 1) + g.radius) / kCoarseFactor + 1);
+  const int cy0 = std::max(0, (g.V(t.j0) - g.radius) / kCoarseFactor - 1);
+  const int cy1 = std::min(coarse.rows - 1, (g.V(t.j1 - 1) + g.radius) / kCoarseFactor + 1);
+  std::vector<int> histogram(std::size_t(planes), 0);
+  int lo = planes, hi = -1;
+  for (int y = cy0; y <= cy1; ++y)
+    for (int x = cx0; x <= cx1; ++x) {
+      const int p = coarse.plane[std::size_t(y) * std::size_t(coarse.columns) + std::size_t(x)];
+      if (p < 0) continue;
+      ++histogram[std::size_t(p)];
+      lo = std::min(lo, p);
+      hi = std::max(hi, p);
     }
+  if (hi < 0) return fallback;
+  const int margin = 2 * kCoarseFactor;
+  if (hi - lo + 1 + 2 * margin > max_planes) {
+    lo = DensestWindow(histogram, max_planes - 2 * margin);
+    hi = lo + max_planes - 2 * margin - 1;
   }
-  const int first = std::max(0, best_start - margin);
-  return std::pair{first, std::min(int(planes.size()), first + max_planes)};
+  return {std::max(0, lo - margin), std::min(planes, hi + margin + 1)};
+}
+
+// The window of max_planes planes holding the most coarse matches of the whole image.
+std::pair<int, int> ImageWindow(const CoarsePlanes& coarse, int planes, int max_planes) {
+  std::vector<int> histogram(std::size_t(planes), 0);
+  for (const int p : coarse.plane)
+    if (p >= 0) ++histogram[std::size_t(p)];
+  const int start = DensestWindow(histogram, max_planes);
+  return {start, std::min(planes, start + max_planes)};
 }
 
 }  // namespace
@@ -354,18 +421,25 @@ PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& 
   PlaneSweepOptions all = options;
   all.max_planes = kMaxPlanes;
   auto [planes, step] = SweepPlanes(left_pose, right_pose, camera, min_depth, max_depth, all);
+  const Grid g{stride, (left.width - stride / 2 + stride - 1) / stride, (left.height - stride / 2 + stride - 1) / stride, rules.radius};
+  const int count = int(planes.size());
+  std::optional<CoarsePlanes> coarse;
+  if (count > options.min_planes_for_coarse_pass) coarse = CoarsePass(left, right, left_pose, right_pose, camera, planes, rules.min_zncc);
+  std::vector<Tile> tiles;
   std::string coarse_reason;
-  if (int(planes.size()) > options.max_planes) {
-    const auto window = CoarsePlaneWindow(left, right, left_pose, right_pose, camera, planes, rules.min_zncc, options.max_planes);
-    if (window) {
-      planes = std::vector<double>(planes.begin() + window->first, planes.begin() + window->second);
-    } else {  // the whole range, spaced wider
-      std::tie(planes, step) = SweepPlanes(left_pose, right_pose, camera, min_depth, max_depth, options);
-      coarse_reason = "the coarse pass found no reliable depths: the whole range, planes spaced wider";
-    }
+  if (coarse) {
+    const std::pair<int, int> fallback = ImageWindow(*coarse, count, options.max_planes);
+    tiles = CutIntoTiles(g, [&](const Tile& t) { return TilePlanes(g, t, *coarse, count, options.max_planes, fallback); });
+  } else if (count <= options.max_planes) {
+    tiles = CutIntoTiles(g, [&](const Tile&) { return std::pair{0, count}; });
+  } else {  // the whole range, spaced wider
+    std::tie(planes, step) = SweepPlanes(left_pose, right_pose, camera, min_depth, max_depth, options);
+    tiles = CutIntoTiles(g, [&](const Tile&) { return std::pair{0, int(planes.size())}; });
+    coarse_reason = "the coarse pass found no reliable depths: the whole range, planes spaced wider";
   }
-  PlaneSweep sweep = SweepOnPlanes(left, right, left_pose, right_pose, camera, std::move(planes), step, stride, rules);
+  PlaneSweep sweep = SweepOnPlanes(left, right, left_pose, right_pose, camera, std::move(planes), step, g, rules, tiles);
   sweep.coarse_reason = coarse_reason;
+  for (const Tile& t : tiles) sweep.planes_swept += std::size_t(t.p1 - t.p0) * std::size_t(t.i1 - t.i0) * std::size_t(t.j1 - t.j0);
   return sweep;
 }
 

@@ -34,11 +34,17 @@ constexpr int kMaxPlanes = 4096;
 struct PlaneSweepOptions {
   // The planes are spaced so that no sampled point of the left image moves more than this many
   // pixels in the right image from one plane to the next (the sweep's counterpart of whole-pixel
-  // disparity steps). When the searched depths need more than max_planes, a coarse pass (images
-  // reduced 4 times, every 4th plane) finds the max_planes consecutive planes holding the scene,
-  // as the rectified path's coarse pass finds its disparities; when it finds nothing reliable, the
-  // whole range is swept with max_planes planes spaced wider (and the result says so).
+  // disparity steps).
   double max_plane_step = 1.0;
+  // When the searched depths need more than min_planes_for_coarse_pass planes, a coarse pass
+  // (images reduced 4 times, every 4th plane, 7 x 7 windows, the same checks) finds the depths of
+  // the scene, and each tile of 96 x 96 pixels sweeps only the planes its coarse matches span
+  // (widened by two coarse planes each side; at most max_planes; where the tile has no coarse match,
+  // the max_planes planes holding most of the image's). A pixel whose true depth lies outside its
+  // tile's planes peaks at an end of them and is refused (kAtRangeEnd). When the coarse pass finds
+  // nothing reliable and the depths need more than max_planes, the whole range is swept with
+  // max_planes planes spaced wider (the result says so).
+  int min_planes_for_coarse_pass = 48;
   int max_planes = 192;
   void Check() const;  // throws std::invalid_argument naming the field
 };
@@ -85,6 +91,7 @@ struct PlaneSweep {
   std::vector<double> inverse_depths;  // the planes, 1 / depth along the left optical axis, increasing
   double largest_step = 0;             // pixels: the spacing the planes got (max_plane_step unless capped)
   std::string coarse_reason;           // non-empty: the coarse pass found nothing, and the spacing is wider
+  std::size_t planes_swept = 0;        // grid pixels x planes scored (the work done)
   std::vector<SweepStatus> status;     // per grid pixel, row-major
   std::vector<float> depth;            // per grid pixel: the depth along the left optical axis (NaN unless matched)
   std::vector<float> score;            // per grid pixel: the best ZNCC (NaN if none)

@@ -124,7 +124,11 @@ TEST(PlaneSweepTest, FastScoresAreTheOracleCurve) {
   const GrayImage a = ToGray(Render(s.scene, s.left, s.camera)), b = ToGray(Render(s.scene, s.right, s.camera));
   SweepRules rules;
   rules.occlusion_edge_radius = 0;
-  const PlaneSweep sweep = SweepPair(a, b, s.left, s.right, s.camera, 1.5, 5.0, 2, rules, {});
+  PlaneSweepOptions every_plane;  // no coarse pass: every pixel sweeps every plane
+  every_plane.min_planes_for_coarse_pass = kMaxPlanes;
+  every_plane.max_planes = kMaxPlanes;
+  const PlaneSweep sweep = SweepPair(a, b, s.left, s.right, s.camera, 1.5, 5.0, 2, rules, every_plane);
+  ASSERT_EQ(sweep.planes_swept, sweep.inverse_depths.size() * std::size_t(sweep.columns * sweep.rows));
   std::mt19937 rng(3);
   std::uniform_int_distribution<int> column(0, sweep.columns - 1), row(0, sweep.rows - 1);
   int compared = 0, matched = 0, same_plane = 0;
@@ -153,6 +157,36 @@ TEST(PlaneSweepTest, FastScoresAreTheOracleCurve) {
   EXPECT_GT(matched, 100);
   EXPECT_LT(worst, 2e-3) << "largest score difference";
   EXPECT_GE(same_plane, matched * 99 / 100);
+}
+
+// The coarse pass's tiles (each sweeping the planes its coarse matches span) against the sweep of
+// every plane everywhere: the same depths where both match, nearly as many matches, less work.
+TEST(PlaneSweepTest, TilesFromTheCoarsePassAgreeWithTheFullSweep) {
+  SweepScene s;
+  s.right.rotation = s.right.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitY()));
+  const GrayImage a = ToGray(Render(s.scene, s.left, s.camera)), b = ToGray(Render(s.scene, s.right, s.camera));
+  PlaneSweepOptions full, tiled;
+  full.min_planes_for_coarse_pass = full.max_planes = kMaxPlanes;
+  const PlaneSweep everywhere = SweepPair(a, b, s.left, s.right, s.camera, 0.5, 8.0, 2, {}, full);
+  const PlaneSweep coarse_to_fine = SweepPair(a, b, s.left, s.right, s.camera, 0.5, 8.0, 2, {}, tiled);
+  ASSERT_EQ(everywhere.inverse_depths, coarse_to_fine.inverse_depths);
+  ASSERT_TRUE(coarse_to_fine.coarse_reason.empty()) << coarse_to_fine.coarse_reason;
+  std::size_t both = 0, agree = 0, only_full = 0, only_tiled = 0;
+  for (std::size_t k = 0; k < everywhere.status.size(); ++k) {
+    const bool f = everywhere.status[k] == SweepStatus::kMatched, t = coarse_to_fine.status[k] == SweepStatus::kMatched;
+    only_full += f && !t;
+    only_tiled += t && !f;
+    if (!(f && t)) continue;
+    ++both;
+    agree += std::abs(everywhere.depth[k] - coarse_to_fine.depth[k]) < 1e-4f * everywhere.depth[k];
+  }
+  RecordProperty("matched_both", std::to_string(both));
+  RecordProperty("only_full", std::to_string(only_full));
+  RecordProperty("only_tiled", std::to_string(only_tiled));
+  EXPECT_GT(both, 20000u);
+  EXPECT_EQ(agree, both);
+  EXPECT_LT(only_full, both / 10);
+  EXPECT_LT(coarse_to_fine.planes_swept * 3, everywhere.planes_swept);
 }
 
 // Motion along the view, which the rectified path cannot serve (an epipole in the image): the plane

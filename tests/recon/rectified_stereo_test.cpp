@@ -100,7 +100,7 @@ TEST(RectifyPairTest, ForwardMotionCannotBeRectified) {
   EXPECT_FALSE(RectifyPair(left, ahead_off, camera, &reason));
   EXPECT_NE(reason.find("epipole"), std::string::npos) << reason;
   EXPECT_FALSE(RectifyPair(left, left, camera, &reason));
-  EXPECT_EQ(ChooseMatcher(left, ahead_off, camera).matcher, ReconstructionOptions::Matcher::kDis);
+  EXPECT_EQ(ChooseMatcher(left, ahead_off, camera).matcher, ReconstructionOptions::Matcher::kSweep);
 }
 
 TEST(DisparityImageTest, BilinearInsideOneSurfaceNoneAcrossAnEdge) {

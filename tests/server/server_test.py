@@ -134,7 +134,7 @@ def test_every_op(server):
                left={"pose": views[0], "image": {"png_base64": b64[0]}},
                right={"pose": views[1], "image": {"png_base64": b64[1]}})
     check(o["reconstruction"]["kept"] > 1000 and o["points_accepted"] > 1000, f"observe_images base64 {o}")
-    check(o["reconstruction"]["matcher"] in ("dis", "both") and o["reconstruction"]["matcher_reason"], f"observe_images names its matcher {o}")
+    check(o["reconstruction"]["matcher"] in ("dis", "both", "sweep") and o["reconstruction"]["matcher_reason"], f"observe_images names its matcher {o}")
     o = c.call("observe_images", session="images",
                left={"pose": views[0], "image": {"path": "view0.png"}}, right={"pose": views[1], "image": {"path": "view1.png"}})
     check(o["points_in"] > 1000, f"observe_images by path {o}")
