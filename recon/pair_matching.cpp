@@ -160,6 +160,7 @@ PixelMatch SweepMatch(const PairMatchers& matchers, const Eigen::Vector2d& p, co
     case SweepStatus::kOcclusionEdge: return {MatchStatus::kOcclusionEdge, p};
     case SweepStatus::kAmbiguous: ++report->rejected_ambiguous; return {MatchStatus::kNotSearched, p};
     case SweepStatus::kAtRangeEnd: return {MatchStatus::kRejected, p};
+    case SweepStatus::kInconsistent: ++report->rejected_forward_backward; return {MatchStatus::kNotSearched, p};
   }
   const Eigen::Vector3d world =
       matchers.left_pose.CameraToWorld(double(sweep.depth[std::size_t(k)]) * matchers.camera.PixelToRay(p.x(), p.y()));
@@ -180,7 +181,7 @@ std::optional<Eigen::Vector2d> SweepPixel(const PairMatchers& matchers, const Ei
     case MatchStatus::kPhotometric: ++report->rejected_photometric; break;
     case MatchStatus::kOcclusionEdge: ++report->rejected_occlusion_edge; break;
     case MatchStatus::kRejected: ++report->rejected_no_disparity; break;
-    case MatchStatus::kNotSearched: break;  // ambiguous, counted by SweepMatch
+    case MatchStatus::kNotSearched: break;  // ambiguous or inconsistent, counted by SweepMatch
   }
   return std::nullopt;
 }
@@ -302,8 +303,13 @@ std::optional<PlaneSweep> RunPlaneSweep(const GrayImage& left, const GrayImage& 
     report->matcher_reason += "; plane sweep impossible (no depths to search): DIS";
     return std::nullopt;
   }
-  const SweepRules rules{options.zncc_radius, options.min_zncc, options.occlusion_edge_radius, options.occlusion_edge_step,
-                         options.occlusion_edge_at_invalid};
+  SweepRules rules;
+  rules.radius = options.zncc_radius;
+  rules.min_zncc = options.min_zncc;
+  rules.occlusion_edge_radius = options.occlusion_edge_radius > 0 ? options.sweep.occlusion_edge_radius : 0;
+  rules.invalid_edge_radius = options.occlusion_edge_radius;
+  rules.occlusion_edge_step = options.occlusion_edge_step;
+  rules.occlusion_edge_at_invalid = options.occlusion_edge_at_invalid;
   PlaneSweep sweep = SweepPair(left, right, left_pose, right_pose, camera, min_depth, max_depth,
                                SamplingStride(camera, options.point_budget), rules, options.sweep);
   report->sweep_planes = int(sweep.inverse_depths.size());
@@ -424,6 +430,20 @@ PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv
         report->matcher_reason += known.str();
       }
     }
+  }
+  // The automatic choice: a pair the rectified path failed on as a whole goes to the plane sweep
+  // (explicit "both" keeps DIS as its fallback). On scenic's pairs in the experiment (room, seed 1)
+  // 11 of the 20 co-visible pairs keeping under 1,000 points were such: rectifiable, the baseline
+  // 47-59 degrees off the optical axis, where the rectified views are strongly stretched; DIS
+  // failed its forward-backward check on them as well.
+  if (options.matcher == Matcher::kAuto && matcher == Matcher::kBoth && matchers.sgbm &&
+      matchers.sgbm->textured_share < options.min_rectified_share) {
+    std::ostringstream why;
+    why << "; the rectified path gave disparities to " << 100 * matchers.sgbm->textured_share
+        << " % of its textured pixels: plane sweep";
+    report->matcher_reason += why.str();
+    matchers.sgbm.reset();
+    matcher = Matcher::kSweep;
   }
   if (matcher == Matcher::kSweep) {
     matchers.sweep = RunPlaneSweep(left, right, left_pose, right_pose, camera, options, report);

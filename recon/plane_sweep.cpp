@@ -180,10 +180,13 @@ void RefuseOcclusionEdges(const std::vector<double>& plane_index, const SweepRul
   grid.height = sweep->rows;
   grid.disparity.assign(plane_index.begin(), plane_index.end());
   const double step_planes = rules.occlusion_edge_step * sweep->stride / std::max(sweep->largest_step, 1e-9);
-  const int radius_cells = (rules.occlusion_edge_radius + sweep->stride - 1) / sweep->stride;
-  const std::vector<std::uint8_t> near = NearDisparityEdges(grid, step_planes, radius_cells, rules.occlusion_edge_at_invalid);
-  for (std::size_t k = 0; k < near.size(); ++k)
-    if (near[k] && sweep->status[k] == SweepStatus::kMatched) {
+  const auto cells = [&](int radius) { return (radius + sweep->stride - 1) / sweep->stride; };
+  const std::vector<std::uint8_t> near_step = NearDisparityEdges(grid, step_planes, cells(rules.occlusion_edge_radius), false);
+  std::vector<std::uint8_t> near_invalid(near_step.size(), 0);
+  if (rules.occlusion_edge_at_invalid && rules.invalid_edge_radius > 0)
+    near_invalid = NearDisparityEdges(grid, INFINITY, cells(rules.invalid_edge_radius), true);
+  for (std::size_t k = 0; k < near_step.size(); ++k)
+    if ((near_step[k] || near_invalid[k]) && sweep->status[k] == SweepStatus::kMatched) {
       sweep->status[k] = SweepStatus::kOcclusionEdge;
       sweep->depth[k] = NAN;
     }
@@ -196,6 +199,8 @@ void PlaneSweepOptions::Check() const {
   if (!(max_plane_step > 0)) fail("max_plane_step", max_plane_step, "must be positive");
   if (max_planes < 3 || max_planes > kMaxPlanes) fail("max_planes", max_planes, "must be in [3, 4096]");
   if (min_planes_for_coarse_pass < 3) fail("min_planes_for_coarse_pass", min_planes_for_coarse_pass, "must be >= 3");
+  if (!(left_right_max_diff >= 0)) fail("left_right_max_diff", left_right_max_diff, "must be >= 0 (0: no check)");
+  if (occlusion_edge_radius < 0) fail("occlusion_edge_radius", occlusion_edge_radius, "must be >= 0");
 }
 
 void SweepCurve::Add(float score, bool inside, double min_zncc) {
@@ -215,9 +220,9 @@ void SweepCurve::Add(float score, bool inside, double min_zncc) {
   last_above_ = above;
 }
 
-SweepStatus SweepCurve::Classify(int planes, double* plane_index) const {
+SweepStatus SweepCurve::Classify(int planes, double min_candidate, double* plane_index) const {
   if (!any_inside_) return SweepStatus::kOutOfImage;
-  if (runs_ == 0) return SweepStatus::kNoMatch;
+  if (!(best_ >= min_candidate)) return SweepStatus::kNoMatch;
   if (runs_ > 1) return SweepStatus::kAmbiguous;
   if (best_plane_ == 0 || best_plane_ == planes - 1) return SweepStatus::kAtRangeEnd;
   double offset = 0;
@@ -286,6 +291,26 @@ std::pair<std::vector<double>, double> SweepPlanes(const Pose& left, const Pose&
 
 namespace {
 
+// The photometric check of each candidate at its sub-plane depth (WarpedWindowZncc under that
+// depth's homography), rows in parallel: below min_zncc (or flat, or off the image) it is kNoMatch.
+void CheckAtSubPlaneDepth(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
+                          const PinholeCamera& camera, const SweepRules& rules, PlaneSweep* sweep,
+                          std::vector<double>* plane_index) {
+  tbb::parallel_for(0, sweep->rows, [&](int j) {
+    for (int i = 0; i < sweep->columns; ++i) {
+      const std::size_t k = std::size_t(j) * std::size_t(sweep->columns) + std::size_t(i);
+      if (sweep->status[k] != SweepStatus::kMatched) continue;
+      const Eigen::Vector2i p(sweep->stride / 2 + i * sweep->stride, sweep->stride / 2 + j * sweep->stride);
+      const double z = WarpedWindowZncc(left, p, right, PrewarpHomography(left_pose, right_pose, camera, sweep->depth[k]), rules.radius);
+      sweep->score[k] = float(z);
+      if (z >= rules.min_zncc) continue;  // NaN fails
+      sweep->status[k] = SweepStatus::kNoMatch;
+      sweep->depth[k] = NAN;
+      (*plane_index)[k] = NAN;
+    }
+  });
+}
+
 // The sweep over the given planes (inverse depths, increasing), each tile over its own range of
 // them (its curves' ends are its range's ends: a best plane at either is refused).
 PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
@@ -309,18 +334,21 @@ PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Po
   sweep.status.assign(pixels, SweepStatus::kNoMatch);
   sweep.depth.assign(pixels, NAN);
   sweep.score.assign(pixels, NAN);
+  sweep.plane_score.assign(pixels, NAN);
   std::vector<double> plane_index(pixels, NAN);
   for (const Tile& t : tiles)
     for (int j = t.j0; j < t.j1; ++j)
       for (int i = t.i0; i < t.i1; ++i) {
         const std::size_t k = std::size_t(j) * std::size_t(g.columns) + std::size_t(i);
         double index = 0;
-        sweep.status[k] = t.p1 > t.p0 ? curves[k].Classify(t.p1 - t.p0, &index) : SweepStatus::kOutOfImage;
-        if (curves[k].best() > -2) sweep.score[k] = curves[k].best();
+        sweep.status[k] = t.p1 > t.p0 ? curves[k].Classify(t.p1 - t.p0, rules.min_zncc - rules.candidate_margin, &index)
+                                      : SweepStatus::kOutOfImage;
+        if (curves[k].best() > -2) sweep.plane_score[k] = curves[k].best();
         if (sweep.status[k] != SweepStatus::kMatched) continue;
         plane_index[k] = t.p0 + index;
         sweep.depth[k] = float(1 / InverseDepthAt(sweep.inverse_depths, plane_index[k]));
       }
+  CheckAtSubPlaneDepth(left, right, left_pose, right_pose, camera, rules, &sweep, &plane_index);
   RefuseOcclusionEdges(plane_index, rules, &sweep);
   return sweep;
 }
@@ -411,13 +439,12 @@ std::pair<int, int> ImageWindow(const CoarsePlanes& coarse, int planes, int max_
 
 }  // namespace
 
-PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
-                     const PinholeCamera& camera, double min_depth, double max_depth, int stride, const SweepRules& rules,
-                     const PlaneSweepOptions& options) {
-  if (left.width != right.width || left.height != right.height || left.width != camera.width || left.height != camera.height)
-    throw std::invalid_argument("SweepPair: both images must have the camera's size");
-  if (stride < 1 || rules.radius < 1) throw std::invalid_argument("SweepPair: stride and radius must be >= 1");
-  options.Check();
+namespace {
+
+// One direction of the sweep: the planes, the coarse pass and its tiles, the sweep.
+PlaneSweep SweepOneWay(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
+                       const PinholeCamera& camera, double min_depth, double max_depth, int stride, const SweepRules& rules,
+                       const PlaneSweepOptions& options) {
   PlaneSweepOptions all = options;
   all.max_planes = kMaxPlanes;
   auto [planes, step] = SweepPlanes(left_pose, right_pose, camera, min_depth, max_depth, all);
@@ -440,6 +467,91 @@ PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& 
   PlaneSweep sweep = SweepOnPlanes(left, right, left_pose, right_pose, camera, std::move(planes), step, g, rules, tiles);
   sweep.coarse_reason = coarse_reason;
   for (const Tile& t : tiles) sweep.planes_swept += std::size_t(t.p1 - t.p0) * std::size_t(t.i1 - t.i0) * std::size_t(t.j1 - t.j0);
+  return sweep;
+}
+
+// The depth along the optical axis at pixel q, bilinear from the four grid pixels around it when
+// all four matched and lie within 2 % of each other (a sample across a depth edge is none).
+std::optional<double> DepthAt(const PlaneSweep& sweep, const Eigen::Vector2d& q) {
+  const double x = (q.x() - sweep.stride / 2) / sweep.stride, y = (q.y() - sweep.stride / 2) / sweep.stride;
+  if (!(x >= 0 && y >= 0 && x <= sweep.columns - 1 && y <= sweep.rows - 1)) return std::nullopt;
+  const int i = std::min(int(x), sweep.columns - 2), j = std::min(int(y), sweep.rows - 2);
+  const double fx = x - i, fy = y - j;
+  double lo = INFINITY, hi = 0, value = 0;
+  for (int dj = 0; dj < 2; ++dj)
+    for (int di = 0; di < 2; ++di) {
+      const std::size_t k = std::size_t(j + dj) * std::size_t(sweep.columns) + std::size_t(i + di);
+      if (sweep.status[k] != SweepStatus::kMatched) return std::nullopt;
+      const double d = sweep.depth[k];
+      lo = std::min(lo, d);
+      hi = std::max(hi, d);
+      value += (di ? fx : 1 - fx) * (dj ? fy : 1 - fy) * d;
+    }
+  if (hi > 1.02 * lo) return std::nullopt;
+  return value;
+}
+
+// The depths, in the right camera, of the left sweep's matches, widened by 25 % each way (the
+// right sweep's range); nullopt when nothing matched.
+std::optional<std::pair<double, double>> RightDepths(const PlaneSweep& sweep, const Pose& left_pose, const Pose& right_pose,
+                                                     const PinholeCamera& camera) {
+  double lo = INFINITY, hi = 0;
+  for (int j = 0; j < sweep.rows; ++j)
+    for (int i = 0; i < sweep.columns; ++i) {
+      const std::size_t k = std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i);
+      if (sweep.status[k] != SweepStatus::kMatched) continue;
+      const Eigen::Vector3d ray = camera.PixelToRay(sweep.stride / 2 + i * sweep.stride, sweep.stride / 2 + j * sweep.stride);
+      const double z = right_pose.WorldToCamera(left_pose.CameraToWorld(double(sweep.depth[k]) * ray)).z();
+      if (!(z > 0)) continue;
+      lo = std::min(lo, z);
+      hi = std::max(hi, z);
+    }
+  if (!(hi > 0)) return std::nullopt;
+  return std::pair{std::max(lo / 1.25, 1e-3), hi * 1.25};
+}
+
+// The left-right check: a left match stands when the right sweep's depth at its right pixel leads
+// back to within max_diff pixels of it; otherwise kInconsistent.
+void CheckLeftRight(const PlaneSweep& right_sweep, const Pose& left_pose, const Pose& right_pose,
+                    const PinholeCamera& camera, double max_diff, PlaneSweep* sweep) {
+  for (int j = 0; j < sweep->rows; ++j)
+    for (int i = 0; i < sweep->columns; ++i) {
+      const std::size_t k = std::size_t(j) * std::size_t(sweep->columns) + std::size_t(i);
+      if (sweep->status[k] != SweepStatus::kMatched) continue;
+      const Eigen::Vector2d p(sweep->stride / 2 + i * sweep->stride, sweep->stride / 2 + j * sweep->stride);
+      const Eigen::Vector3d in_right = right_pose.WorldToCamera(left_pose.CameraToWorld(double(sweep->depth[k]) * camera.PixelToRay(p.x(), p.y())));
+      bool consistent = false;
+      if (in_right.z() > 0) {
+        const Eigen::Vector2d q = camera.Project(in_right);
+        if (const auto z = DepthAt(right_sweep, q)) {
+          const Eigen::Vector3d back = left_pose.WorldToCamera(right_pose.CameraToWorld(*z * camera.PixelToRay(q.x(), q.y())));
+          consistent = back.z() > 0 && (camera.Project(back) - p).norm() <= max_diff;
+        }
+      }
+      if (!consistent) {
+        sweep->status[k] = SweepStatus::kInconsistent;
+        sweep->depth[k] = NAN;
+      }
+    }
+}
+
+}  // namespace
+
+PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
+                     const PinholeCamera& camera, double min_depth, double max_depth, int stride, const SweepRules& rules,
+                     const PlaneSweepOptions& options) {
+  if (left.width != right.width || left.height != right.height || left.width != camera.width || left.height != camera.height)
+    throw std::invalid_argument("SweepPair: both images must have the camera's size");
+  if (stride < 1 || rules.radius < 1) throw std::invalid_argument("SweepPair: stride and radius must be >= 1");
+  options.Check();
+  if (!(min_depth > 0 && max_depth > min_depth)) throw std::invalid_argument("SweepPair: need 0 < min_depth < max_depth");
+  PlaneSweep sweep = SweepOneWay(left, right, left_pose, right_pose, camera, min_depth, max_depth, stride, rules, options);
+  if (options.left_right_max_diff <= 0) return sweep;
+  const auto range = RightDepths(sweep, left_pose, right_pose, camera);
+  if (!range) return sweep;  // nothing matched: nothing to check
+  const PlaneSweep back = SweepOneWay(right, left, right_pose, left_pose, camera, range->first, range->second, stride, rules, options);
+  CheckLeftRight(back, left_pose, right_pose, camera, options.left_right_max_diff, &sweep);
+  sweep.planes_swept += back.planes_swept;
   return sweep;
 }
 

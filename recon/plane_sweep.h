@@ -46,16 +46,35 @@ struct PlaneSweepOptions {
   // max_planes planes spaced wider (the result says so).
   int min_planes_for_coarse_pass = 48;
   int max_planes = 192;
+  // The left-right check: the sweep is run again from the right camera (over the depths, there,
+  // of the left sweep's matches), and a left match stands only when the right sweep's depth at its
+  // right pixel leads back to within this many pixels of it, as SGBM's disp12MaxDiff. 0 = off.
+  double left_right_max_diff = 1.0;
+  // The occlusion-boundary rule's radius around depth steps for the sweep (when the image path's
+  // rule is on; around the edges of regions without depths it keeps the image path's radius): its
+  // 15 x 15 windows carry the nearer surface's depth up to their radius across an edge, further
+  // than SGBM's 5 x 5 blocks. Measured on Middlebury's Aloe (the sweep's points beyond 4 sigma /
+  // points scored), with both radii equal: 4 (the rectified path's) 0.31 % / 3.2 k, 6: 0.04 % /
+  // 2.4 k, 8: 0 / 1.7 k; on the chessboard rig 6 for both kept 798 of 10.2 k points on the board
+  // (its flat squares are regions without depths). 6 around steps and 4 around regions without
+  // depths: Aloe 0.09 % / 3.2 k, the board 0.00 % / 9.3 k.
+  int occlusion_edge_radius = 6;
   void Check() const;  // throws std::invalid_argument naming the field
 };
 
 // The rules a sweep applies, shared with the rest of the image path (ReconstructionOptions).
 struct SweepRules {
   int radius = 7;           // the ZNCC window is (2 radius + 1)^2 (zncc_radius)
-  double min_zncc = 0.9;    // the photometric check (min_zncc)
-  int occlusion_edge_radius = 4;      // pixels; 0 = off
+  double min_zncc = 0.9;    // the photometric check (min_zncc), of the window at the sub-plane depth
+  // A pixel's best plane must reach min_zncc - candidate_margin to be checked at its sub-plane
+  // depth: planes a pixel apart sample the score up to half a pixel off its peak, which on fine
+  // texture is below the threshold (Middlebury's Aloe: 27 k of 88 k sampled pixels refused with the
+  // planes' own score, 4 k by the same check at SGBM's sub-pixel disparity).
+  double candidate_margin = 0.15;
+  int occlusion_edge_radius = 4;      // pixels around a step of the depths; 0 = off
   double occlusion_edge_step = 2.0;   // pixels of displacement per pixel between grid neighbours
   bool occlusion_edge_at_invalid = true;
+  int invalid_edge_radius = 4;        // pixels around the edge of a region without depths
 };
 
 enum class SweepStatus : std::uint8_t {
@@ -65,6 +84,7 @@ enum class SweepStatus : std::uint8_t {
   kAmbiguous,      // the planes reaching min_zncc form more than one run
   kAtRangeEnd,     // the best plane is the nearest or the farthest swept
   kOcclusionEdge,  // near a step of the grid's depths or the edge of a region without them
+  kInconsistent,   // the sweep from the right camera does not lead back to the pixel
 };
 
 // One pixel's score curve over the planes, read in plane order (the sweep keeps one per sampled
@@ -75,8 +95,10 @@ class SweepCurve {
   void Add(float score, bool inside, double min_zncc);
   // The status of the curve after `planes` planes (kMatched, kOutOfImage, kNoMatch, kAmbiguous or
   // kAtRangeEnd) and, when matched, the sub-plane index of the best score: the vertex of the
-  // parabola through the best plane and its neighbours, within half a plane of the best.
-  SweepStatus Classify(int planes, double* plane_index) const;
+  // parabola through the best plane and its neighbours, within half a plane of the best. A curve
+  // whose best reaches `min_candidate` (not min_zncc) is a candidate: between planes the score at
+  // the true depth can lie above the planes' (the caller checks the score at the sub-plane depth).
+  SweepStatus Classify(int planes, double min_candidate, double* plane_index) const;
   float best() const { return best_; }
 
  private:
@@ -94,7 +116,8 @@ struct PlaneSweep {
   std::size_t planes_swept = 0;        // grid pixels x planes scored (the work done)
   std::vector<SweepStatus> status;     // per grid pixel, row-major
   std::vector<float> depth;            // per grid pixel: the depth along the left optical axis (NaN unless matched)
-  std::vector<float> score;            // per grid pixel: the best ZNCC (NaN if none)
+  std::vector<float> plane_score;      // per grid pixel: the best plane's ZNCC (NaN if none)
+  std::vector<float> score;            // per grid pixel: the ZNCC at the sub-plane depth of a candidate (NaN if none)
   // The grid pixel of left pixel p, or -1 when p is not a grid pixel.
   long Index(const Eigen::Vector2d& p) const;
 };

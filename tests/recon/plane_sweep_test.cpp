@@ -39,23 +39,23 @@ SweepCurve CurveOf(const std::vector<float>& scores, double min_zncc = 0.9) {
 // 2 + 0.5 (0.8 - 0.9) / (0.8 - 1.9 + 0.9) = 2 + 0.25.
 TEST(SweepCurveTest, HandBuiltCurves) {
   double index = -1;
-  EXPECT_EQ(CurveOf({0.1f, 0.8f, 0.95f, 0.9f, 0.2f}).Classify(5, &index), SweepStatus::kMatched);
+  EXPECT_EQ(CurveOf({0.1f, 0.8f, 0.95f, 0.9f, 0.2f}).Classify(5, 0.9, &index), SweepStatus::kMatched);
   EXPECT_NEAR(index, 2.25, 1e-6);
   // Two places on the sweep pass the check: the match could as well be either.
-  EXPECT_EQ(CurveOf({0.1f, 0.95f, 0.3f, 0.92f, 0.2f}).Classify(5, &index), SweepStatus::kAmbiguous);
+  EXPECT_EQ(CurveOf({0.1f, 0.95f, 0.3f, 0.92f, 0.2f}).Classify(5, 0.9, &index), SweepStatus::kAmbiguous);
   // A plane where the window leaves the image (NaN) splits a run as well.
-  EXPECT_EQ(CurveOf({0.1f, 0.95f, NAN, 0.92f, 0.2f}).Classify(5, &index), SweepStatus::kAmbiguous);
+  EXPECT_EQ(CurveOf({0.1f, 0.95f, NAN, 0.92f, 0.2f}).Classify(5, 0.9, &index), SweepStatus::kAmbiguous);
   // Nothing reaches the check; or the best is at the nearest or farthest plane.
-  EXPECT_EQ(CurveOf({0.1f, 0.5f, 0.8f, 0.3f}).Classify(4, &index), SweepStatus::kNoMatch);
-  EXPECT_EQ(CurveOf({0.97f, 0.91f, 0.3f, 0.2f}).Classify(4, &index), SweepStatus::kAtRangeEnd);
-  EXPECT_EQ(CurveOf({0.2f, 0.3f, 0.91f, 0.97f}).Classify(4, &index), SweepStatus::kAtRangeEnd);
+  EXPECT_EQ(CurveOf({0.1f, 0.5f, 0.8f, 0.3f}).Classify(4, 0.9, &index), SweepStatus::kNoMatch);
+  EXPECT_EQ(CurveOf({0.97f, 0.91f, 0.3f, 0.2f}).Classify(4, 0.9, &index), SweepStatus::kAtRangeEnd);
+  EXPECT_EQ(CurveOf({0.2f, 0.3f, 0.91f, 0.97f}).Classify(4, 0.9, &index), SweepStatus::kAtRangeEnd);
   // Flat windows everywhere (NaN) inside the image: no match; never inside: out of image.
-  EXPECT_EQ(CurveOf({NAN, NAN, NAN}).Classify(3, &index), SweepStatus::kOutOfImage);
+  EXPECT_EQ(CurveOf({NAN, NAN, NAN}).Classify(3, 0.9, &index), SweepStatus::kOutOfImage);
   SweepCurve flat;
   for (int i = 0; i < 3; ++i) flat.Add(NAN, true, 0.9);
-  EXPECT_EQ(flat.Classify(3, &index), SweepStatus::kNoMatch);
+  EXPECT_EQ(flat.Classify(3, 0.9, &index), SweepStatus::kNoMatch);
   // A flat top keeps the first best plane and no sub-plane offset beyond half a plane.
-  EXPECT_EQ(CurveOf({0.1f, 0.95f, 0.95f, 0.2f}).Classify(4, &index), SweepStatus::kMatched);
+  EXPECT_EQ(CurveOf({0.1f, 0.95f, 0.95f, 0.2f}).Classify(4, 0.9, &index), SweepStatus::kMatched);
   EXPECT_GE(index, 0.5);
   EXPECT_LE(index, 1.5);
 }
@@ -127,6 +127,7 @@ TEST(PlaneSweepTest, FastScoresAreTheOracleCurve) {
   PlaneSweepOptions every_plane;  // no coarse pass: every pixel sweeps every plane
   every_plane.min_planes_for_coarse_pass = kMaxPlanes;
   every_plane.max_planes = kMaxPlanes;
+  every_plane.left_right_max_diff = 0;  // one direction: the work counted below
   const PlaneSweep sweep = SweepPair(a, b, s.left, s.right, s.camera, 1.5, 5.0, 2, rules, every_plane);
   ASSERT_EQ(sweep.planes_swept, sweep.inverse_depths.size() * std::size_t(sweep.columns * sweep.rows));
   std::mt19937 rng(3);
@@ -144,14 +145,17 @@ TEST(PlaneSweepTest, FastScoresAreTheOracleCurve) {
       oracle.Add(inside ? float(WarpedWindowZncc(a, p, b, h, rules.radius)) : NAN, inside, rules.min_zncc);
     }
     double oracle_index = 0;
-    const SweepStatus want = oracle.Classify(int(sweep.inverse_depths.size()), &oracle_index);
+    const SweepStatus want = oracle.Classify(int(sweep.inverse_depths.size()), rules.min_zncc - rules.candidate_margin, &oracle_index);
     if (want == SweepStatus::kOutOfImage) continue;
     ++compared;
-    if (!std::isnan(sweep.score[k]) && !std::isnan(oracle.best())) worst = std::max(worst, double(std::abs(sweep.score[k] - oracle.best())));
+    if (!std::isnan(sweep.plane_score[k]) && !std::isnan(oracle.best()))
+      worst = std::max(worst, double(std::abs(sweep.plane_score[k] - oracle.best())));
     if (want != SweepStatus::kMatched || sweep.status[k] != SweepStatus::kMatched) continue;
     ++matched;
     const double oracle_depth = 1 / (sweep.inverse_depths[std::size_t(std::floor(oracle_index))]);
     same_plane += std::abs(sweep.depth[k] - oracle_depth) / oracle_depth < 0.02;
+    // The check at the sub-plane depth is the oracle's score there.
+    EXPECT_NEAR(sweep.score[k], WarpedWindowZncc(a, p, b, PrewarpHomography(s.left, s.right, s.camera, sweep.depth[k]), rules.radius), 1e-6);
   }
   EXPECT_GT(compared, 200);
   EXPECT_GT(matched, 100);

@@ -186,7 +186,8 @@ TEST(RealPairsTest, TheChessboardRigCalibrates) {
   EXPECT_LT(rig.rms, 1.0);
 }
 
-// Issue 13's bounds on hard images, for the default matcher (auto) and the rectified path: median
+// Issue 13's bounds on hard images, for the default matcher (auto), the rectified path and the
+// plane sweep (which auto runs only where a pair cannot be rectified; these can be): median
 // relative depth error under 2 %, gross errors beyond 4 sigma under 0.2 % of the points scored, and
 // enough points that the bounds say something. DIS alone is measured and printed, not held to
 // them: on the board its coarse-to-fine flow locks onto the wrong period (README).
@@ -199,7 +200,8 @@ void ExpectTrustworthy(const Score& s, ReconstructionOptions::Matcher matcher, s
 
 constexpr ReconstructionOptions::Matcher kMatchers[] = {ReconstructionOptions::Matcher::kAuto,
                                                         ReconstructionOptions::Matcher::kDis,
-                                                        ReconstructionOptions::Matcher::kSgbm};
+                                                        ReconstructionOptions::Matcher::kSgbm,
+                                                        ReconstructionOptions::Matcher::kSweep};
 
 // Without the uniqueness check along the epipolar line, 10.5 % of auto's points on the board were
 // confident gross errors one or two periods off.
