@@ -3,6 +3,8 @@
 // matcher; BM_PairByMatcher each matcher on the same pair, including DIS without the photometric
 // check (the DIS path as it was before issue 13). Targets: the rectified path under 200 ms end to
 // end on 2 cores; DIS no slower than before (ratio on stderr, time of the old path over the new).
+#include <algorithm>
+#include <cmath>
 #include <chrono>
 
 #include "benchmarks/ratio_summary.h"
@@ -76,16 +78,30 @@ BENCHMARK(BM_ReconstructPair)->ArgName("populated")->Arg(0)->Arg(1)->Unit(benchm
 
 // matcher: 0 = DIS without the photometric check, 1 = DIS, 2 = rectified, 3 = both, 4 = rectified
 // without the uniqueness check and the occlusion-boundary rule (the rectified path before them),
-// 5 = DIS without the uniqueness check. Integrated into a map holding an earlier pair (the steady state).
+// 5 = DIS without the uniqueness check, 6 = the plane sweep, 7 = the plane sweep over the depths
+// the map would know (the rendered left depth's range: the experiment's case after the first
+// pairs), 8 = the plane sweep without its left-right check. Integrated into a map holding an
+// earlier pair (the steady state).
 void BM_PairByMatcher(benchmark::State& state) {
   const RoomPair& p = Pair();
   ReconstructionOptions options;
   using Matcher = ReconstructionOptions::Matcher;
-  const Matcher matchers[6] = {Matcher::kDis, Matcher::kDis, Matcher::kSgbm, Matcher::kBoth, Matcher::kSgbm, Matcher::kDis};
-  options.matcher = matchers[state.range(0)];
-  if (state.range(0) == 0) options.min_zncc = -1;
-  if (state.range(0) >= 4) options.require_unique_match = false;
-  if (state.range(0) == 4) options.occlusion_edge_radius = 0;
+  const Matcher matchers[9] = {Matcher::kDis, Matcher::kDis,   Matcher::kSgbm,  Matcher::kBoth, Matcher::kSgbm,
+                               Matcher::kDis, Matcher::kSweep, Matcher::kSweep, Matcher::kSweep};
+  const int variant = int(state.range(0));
+  options.matcher = matchers[variant];
+  if (variant == 0) options.min_zncc = -1;
+  if (variant == 4 || variant == 5) options.require_unique_match = false;
+  if (variant == 4) options.occlusion_edge_radius = 0;
+  if (variant == 7) {
+    options.known_min_depth = INFINITY;
+    for (const float d : p.left_depth.depth) {
+      if (!(d > 0)) continue;
+      options.known_min_depth = std::min(options.known_min_depth, double(d));
+      options.known_max_depth = std::max(options.known_max_depth, double(d));
+    }
+  }
+  if (variant == 8) options.sweep.left_right_max_diff = 0;
   VoxelMap earlier;
   IntegrateReconstruction(&earlier, SimulatePair(p.left_depth, p.right_depth, p.left_pose, p.right_pose, p.camera, options, 3),
                           p.left_pose, p.right_pose);
@@ -105,7 +121,7 @@ void BM_PairByMatcher(benchmark::State& state) {
   state.counters["points"] = double(report.kept);
   state.counters["matching_ms"] = report.seconds_matching * 1000;
 }
-BENCHMARK(BM_PairByMatcher)->ArgName("matcher")->DenseRange(0, 5)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_PairByMatcher)->ArgName("matcher")->DenseRange(0, 8)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_SimulatePair(benchmark::State& state) {
   const RoomPair& p = Pair();
@@ -136,5 +152,11 @@ int main(int argc, char** argv) {
        Ratio{"rectified_before_rules_over_now_time", "BM_PairByMatcher/matcher:4/real_time",
              "BM_PairByMatcher/matcher:2/real_time", "real_time", 0.0},
        Ratio{"dis_without_uniqueness_over_now_time", "BM_PairByMatcher/matcher:5/real_time",
-             "BM_PairByMatcher/matcher:1/real_time", "real_time", 0.0}});
+             "BM_PairByMatcher/matcher:1/real_time", "real_time", 0.0},
+       Ratio{"sweep_over_rectified_time", "BM_PairByMatcher/matcher:6/real_time", "BM_PairByMatcher/matcher:2/real_time",
+             "real_time", 0.0},
+       Ratio{"sweep_known_depths_over_sweep_time", "BM_PairByMatcher/matcher:7/real_time",
+             "BM_PairByMatcher/matcher:6/real_time", "real_time", 0.0},
+       Ratio{"sweep_one_way_over_sweep_time", "BM_PairByMatcher/matcher:8/real_time",
+             "BM_PairByMatcher/matcher:6/real_time", "real_time", 0.0}});
 }

@@ -1,4 +1,4 @@
-// `scenic recon --pair PAIR.json --out POINTS.ply [--map MAP] [--matcher auto|dis|sgbm|both]`
+// `scenic recon --pair PAIR.json --out POINTS.ply [--map MAP] [--matcher auto|dis|sgbm|both|sweep]`
 // PAIR.json: {"camera": {...}, "left": {"image": "path", "pose": {...}}, "right": {...}}, image
 // paths relative to the JSON file. Writes a PLY (binary little endian) with vertex properties
 // x y z cxx cxy cxz cyy cyz czz (float) and prints the report. With --map, the points are also
@@ -62,9 +62,10 @@ int RunRecon(const std::vector<std::string>& args) {
     else if (args[i] == "--map") map_path = value();
     else if (args[i] == "--matcher") options.matcher = ParseMatcher(value());
     else if (args[i] == "--help") {
-      std::cout << "usage: scenic recon --pair PAIR.json --out POINTS.ply [--map MAP] [--matcher auto|dis|sgbm|both]\n"
+      std::cout << "usage: scenic recon --pair PAIR.json --out POINTS.ply [--map MAP] [--matcher auto|dis|sgbm|both|sweep]\n"
                    "  --matcher: DIS optical flow, the rectified semi-global matcher, both (a pixel both match\n"
-                   "             keeps the match only if they agree), or auto (chosen by the pair's geometry;\n"
+                   "             keeps the match only if they agree), the plane sweep (any relative pose),\n"
+                   "             or auto (chosen by the pair's geometry;\n"
                    "             the report says which ran and why). Default auto.\n";
       return 0;
     } else {

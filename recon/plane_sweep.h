@@ -5,12 +5,16 @@
 // DIS failed on 46 of the 47 co-visible ones among them). It needs no rectification: for each of a
 // set of planes fronto-parallel to the left camera, the right image is warped into the left view by
 // the plane's homography, and every sampled left pixel scores the plane by the ZNCC of its
-// (2 r + 1)^2 window against the warped window. A pixel keeps the plane with the best score when
-// the score passes the photometric check, when the planes passing it form one run (the sweep's
-// uniqueness rule, as UniqueAlongRow's on a rectified row), and when the best plane is not at an
-// end of the swept depths (the true one may lie beyond). The score's parabola through the best
-// plane and its two neighbours gives a sub-plane depth. Occlusion boundaries are refused as on the
-// rectified path (NearDisparityEdges, on the grid of sampled pixels).
+// (2 r + 1)^2 window against the warped window. The score's parabola through the best plane and
+// its two neighbours gives a sub-plane depth. A pixel keeps it when
+//  - the ZNCC of its window under that depth's homography passes the photometric check,
+//  - the planes reaching the threshold form one run (the sweep's uniqueness rule, as
+//    UniqueAlongRow's on a rectified row),
+//  - the best plane is not at an end of the planes swept (the true depth may lie beyond),
+//  - it is not near an occlusion boundary (NearDisparityEdges on the grid of sampled pixels),
+//  - the sweep from the right camera leads back to it (the left-right check).
+// Wide depth ranges go coarse to fine (PlaneSweepOptions). Measured: the stereo grid's pairs with
+// the baseline along the view, real photographs (README).
 //
 // Deterministic: every plane's scores are computed alone and each pixel's curve is read in plane
 // order, whatever the number of threads.

@@ -8,6 +8,7 @@
 #include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
+#include "recon/rectified_stereo.h"
 #include "recon/synthetic_sensor.h"
 #include "recon_test_util.h"
 
@@ -104,6 +105,34 @@ TEST_F(PlanePairTest, FixationPlanePrewarpMatchesVergedLongBaselines) {
   std::vector<double> errors;
   for (const auto& p : a.points) errors.push_back(std::abs(p.z()));
   EXPECT_LT(Median(errors), 0.01 * height);
+}
+
+// A pair that can be rectified but whose baseline runs 50 degrees off the optical axis, 1.5 m long
+// (the rectified views strongly stretched): the rectified path gives disparities to 13 % of its
+// textured pixels and "both" keeps 70 points; the automatic choice hands the pair to the plane
+// sweep, says why, and keeps most of the budget, accurately.
+TEST_F(PlanePairTest, AutoSendsAPairTheRectifiedPathFailedOnToTheSweep) {
+  const double off_axis = 50 * M_PI / 180, baseline = 1.5, height = 3.0;
+  RenderedPair pair;
+  pair.left_pose = LookingDown(0.0, 0.0, height);
+  pair.right_pose = LookingDown(baseline * std::sin(off_axis), 0.0, height - baseline * std::cos(off_axis));
+  std::string why;
+  ASSERT_TRUE(RectifyPair(pair.left_pose, pair.right_pose, camera, &why)) << why;
+  pair.left = Render(scene, pair.left_pose, camera);
+  pair.right = Render(scene, pair.right_pose, camera);
+  ReconstructionOptions both, automatic;
+  both.matcher = ReconstructionOptions::Matcher::kBoth;
+  const ReconstructionResult b = ReconstructPair(ToGray(pair.left), ToGray(pair.right), pair.left_pose, pair.right_pose, camera, both);
+  const ReconstructionResult a = ReconstructPair(ToGray(pair.left), ToGray(pair.right), pair.left_pose, pair.right_pose, camera, automatic);
+  RecordProperty("points_both", std::to_string(b.points.size()));
+  RecordProperty("points_auto", std::to_string(a.points.size()));
+  ASSERT_LT(b.report.rectified_share, ReconstructionOptions{}.min_rectified_share) << b.report.ToString();
+  EXPECT_EQ(a.report.matcher, "sweep") << a.report.matcher_reason;
+  EXPECT_NE(a.report.matcher_reason.find("plane sweep"), std::string::npos) << a.report.matcher_reason;
+  EXPECT_GT(a.points.size(), 10000u) << a.report.ToString();
+  std::vector<double> relative;
+  for (const auto& p : a.points) relative.push_back(std::abs(p.z()) / (pair.left_pose.position - p).norm());
+  EXPECT_LT(Median(relative), 0.01);
 }
 
 // Wide verged pairs (35 and 45 degrees of vergence, baseline 0.63 d and 0.83 d), both cameras
