@@ -1,6 +1,6 @@
 // The stereo grid (issue 13): rendered pairs of the built-in room and gallery over a fixed grid
 // of baseline x vergence x surface depth, each reconstructed by every matcher (DIS, the rectified
-// path, both, and the automatic choice), scored against the mesh. Machine-readable output:
+// path, both, the plane sweep and the automatic choice), scored against the mesh. Machine-readable output:
 //   OUT/stereo_grid.csv   one row per pair and matcher
 //   OUT/stereo_grid.json  per cell and matcher: medians and rates, and the targets checked
 // Plot with scripts/plot_stereo_grid.py OUT.
@@ -10,13 +10,16 @@
 // vergence about its own y axis towards the left view's axis, then by a random offset (yaw 0-25,
 // pitch 0-10, roll 0-10 degrees, random signs). Vergence is therefore the turn before the offset;
 // the CSV also gives the angle between the two optical axes as rendered. The automatic matcher is
-// not run again: its result is that of the matcher ChooseMatcher names, which is deterministic.
+// not run again where ChooseMatcher names a matcher already run (it is deterministic), except when
+// its run may differ: the sweep fallback of a pair the rectified path failed on (below).
+// --geometry along puts the baseline along the view instead (FindAlongPair).
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <string>
@@ -68,6 +71,7 @@ bool NearDepthEdge(const DepthImage& depth, int u, int v, int radius) {
 struct Scored {
   GrossCauses causes;
   double searched_min = 0, searched_max = 0;  // the rectified path's disparity range (0, 0: not run)
+  double rectified_share = 0;                  // the rectified path's share of textured pixels given a disparity
   int sweep_planes = 0;                        // the plane sweep's planes and spacing (0: not run)
   double sweep_step = 0;
   std::size_t points = 0;
@@ -87,6 +91,7 @@ Scored Score(const ReconstructionResult& result, const Covisibility& covisible, 
   s.matcher_ran = result.report.matcher;
   s.searched_min = result.report.min_disparity;
   s.searched_max = result.report.max_disparity;
+  s.rectified_share = result.report.rectified_share;
   s.sweep_planes = result.report.sweep_planes;
   s.sweep_step = result.report.sweep_plane_step;
   std::vector<double> relative;
@@ -127,9 +132,13 @@ Pose Turn(Pose pose, double yaw, double pitch, double roll) {
   return pose;
 }
 
-// A pair for the cell, or false after many tries (the scene has no such view).
-bool FindPair(const std::vector<Pose>& dataset, const MeshSurface& surface, double baseline, double vergence_degrees,
-              double depth, std::mt19937_64& rng, Pose* left, Pose* right) {
+// A pair for a cell, or false after many tries (the scene has no such view): a left pose of the
+// dataset whose central ray meets a surface at `depth` (within 15 %), the right camera that
+// `place` puts beside it (nullopt: try another left pose), then turned by a random offset (yaw
+// 0-25, pitch 0-10, roll 0-10 degrees, random signs).
+template <typename Place>
+bool FindPairWith(const std::vector<Pose>& dataset, const MeshSurface& surface, double depth, std::mt19937_64& rng,
+                  Place place, Pose* left, Pose* right) {
   const double d = M_PI / 180;
   std::uniform_int_distribution<std::size_t> pick(0, dataset.size() - 1);
   std::uniform_real_distribution<double> unit(0, 1);
@@ -138,48 +147,46 @@ bool FindPair(const std::vector<Pose>& dataset, const MeshSurface& surface, doub
     const Pose candidate = dataset[pick(rng)];
     const auto hit = surface.CastRay(candidate.position, candidate.OpticalAxis(), 20.0);
     if (!hit || std::abs(*hit - depth) > 0.15 * depth) continue;
-    const Eigen::Vector3d side = candidate.rotation * Eigen::Vector3d::UnitX();
-    const auto blocked = surface.CastRay(candidate.position, side, baseline + 0.2);
-    const Eigen::Vector3d position = candidate.position + baseline * side;
-    if (blocked || surface.Distance(position) < 0.2) continue;
-    Pose turned = Turn(candidate, -vergence_degrees * d, 0, 0);  // towards the left view's axis
-    turned = Turn(turned, sign() * 25 * d * unit(rng), sign() * 10 * d * unit(rng), sign() * 10 * d * unit(rng));
-    turned.position = position;
+    const std::optional<Pose> placed = place(candidate, unit, sign);
+    if (!placed) continue;
     *left = candidate;
-    *right = turned;
+    *right = Turn(*placed, sign() * 25 * d * unit(rng), sign() * 10 * d * unit(rng), sign() * 10 * d * unit(rng));
     return true;
   }
   return false;
 }
 
-// A pair with the baseline along the view (--geometry along; an epipole in or near the image, where
-// the rectified path cannot serve): a left pose as above; the right camera b metres from it along
-// the left optical axis turned by `off_axis_degrees` about a random axis across it, ahead of or
-// behind the left camera (random), turned by the same random offset as above.
+// The baseline across the view (--geometry side): the right camera b metres along the left
+// image's x axis, turned by the cell's vergence about its own y axis towards the left view's axis.
+bool FindPair(const std::vector<Pose>& dataset, const MeshSurface& surface, double baseline, double vergence_degrees,
+              double depth, std::mt19937_64& rng, Pose* left, Pose* right) {
+  const auto place = [&](const Pose& candidate, auto&, auto&) -> std::optional<Pose> {
+    const Eigen::Vector3d side = candidate.rotation * Eigen::Vector3d::UnitX();
+    const Eigen::Vector3d position = candidate.position + baseline * side;
+    if (surface.CastRay(candidate.position, side, baseline + 0.2) || surface.Distance(position) < 0.2) return std::nullopt;
+    Pose turned = Turn(candidate, -vergence_degrees * M_PI / 180, 0, 0);  // towards the left view's axis
+    turned.position = position;
+    return turned;
+  };
+  return FindPairWith(dataset, surface, depth, rng, place, left, right);
+}
+
+// The baseline along the view (--geometry along; an epipole in or near the image, where the
+// rectified path cannot serve): the right camera b metres from the left one along its optical axis
+// turned by `off_axis_degrees` about a random axis across it, ahead of or behind it (random).
 bool FindAlongPair(const std::vector<Pose>& dataset, const MeshSurface& surface, double baseline, double off_axis_degrees,
                    double depth, std::mt19937_64& rng, Pose* left, Pose* right) {
-  const double d = M_PI / 180;
-  std::uniform_int_distribution<std::size_t> pick(0, dataset.size() - 1);
-  std::uniform_real_distribution<double> unit(0, 1);
-  auto sign = [&] { return unit(rng) < 0.5 ? -1.0 : 1.0; };
-  for (int attempt = 0; attempt < 20000; ++attempt) {
-    const Pose candidate = dataset[pick(rng)];
-    const auto hit = surface.CastRay(candidate.position, candidate.OpticalAxis(), 20.0);
-    if (!hit || std::abs(*hit - depth) > 0.15 * depth) continue;
+  const auto place = [&](const Pose& candidate, auto& unit, auto& sign) -> std::optional<Pose> {
     const double azimuth = 2 * M_PI * unit(rng);
     const Eigen::Vector3d across = candidate.rotation * Eigen::Vector3d(std::cos(azimuth), std::sin(azimuth), 0.0);
-    const Eigen::Vector3d direction =
-        sign() * (Eigen::AngleAxisd(off_axis_degrees * d, across) * candidate.OpticalAxis());
-    const auto blocked = surface.CastRay(candidate.position, direction, baseline + 0.2);
+    const Eigen::Vector3d direction = sign() * (Eigen::AngleAxisd(off_axis_degrees * M_PI / 180, across) * candidate.OpticalAxis());
     const Eigen::Vector3d position = candidate.position + baseline * direction;
-    if (blocked || surface.Distance(position) < 0.2) continue;
-    Pose turned = Turn(candidate, sign() * 25 * d * unit(rng), sign() * 10 * d * unit(rng), sign() * 10 * d * unit(rng));
-    turned.position = position;
-    *left = candidate;
-    *right = turned;
-    return true;
-  }
-  return false;
+    if (surface.CastRay(candidate.position, direction, baseline + 0.2) || surface.Distance(position) < 0.2) return std::nullopt;
+    Pose moved = candidate;
+    moved.position = position;
+    return moved;
+  };
+  return FindPairWith(dataset, surface, depth, rng, place, left, right);
 }
 
 struct Row {
@@ -258,7 +265,10 @@ void RunScene(const std::string& name, const TriangleMesh& mesh, const GridOptio
           const std::string chosen = ToString(ChooseMatcher(left, right, camera).matcher);
           for (const std::string& matcher : grid.matchers) {
             Scored scored;
-            if (matcher == "auto" && by_matcher.count(chosen)) {
+            // "both" that the rectified path failed on is where auto runs the sweep instead.
+            const bool reusable = by_matcher.count(chosen) &&
+                                  (chosen != "both" || by_matcher.at(chosen).rectified_share >= grid.reconstruction.min_rectified_share);
+            if (matcher == "auto" && reusable) {
               scored = by_matcher.at(chosen);
             } else {
               ReconstructionOptions options = grid.reconstruction;

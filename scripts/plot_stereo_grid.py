@@ -1,7 +1,10 @@
 #!/usr/bin/python3
 """Heat maps and the target table of a stereo grid run (benchmarks/stereo_grid).
 
-usage: plot_stereo_grid.py DIR [--figures FIGDIR] [--matchers dis,sgbm,both,auto]
+usage: plot_stereo_grid.py DIR [--figures FIGDIR] [--matchers dis,sgbm,both,sweep,auto] [--along]
+
+--along: a grid run with --geometry along (the vergence column is the baseline's angle off the
+optical axis; figures stereo_grid_along_<scene>.png).
 
 Reads DIR/stereo_grid.csv; writes FIGDIR (default DIR)/stereo_grid_<scene>.png: per matcher (rows)
 and surface depth (columns), baseline x vergence cells coloured by the median points per pair,
@@ -19,7 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-MATCHERS = ["dis", "sgbm", "both", "auto"]
+MATCHERS = ["dis", "sgbm", "both", "sweep", "auto"]
 
 
 def load(directory):
@@ -39,7 +42,7 @@ def pooled(rows, column):
     return sum(float(r[column]) * float(r["points"]) for r in rows) / points if points else 0.0
 
 
-def plot_scene(grouped, scene, out):
+def plot_scene(grouped, scene, out, column_label="vergence (deg)"):
     depths = sorted({k[2] for k in grouped if k[0] == scene})
     baselines = sorted({k[3] for k in grouped if k[0] == scene})
     vergences = sorted({k[4] for k in grouped if k[0] == scene})
@@ -62,7 +65,7 @@ def plot_scene(grouped, scene, out):
             ax.set_yticks(range(len(baselines)), ["%g" % b for b in baselines])
             ax.set_title("%s, surface at %g m" % (matcher, depth), fontsize=9)
             if i == len(matchers) - 1:
-                ax.set_xlabel("vergence (deg)")
+                ax.set_xlabel(column_label)
             if j == 0:
                 ax.set_ylabel("baseline (m)")
     fig.colorbar(image, ax=axes, shrink=0.6, label="median points per pair (of 20000)")
@@ -91,12 +94,12 @@ def targets(rows, scene, matcher):
 
 
 def auto_versus_best(grouped, scene):
-    """Cells where auto keeps more than 10 % fewer points than the better of dis and sgbm."""
+    """Cells where auto keeps more than 10 % fewer points than the best of dis, sgbm and sweep."""
     worse, total = 0, 0
     for key, rows in grouped.items():
         if key[0] != scene or key[1] != "auto":
             continue
-        best = max(np.median([float(r["points"]) for r in grouped.get((scene, m) + key[2:], [{"points": 0}])]) for m in ("dis", "sgbm"))
+        best = max(np.median([float(r["points"]) for r in grouped.get((scene, m) + key[2:], [{"points": 0}])]) for m in ("dis", "sgbm", "sweep"))
         total += 1
         worse += np.median([float(r["points"]) for r in rows]) < 0.9 * best
     return worse, total
@@ -117,7 +120,10 @@ def main(argv):
     print("| scene | matcher | pairs | median points | median recall | target cells: pairs < 10 k points | ... of those with co-visible >= 50 % | gross, target cells | beyond 4 sigma, all | median s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for scene in sorted({r["scene"] for r in rows}):
-        plot_scene(grouped, scene, os.path.join(figures, "stereo_grid_%s.png" % scene))
+        if "--along" in argv:
+            plot_scene(grouped, scene, os.path.join(figures, "stereo_grid_along_%s.png" % scene), "baseline off the optical axis (deg)")
+        else:
+            plot_scene(grouped, scene, os.path.join(figures, "stereo_grid_%s.png" % scene))
         for matcher in MATCHERS:
             t = targets(rows, scene, matcher)
             if not t["pairs"]:
@@ -126,7 +132,7 @@ def main(argv):
                 scene, matcher, t["pairs"], t["median_points"], t["median_recall"], t["target_pairs_under_10k"],
                 t["of_them_covisible_50"], 100 * t["target_gross"], 100 * t["all_confident"], t["median_seconds"]))
         worse, total = auto_versus_best(grouped, scene)
-        print("| %s | auto vs better of dis/sgbm | | cells > 10 %% fewer points: %d of %d | | | | | | |" % (scene, worse, total))
+        print("| %s | auto vs best of dis/sgbm/sweep | | cells > 10 %% fewer points: %d of %d | | | | | | |" % (scene, worse, total))
     return 0
 
 
