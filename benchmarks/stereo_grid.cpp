@@ -11,7 +11,7 @@
 // pitch 0-10, roll 0-10 degrees, random signs). Vergence is therefore the turn before the offset;
 // the CSV also gives the angle between the two optical axes as rendered. The automatic matcher is
 // not run again where ChooseMatcher names a matcher already run (it is deterministic), except when
-// its run may differ: the sweep fallback of a pair the rectified path failed on (below).
+// its run may differ: the sweep's second try where "both" keeps little (below).
 // --geometry along puts the baseline along the view instead (FindAlongPair).
 #include <algorithm>
 #include <cmath>
@@ -71,7 +71,6 @@ bool NearDepthEdge(const DepthImage& depth, int u, int v, int radius) {
 struct Scored {
   GrossCauses causes;
   double searched_min = 0, searched_max = 0;  // the rectified path's disparity range (0, 0: not run)
-  double rectified_share = 0;                  // the rectified path's share of textured pixels given a disparity
   int sweep_planes = 0;                        // the plane sweep's planes and spacing (0: not run)
   double sweep_step = 0;
   std::size_t points = 0;
@@ -91,7 +90,6 @@ Scored Score(const ReconstructionResult& result, const Covisibility& covisible, 
   s.matcher_ran = result.report.matcher;
   s.searched_min = result.report.min_disparity;
   s.searched_max = result.report.max_disparity;
-  s.rectified_share = result.report.rectified_share;
   s.sweep_planes = result.report.sweep_planes;
   s.sweep_step = result.report.sweep_plane_step;
   std::vector<double> relative;
@@ -265,9 +263,10 @@ void RunScene(const std::string& name, const TriangleMesh& mesh, const GridOptio
           const std::string chosen = ToString(ChooseMatcher(left, right, camera).matcher);
           for (const std::string& matcher : grid.matchers) {
             Scored scored;
-            // "both" that the rectified path failed on is where auto runs the sweep instead.
+            // Where "both" keeps under auto_retry_share of the budget, auto tries the sweep too.
+            const ReconstructionOptions& r = grid.reconstruction;
             const bool reusable = by_matcher.count(chosen) &&
-                                  (chosen != "both" || by_matcher.at(chosen).rectified_share >= grid.reconstruction.min_rectified_share);
+                                  (chosen != "both" || double(by_matcher.at(chosen).points) >= r.auto_retry_share * r.point_budget);
             if (matcher == "auto" && reusable) {
               scored = by_matcher.at(chosen);
             } else {

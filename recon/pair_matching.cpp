@@ -431,20 +431,6 @@ PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv
       }
     }
   }
-  // The automatic choice: a pair the rectified path failed on as a whole goes to the plane sweep
-  // (explicit "both" keeps DIS as its fallback). On scenic's pairs in the experiment (room, seed 1)
-  // 11 of the 20 co-visible pairs keeping under 1,000 points were such: rectifiable, the baseline
-  // 47-59 degrees off the optical axis, where the rectified views are strongly stretched; DIS
-  // failed its forward-backward check on them as well.
-  if (options.matcher == Matcher::kAuto && matcher == Matcher::kBoth && matchers.sgbm &&
-      matchers.sgbm->textured_share < options.min_rectified_share) {
-    std::ostringstream why;
-    why << "; the rectified path gave disparities to " << 100 * matchers.sgbm->textured_share
-        << " % of its textured pixels: plane sweep";
-    report->matcher_reason += why.str();
-    matchers.sgbm.reset();
-    matcher = Matcher::kSweep;
-  }
   if (matcher == Matcher::kSweep) {
     matchers.sweep = RunPlaneSweep(left, right, left_pose, right_pose, camera, options, report);
     if (!matchers.sweep) matcher = Matcher::kDis;

@@ -76,6 +76,7 @@ void ReconstructionOptions::Check() const {
   if (!(occlusion_edge_step > 0) || !std::isfinite(occlusion_edge_step)) fail("occlusion_edge_step", occlusion_edge_step, "must be finite and positive");
   sgbm.Check();
   sweep.Check();
+  if (!(auto_retry_share >= 0 && auto_retry_share <= 1)) fail("auto_retry_share", auto_retry_share, "must be in [0, 1]");
 }
 
 std::string ReconstructionReport::ToString() const {
@@ -190,6 +191,24 @@ void CheckPairInputs(const GrayImage& left, const GrayImage& right, const Pose& 
 
 }  // namespace
 
+namespace {
+
+// Matching and triangulation under one choice of matcher (the pair already checked).
+ReconstructionResult MatchAndTriangulate(const GrayImage& left, const GrayImage& right, const cv::Mat& a, const cv::Mat& b,
+                                         const Pose& left_pose, const Pose& right_pose, const PinholeCamera& camera,
+                                         const ReconstructionOptions& options) {
+  ReconstructionResult result;
+  const auto start = std::chrono::steady_clock::now();
+  const pair_matching::PairMatchers matchers = pair_matching::RunMatchers(left, right, a, b, left_pose, right_pose, camera, options, &result.report);
+  const auto matches = pair_matching::SelectMatches(left, matchers, camera, options, &result.report);
+  result.report.matched = matches.size();
+  result.report.seconds_matching = SecondsSince(start);
+  TriangulateMatches(camera, left_pose, right_pose, matches, options, &result);
+  return result;
+}
+
+}  // namespace
+
 ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
                                      const Pose& right_pose, const PinholeCamera& camera,
                                      const ReconstructionOptions& options) {
@@ -206,13 +225,24 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
       return result;
     }
   }
-  const auto start = std::chrono::steady_clock::now();
-  const pair_matching::PairMatchers matchers = pair_matching::RunMatchers(left, right, a, b, left_pose, right_pose, camera, options, &result.report);
-  const auto matches = pair_matching::SelectMatches(left, matchers, camera, options, &result.report);
-  result.report.matched = matches.size();
-  result.report.seconds_matching = SecondsSince(start);
-  TriangulateMatches(camera, left_pose, right_pose, matches, options, &result);
-  return result;
+  result = MatchAndTriangulate(left, right, a, b, left_pose, right_pose, camera, options);
+  // The automatic choice's second try: "both" keeping under auto_retry_share of the budget runs
+  // the plane sweep as well, and the pair keeps whichever kept more points.
+  const double wanted = options.auto_retry_share * options.point_budget;
+  if (options.matcher != ReconstructionOptions::Matcher::kAuto || result.report.matcher != "both" ||
+      !(double(result.points.size()) < wanted))
+    return result;
+  ReconstructionOptions sweep = options;
+  sweep.matcher = ReconstructionOptions::Matcher::kSweep;
+  ReconstructionResult second = MatchAndTriangulate(left, right, a, b, left_pose, right_pose, camera, sweep);
+  std::ostringstream why;
+  why << "; both kept " << result.points.size() << " points (under " << wanted << "), the plane sweep "
+      << second.points.size() << ": " << (second.points.size() > result.points.size() ? "sweep" : "both");
+  const double seconds = result.report.seconds_matching + second.report.seconds_matching;
+  ReconstructionResult& kept = second.points.size() > result.points.size() ? second : result;
+  kept.report.matcher_reason = result.report.matcher_reason + why.str();
+  kept.report.seconds_matching = seconds;
+  return std::move(kept);
 }
 
 IntegrationReport IntegrateReconstruction(VoxelMap* map, const ReconstructionResult& result,

@@ -28,7 +28,14 @@ struct ReconstructionOptions {
   //    it searched and refused only on a pair it failed on as a whole (min_rectified_share);
   //  kSweep: plane-sweep stereo (plane_sweep.h) over the searched depths; needs no
   //    rectification (any relative pose with a baseline);
-  //  kAuto: chosen per pair from its geometry by ChooseMatcher.
+  //  kAuto: chosen per pair from its geometry by ChooseMatcher; where that is kBoth and it keeps
+  //    under auto_retry_share of the point budget, the plane sweep runs as well and the pair keeps
+  //    whichever kept more points. Measured on the stereo grid (seed 2, one pair per cell; cells
+  //    where auto keeps > 10 % fewer points than the best of DIS, rectified and sweep; pairs swept
+  //    twice): no retry room 13 / gallery 10 of 90; share 0.05: 11 / 7; 0.25: 9 / 7; 0.5: 6 / 7, on
+  //    27 % of the pairs; always: 3 / 6 on every rectifiable pair. Tried first: the sweep instead of
+  //    both where the rectified path gave disparities to under half its textured pixels, 18 of 90
+  //    on the room (many partial-overlap pairs have a low share and plenty of points).
   enum class Matcher { kAuto, kDis, kSgbm, kBoth, kSweep };
   Matcher matcher = Matcher::kAuto;
   SgbmOptions sgbm;
@@ -45,6 +52,7 @@ struct ReconstructionOptions {
   // only when the rectified path gave disparities to under this share of its textured pixels
   // (it failed on the pair as a whole, and DIS is the fallback); above, the pixel is refused.
   double min_rectified_share = 0.5;
+  double auto_retry_share = 0.5;  // kAuto: the share of point_budget under which the sweep is tried too
   // Matching: OpenCV DIS optical flow in both directions, from preset 0 = ultrafast, 1 = fast or
   // 2 = medium, then these overrides. Measured on a rendered 640 x 480 plane pair at 2 m with a
   // 0.3 m baseline (83 px disparity; README): medium with 8-px patches kept 37 % of the textured
@@ -163,8 +171,9 @@ ReconstructionOptions::Matcher ParseMatcher(const std::string& name);  // throws
 // as few beyond 4 sigma as the rectified path alone (0.06 %, seed 2); a vergence threshold
 // (rectified alone above 25 degrees, the first rule tried) kept fewer (median 13.6 k against 16.6 k
 // on the room, seed 1). On the grid's pairs with the baseline along the view (--geometry along,
-// room, seed 2, all 90 unrectifiable) the sweep kept a median 14.3 k points against DIS's 880, and
-// 12 of the 78 pairs with a co-visible fraction of at least 30 % under 1,000 points against 33.
+// room, seed 2, all 90 unrectifiable) the sweep kept a median 13.4 k points against DIS's 880, and
+// 14 of the 78 pairs with a co-visible fraction of at least 30 % under 1,000 points against 33.
+// (ReconstructPair's kAuto also retries a poor "both" with the sweep: auto_retry_share.)
 struct MatcherChoice {
   ReconstructionOptions::Matcher matcher;
   std::string reason;

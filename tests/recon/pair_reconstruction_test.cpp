@@ -109,9 +109,9 @@ TEST_F(PlanePairTest, FixationPlanePrewarpMatchesVergedLongBaselines) {
 
 // A pair that can be rectified but whose baseline runs 50 degrees off the optical axis, 1.5 m long
 // (the rectified views strongly stretched): the rectified path gives disparities to 13 % of its
-// textured pixels and "both" keeps 70 points; the automatic choice hands the pair to the plane
-// sweep, says why, and keeps most of the budget, accurately.
-TEST_F(PlanePairTest, AutoSendsAPairTheRectifiedPathFailedOnToTheSweep) {
+// textured pixels and "both" keeps 70 points; the automatic choice tries the plane sweep as well,
+// keeps its result (most of the budget, accurately), and says why.
+TEST_F(PlanePairTest, AutoTriesTheSweepWhereBothKeepsLittle) {
   const double off_axis = 50 * M_PI / 180, baseline = 1.5, height = 3.0;
   RenderedPair pair;
   pair.left_pose = LookingDown(0.0, 0.0, height);
@@ -126,7 +126,7 @@ TEST_F(PlanePairTest, AutoSendsAPairTheRectifiedPathFailedOnToTheSweep) {
   const ReconstructionResult a = ReconstructPair(ToGray(pair.left), ToGray(pair.right), pair.left_pose, pair.right_pose, camera, automatic);
   RecordProperty("points_both", std::to_string(b.points.size()));
   RecordProperty("points_auto", std::to_string(a.points.size()));
-  ASSERT_LT(b.report.rectified_share, ReconstructionOptions{}.min_rectified_share) << b.report.ToString();
+  ASSERT_LT(double(b.points.size()), automatic.auto_retry_share * automatic.point_budget) << b.report.ToString();
   EXPECT_EQ(a.report.matcher, "sweep") << a.report.matcher_reason;
   EXPECT_NE(a.report.matcher_reason.find("plane sweep"), std::string::npos) << a.report.matcher_reason;
   EXPECT_GT(a.points.size(), 10000u) << a.report.ToString();
@@ -342,6 +342,12 @@ TEST(ReconstructionOptionsTest, CheckNamesTheRulesFields) {
   EXPECT_TRUE(names(o, "known_depth_margin"));
   o = {}, o.occlusion_edge_radius = -1;
   EXPECT_TRUE(names(o, "occlusion_edge_radius"));
+  o = {}, o.auto_retry_share = 1.5;
+  EXPECT_TRUE(names(o, "auto_retry_share"));
+  o = {}, o.sweep.max_planes = 1;
+  EXPECT_TRUE(names(o, "max_planes"));
+  o = {}, o.sweep.left_right_max_diff = -1;
+  EXPECT_TRUE(names(o, "left_right_max_diff"));
   o = {}, o.occlusion_edge_step = 0;
   EXPECT_TRUE(names(o, "occlusion_edge_step"));
   o = {}, o.min_rectified_share = 1.5;
