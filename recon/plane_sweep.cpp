@@ -150,20 +150,6 @@ std::vector<Tile> CutIntoTiles(const Grid& g, Planes planes) {
   return tiles;
 }
 
-// The start of the window of `window` consecutive bins holding the most.
-int DensestWindow(const std::vector<int>& histogram, int window) {
-  int best_start = 0, best_count = -1, count = 0;
-  for (int i = 0; i < int(histogram.size()); ++i) {  // sliding window sum, ending at i
-    count += histogram[std::size_t(i)];
-    if (i >= window) count -= histogram[std::size_t(i - window)];
-    if (count > best_count) {
-      best_count = count;
-      best_start = std::max(0, i - window + 1);
-    }
-  }
-  return best_start;
-}
-
 // Linear interpolation of the plane list at a fractional index.
 double InverseDepthAt(const std::vector<double>& planes, double index) {
   const int i = std::clamp(int(std::floor(index)), 0, int(planes.size()) - 2);

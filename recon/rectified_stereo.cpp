@@ -213,6 +213,14 @@ std::optional<std::pair<double, double>> CoarseDisparityRange(const cv::Mat& a, 
     }
   if (found < kMinCoarseShare * coarse.rows * coarse.cols) return std::nullopt;
   const int window = std::max(1, int(options.max_disparities / kScale) - 4);
+  const int best_start = DensestWindow(histogram, window);
+  const double start = (coarse_min + best_start - 2) * kScale, end = (coarse_min + best_start + window + 1) * kScale;
+  return std::pair{std::max(lo, start), std::min(hi, end)};
+}
+
+}  // namespace
+
+int DensestWindow(const std::vector<int>& histogram, int window) {
   int best_start = 0, best_count = -1, count = 0;
   for (int i = 0; i < int(histogram.size()); ++i) {  // sliding window sum, ending at i
     count += histogram[std::size_t(i)];
@@ -222,11 +230,8 @@ std::optional<std::pair<double, double>> CoarseDisparityRange(const cv::Mat& a, 
       best_start = std::max(0, i - window + 1);
     }
   }
-  const double start = (coarse_min + best_start - 2) * kScale, end = (coarse_min + best_start + window + 1) * kScale;
-  return std::pair{std::max(lo, start), std::min(hi, end)};
+  return best_start;
 }
-
-}  // namespace
 
 DisparityImage ComputeRectifiedDisparity(const GrayImage& left, const GrayImage& right,
                                          const StereoRectification& r, const PinholeCamera& camera,

@@ -83,6 +83,10 @@ struct DisparityImage {
 std::pair<GrayImage, GrayImage> RectifyImages(const GrayImage& left, const GrayImage& right,
                                               const StereoRectification& rectification, const PinholeCamera& camera);
 
+// The first bin of the `window` consecutive bins of a histogram holding the most (the first such
+// window on ties): the coarse passes' choice of the range to search at full scale.
+int DensestWindow(const std::vector<int>& histogram, int window);
+
 // Rectifies both images and runs cv::StereoSGBM (3-way mode) over the disparities of depths
 // [min_depth, max_depth]. When that range is wider than options.max_disparities, a coarse pass
 // (images reduced 4 times) finds the window of the scene's disparities first; when it finds none
