@@ -147,43 +147,31 @@ PixelMatch SgbmMatch(const RectifiedMatcher& sgbm, const Eigen::Vector2d& p, con
 }
 
 
-// The plane sweep's match of grid pixel p: its depth projected into the right image.
-PixelMatch SweepMatch(const PairMatchers& matchers, const Eigen::Vector2d& p, const GrayImage& left,
-                      ReconstructionReport* report) {
+// The plane sweep's match of grid pixel p (its depth projected into the right image), or nullopt
+// with the reason counted.
+std::optional<Eigen::Vector2d> SweepPixel(const PairMatchers& matchers, const Eigen::Vector2d& p, const GrayImage& left,
+                                          ReconstructionReport* report) {
   const PlaneSweep& sweep = *matchers.sweep;
   const long k = sweep.Index(p);
-  if (k < 0) throw std::logic_error("SweepMatch: pixel off the sweep's grid");
+  if (k < 0) throw std::logic_error("SweepPixel: pixel off the sweep's grid");
   switch (sweep.status[std::size_t(k)]) {
     case SweepStatus::kMatched: break;
-    case SweepStatus::kOutOfImage: return {MatchStatus::kOutOfImage, p};
-    case SweepStatus::kNoMatch: return {MatchStatus::kPhotometric, p};
-    case SweepStatus::kOcclusionEdge: return {MatchStatus::kOcclusionEdge, p};
-    case SweepStatus::kAmbiguous: ++report->rejected_ambiguous; return {MatchStatus::kNotSearched, p};
-    case SweepStatus::kAtRangeEnd: return {MatchStatus::kRejected, p};
-    case SweepStatus::kInconsistent: ++report->rejected_forward_backward; return {MatchStatus::kNotSearched, p};
+    case SweepStatus::kOutOfImage: ++report->rejected_out_of_image; return std::nullopt;
+    case SweepStatus::kNoMatch: ++report->rejected_photometric; return std::nullopt;
+    case SweepStatus::kOcclusionEdge: ++report->rejected_occlusion_edge; return std::nullopt;
+    case SweepStatus::kAmbiguous: ++report->rejected_ambiguous; return std::nullopt;
+    case SweepStatus::kAtRangeEnd: ++report->rejected_no_disparity; return std::nullopt;
+    case SweepStatus::kInconsistent: ++report->rejected_forward_backward; return std::nullopt;
   }
   const Eigen::Vector3d world =
       matchers.left_pose.CameraToWorld(double(sweep.depth[std::size_t(k)]) * matchers.camera.PixelToRay(p.x(), p.y()));
   const Eigen::Vector3d in_right = matchers.right_pose.WorldToCamera(world);
-  if (!(in_right.z() > 0)) return {MatchStatus::kOutOfImage, p};
-  const Eigen::Vector2d q = matchers.camera.Project(in_right);
-  if (!InsideImage(q, left)) return {MatchStatus::kOutOfImage, q};
-  return {MatchStatus::kMatched, q};
-}
-
-// The plane sweep alone: its match or the counted reason.
-std::optional<Eigen::Vector2d> SweepPixel(const PairMatchers& matchers, const Eigen::Vector2d& p, const GrayImage& left,
-                                          ReconstructionReport* report) {
-  const PixelMatch m = SweepMatch(matchers, p, left, report);
-  switch (m.status) {
-    case MatchStatus::kMatched: return m.right;
-    case MatchStatus::kOutOfImage: ++report->rejected_out_of_image; break;
-    case MatchStatus::kPhotometric: ++report->rejected_photometric; break;
-    case MatchStatus::kOcclusionEdge: ++report->rejected_occlusion_edge; break;
-    case MatchStatus::kRejected: ++report->rejected_no_disparity; break;
-    case MatchStatus::kNotSearched: break;  // ambiguous or inconsistent, counted by SweepMatch
+  const Eigen::Vector2d q = in_right.z() > 0 ? matchers.camera.Project(in_right) : Eigen::Vector2d(-1, -1);
+  if (!InsideImage(q, left)) {
+    ++report->rejected_out_of_image;
+    return std::nullopt;
   }
-  return std::nullopt;
+  return q;
 }
 
 // The match p -> q (original pixels) in the check's rectified views, through UniqueAlongRow.

@@ -118,7 +118,7 @@ struct ReconstructionReport {
   std::string degenerate_reason;  // non-empty when the pair gave no points by construction
   std::size_t pixels_sampled = 0;
   std::size_t rejected_low_texture = 0;
-  std::size_t rejected_forward_backward = 0;
+  std::size_t rejected_forward_backward = 0;  // DIS's forward-backward check, the sweep's left-right check
   std::size_t rejected_out_of_image = 0;
   std::size_t rejected_no_disparity = 0;    // the rectified path had no consistent disparity
   std::size_t rejected_disagreement = 0;    // kBoth: the two matchers disagreed
