@@ -109,11 +109,27 @@ void SweepTile(const cv::Mat& left, const cv::Mat& right, const std::vector<Eige
     cv::Mat m(3, 3, CV_64F);
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 3; ++b) m.at<double>(a, b) = ht(a, b);
+    for (int y = y0; y <= y1; ++y) inside[std::size_t(y - y0)] = InsideInterval(h, y, right.cols, right.rows);
+    const auto window_inside = [&](int u, int v) {
+      const Interval& top = inside[std::size_t(v - r - y0)];
+      const Interval& bottom = inside[std::size_t(v + r - y0)];
+      return u - r >= top.lo && u + r <= top.hi && u - r >= bottom.lo && u + r <= bottom.hi;
+    };
+    bool any_inside = false;  // no window of the tile inside the right image: no warp (the same NaNs)
+    for (int j = t.j0; j < t.j1 && !any_inside; ++j)
+      for (int i = t.i0; i < t.i1 && !any_inside; ++i) {
+        const std::size_t k = std::size_t(j) * std::size_t(g.columns) + std::size_t(i);
+        any_inside = !std::isnan(lw.sum[k]) && window_inside(g.U(i), g.V(j));
+      }
+    if (!any_inside) {
+      for (int j = t.j0; j < t.j1; ++j)
+        for (int i = t.i0; i < t.i1; ++i) (*curves)[std::size_t(j) * std::size_t(g.columns) + std::size_t(i)].Add(NAN, false, min_zncc);
+      continue;
+    }
     cv::warpPerspective(right, warped, m, left_tile.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 0);
     cv::multiply(left_tile, warped, product);
     cv::integral(warped, sum, sq, CV_64F, CV_64F);
     cv::integral(product, cross, CV_64F);
-    for (int y = y0; y <= y1; ++y) inside[std::size_t(y - y0)] = InsideInterval(h, y, right.cols, right.rows);
     for (int j = t.j0; j < t.j1; ++j)
       for (int i = t.i0; i < t.i1; ++i) {
         const std::size_t k = std::size_t(j) * std::size_t(g.columns) + std::size_t(i);
@@ -123,9 +139,7 @@ void SweepTile(const cv::Mat& left, const cv::Mat& right, const std::vector<Eige
           curve.Add(NAN, false, min_zncc);
           continue;
         }
-        const Interval& top = inside[std::size_t(v - r - y0)];
-        const Interval& bottom = inside[std::size_t(v + r - y0)];
-        if (!(u - r >= top.lo && u + r <= top.hi && u - r >= bottom.lo && u + r <= bottom.hi)) {
+        if (!window_inside(u, v)) {
           curve.Add(NAN, false, min_zncc);
           continue;
         }
