@@ -264,9 +264,8 @@ void RunScene(const std::string& name, const TriangleMesh& mesh, const GridOptio
           for (const std::string& matcher : grid.matchers) {
             Scored scored;
             // Where "both" keeps under auto_retry_share of the budget, auto tries the sweep too.
-            const ReconstructionOptions& r = grid.reconstruction;
             const bool reusable = by_matcher.count(chosen) &&
-                                  (chosen != "both" || double(by_matcher.at(chosen).points) >= r.auto_retry_share * r.point_budget);
+                                  (chosen != "both" || !AutoTriesTheSweep(grid.reconstruction, by_matcher.at(chosen).points));
             if (matcher == "auto" && reusable) {
               scored = by_matcher.at(chosen);
             } else {

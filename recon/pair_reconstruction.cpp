@@ -191,6 +191,10 @@ void CheckPairInputs(const GrayImage& left, const GrayImage& right, const Pose& 
 
 }  // namespace
 
+bool AutoTriesTheSweep(const ReconstructionOptions& options, std::size_t points_kept) {
+  return double(points_kept) < options.auto_retry_share * options.point_budget;
+}
+
 namespace {
 
 // Matching and triangulation under one choice of matcher (the pair already checked).
@@ -228,15 +232,16 @@ ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& rig
   result = MatchAndTriangulate(left, right, a, b, left_pose, right_pose, camera, options);
   // The automatic choice's second try: "both" keeping under auto_retry_share of the budget runs
   // the plane sweep as well, and the pair keeps whichever kept more points.
-  const double wanted = options.auto_retry_share * options.point_budget;
-  if (options.matcher != ReconstructionOptions::Matcher::kAuto || result.report.matcher != "both" ||
-      !(double(result.points.size()) < wanted))
+  using Matcher = ReconstructionOptions::Matcher;
+  if (options.matcher != Matcher::kAuto || result.report.matcher != ToString(Matcher::kBoth) ||
+      !AutoTriesTheSweep(options, result.points.size()))
     return result;
   ReconstructionOptions sweep = options;
-  sweep.matcher = ReconstructionOptions::Matcher::kSweep;
+  sweep.matcher = Matcher::kSweep;
   ReconstructionResult second = MatchAndTriangulate(left, right, a, b, left_pose, right_pose, camera, sweep);
   std::ostringstream why;
-  why << "; both kept " << result.points.size() << " points (under " << wanted << "), the plane sweep "
+  why << "; both kept " << result.points.size() << " points (under " << options.auto_retry_share * options.point_budget
+      << "), the plane sweep "
       << second.points.size() << ": " << (second.points.size() > result.points.size() ? "sweep" : "both");
   const double seconds = result.report.seconds_matching + second.report.seconds_matching;
   ReconstructionResult& kept = second.points.size() > result.points.size() ? second : result;

@@ -180,6 +180,10 @@ struct MatcherChoice {
 };
 MatcherChoice ChooseMatcher(const Pose& left, const Pose& right, const PinholeCamera& camera);
 
+// Whether kAuto, having run "both" and kept `points_kept`, tries the plane sweep as well (under
+// auto_retry_share of the point budget).
+bool AutoTriesTheSweep(const ReconstructionOptions& options, std::size_t points_kept);
+
 // Pixel correspondences (left pixel, right pixel) to points: triangulation, the rejection rules
 // and covariances. Shared by the image path and the synthetic sensor.
 void TriangulateMatches(const PinholeCamera& camera, const Pose& left, const Pose& right,

@@ -105,10 +105,6 @@ void SweepTile(const cv::Mat& left, const cv::Mat& right, const std::vector<Eige
   std::vector<Interval> inside(static_cast<std::size_t>(y1 - y0 + 1));
   for (int plane = t.p0; plane < t.p1; ++plane) {
     const Eigen::Matrix3d& h = homographies[std::size_t(plane)];
-    const Eigen::Matrix3d ht = h * shift;
-    cv::Mat m(3, 3, CV_64F);
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) m.at<double>(a, b) = ht(a, b);
     for (int y = y0; y <= y1; ++y) inside[std::size_t(y - y0)] = InsideInterval(h, y, right.cols, right.rows);
     const auto window_inside = [&](int u, int v) {
       const Interval& top = inside[std::size_t(v - r - y0)];
@@ -126,6 +122,10 @@ void SweepTile(const cv::Mat& left, const cv::Mat& right, const std::vector<Eige
         for (int i = t.i0; i < t.i1; ++i) (*curves)[std::size_t(j) * std::size_t(g.columns) + std::size_t(i)].Add(NAN, false, min_zncc);
       continue;
     }
+    const Eigen::Matrix3d ht = h * shift;
+    cv::Mat m(3, 3, CV_64F);
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) m.at<double>(a, b) = ht(a, b);
     cv::warpPerspective(right, warped, m, left_tile.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 0);
     cv::multiply(left_tile, warped, product);
     cv::integral(warped, sum, sq, CV_64F, CV_64F);
@@ -135,11 +135,7 @@ void SweepTile(const cv::Mat& left, const cv::Mat& right, const std::vector<Eige
         const std::size_t k = std::size_t(j) * std::size_t(g.columns) + std::size_t(i);
         SweepCurve& curve = (*curves)[k];
         const int u = g.U(i), v = g.V(j);
-        if (std::isnan(lw.sum[k])) {
-          curve.Add(NAN, false, min_zncc);
-          continue;
-        }
-        if (!window_inside(u, v)) {
+        if (std::isnan(lw.sum[k]) || !window_inside(u, v)) {
           curve.Add(NAN, false, min_zncc);
           continue;
         }
@@ -300,7 +296,7 @@ void CheckAtSubPlaneDepth(const GrayImage& left, const GrayImage& right, const P
     for (int i = 0; i < sweep->columns; ++i) {
       const std::size_t k = std::size_t(j) * std::size_t(sweep->columns) + std::size_t(i);
       if (sweep->status[k] != SweepStatus::kMatched) continue;
-      const Eigen::Vector2i p(sweep->stride / 2 + i * sweep->stride, sweep->stride / 2 + j * sweep->stride);
+      const Eigen::Vector2i p = sweep->Pixel(i, j);
       const double z = WarpedWindowZncc(left, p, right, PrewarpHomography(left_pose, right_pose, camera, sweep->depth[k]), rules.radius);
       sweep->score[k] = float(z);
       if (z >= rules.min_zncc) continue;  // NaN fails
@@ -437,10 +433,6 @@ std::pair<int, int> ImageWindow(const CoarsePlanes& coarse, int planes, int max_
   return {start, std::min(planes, start + max_planes)};
 }
 
-}  // namespace
-
-namespace {
-
 // One direction of the sweep: the planes, the coarse pass and its tiles, the sweep.
 PlaneSweep SweepOneWay(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
                        const PinholeCamera& camera, double min_depth, double max_depth, int stride, const SweepRules& rules,
@@ -468,6 +460,11 @@ PlaneSweep SweepOneWay(const GrayImage& left, const GrayImage& right, const Pose
   sweep.coarse_reason = coarse_reason;
   for (const Tile& t : tiles) sweep.planes_swept += std::size_t(t.p1 - t.p0) * std::size_t(t.i1 - t.i0) * std::size_t(t.j1 - t.j0);
   return sweep;
+}
+
+// The point at `depth` along the optical axis on pixel p of camera `from`, in camera `to`'s frame.
+Eigen::Vector3d InCamera(const Pose& from, const Pose& to, const PinholeCamera& camera, const Eigen::Vector2d& p, double depth) {
+  return to.WorldToCamera(from.CameraToWorld(depth * camera.PixelToRay(p.x(), p.y())));
 }
 
 // The depth along the optical axis at pixel q, bilinear from the four grid pixels around it when
@@ -500,8 +497,7 @@ std::optional<std::pair<double, double>> RightDepths(const PlaneSweep& sweep, co
     for (int i = 0; i < sweep.columns; ++i) {
       const std::size_t k = std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i);
       if (sweep.status[k] != SweepStatus::kMatched) continue;
-      const Eigen::Vector3d ray = camera.PixelToRay(sweep.stride / 2 + i * sweep.stride, sweep.stride / 2 + j * sweep.stride);
-      const double z = right_pose.WorldToCamera(left_pose.CameraToWorld(double(sweep.depth[k]) * ray)).z();
+      const double z = InCamera(left_pose, right_pose, camera, sweep.Pixel(i, j).cast<double>(), sweep.depth[k]).z();
       if (!(z > 0)) continue;
       lo = std::min(lo, z);
       hi = std::max(hi, z);
@@ -518,13 +514,13 @@ void CheckLeftRight(const PlaneSweep& right_sweep, const Pose& left_pose, const 
     for (int i = 0; i < sweep->columns; ++i) {
       const std::size_t k = std::size_t(j) * std::size_t(sweep->columns) + std::size_t(i);
       if (sweep->status[k] != SweepStatus::kMatched) continue;
-      const Eigen::Vector2d p(sweep->stride / 2 + i * sweep->stride, sweep->stride / 2 + j * sweep->stride);
-      const Eigen::Vector3d in_right = right_pose.WorldToCamera(left_pose.CameraToWorld(double(sweep->depth[k]) * camera.PixelToRay(p.x(), p.y())));
+      const Eigen::Vector2d p = sweep->Pixel(i, j).cast<double>();
+      const Eigen::Vector3d in_right = InCamera(left_pose, right_pose, camera, p, sweep->depth[k]);
       bool consistent = false;
       if (in_right.z() > 0) {
         const Eigen::Vector2d q = camera.Project(in_right);
         if (const auto z = DepthAt(right_sweep, q)) {
-          const Eigen::Vector3d back = left_pose.WorldToCamera(right_pose.CameraToWorld(*z * camera.PixelToRay(q.x(), q.y())));
+          const Eigen::Vector3d back = InCamera(right_pose, left_pose, camera, q, *z);
           consistent = back.z() > 0 && (camera.Project(back) - p).norm() <= max_diff;
         }
       }

@@ -122,8 +122,9 @@ struct PlaneSweep {
   std::vector<float> depth;            // per grid pixel: the depth along the left optical axis (NaN unless matched)
   std::vector<float> plane_score;      // per grid pixel: the best plane's ZNCC (NaN if none)
   std::vector<float> score;            // per grid pixel: the ZNCC at the sub-plane depth of a candidate (NaN if none)
-  // The grid pixel of left pixel p, or -1 when p is not a grid pixel.
+  // The grid pixel of left pixel p, or -1 when p is not a grid pixel; and the pixel of grid (i, j).
   long Index(const Eigen::Vector2d& p) const;
+  Eigen::Vector2i Pixel(int i, int j) const { return {stride / 2 + i * stride, stride / 2 + j * stride}; }
 };
 
 // The planes between min_depth and max_depth (0 < min_depth < max_depth): spaced uniformly in the
