@@ -361,6 +361,8 @@ int main(int argc, char** argv) {
       else if (flag == "--unique-match") grid.reconstruction.require_unique_match = value == "on";
       else if (flag == "--min-rectified-share") grid.reconstruction.min_rectified_share = std::stod(value);
       else if (flag == "--geometry") grid.geometry = value;
+      else if (flag == "--slant-radius") grid.reconstruction.sweep.slant_radius = std::stoi(value);
+      else if (flag == "--edge-at-invalid") grid.reconstruction.occlusion_edge_at_invalid = value == "on";
       else throw std::invalid_argument("unknown option " + flag);
     }
     for (const std::string& scene : scenes)
@@ -370,7 +372,7 @@ int main(int argc, char** argv) {
     grid.reconstruction.Check();
   } catch (const std::exception& e) {
     std::cerr << "stereo_grid: " << e.what() << "\nusage: stereo_grid [--out DIR] [--pairs N] [--seed S] "
-                 "[--scenes room|gallery|both] [--geometry side|along] [--matchers dis,sgbm,both,sweep,auto] [--min-zncc X] [--zncc-radius R] [--occlusion-radius R] [--unique-match on|off] [--min-rectified-share X]\n";
+                 "[--scenes room|gallery|both] [--geometry side|along] [--matchers dis,sgbm,both,sweep,auto] [--min-zncc X] [--zncc-radius R] [--occlusion-radius R] [--unique-match on|off] [--min-rectified-share X] [--slant-radius CELLS] [--edge-at-invalid on|off]\n";
     return 2;
   }
   std::vector<scenic::Row> rows;

@@ -50,6 +50,16 @@ Eigen::Matrix3d PrewarpHomography(const Pose& left, const Pose& right, const Pin
   return k * m * k.inverse();
 }
 
+Eigen::Matrix3d PlaneHomography(const Pose& left, const Pose& right, const PinholeCamera& camera, const Eigen::Vector3d& normal,
+                                double distance) {
+  if (!(distance > 0) || !normal.allFinite()) throw std::invalid_argument("PlaneHomography: need a finite normal and distance > 0");
+  const Eigen::Matrix3d rotation = (right.rotation.conjugate() * left.rotation).toRotationMatrix();
+  const Eigen::Vector3d translation = right.rotation.conjugate() * (left.position - right.position);
+  Eigen::Matrix3d k;
+  k << camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1;
+  return k * (rotation + translation * normal.transpose() / distance) * k.inverse();
+}
+
 void ReconstructionOptions::Check() const {
   const OptionCheckFailure fail("ReconstructionOptions");
   if (dis_preset < 0 || dis_preset > 2) fail("dis_preset", dis_preset, "must be 0, 1 or 2");

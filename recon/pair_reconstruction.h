@@ -203,6 +203,13 @@ double FixationDepth(const Pose& left, const Pose& right, const PinholeCamera& c
 // plane_depth <= 0 the plane at infinity, K R K^-1 (rotation only).
 Eigen::Matrix3d PrewarpHomography(const Pose& left, const Pose& right, const PinholeCamera& camera, double plane_depth);
 
+// The same for any plane n^T X = distance of the left camera's frame (n a unit normal, distance >
+// 0: the plane's distance from the left camera centre): K (R + t n^T / distance) K^-1. The plane
+// sweep's slanted windows (SweepRules::slant_radius). Throws std::invalid_argument for distance
+// <= 0 or a non-finite normal.
+Eigen::Matrix3d PlaneHomography(const Pose& left, const Pose& right, const PinholeCamera& camera, const Eigen::Vector3d& normal,
+                                double distance);
+
 ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
                                      const Pose& right_pose, const PinholeCamera& camera,
                                      const ReconstructionOptions& options = {});

@@ -9,6 +9,7 @@
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <Eigen/Eigenvalues>
 #include <tbb/parallel_for.h>
 
 #include "geometry/option_check.h"
@@ -197,6 +198,7 @@ void PlaneSweepOptions::Check() const {
   if (min_planes_for_coarse_pass < 3) fail("min_planes_for_coarse_pass", min_planes_for_coarse_pass, "must be >= 3");
   if (!(left_right_max_diff >= 0)) fail("left_right_max_diff", left_right_max_diff, "must be >= 0 (0: no check)");
   if (occlusion_edge_radius < 0) fail("occlusion_edge_radius", occlusion_edge_radius, "must be >= 0");
+  if (slant_radius < 0) fail("slant_radius", slant_radius, "must be >= 0 (0: no slanted windows)");
 }
 
 void SweepCurve::Add(float score, bool inside, double min_zncc) {
@@ -287,11 +289,49 @@ std::pair<std::vector<double>, double> SweepPlanes(const Pose& left, const Pose&
 
 namespace {
 
+// The slanted window's plane at grid pixel (i, j), from the candidates' depths `depth` (NaN: no
+// candidate): the grid pixels within `radius` cells whose depth lies within 10 % of the pixel's
+// (at least 6 of them, the pixel included) give 3D points in the left camera; the normal is their
+// scatter's direction of least extent (when the points span a plane: the middle extent at least 10
+// times the least), oriented away from the camera (n^T X > 0 on the plane). nullopt when the points are too few or do not span
+// a plane, or the plane is seen at a grazing angle (normal over 80 degrees off the pixel's ray).
+std::optional<Eigen::Vector3d> FittedNormal(const PlaneSweep& sweep, const std::vector<float>& depth,
+                                            const PinholeCamera& camera, int i, int j, int radius) {
+  const float centre = depth[std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i)];
+  std::vector<Eigen::Vector3d> points;
+  for (int dj = -radius; dj <= radius; ++dj)
+    for (int di = -radius; di <= radius; ++di) {
+      const int a = i + di, b = j + dj;
+      if (a < 0 || b < 0 || a >= sweep.columns || b >= sweep.rows) continue;
+      const float z = depth[std::size_t(b) * std::size_t(sweep.columns) + std::size_t(a)];
+      if (!(std::abs(z - centre) <= 0.1f * centre)) continue;  // NaN: no candidate
+      const Eigen::Vector2i p = sweep.Pixel(a, b);
+      points.push_back(double(z) * camera.PixelToRay(p.x(), p.y()));
+    }
+  if (points.size() < 6) return std::nullopt;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& x : points) mean += x;
+  mean /= double(points.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& x : points) scatter += (x - mean) * (x - mean).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(scatter);  // eigenvalues increasing
+  if (solver.info() != Eigen::Success || !(solver.eigenvalues()(1) >= 10 * solver.eigenvalues()(0))) return std::nullopt;
+  Eigen::Vector3d normal = solver.eigenvectors().col(0).normalized();
+  const Eigen::Vector2i p = sweep.Pixel(i, j);
+  const Eigen::Vector3d ray = camera.PixelToRay(p.x(), p.y()).normalized();
+  if (normal.dot(ray) < 0) normal = -normal;
+  if (!(normal.dot(ray) >= std::cos(80 * M_PI / 180))) return std::nullopt;
+  return normal;
+}
+
 // The photometric check of each candidate at its sub-plane depth (WarpedWindowZncc under that
-// depth's homography), rows in parallel: below min_zncc (or flat, or off the image) it is kNoMatch.
+// depth's homography), then, where that fails, on its slanted window's plane (FittedNormal, when
+// slant_radius > 0); rows in parallel: below min_zncc (or flat, or off the image) it is kNoMatch.
 void CheckAtSubPlaneDepth(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
-                          const PinholeCamera& camera, const SweepRules& rules, PlaneSweep* sweep,
+                          const PinholeCamera& camera, const SweepRules& rules, int slant_radius, PlaneSweep* sweep,
                           std::vector<double>* plane_index) {
+  const std::vector<float> candidate_depth = sweep->depth;  // the rows below change sweep->depth
+  sweep->normal.assign(candidate_depth.size(), Eigen::Vector3f::Zero());
   tbb::parallel_for(0, sweep->rows, [&](int j) {
     for (int i = 0; i < sweep->columns; ++i) {
       const std::size_t k = std::size_t(j) * std::size_t(sweep->columns) + std::size_t(i);
@@ -300,6 +340,18 @@ void CheckAtSubPlaneDepth(const GrayImage& left, const GrayImage& right, const P
       const double z = WarpedWindowZncc(left, p, right, PrewarpHomography(left_pose, right_pose, camera, sweep->depth[k]), rules.radius);
       sweep->score[k] = float(z);
       if (z >= rules.min_zncc) continue;  // NaN fails
+      if (slant_radius > 0) {
+        if (const auto normal = FittedNormal(*sweep, candidate_depth, camera, i, j, slant_radius)) {
+          const Eigen::Vector3d point = double(sweep->depth[k]) * camera.PixelToRay(p.x(), p.y());
+          const double slanted =
+              WarpedWindowZncc(left, p, right, PlaneHomography(left_pose, right_pose, camera, *normal, normal->dot(point)), rules.radius);
+          if (slanted >= rules.min_zncc) {
+            sweep->score[k] = float(slanted);
+            sweep->normal[k] = normal->cast<float>();
+            continue;
+          }
+        }
+      }
       sweep->status[k] = SweepStatus::kNoMatch;
       sweep->depth[k] = NAN;
       (*plane_index)[k] = NAN;
@@ -308,10 +360,11 @@ void CheckAtSubPlaneDepth(const GrayImage& left, const GrayImage& right, const P
 }
 
 // The sweep over the given planes (inverse depths, increasing), each tile over its own range of
-// them (its curves' ends are its range's ends: a best plane at either is refused).
+// them (its curves' ends are its range's ends: a best plane at either is refused); slanted windows
+// within slant_radius grid cells (0: none).
 PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
                          const PinholeCamera& camera, std::vector<double> planes, double step, const Grid& g,
-                         const SweepRules& rules, const std::vector<Tile>& tiles) {
+                         const SweepRules& rules, const std::vector<Tile>& tiles, int slant_radius) {
   PlaneSweep sweep;
   sweep.inverse_depths = std::move(planes);
   sweep.largest_step = step;
@@ -344,7 +397,7 @@ PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Po
         plane_index[k] = t.p0 + index;
         sweep.depth[k] = float(1 / InverseDepthAt(sweep.inverse_depths, plane_index[k]));
       }
-  CheckAtSubPlaneDepth(left, right, left_pose, right_pose, camera, rules, &sweep, &plane_index);
+  CheckAtSubPlaneDepth(left, right, left_pose, right_pose, camera, rules, slant_radius, &sweep, &plane_index);
   RefuseOcclusionEdges(plane_index, rules, &sweep);
   return sweep;
 }
@@ -361,7 +414,7 @@ struct CoarsePlanes {
 };
 std::optional<CoarsePlanes> CoarsePass(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
                                        const Pose& right_pose, const PinholeCamera& camera, const std::vector<double>& planes,
-                                       double min_zncc) {
+                                       double min_zncc, int slant_radius) {
   cv::Mat ca = opencv::AsMat(left), cb = opencv::AsMat(right);
   for (int level = 0; level < kCoarseLevels; ++level) {
     cv::pyrDown(ca, ca);
@@ -383,7 +436,8 @@ std::optional<CoarsePlanes> CoarsePass(const GrayImage& left, const GrayImage& r
   rules.occlusion_edge_radius = 0;
   const Grid g{1, coarse.width, coarse.height, kCoarseRadius};
   const PlaneSweep sweep = SweepOnPlanes(opencv::ToGray(ca), opencv::ToGray(cb), left_pose, right_pose, coarse, coarse_planes,
-                                         1.0, g, rules, CutIntoTiles(g, [&](const Tile&) { return std::pair{0, int(coarse_planes.size())}; }));
+                                         1.0, g, rules, CutIntoTiles(g, [&](const Tile&) { return std::pair{0, int(coarse_planes.size())}; }),
+                                         slant_radius);
   CoarsePlanes out{g.columns, g.rows, std::vector<int>(sweep.status.size(), -1)};
   int found = 0;
   for (std::size_t k = 0; k < sweep.status.size(); ++k) {
@@ -443,7 +497,7 @@ PlaneSweep SweepOneWay(const GrayImage& left, const GrayImage& right, const Pose
   const Grid g{stride, (left.width - stride / 2 + stride - 1) / stride, (left.height - stride / 2 + stride - 1) / stride, rules.radius};
   const int count = int(planes.size());
   std::optional<CoarsePlanes> coarse;
-  if (count > options.min_planes_for_coarse_pass) coarse = CoarsePass(left, right, left_pose, right_pose, camera, planes, rules.min_zncc);
+  if (count > options.min_planes_for_coarse_pass) coarse = CoarsePass(left, right, left_pose, right_pose, camera, planes, rules.min_zncc, options.slant_radius);
   std::vector<Tile> tiles;
   std::string coarse_reason;
   if (coarse) {
@@ -456,7 +510,8 @@ PlaneSweep SweepOneWay(const GrayImage& left, const GrayImage& right, const Pose
     tiles = CutIntoTiles(g, [&](const Tile&) { return std::pair{0, int(planes.size())}; });
     coarse_reason = "the coarse pass found no reliable depths: the whole range, planes spaced wider";
   }
-  PlaneSweep sweep = SweepOnPlanes(left, right, left_pose, right_pose, camera, std::move(planes), step, g, rules, tiles);
+  PlaneSweep sweep = SweepOnPlanes(left, right, left_pose, right_pose, camera, std::move(planes), step, g, rules, tiles,
+                                   options.slant_radius);
   sweep.coarse_reason = coarse_reason;
   for (const Tile& t : tiles) sweep.planes_swept += std::size_t(t.p1 - t.p0) * std::size_t(t.i1 - t.i0) * std::size_t(t.j1 - t.j0);
   return sweep;

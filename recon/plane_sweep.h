@@ -7,7 +7,8 @@
 // the plane's homography, and every sampled left pixel scores the plane by the ZNCC of its
 // (2 r + 1)^2 window against the warped window. The score's parabola through the best plane and
 // its two neighbours gives a sub-plane depth. A pixel keeps it when
-//  - the ZNCC of its window under that depth's homography passes the photometric check,
+//  - the ZNCC of its window under that depth's homography passes the photometric check (or, where
+//    the fronto-parallel window fails, a window slanted to the plane its neighbours' depths span),
 //  - the planes reaching the threshold form one run (the sweep's uniqueness rule, as
 //    UniqueAlongRow's on a rectified row),
 //  - the best plane is not at an end of the planes swept (the true depth may lie beyond),
@@ -63,6 +64,19 @@ struct PlaneSweepOptions {
   // (its flat squares are regions without depths). 6 around steps and 4 around regions without
   // depths: Aloe 0.09 % / 3.2 k, the board 0.00 % / 9.3 k.
   int occlusion_edge_radius = 6;
+  // Slanted windows: a candidate whose window fails the photometric check fronto-parallel at its
+  // sub-plane depth is checked once more on the plane through its point with the normal fitted to
+  // the candidates' points around it (the grid pixels within slant_radius grid cells whose depth lies
+  // within 10 % of its own, at least 6, not seen at a grazing angle: FittedNormal). A surface seen
+  // obliquely from a wide baseline is foreshortened differently in the two views, and a
+  // fronto-parallel window there does not correlate even at the true depth: on the stereo grid's
+  // wide pairs (1-1.5 m at 2 m) 6-38 % of the co-visible textured pixels reach 0.9 fronto-parallel
+  // at the true depth, 73-96 % on the true tangent plane. The depth stays the sweep's; the normal
+  // only shapes the window. Measured on the stereo grid (seed 2, one pair per cell, the sweep alone,
+  // 0 -> 2): median points side room 11.2 k -> 14.8 k, side gallery 12.9 k -> 13.3 k, along room
+  // 13.4 k -> 14.3 k, along gallery 11.8 k -> 12.6 k; gross errors and points beyond 4 sigma unchanged
+  // (0.00 % beyond 4 sigma on all four). 0 = off.
+  int slant_radius = 2;
   void Check() const;  // throws std::invalid_argument naming the field
 };
 
@@ -122,6 +136,9 @@ struct PlaneSweep {
   std::vector<float> depth;            // per grid pixel: the depth along the left optical axis (NaN unless matched)
   std::vector<float> plane_score;      // per grid pixel: the best plane's ZNCC (NaN if none)
   std::vector<float> score;            // per grid pixel: the ZNCC at the sub-plane depth of a candidate (NaN if none)
+  // Per grid pixel: the unit normal (left camera, oriented away from it) of the slanted window that
+  // passed the photometric check; zero where the fronto-parallel window passed or the pixel is not matched.
+  std::vector<Eigen::Vector3f> normal;
   // The grid pixel of left pixel p, or -1 when p is not a grid pixel; and the pixel of grid (i, j).
   long Index(const Eigen::Vector2d& p) const;
   Eigen::Vector2i Pixel(int i, int j) const { return {stride / 2 + i * stride, stride / 2 + j * stride}; }

@@ -191,6 +191,26 @@ TEST(PrewarpHomographyTest, MapsPlanePointsBetweenTheViews) {
   EXPECT_EQ(FixationDepth(left, LookingDown(0.5, 0.0, 2.0), camera), 0.0);  // parallel axes: none
 }
 
+// Any plane: a camera looking forward and down sees the ground z = 0 obliquely; its plane in the
+// left camera's frame is n^T X = d with n = R^T (0, 0, -1) (away from the camera, which is above it)
+// and d the camera's height. By hand as above: the projections of ground points into both cameras.
+TEST(PlaneHomographyTest, MapsPointsOfAnOrientedPlaneBetweenTheViews) {
+  PinholeCamera camera;
+  const Pose left = Pose::FromPositionYawPitch({0, 0, 1.2}, 0.3, -0.5);
+  const Pose right = Pose::FromPositionYawPitch({0.4, 0.9, 1.0}, 0.0, -0.6);
+  const Eigen::Vector3d normal = left.rotation.conjugate() * Eigen::Vector3d(0, 0, -1);
+  const Eigen::Matrix3d h = PlaneHomography(left, right, camera, normal, 1.2);
+  for (const Eigen::Vector3d& world : {Eigen::Vector3d(2.0, 0.5, 0), Eigen::Vector3d(3.0, 1.5, 0), Eigen::Vector3d(1.8, 1.1, 0)}) {
+    const Eigen::Vector2d pl = camera.Project(left.WorldToCamera(world)), pr = camera.Project(right.WorldToCamera(world));
+    const Eigen::Vector3d mapped = h * Eigen::Vector3d(pl.x(), pl.y(), 1);
+    EXPECT_LT((mapped.head<2>() / mapped.z() - pr).norm(), 1e-6);
+  }
+  // The fronto-parallel plane at depth d is the normal +z at distance d.
+  EXPECT_LT((PlaneHomography(left, right, camera, Eigen::Vector3d::UnitZ(), 2.5) - PrewarpHomography(left, right, camera, 2.5)).norm(), 1e-9);
+  EXPECT_THROW(PlaneHomography(left, right, camera, normal, 0.0), std::invalid_argument);
+  EXPECT_THROW(PlaneHomography(left, right, camera, Eigen::Vector3d(NAN, 0, 1), 1.0), std::invalid_argument);
+}
+
 // At 2 m with a 0.3 m baseline: median relative depth error under 1 % and at least 60 % of the
 // textured surface's pixels (those the right camera also sees) matched both ways.
 TEST_F(PlanePairTest, DepthAccuracyAndMatchedFraction) {

@@ -29,6 +29,16 @@ bool WindowInside(const Eigen::Matrix3d& h, const Eigen::Vector2i& p, int r, con
   return true;
 }
 
+// The homography of the window a matched grid pixel k (pixel p) passed the photometric check on:
+// the fronto-parallel plane at its depth, or its slanted window's plane through its point.
+Eigen::Matrix3d CheckedWindowHomography(const PlaneSweep& sweep, std::size_t k, const Eigen::Vector2i& p, const Pose& left,
+                                        const Pose& right, const PinholeCamera& camera) {
+  const Eigen::Vector3d normal = sweep.normal[k].cast<double>();
+  if (normal.isZero()) return PrewarpHomography(left, right, camera, sweep.depth[k]);
+  const Eigen::Vector3d point = double(sweep.depth[k]) * camera.PixelToRay(p.x(), p.y());
+  return PlaneHomography(left, right, camera, normal, normal.dot(point));
+}
+
 SweepCurve CurveOf(const std::vector<float>& scores, double min_zncc = 0.9) {
   SweepCurve curve;
   for (const float s : scores) curve.Add(s, !std::isnan(s), min_zncc);
@@ -154,8 +164,8 @@ TEST(PlaneSweepTest, FastScoresAreTheOracleCurve) {
     ++matched;
     const double oracle_depth = 1 / (sweep.inverse_depths[std::size_t(std::floor(oracle_index))]);
     same_plane += std::abs(sweep.depth[k] - oracle_depth) / oracle_depth < 0.02;
-    // The check at the sub-plane depth is the oracle's score there.
-    EXPECT_NEAR(sweep.score[k], WarpedWindowZncc(a, p, b, PrewarpHomography(s.left, s.right, s.camera, sweep.depth[k]), rules.radius), 1e-6);
+    // The check at the sub-plane depth is the oracle's score there, on the window's plane.
+    EXPECT_NEAR(sweep.score[k], WarpedWindowZncc(a, p, b, CheckedWindowHomography(sweep, k, p, s.left, s.right, s.camera), rules.radius), 1e-6);
   }
   EXPECT_GT(compared, 200);
   EXPECT_GT(matched, 100);
@@ -224,6 +234,67 @@ TEST(PlaneSweepTest, ForwardMotionReconstructsTheGround) {
                    std::to_string(ReconstructPair(a, b, s.left, right, s.camera, options).points.size()));
     RecordProperty(turn == 0 ? "sweep_points_straight" : "sweep_points_turned", std::to_string(r.points.size()));
   }
+}
+
+// The ground seen obliquely (cameras 1 m up looking 34 degrees down, 1 m apart, their views 26
+// degrees apart in yaw): the ground is foreshortened and turned differently in the two views; at
+// its true depth 18 % of the pixels' windows reach 0.9 fronto-parallel, 92 % on the ground's plane.
+// Slanted windows match more pixels, as accurately, on roughly the ground's normal; their score is
+// the oracle's on that plane; without them (slant_radius 0) every window is fronto-parallel. The
+// occlusion rules and the left-right check are off: on this pair they leave under 200 matches
+// either way (the matches are patchy, and the rule around regions without depths takes most).
+TEST(PlaneSweepTest, SlantedWindowsMatchObliqueGround) {
+  const EmbreeDevice device;
+  const MeshScene scene(device, GroundPlane());
+  const PinholeCamera camera;
+  const Pose left = Pose::FromPositionYawPitch({0, 0, 1.0}, 0.35, -0.6);
+  const Pose right = Pose::FromPositionYawPitch({0.55, -0.85, 1.0}, 0.8, -0.6);
+  const GrayImage a = ToGray(Render(scene, left, camera)), b = ToGray(Render(scene, right, camera));
+  SweepRules rules;
+  rules.occlusion_edge_radius = 0;
+  rules.invalid_edge_radius = 0;
+  PlaneSweepOptions slanted, fronto;
+  slanted.left_right_max_diff = fronto.left_right_max_diff = 0;
+  fronto.slant_radius = 0;
+  const PlaneSweep with = SweepPair(a, b, left, right, camera, 0.5, 8.0, 2, rules, slanted);
+  const PlaneSweep without = SweepPair(a, b, left, right, camera, 0.5, 8.0, 2, rules, fronto);
+  const Eigen::Vector3d ground_normal = left.rotation.conjugate() * Eigen::Vector3d(0, 0, -1);  // away from the camera
+  const auto relative_error = [&](const PlaneSweep& sweep, int i, int j) {
+    const Eigen::Vector2i p = sweep.Pixel(i, j);
+    const double true_depth = 1.0 / -(left.rotation * camera.PixelToRay(p.x(), p.y())).z();  // the ground from 1 m up
+    return std::abs(sweep.depth[std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i)] - true_depth) / true_depth;
+  };
+  int matched_with = 0, matched_without = 0, gross_with = 0, gross_without = 0, slanted_windows = 0;
+  std::vector<double> relative, angles;
+  for (int j = 0; j < with.rows; ++j)
+    for (int i = 0; i < with.columns; ++i) {
+      const std::size_t k = std::size_t(j) * std::size_t(with.columns) + std::size_t(i);
+      EXPECT_TRUE(without.normal[k].isZero());
+      if (without.status[k] == SweepStatus::kMatched) {
+        ++matched_without;
+        gross_without += relative_error(without, i, j) > 0.05;
+      }
+      if (with.status[k] != SweepStatus::kMatched) continue;
+      ++matched_with;
+      relative.push_back(relative_error(with, i, j));
+      gross_with += relative.back() > 0.05;
+      if (with.normal[k].isZero()) continue;
+      const Eigen::Vector2i p = with.Pixel(i, j);
+      if (slanted_windows++ % 50 == 0)
+        EXPECT_NEAR(with.score[k], WarpedWindowZncc(a, p, b, CheckedWindowHomography(with, k, p, left, right, camera), rules.radius), 1e-6);
+      angles.push_back(std::acos(std::clamp(with.normal[k].cast<double>().dot(ground_normal), -1.0, 1.0)) * 180 / M_PI);
+    }
+  RecordProperty("matched_fronto_parallel", matched_without);
+  RecordProperty("matched_slanted", matched_with);
+  ASSERT_GT(matched_with, matched_without * 5 / 4) << "fronto-parallel only: " << matched_without;
+  ASSERT_GT(slanted_windows, matched_with / 5);
+  EXPECT_LE(double(gross_with) / matched_with, double(gross_without) / matched_without + 0.005);
+  std::nth_element(relative.begin(), relative.begin() + long(relative.size() / 2), relative.end());
+  EXPECT_LT(relative[relative.size() / 2], 0.02);
+  std::nth_element(angles.begin(), angles.begin() + long(angles.size() / 2), angles.end());
+  EXPECT_LT(angles[angles.size() / 2], 20.0) << "median angle of the slanted windows' normals to the ground's";
+  fronto.slant_radius = -1;
+  EXPECT_THROW(fronto.Check(), std::invalid_argument);
 }
 
 TEST(PlaneSweepTest, BadInputThrows) {
