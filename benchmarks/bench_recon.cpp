@@ -80,14 +80,14 @@ BENCHMARK(BM_ReconstructPair)->ArgName("populated")->Arg(0)->Arg(1)->Unit(benchm
 // without the uniqueness check and the occlusion-boundary rule (the rectified path before them),
 // 5 = DIS without the uniqueness check, 6 = the plane sweep, 7 = the plane sweep over the depths
 // the map would know (the rendered left depth's range: the experiment's case after the first
-// pairs), 8 = the plane sweep without its left-right check. Integrated into a map holding an
-// earlier pair (the steady state).
+// pairs), 8 = the plane sweep without its left-right check, 9 = the plane sweep without slanted
+// windows. Integrated into a map holding an earlier pair (the steady state).
 void BM_PairByMatcher(benchmark::State& state) {
   const RoomPair& p = Pair();
   ReconstructionOptions options;
   using Matcher = ReconstructionOptions::Matcher;
-  const Matcher matchers[9] = {Matcher::kDis, Matcher::kDis,   Matcher::kSgbm,  Matcher::kBoth, Matcher::kSgbm,
-                               Matcher::kDis, Matcher::kSweep, Matcher::kSweep, Matcher::kSweep};
+  const Matcher matchers[10] = {Matcher::kDis, Matcher::kDis,   Matcher::kSgbm,  Matcher::kBoth,  Matcher::kSgbm,
+                                Matcher::kDis, Matcher::kSweep, Matcher::kSweep, Matcher::kSweep, Matcher::kSweep};
   const int variant = int(state.range(0));
   options.matcher = matchers[variant];
   if (variant == 0) options.min_zncc = -1;
@@ -102,6 +102,7 @@ void BM_PairByMatcher(benchmark::State& state) {
     }
   }
   if (variant == 8) options.sweep.left_right_max_diff = 0;
+  if (variant == 9) options.sweep.slant_radius = 0;
   VoxelMap earlier;
   IntegrateReconstruction(&earlier, SimulatePair(p.left_depth, p.right_depth, p.left_pose, p.right_pose, p.camera, options, 3),
                           p.left_pose, p.right_pose);
@@ -121,7 +122,7 @@ void BM_PairByMatcher(benchmark::State& state) {
   state.counters["points"] = double(report.kept);
   state.counters["matching_ms"] = report.seconds_matching * 1000;
 }
-BENCHMARK(BM_PairByMatcher)->ArgName("matcher")->DenseRange(0, 8)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_PairByMatcher)->ArgName("matcher")->DenseRange(0, 9)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_SimulatePair(benchmark::State& state) {
   const RoomPair& p = Pair();
@@ -158,5 +159,7 @@ int main(int argc, char** argv) {
        Ratio{"sweep_known_depths_over_sweep_time", "BM_PairByMatcher/matcher:7/real_time",
              "BM_PairByMatcher/matcher:6/real_time", "real_time", 0.0},
        Ratio{"sweep_one_way_over_sweep_time", "BM_PairByMatcher/matcher:8/real_time",
+             "BM_PairByMatcher/matcher:6/real_time", "real_time", 0.0},
+       Ratio{"sweep_fronto_parallel_over_sweep_time", "BM_PairByMatcher/matcher:9/real_time",
              "BM_PairByMatcher/matcher:6/real_time", "real_time", 0.0}});
 }

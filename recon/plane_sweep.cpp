@@ -169,8 +169,11 @@ double InverseDepthAt(const std::vector<double>& planes, double index) {
 }
 
 // The matched grid pixels next to a step of the sweep's depths (in planes) or to a pixel without
-// one become kOcclusionEdge (NearDisparityEdges on the grid, its step and radius scaled to it).
-void RefuseOcclusionEdges(const std::vector<double>& plane_index, const SweepRules& rules, PlaneSweep* sweep) {
+// one become kOcclusionEdge (NearDisparityEdges on the grid, its step and radius scaled to it);
+// with options.occlusion_across_gaps, beside a pixel without one only where that region is an
+// occlusion (GapIsOcclusion).
+void RefuseOcclusionEdges(const std::vector<double>& plane_index, const SweepRules& rules, const PlaneSweepOptions& options,
+                          PlaneSweep* sweep) {
   if (rules.occlusion_edge_radius <= 0) return;
   DisparityImage grid;
   grid.width = sweep->columns;
@@ -182,8 +185,15 @@ void RefuseOcclusionEdges(const std::vector<double>& plane_index, const SweepRul
   std::vector<std::uint8_t> near_invalid(near_step.size(), 0);
   if (rules.occlusion_edge_at_invalid && rules.invalid_edge_radius > 0)
     near_invalid = NearDisparityEdges(grid, INFINITY, cells(rules.invalid_edge_radius), true);
-  for (std::size_t k = 0; k < near_step.size(); ++k)
-    if ((near_step[k] || near_invalid[k]) && sweep->status[k] == SweepStatus::kMatched) {
+  const int max_cells = cells(options.occlusion_gap_walk);
+  for (int j = 0; j < sweep->rows; ++j)
+    for (int i = 0; i < sweep->columns; ++i) {
+      const std::size_t k = std::size_t(j) * std::size_t(sweep->columns) + std::size_t(i);
+      if (sweep->status[k] != SweepStatus::kMatched) continue;
+      const bool occluded_gap = near_invalid[k] && (!options.occlusion_across_gaps ||
+                                                    GapIsOcclusion(plane_index, sweep->columns, sweep->rows, i, j,
+                                                                   cells(rules.invalid_edge_radius), max_cells));
+      if (!near_step[k] && !occluded_gap) continue;
       sweep->status[k] = SweepStatus::kOcclusionEdge;
       sweep->depth[k] = NAN;
     }
@@ -199,6 +209,7 @@ void PlaneSweepOptions::Check() const {
   if (!(left_right_max_diff >= 0)) fail("left_right_max_diff", left_right_max_diff, "must be >= 0 (0: no check)");
   if (occlusion_edge_radius < 0) fail("occlusion_edge_radius", occlusion_edge_radius, "must be >= 0");
   if (slant_radius < 0) fail("slant_radius", slant_radius, "must be >= 0 (0: no slanted windows)");
+  if (occlusion_gap_walk < 1) fail("occlusion_gap_walk", occlusion_gap_walk, "must be >= 1");
 }
 
 void SweepCurve::Add(float score, bool inside, double min_zncc) {
@@ -361,10 +372,10 @@ void CheckAtSubPlaneDepth(const GrayImage& left, const GrayImage& right, const P
 
 // The sweep over the given planes (inverse depths, increasing), each tile over its own range of
 // them (its curves' ends are its range's ends: a best plane at either is refused); slanted windows
-// within slant_radius grid cells (0: none).
+// and the occlusion rule across gaps as `options` say.
 PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
                          const PinholeCamera& camera, std::vector<double> planes, double step, const Grid& g,
-                         const SweepRules& rules, const std::vector<Tile>& tiles, int slant_radius) {
+                         const SweepRules& rules, const std::vector<Tile>& tiles, const PlaneSweepOptions& options) {
   PlaneSweep sweep;
   sweep.inverse_depths = std::move(planes);
   sweep.largest_step = step;
@@ -397,8 +408,8 @@ PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Po
         plane_index[k] = t.p0 + index;
         sweep.depth[k] = float(1 / InverseDepthAt(sweep.inverse_depths, plane_index[k]));
       }
-  CheckAtSubPlaneDepth(left, right, left_pose, right_pose, camera, rules, slant_radius, &sweep, &plane_index);
-  RefuseOcclusionEdges(plane_index, rules, &sweep);
+  CheckAtSubPlaneDepth(left, right, left_pose, right_pose, camera, rules, options.slant_radius, &sweep, &plane_index);
+  RefuseOcclusionEdges(plane_index, rules, options, &sweep);
   return sweep;
 }
 
@@ -414,7 +425,7 @@ struct CoarsePlanes {
 };
 std::optional<CoarsePlanes> CoarsePass(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
                                        const Pose& right_pose, const PinholeCamera& camera, const std::vector<double>& planes,
-                                       double min_zncc, int slant_radius) {
+                                       double min_zncc, const PlaneSweepOptions& options) {
   cv::Mat ca = opencv::AsMat(left), cb = opencv::AsMat(right);
   for (int level = 0; level < kCoarseLevels; ++level) {
     cv::pyrDown(ca, ca);
@@ -437,7 +448,7 @@ std::optional<CoarsePlanes> CoarsePass(const GrayImage& left, const GrayImage& r
   const Grid g{1, coarse.width, coarse.height, kCoarseRadius};
   const PlaneSweep sweep = SweepOnPlanes(opencv::ToGray(ca), opencv::ToGray(cb), left_pose, right_pose, coarse, coarse_planes,
                                          1.0, g, rules, CutIntoTiles(g, [&](const Tile&) { return std::pair{0, int(coarse_planes.size())}; }),
-                                         slant_radius);
+                                         options);
   CoarsePlanes out{g.columns, g.rows, std::vector<int>(sweep.status.size(), -1)};
   int found = 0;
   for (std::size_t k = 0; k < sweep.status.size(); ++k) {
@@ -497,7 +508,7 @@ PlaneSweep SweepOneWay(const GrayImage& left, const GrayImage& right, const Pose
   const Grid g{stride, (left.width - stride / 2 + stride - 1) / stride, (left.height - stride / 2 + stride - 1) / stride, rules.radius};
   const int count = int(planes.size());
   std::optional<CoarsePlanes> coarse;
-  if (count > options.min_planes_for_coarse_pass) coarse = CoarsePass(left, right, left_pose, right_pose, camera, planes, rules.min_zncc, options.slant_radius);
+  if (count > options.min_planes_for_coarse_pass) coarse = CoarsePass(left, right, left_pose, right_pose, camera, planes, rules.min_zncc, options);
   std::vector<Tile> tiles;
   std::string coarse_reason;
   if (coarse) {
@@ -510,8 +521,7 @@ PlaneSweep SweepOneWay(const GrayImage& left, const GrayImage& right, const Pose
     tiles = CutIntoTiles(g, [&](const Tile&) { return std::pair{0, int(planes.size())}; });
     coarse_reason = "the coarse pass found no reliable depths: the whole range, planes spaced wider";
   }
-  PlaneSweep sweep = SweepOnPlanes(left, right, left_pose, right_pose, camera, std::move(planes), step, g, rules, tiles,
-                                   options.slant_radius);
+  PlaneSweep sweep = SweepOnPlanes(left, right, left_pose, right_pose, camera, std::move(planes), step, g, rules, tiles, options);
   sweep.coarse_reason = coarse_reason;
   for (const Tile& t : tiles) sweep.planes_swept += std::size_t(t.p1 - t.p0) * std::size_t(t.i1 - t.i0) * std::size_t(t.j1 - t.j0);
   return sweep;
@@ -604,6 +614,30 @@ PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& 
   CheckLeftRight(back, left_pose, right_pose, camera, options.left_right_max_diff, &sweep);
   sweep.planes_swept += back.planes_swept;
   return sweep;
+}
+
+bool GapIsOcclusion(const std::vector<double>& plane_index, int columns, int rows, int i, int j, int radius,
+                    int max_cells) {
+  if (columns < 1 || rows < 1 || plane_index.size() != std::size_t(columns) * std::size_t(rows) || i < 0 || j < 0 ||
+      i >= columns || j >= rows || !std::isfinite(plane_index[std::size_t(j) * std::size_t(columns) + std::size_t(i)]))
+    throw std::invalid_argument("GapIsOcclusion: need a grid of columns x rows and a pixel of it with a depth");
+  const auto index = [&](int a, int b) { return plane_index[std::size_t(b) * std::size_t(columns) + std::size_t(a)]; };
+  const auto inside = [&](int a, int b) { return a >= 0 && b >= 0 && a < columns && b < rows; };
+  const double own = index(i, j);
+  for (int dj = -1; dj <= 1; ++dj)
+    for (int di = -1; di <= 1; ++di) {
+      if (di == 0 && dj == 0) continue;
+      int gap = 1;  // the first pixel without a depth along the walk
+      while (gap <= radius && inside(i + gap * di, j + gap * dj) && std::isfinite(index(i + gap * di, j + gap * dj))) ++gap;
+      if (gap > radius || !inside(i + gap * di, j + gap * dj)) continue;  // no gap this way
+      const bool behind = inside(i - di, j - dj) && std::isfinite(index(i - di, j - dj));
+      const double gradient = behind ? own - index(i - di, j - dj) : 0.0;
+      int n = gap + 1;
+      while (n <= gap + max_cells && inside(i + n * di, j + n * dj) && !std::isfinite(index(i + n * di, j + n * dj))) ++n;
+      if (n > gap + max_cells || !inside(i + n * di, j + n * dj)) return true;  // the far side is unknown
+      if (std::abs(index(i + n * di, j + n * dj) - (own + n * gradient)) > 1.0) return true;
+    }
+  return false;
 }
 
 double WarpedWindowZncc(const GrayImage& left, const Eigen::Vector2i& p, const GrayImage& right, const Eigen::Matrix3d& h,

@@ -64,6 +64,13 @@ struct PlaneSweepOptions {
   // (its flat squares are regions without depths). 6 around steps and 4 around regions without
   // depths: Aloe 0.09 % / 3.2 k, the board 0.00 % / 9.3 k.
   int occlusion_edge_radius = 6;
+  // Around regions without depths, the occlusion rule refuses only where the region is an occlusion
+  // (the depth across it differs from the pixel's, extrapolated, by more than the step rule allows;
+  // or the far side lies more than occlusion_gap_walk pixels away): on surfaces seen obliquely
+  // from a wide baseline, matches are patchy and the holes between them are not occlusions. false:
+  // every matched pixel within the image path's radius of a region without depths is refused.
+  bool occlusion_across_gaps = true;
+  int occlusion_gap_walk = 64;  // pixels
   // Slanted windows: a candidate whose window fails the photometric check fronto-parallel at its
   // sub-plane depth is checked once more on the plane through its point with the normal fitted to
   // the candidates' points around it (the grid pixels within slant_radius grid cells whose depth lies
@@ -156,6 +163,25 @@ std::pair<std::vector<double>, double> SweepPlanes(const Pose& left, const Pose&
 PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
                      const PinholeCamera& camera, double min_depth, double max_depth, int stride,
                      const SweepRules& rules, const PlaneSweepOptions& options);
+
+// The sweep's occlusion rule around regions without depths (PlaneSweepOptions::occlusion_across_gaps),
+// on the grid's plane indices: whether a region without depths near grid pixel (i, j) is an
+// occlusion, not a hole in the matches: walking from the pixel in any of the 8 grid directions, a pixel without a depth within
+// `radius` cells, then across those to the first pixel with one, within max_cells more; that
+// pixel's plane index differs by more than one plane from the pixel's, extrapolated along the
+// walk (by the step to its neighbour on the other side; none when that one has no depth); or no
+// pixel with a depth is reached (the far side is unknown). A half-occluded strip beside a nearer
+// surface is as wide as the displacement jump across it, and the pixels on its near side whose
+// windows reached into the nearer surface carry its depth: across the strip lies the farther one.
+// The far side must agree within one plane (the sweep's resolution, max_plane_step pixels): the
+// step rule's allowance (occlusion_edge_step per pixel, 4 planes per grid cell) let through, on
+// Middlebury's Aloe, the points of the pot beside the leaves that carry a leaf's depth (0.43 % of the
+// sweep's points beyond 4 sigma; one plane: 0.19 %; the rule around every region without depths:
+// 0.09 %, with 3.2 k points scored there against 4.7 k, and 9.3 k on the chessboard rig's board
+// against 26.2 k). Throws std::invalid_argument unless plane_index is columns x rows (row-major,
+// NaN: no depth) and (i, j) one of its pixels with a depth.
+bool GapIsOcclusion(const std::vector<double>& plane_index, int columns, int rows, int i, int j, int radius,
+                    int max_cells);
 
 // The oracle of the sweep's score: the ZNCC of the left window around integer pixel p and the
 // right image sampled (bilinearly, in double) at h applied to each of the window's pixels; NaN when

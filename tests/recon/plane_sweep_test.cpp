@@ -236,6 +236,37 @@ TEST(PlaneSweepTest, ForwardMotionReconstructsTheGround) {
   }
 }
 
+// By hand, on a 12 x 9 grid of plane indices (NaN: no depth), the pixel (3, 4) walking right (and
+// diagonally, the same):
+//  - a ramp rising 0.5 planes per cell with a hole at columns 5-6: across it column 7 holds
+//    3 + 4 x 0.5 = 5 as extrapolated: a hole, not an occlusion;
+//  - column 7 at 6.5 (1.5 planes off the extrapolation): an occlusion; at 5.9: within one plane;
+//  - the hole reaching the grid's edge, or wider than max_cells: the far side unknown, an occlusion;
+//  - the hole 3 cells away with radius 2: not near the pixel.
+TEST(GapIsOcclusionTest, HandBuiltGrids) {
+  const int columns = 12, rows = 9;
+  const auto ramp = [&](std::initializer_list<int> holes) {
+    std::vector<double> g(std::size_t(columns * rows));
+    for (int j = 0; j < rows; ++j)
+      for (int i = 0; i < columns; ++i) g[std::size_t(j * columns + i)] = 0.5 * i + 1.5;
+    for (const int i : holes)
+      for (int j = 0; j < rows; ++j) g[std::size_t(j * columns + i)] = NAN;
+    return g;
+  };
+  std::vector<double> g = ramp({5, 6});
+  EXPECT_FALSE(GapIsOcclusion(g, columns, rows, 3, 4, 2, 32));
+  for (int j = 0; j < rows; ++j) g[std::size_t(j * columns + 7)] = 6.5;
+  EXPECT_TRUE(GapIsOcclusion(g, columns, rows, 3, 4, 2, 32));
+  for (int j = 0; j < rows; ++j) g[std::size_t(j * columns + 7)] = 5.9;
+  EXPECT_FALSE(GapIsOcclusion(g, columns, rows, 3, 4, 2, 32));
+  EXPECT_TRUE(GapIsOcclusion(ramp({5, 6, 7, 8, 9, 10, 11}), columns, rows, 3, 4, 2, 32));
+  EXPECT_TRUE(GapIsOcclusion(ramp({5, 6, 7, 8}), columns, rows, 3, 4, 2, 3));
+  EXPECT_FALSE(GapIsOcclusion(ramp({6, 7}), columns, rows, 3, 4, 2, 32));
+  EXPECT_TRUE(GapIsOcclusion(ramp({6, 7, 8, 9, 10, 11}), columns, rows, 3, 4, 3, 32));
+  EXPECT_THROW(GapIsOcclusion(ramp({3}), columns, rows, 3, 4, 2, 32), std::invalid_argument);
+  EXPECT_THROW(GapIsOcclusion(g, columns, rows + 1, 3, 4, 2, 32), std::invalid_argument);
+}
+
 // The ground seen obliquely (cameras 1 m up looking 34 degrees down, 1 m apart, their views 26
 // degrees apart in yaw): the ground is foreshortened and turned differently in the two views; at
 // its true depth 18 % of the pixels' windows reach 0.9 fronto-parallel, 92 % on the ground's plane.
@@ -295,6 +326,46 @@ TEST(PlaneSweepTest, SlantedWindowsMatchObliqueGround) {
   EXPECT_LT(angles[angles.size() / 2], 20.0) << "median angle of the slanted windows' normals to the ground's";
   fronto.slant_radius = -1;
   EXPECT_THROW(fronto.Check(), std::invalid_argument);
+}
+
+// Holes that are not occlusions: the forward-motion pair over the ground with 12 squares of 40 x 40
+// px of the left image made flat (no window there matches). Refusing every match within 4 px of a
+// region without depths (the rule before occlusion_across_gaps) refuses a ring around each hole;
+// across gaps the far side continues the ground and the ring stays, with no gross error more.
+TEST(PlaneSweepTest, HolesOnOneSurfaceAreNotOcclusions) {
+  SweepScene s;
+  GrayImage a = ToGray(Render(s.scene, s.left, s.camera));
+  const GrayImage b = ToGray(Render(s.scene, s.right, s.camera));
+  for (int square = 0; square < 12; ++square) {
+    const int x0 = 60 + 130 * (square % 4), y0 = 70 + 130 * (square / 4);
+    for (int y = y0; y < y0 + 40; ++y)
+      for (int x = x0; x < x0 + 40; ++x) a.pixels[std::size_t(y) * std::size_t(a.width) + std::size_t(x)] = 128;
+  }
+  PlaneSweepOptions across, everywhere;
+  everywhere.occlusion_across_gaps = false;
+  const auto count = [&](const PlaneSweep& sweep, int* gross) {
+    int matched = 0;
+    for (int j = 0; j < sweep.rows; ++j)
+      for (int i = 0; i < sweep.columns; ++i) {
+        const std::size_t k = std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i);
+        if (sweep.status[k] != SweepStatus::kMatched) continue;
+        ++matched;
+        const Eigen::Vector2i p = sweep.Pixel(i, j);
+        const double true_depth = 3.0 / -(s.left.rotation * s.camera.PixelToRay(p.x(), p.y())).z();  // the ground from 3 m up
+        *gross += std::abs(sweep.depth[k] - true_depth) > 0.05 * true_depth;
+      }
+    return matched;
+  };
+  int gross_across = 0, gross_everywhere = 0;
+  const int kept_across = count(SweepPair(a, b, s.left, s.right, s.camera, 1.0, 8.0, 2, {}, across), &gross_across);
+  const int kept_everywhere = count(SweepPair(a, b, s.left, s.right, s.camera, 1.0, 8.0, 2, {}, everywhere), &gross_everywhere);
+  RecordProperty("kept_across_gaps", kept_across);
+  RecordProperty("kept_rule_everywhere", kept_everywhere);
+  // A hole is 20 x 20 grid pixels; its ring within 2 cells (4 px), (20 + 4)^2 - 20^2 = 176 grid
+  // pixels, a little more where the edge mask spreads one cell past it: measured 29.6 k against
+  // 27.2 k (202 per hole). Asserted: at least half the rings.
+  EXPECT_GT(kept_across, kept_everywhere + 12 * 88) << "rule everywhere: " << kept_everywhere;
+  EXPECT_LE(gross_across, gross_everywhere + kept_across / 1000);
 }
 
 TEST(PlaneSweepTest, BadInputThrows) {
