@@ -12,7 +12,8 @@
 //  - the planes reaching the threshold form one run (the sweep's uniqueness rule, as
 //    UniqueAlongRow's on a rectified row),
 //  - the best plane is not at an end of the planes swept (the true depth may lie beyond),
-//  - it is not near an occlusion boundary (NearDisparityEdges on the grid of sampled pixels),
+//  - it is not near an occlusion boundary (NearDisparityEdges on the grid of sampled pixels; near a
+//    region without depths only where that region is an occlusion, GapIsOcclusion),
 //  - the sweep from the right camera leads back to it (the left-right check).
 // Wide depth ranges go coarse to fine (PlaneSweepOptions). Measured: the stereo grid's pairs with
 // the baseline along the view, real photographs (README).
