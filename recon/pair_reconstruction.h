@@ -35,7 +35,11 @@ struct ReconstructionOptions {
   //    twice): no retry room 13 / gallery 10 of 90; share 0.05: 11 / 7; 0.25: 9 / 7; 0.5: 6 / 7, on
   //    27 % of the pairs; always: 3 / 6 on every rectifiable pair. Tried first: the sweep instead of
   //    both where the rectified path gave disparities to under half its textured pixels, 18 of 90
-  //    on the room (many partial-overlap pairs have a low share and plenty of points).
+  //    on the room (many partial-overlap pairs have a low share and plenty of points). With the
+  //    sweep's slanted windows and occlusion rule across gaps (the sweep alone then kept more than
+  //    both in most cells): 0.5: 7 / 8; 0.75: 4 / 1; 1, the sweep wherever both left part of the
+  //    budget: 1 / 1, on 61 % of the rectifiable pairs (0.75 and 1 from the grid's runs of both and
+  //    the sweep on the same pairs). 1 is the default: the retry's cost is time, its gain points.
   enum class Matcher { kAuto, kDis, kSgbm, kBoth, kSweep };
   Matcher matcher = Matcher::kAuto;
   SgbmOptions sgbm;
@@ -52,7 +56,7 @@ struct ReconstructionOptions {
   // only when the rectified path gave disparities to under this share of its textured pixels
   // (it failed on the pair as a whole, and DIS is the fallback); above, the pixel is refused.
   double min_rectified_share = 0.5;
-  double auto_retry_share = 0.5;  // kAuto: the share of point_budget under which the sweep is tried too
+  double auto_retry_share = 1.0;  // kAuto: the share of point_budget under which the sweep is tried too
   // Matching: OpenCV DIS optical flow in both directions, from preset 0 = ultrafast, 1 = fast or
   // 2 = medium, then these overrides. Measured on a rendered 640 x 480 plane pair at 2 m with a
   // 0.3 m baseline (83 px disparity; README): medium with 8-px patches kept 37 % of the textured

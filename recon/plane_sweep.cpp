@@ -335,6 +335,50 @@ std::optional<Eigen::Vector3d> FittedNormal(const PlaneSweep& sweep, const std::
   return normal;
 }
 
+// WarpedWindowZncc, faster: the window's four corners decide whether every sample lies inside the
+// right image and in front of its camera (the third coordinate is affine in the pixel, so positive
+// at the corners means positive over the square; the image of the square is then a convex
+// quadrilateral, inside the convex image when its corners are), and the homography advances by its
+// first column along a row instead of a product per sample. The same value up to rounding (the
+// oracle tests compare the sweep's scores with WarpedWindowZncc).
+double FastWarpedWindowZncc(const GrayImage& left, const Eigen::Vector2i& p, const GrayImage& right, const Eigen::Matrix3d& h,
+                            int radius) {
+  const int u0 = p.x() - radius, v0 = p.y() - radius, u1 = p.x() + radius, v1 = p.y() + radius;
+  if (u0 < 0 || v0 < 0 || u1 >= left.width || v1 >= left.height) return NAN;
+  for (const int u : {u0, u1})
+    for (const int v : {v0, v1}) {
+      const Eigen::Vector3d x = h * Eigen::Vector3d(u, v, 1.0);
+      if (!(x.z() > 0)) return NAN;
+      const double qx = x.x() / x.z(), qy = x.y() / x.z();
+      if (!(qx >= 0 && qy >= 0 && qx <= right.width - 1 && qy <= right.height - 1)) return NAN;
+    }
+  const Eigen::Vector3d step = h.col(0);
+  const std::uint8_t* image = right.pixels.data();
+  const int width = right.width;
+  double sa = 0, saa = 0, sb = 0, sbb = 0, sab = 0;
+  for (int v = v0; v <= v1; ++v) {
+    Eigen::Vector3d x = h * Eigen::Vector3d(u0, v, 1.0);
+    const std::uint8_t* row = left.pixels.data() + std::size_t(v) * std::size_t(left.width);
+    for (int u = u0; u <= u1; ++u, x += step) {
+      const double w = 1 / x.z(), qx = x.x() * w, qy = x.y() * w;
+      // Rounding may put a sample a hair outside the image: the indices stay clamped as the oracle's.
+      const int ix = std::clamp(int(qx), 0, width - 2), iy = std::clamp(int(qy), 0, right.height - 2);
+      const double fx = qx - ix, fy = qy - iy;
+      const std::uint8_t* top = image + std::size_t(iy) * std::size_t(width) + std::size_t(ix);
+      const std::uint8_t* bottom = top + width;
+      const double value = (1 - fy) * ((1 - fx) * top[0] + fx * top[1]) + fy * ((1 - fx) * bottom[0] + fx * bottom[1]);
+      const double l = row[u];
+      sa += l;
+      saa += l * l;
+      sb += value;
+      sbb += value * value;
+      sab += l * value;
+    }
+  }
+  const int n = (2 * radius + 1) * (2 * radius + 1);
+  return ZnccFromSums(n, sa, saa, sb, sbb, sab);
+}
+
 // The photometric check of each candidate at its sub-plane depth (WarpedWindowZncc under that
 // depth's homography), then, where that fails, on its slanted window's plane (FittedNormal, when
 // slant_radius > 0); rows in parallel: below min_zncc (or flat, or off the image) it is kNoMatch.
@@ -348,14 +392,14 @@ void CheckAtSubPlaneDepth(const GrayImage& left, const GrayImage& right, const P
       const std::size_t k = std::size_t(j) * std::size_t(sweep->columns) + std::size_t(i);
       if (sweep->status[k] != SweepStatus::kMatched) continue;
       const Eigen::Vector2i p = sweep->Pixel(i, j);
-      const double z = WarpedWindowZncc(left, p, right, PrewarpHomography(left_pose, right_pose, camera, sweep->depth[k]), rules.radius);
+      const double z = FastWarpedWindowZncc(left, p, right, PrewarpHomography(left_pose, right_pose, camera, sweep->depth[k]), rules.radius);
       sweep->score[k] = float(z);
       if (z >= rules.min_zncc) continue;  // NaN fails
       if (slant_radius > 0) {
         if (const auto normal = FittedNormal(*sweep, candidate_depth, camera, i, j, slant_radius)) {
           const Eigen::Vector3d point = double(sweep->depth[k]) * camera.PixelToRay(p.x(), p.y());
           const double slanted =
-              WarpedWindowZncc(left, p, right, PlaneHomography(left_pose, right_pose, camera, *normal, normal->dot(point)), rules.radius);
+              FastWarpedWindowZncc(left, p, right, PlaneHomography(left_pose, right_pose, camera, *normal, normal->dot(point)), rules.radius);
           if (slanted >= rules.min_zncc) {
             sweep->score[k] = float(slanted);
             sweep->normal[k] = normal->cast<float>();
