@@ -29,6 +29,19 @@ double ZnccFromSums(double n, double sa, double saa, double sb, double sbb, doub
   return (sab - sa * sb / n) / std::sqrt(var_a * var_b);
 }
 
+// The sums of a window pair sample by sample (a left value a, its right value b), for ZnccFromSums.
+struct WindowPairSums {
+  double sa = 0, saa = 0, sb = 0, sbb = 0, sab = 0;
+  void Add(double a, double b) {
+    sa += a;
+    saa += a * a;
+    sb += b;
+    sbb += b * b;
+    sab += a * b;
+  }
+  double Zncc(int radius) const { return ZnccFromSums((2 * radius + 1) * (2 * radius + 1), sa, saa, sb, sbb, sab); }
+};
+
 // The x interval [lo, hi] of left row y whose pixels the homography takes inside the right image
 // and in front of its camera: each condition is linear in x for a fixed row (the image of a row
 // is a line, the image a convex set), so the interval is the intersection of five half-lines.
@@ -355,7 +368,7 @@ double FastWarpedWindowZncc(const GrayImage& left, const Eigen::Vector2i& p, con
   const Eigen::Vector3d step = h.col(0);
   const std::uint8_t* image = right.pixels.data();
   const int width = right.width;
-  double sa = 0, saa = 0, sb = 0, sbb = 0, sab = 0;
+  WindowPairSums sums;
   for (int v = v0; v <= v1; ++v) {
     Eigen::Vector3d x = h * Eigen::Vector3d(u0, v, 1.0);
     const std::uint8_t* row = left.pixels.data() + std::size_t(v) * std::size_t(left.width);
@@ -366,17 +379,10 @@ double FastWarpedWindowZncc(const GrayImage& left, const Eigen::Vector2i& p, con
       const double fx = qx - ix, fy = qy - iy;
       const std::uint8_t* top = image + std::size_t(iy) * std::size_t(width) + std::size_t(ix);
       const std::uint8_t* bottom = top + width;
-      const double value = (1 - fy) * ((1 - fx) * top[0] + fx * top[1]) + fy * ((1 - fx) * bottom[0] + fx * bottom[1]);
-      const double l = row[u];
-      sa += l;
-      saa += l * l;
-      sb += value;
-      sbb += value * value;
-      sab += l * value;
+      sums.Add(row[u], (1 - fy) * ((1 - fx) * top[0] + fx * top[1]) + fy * ((1 - fx) * bottom[0] + fx * bottom[1]));
     }
   }
-  const int n = (2 * radius + 1) * (2 * radius + 1);
-  return ZnccFromSums(n, sa, saa, sb, sbb, sab);
+  return sums.Zncc(radius);
 }
 
 // The photometric check of each candidate at its sub-plane depth (WarpedWindowZncc under that
@@ -686,7 +692,7 @@ bool GapIsOcclusion(const std::vector<double>& plane_index, int columns, int row
 
 double WarpedWindowZncc(const GrayImage& left, const Eigen::Vector2i& p, const GrayImage& right, const Eigen::Matrix3d& h,
                         int radius) {
-  double sa = 0, saa = 0, sb = 0, sbb = 0, sab = 0;
+  WindowPairSums sums;
   for (int dv = -radius; dv <= radius; ++dv)
     for (int du = -radius; du <= radius; ++du) {
       const int u = p.x() + du, v = p.y() + dv;
@@ -697,17 +703,10 @@ double WarpedWindowZncc(const GrayImage& left, const Eigen::Vector2i& p, const G
       if (!(qx >= 0 && qy >= 0 && qx <= right.width - 1 && qy <= right.height - 1)) return NAN;
       const int x0 = std::min(int(qx), right.width - 2), y0 = std::min(int(qy), right.height - 2);
       const double fx = qx - x0, fy = qy - y0;
-      const double value = (1 - fy) * ((1 - fx) * right.At(x0, y0) + fx * right.At(x0 + 1, y0)) +
-                           fy * ((1 - fx) * right.At(x0, y0 + 1) + fx * right.At(x0 + 1, y0 + 1));
-      const double l = left.At(u, v);
-      sa += l;
-      saa += l * l;
-      sb += value;
-      sbb += value * value;
-      sab += l * value;
+      sums.Add(left.At(u, v), (1 - fy) * ((1 - fx) * right.At(x0, y0) + fx * right.At(x0 + 1, y0)) +
+                                  fy * ((1 - fx) * right.At(x0, y0 + 1) + fx * right.At(x0 + 1, y0 + 1)));
     }
-  const int n = (2 * radius + 1) * (2 * radius + 1);
-  return ZnccFromSums(n, sa, saa, sb, sbb, sab);
+  return sums.Zncc(radius);
 }
 
 }  // namespace scenic
