@@ -317,8 +317,9 @@ namespace {
 // candidate): the grid pixels within `radius` cells whose depth lies within 10 % of the pixel's
 // (at least 6 of them, the pixel included) give 3D points in the left camera; the normal is their
 // scatter's direction of least extent (when the points span a plane: the middle extent at least 10
-// times the least), oriented away from the camera (n^T X > 0 on the plane). nullopt when the points are too few or do not span
-// a plane, or the plane is seen at a grazing angle (normal over 80 degrees off the pixel's ray).
+// times the least), oriented away from the camera (n^T X > 0 on the plane). nullopt when the points
+// are too few or do not span a plane, or the plane is seen at a grazing angle (normal over 80
+// degrees off the pixel's ray).
 std::optional<Eigen::Vector3d> FittedNormal(const PlaneSweep& sweep, const std::vector<float>& depth,
                                             const PinholeCamera& camera, int i, int j, int radius) {
   const float centre = depth[std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i)];
