@@ -66,8 +66,8 @@ struct PlaneSweepOptions {
   // depths: Aloe 0.09 % / 3.2 k, the board 0.00 % / 9.3 k.
   int occlusion_edge_radius = 6;
   // Around regions without depths, the occlusion rule refuses only where the region is an occlusion
-  // (the depth across it differs from the pixel's, extrapolated, by more than the step rule allows;
-  // or the far side lies more than occlusion_gap_walk pixels away): on surfaces seen obliquely
+  // (GapIsOcclusion: the depth across it differs from the pixel's, extrapolated, by more than one
+  // plane; or the far side lies more than occlusion_gap_walk pixels away): on surfaces seen obliquely
   // from a wide baseline, matches are patchy and the holes between them are not occlusions. false:
   // every matched pixel within the image path's radius of a region without depths is refused.
   bool occlusion_across_gaps = true;
