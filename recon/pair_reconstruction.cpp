@@ -39,25 +39,31 @@ double FixationDepth(const Pose& left, const Pose& right, const PinholeCamera& c
   return depth_left;
 }
 
+PlaneHomographies::PlaneHomographies(const Pose& left, const Pose& right, const PinholeCamera& camera)
+    // Left camera coordinates to right camera coordinates: X_R = R X_L + t.
+    : rotation_((right.rotation.conjugate() * left.rotation).toRotationMatrix()),
+      translation_(right.rotation.conjugate() * (left.position - right.position)) {
+  k_ << camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1;
+  k_inverse_ = k_.inverse();
+}
+
+Eigen::Matrix3d PlaneHomographies::Of(const Eigen::Vector3d& normal, double distance) const {
+  if (!(distance > 0) || !normal.allFinite()) throw std::invalid_argument("PlaneHomography: need a finite normal and distance > 0");
+  return k_ * (rotation_ + translation_ * normal.transpose() / distance) * k_inverse_;
+}
+
+Eigen::Matrix3d PlaneHomographies::AtDepth(double plane_depth) const {
+  if (!(plane_depth > 0)) return k_ * rotation_ * k_inverse_;  // the plane at infinity
+  return Of(Eigen::Vector3d::UnitZ(), plane_depth);  // n = +z, n^T X = d
+}
+
 Eigen::Matrix3d PrewarpHomography(const Pose& left, const Pose& right, const PinholeCamera& camera, double plane_depth) {
-  // Left camera coordinates to right camera coordinates: X_R = R X_L + t.
-  const Eigen::Matrix3d rotation = (right.rotation.conjugate() * left.rotation).toRotationMatrix();
-  const Eigen::Vector3d translation = right.rotation.conjugate() * (left.position - right.position);
-  Eigen::Matrix3d k;
-  k << camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1;
-  Eigen::Matrix3d m = rotation;
-  if (plane_depth > 0) m += translation * Eigen::Vector3d::UnitZ().transpose() / plane_depth;  // n = +z, n^T X = d
-  return k * m * k.inverse();
+  return PlaneHomographies(left, right, camera).AtDepth(plane_depth);
 }
 
 Eigen::Matrix3d PlaneHomography(const Pose& left, const Pose& right, const PinholeCamera& camera, const Eigen::Vector3d& normal,
                                 double distance) {
-  if (!(distance > 0) || !normal.allFinite()) throw std::invalid_argument("PlaneHomography: need a finite normal and distance > 0");
-  const Eigen::Matrix3d rotation = (right.rotation.conjugate() * left.rotation).toRotationMatrix();
-  const Eigen::Vector3d translation = right.rotation.conjugate() * (left.position - right.position);
-  Eigen::Matrix3d k;
-  k << camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1;
-  return k * (rotation + translation * normal.transpose() / distance) * k.inverse();
+  return PlaneHomographies(left, right, camera).Of(normal, distance);
 }
 
 void ReconstructionOptions::Check() const {

@@ -37,9 +37,9 @@ struct ReconstructionOptions {
   //    both where the rectified path gave disparities to under half its textured pixels, 18 of 90
   //    on the room (many partial-overlap pairs have a low share and plenty of points). With the
   //    sweep's slanted windows and occlusion rule across gaps (the sweep alone then kept more than
-  //    both in most cells): 0.5: 7 / 8; 0.75: 4 / 1; 1, the sweep wherever both left part of the
-  //    budget: 1 / 1, on 61 % of the rectifiable pairs (0.75 and 1 from the grid's runs of both and
-  //    the sweep on the same pairs). 1 is the default: the retry's cost is time, its gain points.
+  //    both in most cells): 0.5: 7 / 8; 0.75: 4 / 1 (from the grid's runs of both and the sweep on
+  //    the same pairs); 1, the sweep wherever both left part of the budget: 1 / 3, on 44 of 78 and
+  //    37 of 72 rectifiable pairs. 1 is the default: the retry's cost is time, its gain points.
   enum class Matcher { kAuto, kDis, kSgbm, kBoth, kSweep };
   Matcher matcher = Matcher::kAuto;
   SgbmOptions sgbm;
@@ -209,10 +209,24 @@ Eigen::Matrix3d PrewarpHomography(const Pose& left, const Pose& right, const Pin
 
 // The same for any plane n^T X = distance of the left camera's frame (n a unit normal, distance >
 // 0: the plane's distance from the left camera centre): K (R + t n^T / distance) K^-1. The plane
-// sweep's slanted windows (SweepRules::slant_radius). Throws std::invalid_argument for distance
-// <= 0 or a non-finite normal.
+// sweep's slanted windows (PlaneSweepOptions::slant_radius). Throws std::invalid_argument for
+// distance <= 0 or a non-finite normal.
 Eigen::Matrix3d PlaneHomography(const Pose& left, const Pose& right, const PinholeCamera& camera, const Eigen::Vector3d& normal,
                                 double distance);
+
+// Both of the above for one pair, its relative pose and camera matrix computed once (the plane
+// sweep asks for a homography per plane and per candidate pixel).
+class PlaneHomographies {
+ public:
+  PlaneHomographies(const Pose& left, const Pose& right, const PinholeCamera& camera);
+  Eigen::Matrix3d Of(const Eigen::Vector3d& normal, double distance) const;  // PlaneHomography
+  Eigen::Matrix3d AtDepth(double plane_depth) const;                         // PrewarpHomography
+
+ private:
+  Eigen::Matrix3d rotation_;
+  Eigen::Vector3d translation_;
+  Eigen::Matrix3d k_, k_inverse_;
+};
 
 ReconstructionResult ReconstructPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
                                      const Pose& right_pose, const PinholeCamera& camera,

@@ -324,6 +324,7 @@ std::optional<Eigen::Vector3d> FittedNormal(const PlaneSweep& sweep, const std::
                                             const PinholeCamera& camera, int i, int j, int radius) {
   const float centre = depth[std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i)];
   std::vector<Eigen::Vector3d> points;
+  points.reserve(std::size_t(2 * radius + 1) * std::size_t(2 * radius + 1));
   for (int dj = -radius; dj <= radius; ++dj)
     for (int di = -radius; di <= radius; ++di) {
       const int a = i + di, b = j + dj;
@@ -392,6 +393,7 @@ double FastWarpedWindowZncc(const GrayImage& left, const Eigen::Vector2i& p, con
 void CheckAtSubPlaneDepth(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
                           const PinholeCamera& camera, const SweepRules& rules, int slant_radius, PlaneSweep* sweep,
                           std::vector<double>* plane_index) {
+  const PlaneHomographies homography(left_pose, right_pose, camera);
   const std::vector<float> candidate_depth = sweep->depth;  // the rows below change sweep->depth
   sweep->normal.assign(candidate_depth.size(), Eigen::Vector3f::Zero());
   tbb::parallel_for(0, sweep->rows, [&](int j) {
@@ -399,14 +401,14 @@ void CheckAtSubPlaneDepth(const GrayImage& left, const GrayImage& right, const P
       const std::size_t k = std::size_t(j) * std::size_t(sweep->columns) + std::size_t(i);
       if (sweep->status[k] != SweepStatus::kMatched) continue;
       const Eigen::Vector2i p = sweep->Pixel(i, j);
-      const double z = FastWarpedWindowZncc(left, p, right, PrewarpHomography(left_pose, right_pose, camera, sweep->depth[k]), rules.radius);
+      const double z = FastWarpedWindowZncc(left, p, right, homography.AtDepth(sweep->depth[k]), rules.radius);
       sweep->score[k] = float(z);
       if (z >= rules.min_zncc) continue;  // NaN fails
       if (slant_radius > 0) {
         if (const auto normal = FittedNormal(*sweep, candidate_depth, camera, i, j, slant_radius)) {
           const Eigen::Vector3d point = double(sweep->depth[k]) * camera.PixelToRay(p.x(), p.y());
           const double slanted =
-              FastWarpedWindowZncc(left, p, right, PlaneHomography(left_pose, right_pose, camera, *normal, normal->dot(point)), rules.radius);
+              FastWarpedWindowZncc(left, p, right, homography.Of(*normal, normal->dot(point)), rules.radius);
           if (slanted >= rules.min_zncc) {
             sweep->score[k] = float(slanted);
             sweep->normal[k] = normal->cast<float>();
@@ -437,7 +439,8 @@ PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Po
   opencv::AsMat(left).convertTo(a, CV_32F);
   opencv::AsMat(right).convertTo(b, CV_32F);
   std::vector<Eigen::Matrix3d> homographies;
-  for (const double rho : sweep.inverse_depths) homographies.push_back(PrewarpHomography(left_pose, right_pose, camera, 1 / rho));
+  const PlaneHomographies homography(left_pose, right_pose, camera);
+  for (const double rho : sweep.inverse_depths) homographies.push_back(homography.AtDepth(1 / rho));
   const LeftWindows lw = LeftWindowSums(a, g);
   const std::size_t pixels = std::size_t(g.columns) * std::size_t(g.rows);
   std::vector<SweepCurve> curves(pixels);

@@ -74,6 +74,11 @@ def plot_scene(grouped, scene, out, column_label="vergence (deg)"):
     plt.close(fig)
 
 
+def cells_at_least(rows, column, rate):
+    """The cells (of one scene and matcher) whose pooled `column` reaches `rate`."""
+    return sum(pooled(members, column) >= rate for members in cells(rows).values())
+
+
 def targets(rows, scene, matcher):
     """The issue-13 targets: cells with vergence <= 45 and baseline >= d/6."""
     mine = [r for r in rows if r["scene"] == scene and r["matcher"] == matcher]
@@ -88,6 +93,8 @@ def targets(rows, scene, matcher):
         "target_pairs_under_10k": "%d of %d" % (len(low), len(target)),
         "of_them_covisible_50": "%d of %d" % (len(low_overlapping), len(overlapping)),
         "target_gross": pooled(target, "gross_rate"),
+        "target_cells_gross_2": "%d" % cells_at_least(target, "gross_rate", 0.02),
+        "cells_confident_02": "%d of %d" % (cells_at_least(mine, "confident_gross_rate", 0.002), len(cells(mine))),
         "all_confident": pooled(mine, "confident_gross_rate"),
         "median_seconds": np.median([float(r["seconds"]) for r in mine]) if mine else 0,
     }
@@ -117,8 +124,8 @@ def main(argv):
         keep = argv[argv.index("--matchers") + 1].split(",")
         rows = [r for r in rows if r["matcher"] in keep]
     grouped = cells(rows)
-    print("| scene | matcher | pairs | median points | median recall | target cells: pairs < 10 k points | ... of those with co-visible >= 50 % | gross, target cells | beyond 4 sigma, all | median s |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| scene | matcher | pairs | median points | median recall | target cells: pairs < 10 k points | ... of those with co-visible >= 50 % | gross, target cells | target cells gross >= 2 % | cells beyond 4 sigma >= 0.2 % | beyond 4 sigma, all | median s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for scene in sorted({r["scene"] for r in rows}):
         if "--along" in argv:
             plot_scene(grouped, scene, os.path.join(figures, "stereo_grid_along_%s.png" % scene), "baseline off the optical axis (deg)")
@@ -128,11 +135,12 @@ def main(argv):
             t = targets(rows, scene, matcher)
             if not t["pairs"]:
                 continue
-            print("| %s | %s | %d | %.0f | %.2f | %s | %s | %.2f %% | %.2f %% | %.3f |" % (
+            print("| %s | %s | %d | %.0f | %.2f | %s | %s | %.2f %% | %s | %s | %.3f %% | %.3f |" % (
                 scene, matcher, t["pairs"], t["median_points"], t["median_recall"], t["target_pairs_under_10k"],
-                t["of_them_covisible_50"], 100 * t["target_gross"], 100 * t["all_confident"], t["median_seconds"]))
+                t["of_them_covisible_50"], 100 * t["target_gross"], t["target_cells_gross_2"], t["cells_confident_02"],
+                100 * t["all_confident"], t["median_seconds"]))
         worse, total = auto_versus_best(grouped, scene)
-        print("| %s | auto vs best of dis/sgbm/sweep | | cells > 10 %% fewer points: %d of %d | | | | | | |" % (scene, worse, total))
+        print("| %s | auto vs best of dis/sgbm/sweep | | cells > 10 %% fewer points: %d of %d | | | | | | | | |" % (scene, worse, total))
     return 0
 
 
