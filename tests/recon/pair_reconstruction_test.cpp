@@ -205,8 +205,13 @@ TEST(PlaneHomographyTest, MapsPointsOfAnOrientedPlaneBetweenTheViews) {
     const Eigen::Vector3d mapped = h * Eigen::Vector3d(pl.x(), pl.y(), 1);
     EXPECT_LT((mapped.head<2>() / mapped.z() - pr).norm(), 1e-6);
   }
-  // The fronto-parallel plane at depth d is the normal +z at distance d.
+  // The fronto-parallel plane at depth d is the normal +z at distance d (one implementation since
+  // PlaneHomographies: a guard against the two drifting apart).
   EXPECT_LT((PlaneHomography(left, right, camera, Eigen::Vector3d::UnitZ(), 2.5) - PrewarpHomography(left, right, camera, 2.5)).norm(), 1e-9);
+  // Depth 0, the plane at infinity: a point 1e6 m along a left ray lands where the homography puts it.
+  const Eigen::Vector3d far = left.CameraToWorld(1e6 * camera.PixelToRay(200, 150));
+  const Eigen::Vector3d at_infinity = PrewarpHomography(left, right, camera, 0.0) * Eigen::Vector3d(200, 150, 1);
+  EXPECT_LT((at_infinity.head<2>() / at_infinity.z() - camera.Project(right.WorldToCamera(far))).norm(), 1e-3);
   EXPECT_THROW(PlaneHomography(left, right, camera, normal, 0.0), std::invalid_argument);
   EXPECT_THROW(PlaneHomography(left, right, camera, Eigen::Vector3d(NAN, 0, 1), 1.0), std::invalid_argument);
 }
