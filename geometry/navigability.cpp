@@ -6,6 +6,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 namespace scenic {
 
 void NavigabilityOptions::Check() const {
@@ -57,55 +60,147 @@ bool Navigability::Reachable::Contains(const VoxelKey& key) const {
   return std::binary_search(voxels.begin(), voxels.end(), PackKey(key));
 }
 
-void SquaredDistanceTransform3d(std::vector<float>* grid, int nx, int ny, int nz) {
-  const int n_max = std::max({nx, ny, nz});
-  const auto line = std::size_t(n_max);
-  std::vector<float> f(line), d(line), z(line + 1);
-  std::vector<int> v(line);
+namespace {
+
+// Scratch of the 1D transform, one per task (lines of one pass are independent).
+struct EnvelopeScratch {
+  std::vector<float> f, d, z;
+  std::vector<int> v;
+  explicit EnvelopeScratch(std::size_t line) : f(line), d(line), z(line + 1), v(line) {}
+};
+
+// One pass of the 1D lower-envelope-of-parabolas transform along a strided line.
+void TransformLine(float* data, int n, std::ptrdiff_t stride, EnvelopeScratch* scratch) {
   const float inf = std::numeric_limits<float>::infinity();
-  // One pass of the 1D lower-envelope-of-parabolas transform along a strided line.
-  auto transform_line = [&](float* data, int n, std::ptrdiff_t stride) {
-    for (int q = 0; q < n; ++q) f[q] = data[q * stride];
-    // Lower envelope of the parabolas (x - q)^2 + f[q] over the cells with a finite f[q].
-    int k = -1;
-    for (int q = 0; q < n; ++q) {
-      if (f[q] == inf) continue;
-      if (k < 0) {
-        k = 0;
-        v[0] = q;
-        z[0] = -inf;
-        z[1] = inf;
-        continue;
-      }
-      float s;
-      while (true) {
-        const int p = v[k];
-        s = ((f[q] + float(q) * float(q)) - (f[p] + float(p) * float(p))) / (2.0f * float(q - p));
-        if (s > z[k]) break;
-        --k;  // terminates: z[0] = -inf
-      }
-      ++k;
-      v[k] = q;
-      z[k] = s;
-      z[k + 1] = inf;
+  float* f = scratch->f.data();
+  float* d = scratch->d.data();
+  float* z = scratch->z.data();
+  int* v = scratch->v.data();
+  for (int q = 0; q < n; ++q) f[q] = data[q * stride];
+  // Lower envelope of the parabolas (x - q)^2 + f[q] over the cells with a finite f[q].
+  int k = -1;
+  for (int q = 0; q < n; ++q) {
+    if (f[q] == inf) continue;
+    if (k < 0) {
+      k = 0;
+      v[0] = q;
+      z[0] = -inf;
+      z[1] = inf;
+      continue;
     }
-    if (k < 0) return;  // no obstacle on this line: stays +inf
-    k = 0;
-    for (int q = 0; q < n; ++q) {
-      while (z[k + 1] < float(q)) ++k;
-      const float diff = float(q - v[k]);
-      d[q] = diff * diff + f[v[k]];
+    float s;
+    while (true) {
+      const int p = v[k];
+      s = ((f[q] + float(q) * float(q)) - (f[p] + float(p) * float(p))) / (2.0f * float(q - p));
+      if (s > z[k]) break;
+      --k;  // terminates: z[0] = -inf
     }
-    for (int q = 0; q < n; ++q) data[q * stride] = d[q];
-  };
+    ++k;
+    v[k] = q;
+    z[k] = s;
+    z[k + 1] = inf;
+  }
+  if (k < 0) return;  // no obstacle on this line: stays +inf
+  k = 0;
+  for (int q = 0; q < n; ++q) {
+    while (z[k + 1] < float(q)) ++k;
+    const float diff = float(q - v[k]);
+    d[q] = diff * diff + f[v[k]];
+  }
+  for (int q = 0; q < n; ++q) data[q * stride] = d[q];
+}
+
+// The lines along one axis, `count` of them: line i starts at first(i) with `stride` between
+// cells. In parallel; each line is written by one task only, so the result does not depend on
+// the schedule.
+template <typename First>
+void TransformLines(float* data, std::size_t count, int n, std::ptrdiff_t stride, First first) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 64), [&](const tbb::blocked_range<std::size_t>& range) {
+    EnvelopeScratch scratch{std::size_t(n)};
+    for (std::size_t i = range.begin(); i != range.end(); ++i) TransformLine(data + first(i), n, stride, &scratch);
+  });
+}
+
+}  // namespace
+
+void SquaredDistanceTransform3d(std::vector<float>* grid, int nx, int ny, int nz) {
   float* data = grid->data();
   const std::ptrdiff_t sx = 1, sy = nx, sz = std::ptrdiff_t(nx) * ny;
-  for (int zi = 0; zi < nz; ++zi)
-    for (int yi = 0; yi < ny; ++yi) transform_line(data + yi * sy + zi * sz, nx, sx);
-  for (int zi = 0; zi < nz; ++zi)
-    for (int xi = 0; xi < nx; ++xi) transform_line(data + xi * sx + zi * sz, ny, sy);
-  for (int yi = 0; yi < ny; ++yi)
-    for (int xi = 0; xi < nx; ++xi) transform_line(data + xi * sx + yi * sy, nz, sz);
+  // Along x: line (y, z) starts at y sy + z sz, i.e. at i nx for i = y + ny z.
+  TransformLines(data, std::size_t(ny) * nz, nx, sx, [&](std::size_t i) { return std::ptrdiff_t(i) * nx; });
+  // Along y: line (x, z), i = x + nx z.
+  TransformLines(data, std::size_t(nx) * nz, ny, sy, [&](std::size_t i) {
+    return std::ptrdiff_t(i % std::size_t(nx)) * sx + std::ptrdiff_t(i / std::size_t(nx)) * sz;
+  });
+  // Along z: line (x, y), i = x + nx y, starts at i.
+  TransformLines(data, std::size_t(nx) * ny, nz, sz, [&](std::size_t i) { return std::ptrdiff_t(i); });
+}
+
+std::vector<std::uint8_t> ConnectedCells(const std::vector<std::uint8_t>& open, const int dims[3], std::size_t start) {
+  const std::size_t nx = std::size_t(dims[0]), ny = std::size_t(dims[1]), nz = std::size_t(dims[2]);
+  if (open.size() != nx * ny * nz || start >= open.size())
+    throw std::invalid_argument("ConnectedCells: the grid's size differs from its dimensions, or the start is outside it");
+  std::vector<std::uint8_t> seen(open.size(), 0);
+  if (!open[start]) return seen;
+  // Scanline fill: a seed grows into its maximal run of open cells along x; the four rows beside
+  // the run (y +- 1, z +- 1) get one seed per run of open, unseen cells they hold under it.
+  std::vector<std::size_t> seeds{start};
+  const std::size_t row_stride[2] = {nx, nx * ny};
+  const std::size_t row_count[2] = {ny, nz};
+  while (!seeds.empty()) {
+    const std::size_t seed = seeds.back();
+    seeds.pop_back();
+    if (seen[seed]) continue;
+    const std::size_t row = seed - seed % nx;  // index of x = 0 in the seed's row
+    std::size_t begin = seed, end = seed + 1;
+    while (begin > row && open[begin - 1] && !seen[begin - 1]) --begin;
+    while (end < row + nx && open[end] && !seen[end]) ++end;
+    std::fill(seen.begin() + std::ptrdiff_t(begin), seen.begin() + std::ptrdiff_t(end), 1);
+    const std::size_t coordinate[2] = {(seed / nx) % ny, seed / (nx * ny)};
+    for (int a = 0; a < 2; ++a) {
+      for (int side : {-1, 1}) {
+        if ((side < 0 && coordinate[a] == 0) || (side > 0 && coordinate[a] + 1 == row_count[a])) continue;
+        const std::size_t offset = row_stride[a];
+        bool in_run = false;
+        for (std::size_t i = begin; i < end; ++i) {
+          const std::size_t j = side < 0 ? i - offset : i + offset;
+          const bool fillable = open[j] && !seen[j];
+          if (fillable && !in_run) seeds.push_back(j);
+          in_run = fillable;
+        }
+      }
+    }
+  }
+  return seen;
+}
+
+std::vector<std::uint8_t> ConnectedCellsBreadthFirst(const std::vector<std::uint8_t>& open, const int dims[3],
+                                                     std::size_t start) {
+  const std::size_t n = std::size_t(dims[0]) * std::size_t(dims[1]) * std::size_t(dims[2]);
+  if (open.size() != n || start >= n)
+    throw std::invalid_argument("ConnectedCellsBreadthFirst: the grid's size differs from its dimensions, or the start is outside it");
+  std::vector<std::uint8_t> seen(n, 0);
+  if (!open[start]) return seen;
+  std::vector<std::size_t> queue{start};
+  seen[start] = 1;
+  const std::ptrdiff_t strides[3] = {1, dims[0], std::ptrdiff_t(dims[0]) * dims[1]};
+  for (std::size_t head = 0; head < queue.size(); ++head) {
+    const std::size_t i = queue[head];
+    const int c[3] = {int(i % std::size_t(dims[0])), int((i / std::size_t(dims[0])) % std::size_t(dims[1])),
+                      int(i / (std::size_t(dims[0]) * dims[1]))};
+    for (int a = 0; a < 3; ++a) {
+      for (int s : {-1, 1}) {
+        const int na = c[a] + s;
+        if (na < 0 || na >= dims[a]) continue;
+        const std::size_t j = std::size_t(std::ptrdiff_t(i) + s * strides[a]);
+        if (!seen[j] && open[j]) {
+          seen[j] = 1;
+          queue.push_back(j);
+        }
+      }
+    }
+  }
+  return seen;
 }
 
 Navigability::FreeGrid Navigability::ComputeFreeGrid() const {
@@ -129,8 +224,19 @@ Navigability::FreeGrid Navigability::ComputeFreeGrid() const {
   std::vector<float> distance(n, inf);
   std::vector<std::uint8_t>& navigable = grid.navigable;
   navigable.assign(n, 0);
-  map_.ForEachVoxel(VoxelState::kOccupied, [&](const VoxelKey& k) { distance[grid.IndexOf(k)] = 0.0f; });
-  map_.ForEachVoxel(VoxelState::kEmpty, [&](const VoxelKey& k) { navigable[grid.IndexOf(k)] = 1; });
+  // Occupied voxels are obstacles (distance 0), empty ones candidates; one pass over the leaves
+  // (in parallel: leaves are disjoint, so are the cells they write), a pruned leaf filled a row of
+  // x at a time. Every known voxel lies inside the known bounds.
+  map_.ForEachKnownLeafInParallel([&](const VoxelKey& base, unsigned size, VoxelState state) {
+    for (unsigned dz = 0; dz < size; ++dz)
+      for (unsigned dy = 0; dy < size; ++dy) {
+        const std::size_t row = grid.IndexOf(VoxelKey(base[0], std::uint16_t(base[1] + dy), std::uint16_t(base[2] + dz)));
+        if (state == VoxelState::kOccupied)
+          std::fill_n(distance.begin() + std::ptrdiff_t(row), size, 0.0f);
+        else
+          std::fill_n(navigable.begin() + std::ptrdiff_t(row), size, std::uint8_t(1));
+      }
+  });
   if (options_.unobserved_is_obstacle) {
     for (std::uint64_t packed : map_.frontier()) {
       const VoxelKey k = UnpackKey(packed);
@@ -162,46 +268,24 @@ Navigability::Reachable Navigability::ReachableFrom(const FreeGrid& grid, const 
   }
   const int* lo = grid.lo;
   const int* dims = grid.dims;
-  const std::size_t n = grid.navigable.size();
-  auto navigable = [&](std::size_t i) { return grid.navigable[i] != 0; };
 
   const std::size_t start_index = grid.IndexOf(*start_key);
-  if (!navigable(start_index)) {
+  if (!grid.navigable[start_index]) {
     result.status = ReachStatus::kStartBlocked;
     return result;
   }
-  // Breadth-first search with a plain vector as the queue; the result is then read off the
-  // visited grid in index order, which is PackKey order (z, then y, then x): no sort needed.
-  std::vector<std::uint8_t> seen(n, 0);
-  std::vector<std::size_t> queue;
-  queue.reserve(1024);
-  queue.push_back(start_index);
-  seen[start_index] = 1;
-  const std::ptrdiff_t strides[3] = {1, dims[0], std::ptrdiff_t(dims[0]) * dims[1]};
-  for (std::size_t head = 0; head < queue.size(); ++head) {
-    const std::size_t i = queue[head];
-    const int c[3] = {int(i % std::size_t(dims[0])), int((i / std::size_t(dims[0])) % std::size_t(dims[1])),
-                      int(i / (std::size_t(dims[0]) * dims[1]))};
-    for (int a = 0; a < 3; ++a) {
-      for (int s : {-1, 1}) {
-        const int na = c[a] + s;
-        if (na < 0 || na >= dims[a]) continue;
-        const std::size_t j = std::size_t(std::ptrdiff_t(i) + s * strides[a]);
-        if (!seen[j] && navigable(j)) {
-          seen[j] = 1;
-          queue.push_back(j);
-        }
-      }
-    }
-  }
-  result.voxels.reserve(queue.size());
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!seen[i]) continue;
-    const std::size_t x = i % std::size_t(dims[0]), y = (i / std::size_t(dims[0])) % std::size_t(dims[1]),
-                      z = i / (std::size_t(dims[0]) * dims[1]);
-    result.voxels.push_back(PackKey(VoxelKey(std::uint16_t(int(x) + lo[0]), std::uint16_t(int(y) + lo[1]),
-                                             std::uint16_t(int(z) + lo[2]))));
-  }
+  // The result is read off the filled grid in index order, which is PackKey order (z, then y,
+  // then x): no sort needed.
+  const std::vector<std::uint8_t> seen = ConnectedCells(grid.navigable, dims, start_index);
+  std::size_t count = 0;
+  for (std::uint8_t s : seen) count += s;
+  result.voxels.reserve(count);
+  std::size_t i = 0;
+  for (int z = 0; z < dims[2]; ++z)
+    for (int y = 0; y < dims[1]; ++y)
+      for (int x = 0; x < dims[0]; ++x, ++i)
+        if (seen[i])
+          result.voxels.push_back(PackKey(VoxelKey(std::uint16_t(x + lo[0]), std::uint16_t(y + lo[1]), std::uint16_t(z + lo[2]))));
   return result;
 }
 

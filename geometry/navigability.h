@@ -116,7 +116,19 @@ IntegrationReport ClearRobotFootprint(VoxelMap* map, const Eigen::Vector3d& posi
 
 // Exact squared Euclidean distance transform (Felzenszwalb & Huttenlocher 2012) of a dense 3D
 // grid, in place: on input 0 at obstacle cells and +inf elsewhere, on output the squared
-// distance in cells to the nearest obstacle cell centre. Index = x + nx * (y + ny * z).
+// distance in cells to the nearest obstacle cell centre. Index = x + nx * (y + ny * z). The lines
+// of each pass run in parallel (TBB); each is computed by one task, so the result is the same
+// on any number of threads.
 void SquaredDistanceTransform3d(std::vector<float>* grid, int nx, int ny, int nz);
+
+// The cells of a dense grid (index x + dims[0] * (y + dims[1] * z)) connected to `start` through
+// chains of face-adjacent cells with open[i] != 0: 1 in the returned grid, 0 elsewhere (all 0 if
+// the start is closed). A scanline fill (runs along x, one seed per run in the rows beside them),
+// the fast path of Navigability::ReachableFrom; std::invalid_argument if the sizes disagree or
+// the start is outside the grid.
+std::vector<std::uint8_t> ConnectedCells(const std::vector<std::uint8_t>& open, const int dims[3], std::size_t start);
+// The same by breadth-first search, one cell at a time: the oracle of ConnectedCells.
+std::vector<std::uint8_t> ConnectedCellsBreadthFirst(const std::vector<std::uint8_t>& open, const int dims[3],
+                                                     std::size_t start);
 
 }  // namespace scenic

@@ -162,9 +162,26 @@ std::optional<VoxelKey> VoxelMap::KeyOf(const Eigen::Vector3d& position) const {
 
 Eigen::Vector3d VoxelMap::CentreOf(const VoxelKey& key) const { return CentreAtResolution(resolution(), key); }
 
-VoxelState VoxelMap::StateOfNode(const octomap::OcTreeNode* node) const {
-  if (node == nullptr) return VoxelState::kUnobserved;
-  return tree_->isNodeOccupied(node) ? VoxelState::kOccupied : VoxelState::kEmpty;
+void VoxelMap::ForEachKnownLeafInParallel(const LeafFunction& fn) const {
+  const octomap::OcTreeNode* root = tree_->getRoot();
+  if (root == nullptr) return;
+  struct Subtree {
+    const octomap::OcTreeNode* node;
+    unsigned depth;
+    VoxelKey key;
+  };
+  // The nodes at depth 3 (at most 512) and the leaves above it become the tasks.
+  std::vector<Subtree> subtrees;
+  auto collect = [&](const octomap::OcTreeNode* node, unsigned depth, const VoxelKey& key) {
+    if (depth < 3 && tree_->nodeHasChildren(node)) return true;
+    subtrees.push_back({node, depth, key});
+    return false;
+  };
+  const auto centre = octomap::key_type(1u << (tree_->getTreeDepth() - 1));
+  Descend(root, 0, VoxelKey(centre, centre, centre), collect);
+  tbb::parallel_for(std::size_t(0), subtrees.size(), [&](std::size_t i) {
+    VisitLeaves(subtrees[i].node, subtrees[i].depth, subtrees[i].key, fn);
+  });
 }
 
 VoxelState VoxelMap::StateOf(const VoxelKey& key) const { return StateOfNode(tree_->search(key)); }

@@ -6,6 +6,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <span>
@@ -161,6 +162,15 @@ class VoxelMap {
   // (occupied or empty), in a deterministic order.
   template <typename Fn>
   void ForEachVoxel(VoxelState state, Fn&& fn) const;
+  // Calls fn(base, size, state) for every known octree leaf, in the same order: the cube of
+  // size^3 voxels from key `base` (size > 1 where OctoMap pruned equal children), occupied or
+  // empty. For filling dense grids a cube at a time.
+  template <typename Fn>
+  void ForEachKnownLeaf(Fn&& fn) const;
+  // The same leaves, the subtrees below depth 3 walked in parallel (TBB): fn is called from
+  // several threads at once, each leaf once, in no particular order.
+  using LeafFunction = std::function<void(const VoxelKey& base, unsigned size, VoxelState state)>;
+  void ForEachKnownLeafInParallel(const LeafFunction& fn) const;
 
   // Bounding box of every known (occupied or empty) voxel; nullopt for an empty map.
   std::optional<AlignedBox> KnownBounds() const;
@@ -179,6 +189,10 @@ class VoxelMap {
 
  private:
   VoxelState StateOfNode(const octomap::OcTreeNode* node) const;
+  template <typename OnNode>
+  void Descend(const octomap::OcTreeNode* node, unsigned depth, const VoxelKey& key, OnNode& on_node) const;
+  template <typename Fn>
+  void VisitLeaves(const octomap::OcTreeNode* node, unsigned depth, const VoxelKey& key, Fn& fn) const;
   // Applies occupancy changes already written to the tree: diff states, update frontier,
   // indices and the point store. `before` maps packed key -> state before the update.
   // Known bounds in key space, kept up to date by every update (O(changed voxels)): OctoMap's own
@@ -229,20 +243,54 @@ struct FaceNeighbourList {
 };
 FaceNeighbourList FaceNeighbours(const VoxelKey& key);
 
+inline VoxelState VoxelMap::StateOfNode(const octomap::OcTreeNode* node) const {
+  if (node == nullptr) return VoxelState::kUnobserved;
+  return tree_->isNodeOccupied(node) ? VoxelState::kOccupied : VoxelState::kEmpty;
+}
+
+// Depth first, children 0 to 7: the order of OctoMap's leaf iterator (which pushes them on a
+// stack in reverse), without its stack of copied elements.
+template <typename OnNode>
+void VoxelMap::Descend(const octomap::OcTreeNode* node, unsigned depth, const VoxelKey& key, OnNode& on_node) const {
+  if (!on_node(node, depth, key) || depth == tree_->getTreeDepth() || !tree_->nodeHasChildren(node)) return;
+  const auto offset = octomap::key_type((1u << (tree_->getTreeDepth() - 1)) >> (depth + 1));  // tree_max_val >> depth + 1
+  for (unsigned i = 0; i < 8; ++i) {
+    if (!tree_->nodeChildExists(node, i)) continue;
+    VoxelKey child;
+    octomap::computeChildKey(i, offset, key, child);
+    Descend(tree_->getNodeChild(node, i), depth + 1, child, on_node);
+  }
+}
+
+template <typename Fn>
+void VoxelMap::VisitLeaves(const octomap::OcTreeNode* node, unsigned depth, const VoxelKey& key, Fn& fn) const {
+  const unsigned max_depth = tree_->getTreeDepth();
+  auto on_node = [&](const octomap::OcTreeNode* n, unsigned d, const VoxelKey& k) {
+    if (d < max_depth && tree_->nodeHasChildren(n)) return true;
+    const unsigned level = max_depth - d;
+    fn(octomap::computeIndexKey(octomap::key_type(level), k), 1u << level, StateOfNode(n));
+    return false;
+  };
+  Descend(node, depth, key, on_node);
+}
+
+template <typename Fn>
+void VoxelMap::ForEachKnownLeaf(Fn&& fn) const {
+  const octomap::OcTreeNode* root = tree_->getRoot();
+  if (root == nullptr) return;
+  const auto centre = octomap::key_type(1u << (tree_->getTreeDepth() - 1));
+  VisitLeaves(root, 0, VoxelKey(centre, centre, centre), fn);
+}
+
 template <typename Fn>
 void VoxelMap::ForEachVoxel(VoxelState state, Fn&& fn) const {
-  if (tree_->getRoot() == nullptr) return;
-  const unsigned max_depth = tree_->getTreeDepth();
-  for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
-    if (StateOfNode(&*it) != state) continue;
-    const unsigned size = 1u << (max_depth - it.getDepth());
-    const VoxelKey base = it.getIndexKey();
+  ForEachKnownLeaf([&](const VoxelKey& base, unsigned size, VoxelState leaf_state) {
+    if (leaf_state != state) return;
     for (unsigned dz = 0; dz < size; ++dz)
       for (unsigned dy = 0; dy < size; ++dy)
         for (unsigned dx = 0; dx < size; ++dx)
-          fn(VoxelKey(std::uint16_t(base[0] + dx), std::uint16_t(base[1] + dy),
-                      std::uint16_t(base[2] + dz)));
-  }
+          fn(VoxelKey(std::uint16_t(base[0] + dx), std::uint16_t(base[1] + dy), std::uint16_t(base[2] + dz)));
+  });
 }
 
 }  // namespace scenic

@@ -1,5 +1,6 @@
 #include "geometry/navigability.h"
 
+#include <algorithm>
 #include <limits>
 #include <random>
 
@@ -130,24 +131,65 @@ TEST(NavigabilityTest, ReachabilityAcrossAWallWithADoor) {
   EXPECT_THROW(navigability.ReachableFrom(shared.Get(), Cell(10, 10, 6)), std::invalid_argument);  // radius 0.1 vs 0.2
 }
 
+// Two sizes: one whose passes fit in one task, one split over many (the lines run in parallel).
 TEST(NavigabilityTest, DistanceTransformMatchesBruteForce) {
-  const int nx = 13, ny = 9, nz = 7;
-  std::vector<float> grid(std::size_t(nx * ny * nz), std::numeric_limits<float>::infinity());
-  std::mt19937 rng(5);
-  std::vector<Eigen::Vector3i> obstacles;
-  for (int i = 0; i < 6; ++i) {
-    const Eigen::Vector3i c(int(rng() % nx), int(rng() % ny), int(rng() % nz));
-    obstacles.push_back(c);
-    grid[std::size_t(c.x() + nx * (c.y() + ny * c.z()))] = 0;
+  for (const Eigen::Vector3i& dims : {Eigen::Vector3i(13, 9, 7), Eigen::Vector3i(47, 31, 23)}) {
+    const int nx = dims.x(), ny = dims.y(), nz = dims.z();
+    std::vector<float> grid(std::size_t(nx * ny * nz), std::numeric_limits<float>::infinity());
+    std::mt19937 rng(5);
+    std::vector<Eigen::Vector3i> obstacles;
+    for (int i = 0; i < 6 + nx / 4; ++i) {
+      const Eigen::Vector3i c(int(rng() % nx), int(rng() % ny), int(rng() % nz));
+      obstacles.push_back(c);
+      grid[std::size_t(c.x() + nx * (c.y() + ny * c.z()))] = 0;
+    }
+    SquaredDistanceTransform3d(&grid, nx, ny, nz);
+    for (int z = 0; z < nz; ++z)
+      for (int y = 0; y < ny; ++y)
+        for (int x = 0; x < nx; ++x) {
+          int best = 1 << 30;
+          for (const auto& o : obstacles) best = std::min(best, (o - Eigen::Vector3i(x, y, z)).squaredNorm());
+          ASSERT_EQ(grid[std::size_t(x + nx * (y + ny * z))], float(best)) << x << " " << y << " " << z;
+        }
   }
-  SquaredDistanceTransform3d(&grid, nx, ny, nz);
-  for (int z = 0; z < nz; ++z)
-    for (int y = 0; y < ny; ++y)
-      for (int x = 0; x < nx; ++x) {
-        int best = 1 << 30;
-        for (const auto& o : obstacles) best = std::min(best, (o - Eigen::Vector3i(x, y, z)).squaredNorm());
-        ASSERT_EQ(grid[std::size_t(x + nx * (y + ny * z))], float(best)) << x << " " << y << " " << z;
+}
+
+// The scanline fill against breadth-first search on random grids from sparse to dense (around
+// the percolation threshold the components are the most convoluted), thin grids and every start.
+TEST(NavigabilityTest, ConnectedCellsEqualsBreadthFirstSearch) {
+  std::mt19937 rng(11);
+  int compared = 0;
+  std::ptrdiff_t largest = 0;
+  for (const Eigen::Vector3i& d : {Eigen::Vector3i(1, 1, 1), Eigen::Vector3i(9, 1, 1), Eigen::Vector3i(1, 8, 5),
+                                  Eigen::Vector3i(17, 13, 11), Eigen::Vector3i(32, 24, 16)}) {
+    const int dims[3] = {d.x(), d.y(), d.z()};
+    const std::size_t n = std::size_t(d.prod());
+    for (double open_share : {0.2, 0.35, 0.5, 0.7, 0.95}) {
+      std::bernoulli_distribution open_cell(open_share);
+      std::vector<std::uint8_t> open(n);
+      for (auto& c : open) c = open_cell(rng) ? 1 : 0;
+      for (int trial = 0; trial < 6; ++trial) {
+        const std::size_t start = std::size_t(rng() % n);
+        const std::vector<std::uint8_t> fast = ConnectedCells(open, dims, start), oracle = ConnectedCellsBreadthFirst(open, dims, start);
+        ASSERT_EQ(fast, oracle) << d.transpose() << " share " << open_share << " start " << start;
+        ++compared;
+        largest = std::max(largest, std::ptrdiff_t(std::count(oracle.begin(), oracle.end(), 1)));
       }
+    }
+  }
+  EXPECT_EQ(compared, 150);
+  EXPECT_GT(largest, 6144);  // some component fills most of the largest grid (not only closed starts and single cells)
+  // A closed start gives nothing; a grid of the wrong size or a start outside it is refused.
+  const int dims[3] = {4, 3, 2};
+  std::vector<std::uint8_t> open(24, 1);
+  open[5] = 0;
+  const std::vector<std::uint8_t> from_closed = ConnectedCells(open, dims, 5), from_open = ConnectedCells(open, dims, 0);
+  EXPECT_EQ(std::count(from_closed.begin(), from_closed.end(), 1), 0);
+  EXPECT_EQ(std::count(from_open.begin(), from_open.end(), 1), 23);
+  EXPECT_THROW(ConnectedCells(open, dims, 24), std::invalid_argument);
+  open.pop_back();
+  EXPECT_THROW(ConnectedCells(open, dims, 0), std::invalid_argument);
+  EXPECT_THROW(ConnectedCellsBreadthFirst(open, dims, 0), std::invalid_argument);
 }
 
 // An agent amid reconstruction outliers: occupied voxels 0.15 m and 0.25 m (between the clearance,

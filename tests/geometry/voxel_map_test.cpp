@@ -1,14 +1,15 @@
 #include "geometry/voxel_map.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <map>
-#include <tuple>
-#include <random>
-#include <cmath>
+#include <mutex>
 #include <optional>
+#include <random>
 #include <set>
 #include <string>
+#include <tuple>
 
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
@@ -389,6 +390,65 @@ TEST(VoxelMapTest, KnownBoundsFollowEveryUpdateAndMatchOctomapLeaves) {
     map.ForEachVoxel(state, [&](const VoxelKey& key) { all.push_back(map.CentreOf(key)); });
   map.SetVoxelStates(all, VoxelState::kUnobserved);
   EXPECT_FALSE(map.KnownBounds().has_value());
+}
+
+// Oracle: ForEachKnownLeaf visits OctoMap's leaves in its leaf iterator's order, with the same
+// index keys, sizes and states, on a map with pruned free space (leaves of 8^3 and more), and
+// ForEachVoxel expands them voxel by voxel; ForEachKnownLeafInParallel visits the same leaves.
+TEST(VoxelMapTest, ForEachKnownLeafIsOctomapsLeafIteration) {
+  VoxelMap map;
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> cell(-40, 40);
+  for (int round = 0; round < 12; ++round) {
+    std::vector<Eigen::Vector3d> points;
+    std::vector<Eigen::Matrix3d> covariances;
+    for (int i = 0; i < 60; ++i) {
+      points.push_back(Cell(cell(rng), cell(rng), cell(rng)));
+      covariances.push_back(kSmall);
+    }
+    const Eigen::Vector3d origins[1] = {Cell(cell(rng) / 4, cell(rng) / 4, cell(rng) / 4)};
+    map.Integrate(points, covariances, origins);
+  }
+  std::vector<Eigen::Vector3d> block;  // a free block of 24^3 voxels: pruned into 8^3 leaves
+  for (int z = 0; z < 24; ++z)
+    for (int y = 0; y < 24; ++y)
+      for (int x = 0; x < 24; ++x) block.push_back(Cell(48 + x, 48 + y, 48 + z));
+  map.SetVoxelStates(block, VoxelState::kEmpty);
+  struct Leaf {
+    VoxelKey base;
+    unsigned size;
+    VoxelState state;
+    bool operator==(const Leaf& o) const { return base == o.base && size == o.size && state == o.state; }
+  };
+  std::vector<Leaf> visited, iterated;
+  map.ForEachKnownLeaf([&](const VoxelKey& base, unsigned size, VoxelState state) { visited.push_back({base, size, state}); });
+  const octomap::OcTree& tree = map.octree();
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it)
+    iterated.push_back({it.getIndexKey(), 1u << (tree.getTreeDepth() - it.getDepth()),
+                        tree.isNodeOccupied(*it) ? VoxelState::kOccupied : VoxelState::kEmpty});
+  ASSERT_EQ(visited.size(), iterated.size());
+  EXPECT_TRUE(visited == iterated);
+  // The parallel walk visits the same leaves, each once (sorted, since its order is free).
+  std::mutex mutex;
+  std::vector<std::tuple<std::uint64_t, unsigned, int>> parallel, sequential;
+  map.ForEachKnownLeafInParallel([&](const VoxelKey& base, unsigned size, VoxelState state) {
+    const std::lock_guard lock(mutex);
+    parallel.emplace_back(PackKey(base), size, int(state));
+  });
+  for (const Leaf& leaf : visited) sequential.emplace_back(PackKey(leaf.base), leaf.size, int(leaf.state));
+  std::sort(parallel.begin(), parallel.end());
+  std::sort(sequential.begin(), sequential.end());
+  EXPECT_TRUE(parallel == sequential);
+  std::size_t pruned = 0, voxels = 0, expanded = 0;
+  for (const Leaf& leaf : visited) {
+    pruned += leaf.size >= 8;
+    voxels += std::size_t(leaf.size) * leaf.size * leaf.size;
+  }
+  EXPECT_GT(pruned, 10u);
+  for (VoxelState state : {VoxelState::kEmpty, VoxelState::kOccupied})
+    map.ForEachVoxel(state, [&](const VoxelKey&) { ++expanded; });
+  EXPECT_EQ(expanded, voxels);
+  EXPECT_EQ(expanded, map.NumEmpty() + map.NumOccupied());
 }
 
 // Oracle: the carved set equals the union of OctoMap's own ray keys (minus the end voxels), also
