@@ -69,6 +69,30 @@ BENCHMARK(BM_SmcIteration)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
+// The full re-scoring on its own, the same work in every repetition: each starts from a copy of
+// one estimator after its first iteration (copied outside the timing), so runs of different
+// binaries compare iteration for iteration.
+void BM_SmcFullRescoring(benchmark::State& state) {
+  Fixture& f = Get();
+  SmcOptions options;
+  options.particles = int(state.range(0));
+  SmcGoalEstimator first(options);
+  first.Iterate(f.room.map, *f.evaluator, f.agent, true);
+  SmcIterationReport report;
+  for (auto _ : state) {
+    state.PauseTiming();
+    SmcGoalEstimator smc = first;
+    state.ResumeTiming();
+    report = smc.Iterate(f.room.map, *f.evaluator, f.agent, true);
+    state.PauseTiming();
+    benchmark::DoNotOptimize(smc.goal());
+    state.ResumeTiming();
+  }
+  state.counters["rays_cast"] = double(report.rays_cast);
+  state.counters["reachable_voxels"] = double(report.reachable_voxels);
+}
+BENCHMARK(BM_SmcFullRescoring)->Arg(2000)->ArgName("particles")->Unit(benchmark::kMillisecond)->UseRealTime();
+
 // The reachable-space part of an iteration after a map change, on its own.
 void BM_SmcReachability(benchmark::State& state) {
   Fixture& f = Get();
