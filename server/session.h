@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "mission/mission.h"
+#include "server/writer_first_mutex.h"
 
 namespace scenic::server {
 
@@ -93,7 +94,7 @@ class Session {
   std::unique_lock<std::mutex> LockAgent(int agent);
   void Changed();  // under the exclusive lock: the scene follows, the version counts the request
 
-  mutable std::shared_mutex map_mutex_;
+  mutable WriterFirstSharedMutex map_mutex_;  // observations are not starved by overlapping queries
   Mission mission_;
   std::vector<std::unique_ptr<std::mutex>> agent_mutexes_;
   std::uint64_t version_ = 1;  // one per accepted observation or load (the protocol's map_version)

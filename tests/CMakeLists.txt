@@ -50,6 +50,7 @@ add_test(NAME cli/sweep_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep_
 set_tests_properties(cli/sweep_test PROPERTIES TIMEOUT 1200 SKIP_RETURN_CODE 77)
 
 scenic_test(server protocol_test scenic_server)
+scenic_test(server writer_first_mutex_test scenic_server)
 # server/: the real `scenic serve` process driven by the Python client (a separate process).
 add_test(NAME server/server_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/server/server_test.py $<TARGET_FILE:scenic>)
 set_tests_properties(server/server_test PROPERTIES TIMEOUT 300)
