@@ -43,9 +43,10 @@ Eigen::Vector3d SmcGoalEstimator::KeyCentre(const VoxelKey& key) const { return 
 bool SmcGoalEstimator::Valid(const Pose& pose) const { return Reachable(pose.position); }
 
 Pose SmcGoalEstimator::UniformPose() {
-  std::uniform_int_distribution<std::size_t> pick(0, sample_voxels_.size() - 1);
+  const std::vector<std::uint64_t>& eligible = SampleVoxels();
+  std::uniform_int_distribution<std::size_t> pick(0, eligible.size() - 1);
   std::uniform_real_distribution<double> offset(-0.5, 0.5);
-  Eigen::Vector3d position = KeyCentre(UnpackKey(sample_voxels_[pick(rng_)]));
+  Eigen::Vector3d position = KeyCentre(UnpackKey(eligible[pick(rng_)]));
   for (int a = 0; a < 3; ++a) position(a) += 0.999 * resolution_ * offset(rng_);  // stay inside the voxel
   return RandomPose(options_.state_space, position, &rng_);
 }
@@ -137,20 +138,20 @@ bool SmcGoalEstimator::UpdateReachable(const VoxelMap& map, const Eigen::Vector3
                          : SmcIterationReport::Status::kAgentOutsideMap;
     return false;
   }
-  std::vector<std::uint64_t> eligible;
-  if (options_.state_space.space == StateSpace::kSe2) {
+  // In SE(2) only the layer at the agents' height; otherwise every reachable voxel (not copied).
+  std::vector<std::uint64_t> layer_voxels;
+  const bool se2 = options_.state_space.space == StateSpace::kSe2;
+  if (se2) {
     const std::optional<VoxelKey> layer = map.KeyOf({0, 0, options_.state_space.se2_height});
     for (std::uint64_t k : reachable.voxels)
-      if (layer && UnpackKey(k)[2] == (*layer)[2]) eligible.push_back(k);
-  } else {
-    eligible = reachable.voxels;
+      if (layer && UnpackKey(k)[2] == (*layer)[2]) layer_voxels.push_back(k);
   }
-  if (eligible.empty()) {
+  if ((se2 ? layer_voxels : reachable.voxels).empty()) {
     report->status = SmcIterationReport::Status::kNoReachableSpace;
     return false;
   }
   reachable_ = std::move(reachable);
-  sample_voxels_ = std::move(eligible);
+  se2_layer_voxels_ = std::move(layer_voxels);
   resolution_ = map.resolution();
   return true;
 }

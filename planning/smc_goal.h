@@ -113,7 +113,11 @@ class SmcGoalEstimator {
   SmcOptions options_;
   std::mt19937_64 rng_;
   Navigability::Reachable reachable_;
-  std::vector<std::uint64_t> sample_voxels_;  // reachable voxels eligible for sampling
+  std::vector<std::uint64_t> se2_layer_voxels_;  // in SE(2): the reachable voxels of the agents' layer
+  // The reachable voxels eligible for sampling.
+  const std::vector<std::uint64_t>& SampleVoxels() const {
+    return options_.state_space.space == StateSpace::kSe2 ? se2_layer_voxels_ : reachable_.voxels;
+  }
   double resolution_ = 0;
   std::vector<Particle> particles_;
   std::optional<Particle> goal_;
