@@ -3,7 +3,7 @@
 `goal` requests while one client streams `observe_points`; reports throughput and p50/p99 latency
 per op as JSON (stdout, and --out FILE).
 
-usage: server_load.py SCENIC_BINARY [--clients 8,32] [--seconds 12] [--out FILE]
+usage: server_load.py SCENIC_BINARY [--clients 8,32] [--seconds 12] [--out FILE] [--server-args "--threads 8"]
 Starts its own server on a free loopback port; at most 30 s of load in total by default.
 """
 import argparse
@@ -108,8 +108,9 @@ def main():
     parser.add_argument("--clients", default="8,32")
     parser.add_argument("--seconds", type=float, default=12.0)
     parser.add_argument("--out")
+    parser.add_argument("--server-args", default="", help="more arguments for scenic serve, e.g. \"--threads 8\"")
     args = parser.parse_args()
-    server = subprocess.Popen([args.scenic, "serve", "--port", "0", "--max-connections", "128"],
+    server = subprocess.Popen([args.scenic, "serve", "--port", "0", "--max-connections", "128"] + args.server_args.split(),
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         line = server.stdout.readline()
@@ -122,7 +123,7 @@ def main():
                   f"({r['goal']['per_second']}/s); cost p50 {r['cost']['p50_ms']} ms p99 {r['cost']['p99_ms']} ms "
                   f"({r['cost']['per_second']}/s); observe_points p99 {r['observe_points']['p99_ms']} ms; "
                   f"goals that ran an SMC iteration {r['goal_iterated_fraction']:.0%}; errors {r['errors']}", file=sys.stderr)
-        summary = {"benchmark": "server_load", "cpus": os.cpu_count(), "results": results}
+        summary = {"benchmark": "server_load", "cpus": os.cpu_count(), "server_args": args.server_args, "results": results}
         text = json.dumps(summary, indent=2)
         print(text)
         if args.out:
