@@ -1,6 +1,7 @@
 #include "raycast/map_scene.h"
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <limits>
@@ -40,21 +41,18 @@ void RunBounds(const RTCBoundsFunctionArguments* args) {
 }
 
 // Records box `prim`, entered at t0 (through the face normal to entry_axis, -1 when the ray starts
-// inside), as the ray's hit unless the current hit is closer or ties with a lower rank.
+// inside), as the ray's hit unless the current hit is closer or ties with a lower rank. Reads the
+// box records only on a tie (rare): the test itself never loads one.
 inline bool AcceptHit(const MapScene::Chunk& chunk, unsigned prim, unsigned geom_id, const MapIntersectContext& context,
                       float t0, int entry_axis, RTCRay& ray, RTCHit& hit) {
-  const MapScene::Box& box = chunk.boxes[prim];
   if (t0 == ray.tfar && hit.geomID != RTC_INVALID_GEOMETRY_ID &&
-      RankOf(box) >= RankOf(*context.scene->Resolve(hit).box))
+      RankOf(chunk.boxes[prim]) >= RankOf(*context.scene->Resolve(hit).box))
     return false;
   ray.tfar = t0;
   // The closest box so far is usually the final hit (Embree traverses front to back): start
-  // loading its points now, so the cost of the hit overlaps with the rest of the traversal.
-  if (context.prefetch_points && box.point_count > 0) {
-    const char* block = reinterpret_cast<const char*>(chunk.blocks.data() + box.first_block);
-    __builtin_prefetch(block);
-    __builtin_prefetch(block + 64);
-  }
+  // loading its record now, so that it overlaps with the rest of the traversal (the caller then
+  // prefetches its points from it; see NbvCostEvaluator::EvaluateOne).
+  if (context.prefetch_hit) __builtin_prefetch(&chunk.boxes[prim]);
   hit.geomID = geom_id;
   hit.primID = prim;
   hit.instID[0] = RTC_INVALID_GEOMETRY_ID;  // the chunks are not instanced
@@ -73,19 +71,19 @@ inline bool Slab(float lo, float hi, float org, float inv, float* near_t, float*
   return !std::isnan(*near_t);
 }
 
-// Slab test of one ray against one box. A ray whose origin (at tnear) is inside the box hits it
-// at tnear. Ties in t go to the box of lower rank, so the first hit depends neither on the BVH
-// nor on the chunks.
-inline bool IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned geom_id,
+// Slab test of one ray against a run of one box, whose bounds are the box's own (min, and min +
+// size, the float sum FillChunk forms for every box). A ray whose origin
+// (at tnear) is inside the box hits it at tnear. Ties in t go to the box of lower rank, so the
+// first hit depends neither on the BVH nor on the chunks.
+inline bool IntersectOne(const MapScene::Chunk& chunk, const MapScene::Run& run, unsigned geom_id,
                          const MapIntersectContext& context, const float* inverse_direction, RTCRay& ray,
                          RTCHit& hit) {
-  const float* lo = chunk.boxes[prim].min;
   const float org[3] = {ray.org_x, ray.org_y, ray.org_z};
   float t0 = ray.tnear, t1 = ray.tfar;
   int entry_axis = -1;
   for (int a = 0; a < 3; ++a) {
     float near_t, far_t;
-    if (!Slab(lo[a], lo[a] + chunk.box_size, org[a], inverse_direction[a], &near_t, &far_t)) return false;
+    if (!Slab(run.min[a], run.max[a], org[a], inverse_direction[a], &near_t, &far_t)) return false;
     if (near_t > t0) {
       t0 = near_t;
       entry_axis = a;
@@ -93,7 +91,7 @@ inline bool IntersectOne(const MapScene::Chunk& chunk, unsigned prim, unsigned g
     t1 = std::min(t1, far_t);
   }
   if (t0 > t1 || t0 > ray.tfar) return false;
-  return AcceptHit(chunk, prim, geom_id, context, t0, entry_axis, ray, hit);
+  return AcceptHit(chunk, run.first_box, geom_id, context, t0, entry_axis, ray, hit);
 }
 
 // One ray against one run: the boxes' own slab test, with the two slabs that every box of the run
@@ -108,7 +106,7 @@ inline bool IntersectRun(const MapScene::Chunk& chunk, unsigned run_index, unsig
                          const MapIntersectContext& context, const float* inverse_direction, RTCRay& ray,
                          RTCHit& hit) {
   const MapScene::Run& run = chunk.runs[run_index];
-  if (run.length == 1) return IntersectOne(chunk, run.first_box, geom_id, context, inverse_direction, ray, hit);
+  if (run.length == 1) return IntersectOne(chunk, run, geom_id, context, inverse_direction, ray, hit);
   const float org[3] = {ray.org_x, ray.org_y, ray.org_z};
   const int axis = run.axis;
   // The shared slabs, in axis order as the per-box test takes them.
@@ -141,7 +139,7 @@ inline bool IntersectRun(const MapScene::Chunk& chunk, unsigned run_index, unsig
   bool updated = false;
   for (int j = from; j <= to; ++j) {
     const unsigned prim = run.first_box + unsigned(j);
-    const float lo = chunk.boxes[prim].min[axis];
+    const float lo = chunk.axis_min[run.first_slot + unsigned(j)];  // == chunk.boxes[prim].min[axis]
     float near_t, far_t;
     if (!Slab(lo, lo + chunk.box_size, org[axis], inverse_direction[axis], &near_t, &far_t)) continue;
     const float box_t0 = std::max(t0, near_t);
@@ -207,10 +205,10 @@ std::vector<std::uint64_t> Replace(const std::vector<std::uint64_t>& sorted, con
 
 }  // namespace
 
-void InitMapIntersectContext(MapIntersectContext* context, const MapScene& scene, bool prefetch_points) {
+void InitMapIntersectContext(MapIntersectContext* context, const MapScene& scene, bool prefetch_hit) {
   rtcInitIntersectContext(&context->embree);
   context->embree.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
-  context->prefetch_points = prefetch_points;
+  context->prefetch_hit = prefetch_hit;
   context->scene = &scene;
 }
 
@@ -334,10 +332,12 @@ std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, 
   chunk->runs.reserve(order.lengths.size());
   const double half = generation.resolution / 2;
   const double scale = 1.0 / generation.lambda_unit;
+  std::vector<std::array<float, 3>> mins;  // the boxes' min corners (edge: size), for the runs
+  mins.reserve(order.boxes.size());
   for (const auto& [packed, kind] : order.boxes) {
     const Eigen::Vector3d c = map.CentreOf(UnpackKey(packed));
+    mins.push_back({float(c(0) - half), float(c(1) - half), float(c(2) - half)});
     Box box{};
-    for (int a = 0; a < 3; ++a) box.min[a] = float(c(a) - half);
     box.key = packed;
     box.kind = std::uint8_t(kind);
     box.first_block = std::uint32_t(chunk->blocks.size());
@@ -355,18 +355,34 @@ std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, 
     }
     chunk->boxes.push_back(box);
   }
+  // The run axis's rows: from the lowest key along it, each row's box min (FillChunk's own value).
+  std::uint16_t lowest = std::numeric_limits<std::uint16_t>::max(), highest = 0;
+  if (runs) {
+    for (const Box& box : chunk->boxes) {
+      const std::uint16_t k = UnpackKey(box.key)[axis];
+      lowest = std::min(lowest, k);
+      highest = std::max(highest, k);
+    }
+    if (!chunk->boxes.empty()) chunk->axis_min.resize(std::size_t(highest - lowest) + 1, 0.0f);
+    for (std::size_t i = 0; i < chunk->boxes.size(); ++i)
+      chunk->axis_min[UnpackKey(chunk->boxes[i].key)[axis] - lowest] = mins[i][axis];
+  }
   std::uint32_t first = 0;
   for (std::uint16_t length : order.lengths) {
     const Box& head = chunk->boxes[first];
-    const Box& tail = chunk->boxes[first + length - 1u];
+    const std::array<float, 3>& head_min = mins[first];
+    const std::array<float, 3>& tail_min = mins[first + length - 1u];
     Run run{};
     for (int a = 0; a < 3; ++a) {
-      run.min[a] = head.min[a];
-      run.max[a] = (a == axis ? tail.min[a] : head.min[a]) + size;  // as each box's own bound: min + size
+      run.min[a] = head_min[a];
+      run.max[a] = (a == axis ? tail_min[a] : head_min[a]) + size;  // as each box's own bound: min + size
     }
     run.first_box = first;
+    if (length > kMaxRunLength || (runs && chunk->axis_min.size() > kMaxRunLength))
+      throw std::logic_error("MapScene: a run or a chunk longer than 1024 voxels (chunk_voxels is at most 1024)");
     run.length = length;
-    run.axis = std::uint8_t(axis);
+    run.axis = std::uint32_t(axis);
+    run.first_slot = runs ? std::uint32_t(UnpackKey(head.key)[axis] - lowest) : 0;
     chunk->runs.push_back(run);
     first += length;
   }

@@ -52,11 +52,12 @@ enum class HitKind : std::uint8_t { kNone = 0, kOccupied = 1, kFrontier = 2 };
 class MapScene;
 
 // Embree intersect context extended with what the box callback needs to know: whether the
-// caller will read the hit's points (then the callback prefetches them), and the scene (to rank
-// a tie against a box of another chunk).
+// caller will read the hit's box (then the callback prefetches the record of each box it accepts,
+// so that it is in cache when the traversal ends), and the scene (to rank a tie against a box of
+// another chunk).
 struct MapIntersectContext {
   RTCIntersectContext embree;  // first member: Embree passes a pointer to it to the callback
-  bool prefetch_points = false;
+  bool prefetch_hit = false;
   const MapScene* scene = nullptr;
   // 1 / direction of the ray about to be cast with rtcIntersect1, set by the caller for each ray
   // (SetRayDirection): the slab test of every box the ray meets uses it instead of dividing.
@@ -67,7 +68,7 @@ inline void SetRayDirection(MapIntersectContext* context, float x, float y, floa
   context->inverse_direction[1] = 1.0f / y;
   context->inverse_direction[2] = 1.0f / z;
 }
-void InitMapIntersectContext(MapIntersectContext* context, const MapScene& scene, bool prefetch_points);
+void InitMapIntersectContext(MapIntersectContext* context, const MapScene& scene, bool prefetch_hit);
 
 // One ray through `scene` from `origin` along `direction`, clipped to [near, far] in units of the
 // direction's length; sets the context's inverse direction first (the box test needs it). Returns
@@ -113,15 +114,15 @@ class MapScene {
   double resolution() const { return generation_->resolution; }
   double lambda_unit() const { return generation_->lambda_unit; }
 
-  // One record per box, 32 bytes, so that the intersect callback and the cost of a hit read one
-  // cache line: the box, its kind and key, and where its points are.
-  struct alignas(32) Box {
-    float min[3];                 // min corner; edge = resolution
+  // One record per box, 16 bytes, read once per ray that hits it (its bounds are its run's and
+  // the chunk's axis_min): its kind and key, and where its points are.
+  struct alignas(16) Box {
+    std::uint64_t key : 48;       // packed voxel key
+    std::uint64_t kind : 8;       // HitKind
     std::uint32_t first_block;    // index of its first point block in its chunk
-    std::uint64_t key;            // packed voxel key
     std::uint32_t point_count;
-    std::uint8_t kind;            // HitKind
   };
+  static_assert(sizeof(Box) == 16, "four boxes per cache line");
   // The scaled lambda e of up to kPointLanes points as a structure of arrays (x[8], y[8], z[8]),
   // zero-padded: eq. 3 runs over whole SIMD-width blocks.
   static constexpr std::uint32_t kPointLanes = 8;
@@ -139,9 +140,12 @@ class MapScene {
     float min[3];                 // min corner of its first box
     float max[3];                 // max corner of its last box
     std::uint32_t first_box;      // its boxes are boxes[first_box, first_box + length), ascending along axis
-    std::uint16_t length;
-    std::uint8_t axis;
+    std::uint32_t length : 11;    // <= 1024, the largest chunk edge (one box per run in the one-scene layout)
+    std::uint32_t axis : 2;
+    std::uint32_t first_slot : 11;  // its first box's row in the chunk's axis_min (box j: first_slot + j)
   };
+  static constexpr std::uint32_t kMaxRunLength = 1024;
+  static_assert(sizeof(Run) == 32, "two runs per cache line");
   // One chunk: its boxes, their runs and their point blocks; the user data of its Embree geometry.
   // Boxes are ordered run by run (the one-scene layout: occupied by key, then frontier by key,
   // each box its own run). Immutable once built; shared by the generations that hold it.
@@ -150,6 +154,10 @@ class MapScene {
     std::vector<Box> boxes;
     std::vector<Run> runs;
     std::vector<PointBlock> blocks;
+    // The boxes' min coordinate along the chunk's run axis, one per row of the chunk across that
+    // axis (a box's min along an axis depends only on its key there): all that the ray-run test
+    // reads of a box, from a table of at most 1024 floats instead of the 32-byte box records.
+    std::vector<float> axis_min;
   };
 
   // The box a first hit refers to, and the point blocks of its chunk (box->first_block indexes

@@ -134,17 +134,29 @@ double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
   const Eigen::Matrix3f rotation = pose.rotation.toRotationMatrix().cast<float>();
   const Eigen::Vector3f origin = pose.position.cast<float>();
   MapIntersectContext context;
-  InitMapIntersectContext(&context, scene_, /*prefetch_points=*/true);
-  // Software pipelining: the points of ray i's hit are loaded while ray i + 1 is traversed, and
-  // ray i's psi is computed after that traversal, when they are in cache (a hit's points are
-  // otherwise a cache miss that the traversal cannot hide). The costs are still summed in ray
-  // order, so the result is bit-identical to computing each ray's cost at once.
+  InitMapIntersectContext(&context, scene_, /*prefetch_hit=*/true);
+  // Software pipelining over three stages, so that no stage waits for memory: the traversal of
+  // ray i prefetches the record of its hit box (the callback); after ray i + 1's traversal that
+  // record is read and the box's points are prefetched; after ray i + 2's, ray i's psi is
+  // computed from them. The costs are still summed in ray order, so the result is bit-identical
+  // to computing each ray's cost at once.
   struct Pending {
     MapScene::HitBox hit{nullptr, nullptr};  // box null: the ray's cost is gamma
     float rx = 0, ry = 0, rz = 0;             // unit ray direction
   };
-  Pending pending;  // ray i - 1 (the grid is never empty: Check)
+  Pending cast, loaded;  // rays i - 1 (box record prefetched) and i - 2 (points prefetched)
   double sum = 0;
+  const auto load = [](Pending* p) {  // the record is in cache: keep occupied boxes, prefetch points
+    if (p->hit.box == nullptr) return;
+    const MapScene::Box& box = *p->hit.box;
+    if (box.kind != std::uint8_t(HitKind::kOccupied)) {
+      p->hit.box = nullptr;
+    } else if (box.point_count > 0) {
+      const char* block = reinterpret_cast<const char*>(p->hit.blocks + box.first_block);
+      __builtin_prefetch(block);
+      __builtin_prefetch(block + 64);
+    }
+  };
   const auto finish = [&](const Pending& p) {
     sum += p.hit.box ? double(VoxelRayCostSoA(p.hit, p.rx, p.ry, p.rz)) : options_.gamma;
   };
@@ -153,16 +165,17 @@ double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
     const RTCRayHit rh = CastMapRay(scene_, &context, origin, d, float(camera_.near), float(camera_.far));
     Pending next;
     if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
-      const MapScene::HitBox hit = scene_.Resolve(rh.hit);
-      if (hit.box->kind == std::uint8_t(HitKind::kOccupied)) {
-        const float s = grid_inverse_norm_[i];
-        next = {hit, d.x() * s, d.y() * s, d.z() * s};
-      }
+      const float s = grid_inverse_norm_[i];
+      next = {scene_.Resolve(rh.hit), d.x() * s, d.y() * s, d.z() * s};  // the box is not read yet
     }
-    if (i > 0) finish(pending);
-    pending = next;
+    if (i > 1) finish(loaded);
+    load(&cast);
+    loaded = cast;
+    cast = next;
   }
-  finish(pending);
+  if (grid_.size() > 1) finish(loaded);
+  load(&cast);
+  finish(cast);
   return sum / double(grid_.size());  // eq. 4
 }
 
@@ -181,7 +194,7 @@ std::uint64_t NbvCostEvaluator::CountHits(std::span<const Pose> poses) const {
     const Eigen::Matrix3f rotation = poses[p].rotation.toRotationMatrix().cast<float>();
     const Eigen::Vector3f origin = poses[p].position.cast<float>();
     MapIntersectContext context;
-    InitMapIntersectContext(&context, scene_, /*prefetch_points=*/false);  // traversal only
+    InitMapIntersectContext(&context, scene_, /*prefetch_hit=*/false);  // traversal only
     std::uint32_t count = 0;
     for (const Eigen::Vector3d& g : grid_) {
       const Eigen::Vector3f d = rotation * g.cast<float>();
@@ -200,7 +213,7 @@ std::vector<RayResult> NbvCostEvaluator::CastView(const Pose& pose) const {
   const Eigen::Matrix3f rotation = pose.rotation.toRotationMatrix().cast<float>();
   const Eigen::Vector3f origin = pose.position.cast<float>();
   MapIntersectContext context;
-  InitMapIntersectContext(&context, scene_, /*prefetch_points=*/true);
+  InitMapIntersectContext(&context, scene_, /*prefetch_hit=*/true);
   std::vector<RayResult> results;
   for (std::size_t i = 0; i < grid_.size(); ++i) {
     const Eigen::Vector3f d = rotation * grid_[i].cast<float>();

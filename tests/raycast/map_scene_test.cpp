@@ -140,7 +140,7 @@ struct FirstHit {
 };
 FirstHit Cast(const MapScene& scene, const Eigen::Vector3f& origin, const Eigen::Vector3f& direction) {
   MapIntersectContext context;
-  InitMapIntersectContext(&context, scene, /*prefetch_points=*/false);
+  InitMapIntersectContext(&context, scene, /*prefetch_hit=*/false);
   const RTCRayHit rh = CastMapRay(scene, &context, origin, direction, 0.0f, 10.0f);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return {};
   const MapScene::HitBox hit = scene.Resolve(rh.hit);
