@@ -72,9 +72,9 @@ inline bool Slab(float lo, float hi, float org, float inv, float* near_t, float*
 }
 
 // Slab test of one ray against a run of one box, whose bounds are the box's own (min, and min +
-// size, the float sum FillChunk forms for every box). A ray whose origin
-// (at tnear) is inside the box hits it at tnear. Ties in t go to the box of lower rank, so the
-// first hit depends neither on the BVH nor on the chunks.
+// size, the float sum FillChunk forms for every box). A ray whose origin (at tnear) is inside the
+// box hits it at tnear. Ties in t go to the box of lower rank, so the first hit depends neither
+// on the BVH nor on the chunks.
 inline bool IntersectOne(const MapScene::Chunk& chunk, const MapScene::Run& run, unsigned geom_id,
                          const MapIntersectContext& context, const float* inverse_direction, RTCRay& ray,
                          RTCHit& hit) {
@@ -364,6 +364,8 @@ std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, 
       highest = std::max(highest, k);
     }
     if (!chunk->boxes.empty()) chunk->axis_min.resize(std::size_t(highest - lowest) + 1, 0.0f);
+    if (chunk->axis_min.size() > kMaxRunLength)  // Run::first_slot's range
+      throw std::logic_error("MapScene: a chunk wider than 1024 voxels (chunk_voxels is at most 1024)");
     for (std::size_t i = 0; i < chunk->boxes.size(); ++i)
       chunk->axis_min[UnpackKey(chunk->boxes[i].key)[axis] - lowest] = mins[i][axis];
   }
@@ -378,8 +380,8 @@ std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, 
       run.max[a] = (a == axis ? tail_min[a] : head_min[a]) + size;  // as each box's own bound: min + size
     }
     run.first_box = first;
-    if (length > kMaxRunLength || (runs && chunk->axis_min.size() > kMaxRunLength))
-      throw std::logic_error("MapScene: a run or a chunk longer than 1024 voxels (chunk_voxels is at most 1024)");
+    if (length > kMaxRunLength)  // Run::length's range
+      throw std::logic_error("MapScene: a run longer than 1024 voxels (chunk_voxels is at most 1024)");
     run.length = length;
     run.axis = std::uint32_t(axis);
     run.first_slot = runs ? std::uint32_t(UnpackKey(head.key)[axis] - lowest) : 0;

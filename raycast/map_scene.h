@@ -156,7 +156,7 @@ class MapScene {
     std::vector<PointBlock> blocks;
     // The boxes' min coordinate along the chunk's run axis, one per row of the chunk across that
     // axis (a box's min along an axis depends only on its key there): all that the ray-run test
-    // reads of a box, from a table of at most 1024 floats instead of the 32-byte box records.
+    // reads of a box, from a table of at most 1024 floats instead of the box records.
     std::vector<float> axis_min;
   };
 

@@ -135,10 +135,10 @@ double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
   const Eigen::Vector3f origin = pose.position.cast<float>();
   MapIntersectContext context;
   InitMapIntersectContext(&context, scene_, /*prefetch_hit=*/true);
-  // Software pipelining over three stages, so that no stage waits for memory: the traversal of
-  // ray i prefetches the record of its hit box (the callback); after ray i + 1's traversal that
-  // record is read and the box's points are prefetched; after ray i + 2's, ray i's psi is
-  // computed from them. The costs are still summed in ray order, so the result is bit-identical
+  // Software pipelining over three stages, so that each load has a whole traversal to arrive: the
+  // traversal of ray i prefetches the record of its hit box (the callback); after ray i + 1's
+  // traversal that record is read and the box's points are prefetched; after ray i + 2's, ray i's
+  // psi is computed from them. The costs are still summed in ray order, so the result is bit-identical
   // to computing each ray's cost at once.
   struct Pending {
     MapScene::HitBox hit{nullptr, nullptr};  // box null: the ray's cost is gamma
