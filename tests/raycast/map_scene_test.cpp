@@ -212,6 +212,35 @@ TEST(MapSceneTest, TheLayoutDoesNotChangeAnyFirstHit) {
     ExpectSameRays(CastAll(MapScene(device, map, Chunked(voxels)), poses), single, std::to_string(voxels) + "-voxel chunks");
 }
 
+// The longest run a chunk can hold (1024 boxes, chunk_voxels = 1024, the Run record's bitfields
+// at their limits): a row of 1024 voxels along x in one chunk is one run, and rays down onto it
+// anywhere, and along it from both ends, hit the boxes the one-scene layout hits.
+TEST(MapSceneTest, ARunAsLongAsTheLargestChunkGivesTheBoxesFirstHits) {
+  const EmbreeDevice device;
+  VoxelMap map;
+  std::vector<Eigen::Vector3d> row;
+  for (int i = 0; i < 1024; ++i) row.push_back(kResolution * Eigen::Vector3d(i + 0.5, 0.5, 0.5));  // keys 32768 + i: one chunk
+  map.SetVoxelStates(row, VoxelState::kOccupied);
+  const MapScene boxes(device, map, Chunked(0));
+  const MapScene runs(device, map, Chunked(1024));
+  ASSERT_EQ(runs.num_boxes(), 1024u);
+  ASSERT_EQ(runs.num_runs(), 1u);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<float> along(-0.1f, 1024 * float(kResolution) + 0.1f), tilt(-0.2f, 0.2f);
+  std::size_t different = 0, hits = 0;
+  auto check = [&](const Eigen::Vector3f& origin, const Eigen::Vector3f& direction) {
+    const FirstHit a = Cast(runs, origin, direction.normalized()), b = Cast(boxes, origin, direction.normalized());
+    different += !(a == b);
+    hits += b.kind != HitKind::kNone;
+  };
+  for (int n = 0; n < 2000; ++n) check({along(rng), 0.025f + 0.01f * tilt(rng), 1.0f}, {tilt(rng), 0.0f, -1.0f});
+  for (int i : {0, 1, 511, 1022, 1023}) check({(float(i) + 0.5f) * float(kResolution), 0.025f, 0.5f}, {0, 0, -1});
+  check({-1.0f, 0.025f, 0.025f}, {1, 0, 0});
+  check({60.0f, 0.025f, 0.025f}, {-1, 0, 0});
+  EXPECT_EQ(different, 0u) << different << " rays differ";
+  EXPECT_GT(hits, 1500u);
+}
+
 TEST(MapSceneTest, AnUpdateRebuildsOnlyTheChunksItsChangesTouch) {
   const EmbreeDevice device;
   VoxelMap map = MakeRoom();
