@@ -364,7 +364,9 @@ std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, 
       highest = std::max(highest, k);
     }
     if (!chunk->boxes.empty()) chunk->axis_min.resize(std::size_t(highest - lowest) + 1, 0.0f);
-    if (chunk->axis_min.size() > kMaxRunLength)  // Run::first_slot's range
+    // A run lies within these rows, so this bounds Run::length as well as Run::first_slot (the
+    // one-scene layout's runs are single boxes).
+    if (chunk->axis_min.size() > kMaxRunLength)
       throw std::logic_error("MapScene: a chunk wider than 1024 voxels (chunk_voxels is at most 1024)");
     for (std::size_t i = 0; i < chunk->boxes.size(); ++i)
       chunk->axis_min[UnpackKey(chunk->boxes[i].key)[axis] - lowest] = mins[i][axis];
@@ -380,8 +382,6 @@ std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, 
       run.max[a] = (a == axis ? tail_min[a] : head_min[a]) + size;  // as each box's own bound: min + size
     }
     run.first_box = first;
-    if (length > kMaxRunLength)  // Run::length's range
-      throw std::logic_error("MapScene: a run longer than 1024 voxels (chunk_voxels is at most 1024)");
     run.length = length;
     run.axis = std::uint32_t(axis);
     run.first_slot = runs ? std::uint32_t(UnpackKey(head.key)[axis] - lowest) : 0;

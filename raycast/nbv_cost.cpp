@@ -173,6 +173,8 @@ double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
     loaded = cast;
     cast = next;
   }
+  // The last two rays drain here, not in two extra loop steps: a branch around the cast in the
+  // loop cost 1-3 % of the full cost (bench_raycast, alternated).
   if (grid_.size() > 1) finish(loaded);
   load(&cast);
   finish(cast);
@@ -213,7 +215,7 @@ std::vector<RayResult> NbvCostEvaluator::CastView(const Pose& pose) const {
   const Eigen::Matrix3f rotation = pose.rotation.toRotationMatrix().cast<float>();
   const Eigen::Vector3f origin = pose.position.cast<float>();
   MapIntersectContext context;
-  InitMapIntersectContext(&context, scene_, /*prefetch_hit=*/true);
+  InitMapIntersectContext(&context, scene_, /*prefetch_hit=*/false);  // the record is read right after each cast
   std::vector<RayResult> results;
   for (std::size_t i = 0; i < grid_.size(); ++i) {
     const Eigen::Vector3f d = rotation * grid_[i].cast<float>();
