@@ -15,6 +15,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
 
+#include "geometry/octree_update.h"
 #include "geometry/option_check.h"
 
 namespace scenic {
@@ -373,45 +374,36 @@ IntegrationReport VoxelMap::Integrate(std::span<const Eigen::Vector3d> points,
 void VoxelMap::ApplyOccupancy(const std::vector<std::uint64_t>& free_keys, const std::vector<std::uint64_t>& occupied_keys,
                               IntegrationReport* report_out) {
   IntegrationReport& report = *report_out;
-  // A voxel already clamped in the direction of its update cannot change (OctoMap
-  // would only look it up and return), so it is skipped with a single lookup: in a mapped area
-  // most carved voxels are already fully empty.
+  // A voxel already clamped in the direction of its update cannot change (OctoMap would only look
+  // it up and return): in a mapped area most carved voxels are already fully empty. The updates
+  // run in one descent per shared key prefix (UpdateOccupancyBatch, exactly OctoMap's per-key
+  // updateNode; measured on a 20 k-point pair: lookups and updates ~45 -> ~12 ms). Lazy: inner
+  // nodes are brought up to date once below, not along every leaf's path (131 -> 104 ms earlier).
   std::vector<std::uint64_t> all_touched;
+  std::vector<std::uint8_t> hit;
   all_touched.reserve(free_keys.size() + occupied_keys.size());
-  std::set_union(free_keys.begin(), free_keys.end(), occupied_keys.begin(), occupied_keys.end(),
-                 std::back_inserter(all_touched));
-  const float clamp_min = tree_->getClampingThresMinLog(), clamp_max = tree_->getClampingThresMaxLog();
-  // Lookups in parallel (the tree is only read here), then the updates in key order.
-  constexpr std::uint8_t kSkip = 0xff;
-  std::vector<std::uint8_t> prior(all_touched.size());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, all_touched.size(), 4096),
-                    [&](const tbb::blocked_range<std::size_t>& range) {
-                      for (std::size_t i = range.begin(); i != range.end(); ++i) {
-                        const std::uint64_t k = all_touched[i];
-                        const bool hit = std::binary_search(occupied_keys.begin(), occupied_keys.end(), k);
-                        const octomap::OcTreeNode* node = tree_->search(UnpackKey(k));
-                        const bool clamped = node != nullptr && (hit ? node->getLogOdds() >= clamp_max
-                                                                     : node->getLogOdds() <= clamp_min);
-                        prior[i] = clamped ? kSkip : std::uint8_t(StateOfNode(node)) | std::uint8_t(hit ? 0x10 : 0);
-                      }
-                    });
+  hit.reserve(free_keys.size() + occupied_keys.size());
+  for (std::size_t f = 0, o = 0; f < free_keys.size() || o < occupied_keys.size();) {  // the sorted union
+    const bool take_occupied = f == free_keys.size() || (o < occupied_keys.size() && occupied_keys[o] <= free_keys[f]);
+    if (take_occupied && f < free_keys.size() && free_keys[f] == occupied_keys[o]) ++f;  // occupied wins
+    all_touched.push_back(take_occupied ? occupied_keys[o++] : free_keys[f++]);
+    hit.push_back(take_occupied ? 1 : 0);
+  }
+  const std::vector<OccupancyOutcome> outcomes = UpdateOccupancyBatch(tree_.get(), all_touched, hit);
+  const float occupied_from = tree_->getOccupancyThresLog();
+  const auto state = [&](float log_odds) { return log_odds >= occupied_from ? VoxelState::kOccupied : VoxelState::kEmpty; };
   std::vector<std::uint64_t> touched;
   std::vector<VoxelState> before, after;
   touched.reserve(all_touched.size());
   before.reserve(all_touched.size());
   after.reserve(all_touched.size());
   for (std::size_t i = 0; i < all_touched.size(); ++i) {
-    if (prior[i] == kSkip) continue;
+    const OccupancyOutcome& outcome = outcomes[i];
+    if (outcome.skipped) continue;
     touched.push_back(all_touched[i]);
-    before.push_back(VoxelState(prior[i] & 0x0f));
-    // Lazy: inner nodes are brought up to date once below, not along every leaf's path (measured:
-    // integration of a 20 k-point pair 131 -> 104 ms on the room map). The one pass over the
-    // tree grows with the map; at room scale it is the cheaper choice.
-    const VoxelKey key = UnpackKey(all_touched[i]);
-    const octomap::OcTreeNode* node = tree_->updateNode(key, (prior[i] & 0x10) != 0, /*lazy_eval=*/true);
-    // Each key is updated once, so the leaf's value is final (pruning below merges only equal
-    // leaves): its state is read here instead of by a second search per key.
-    after.push_back(node != nullptr ? StateOfNode(node) : StateOf(key));
+    before.push_back(outcome.existed ? state(outcome.before) : VoxelState::kUnobserved);
+    // Each key is updated once, so the leaf's value is final (pruning below merges only equal leaves).
+    after.push_back(state(outcome.after));
   }
   if (!touched.empty()) {
     tree_->updateInnerOccupancy();
