@@ -14,6 +14,8 @@
 #include "geometry/scenes.h"
 #include "raycast/renderer.h"
 #include "recon/pair_reconstruction.h"
+#include "recon/photometric.h"
+#include "recon/rectified_stereo.h"
 #include "recon/synthetic_sensor.h"
 
 namespace scenic {
@@ -123,6 +125,50 @@ void BM_PairByMatcher(benchmark::State& state) {
   state.counters["matching_ms"] = report.seconds_matching * 1000;
 }
 BENCHMARK(BM_PairByMatcher)->ArgName("matcher")->DenseRange(0, 9)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The uniqueness check alone (UniqueAlongRow, one thread) on the rectified path's matches of the
+// benchmark pair at the pipeline's sampling grid (the rectified path's share of the matching time).
+struct CheckInputs {
+  GrayImage left, right;
+  double min_disparity = 0, max_disparity = 0;
+  std::vector<std::pair<Eigen::Vector2d, double>> matches;  // rectified left pixel, disparity
+};
+
+const CheckInputs& Inputs() {
+  static const CheckInputs inputs = [] {
+    const RoomPair& p = Pair();
+    std::string why;
+    const auto rectification = RectifyPair(p.left_pose, p.right_pose, p.camera, &why);
+    if (!rectification) throw std::runtime_error("benchmark pair cannot be rectified: " + why);
+    const ReconstructionOptions options;
+    const DisparityImage d = ComputeRectifiedDisparity(p.left, p.right, *rectification, p.camera, p.camera.near,
+                                                       p.camera.far, options.sgbm);
+    CheckInputs in{d.rectified_left, d.rectified_right, d.min_disparity, d.max_disparity, {}};
+    const int stride = SamplingStride(p.camera, options.point_budget);
+    for (int v = stride / 2; v < d.height; v += stride)
+      for (int u = stride / 2; u < d.width; u += stride)
+        if (const float disparity = d.disparity[std::size_t(v) * std::size_t(d.width) + std::size_t(u)]; std::isfinite(disparity))
+          in.matches.push_back({Eigen::Vector2d(u, v), double(disparity)});
+    return in;
+  }();
+  return inputs;
+}
+
+void BM_UniqueAlongRow(benchmark::State& state) {
+  const CheckInputs& in = Inputs();
+  const ReconstructionOptions options;
+  std::size_t unique = 0;
+  for (auto _ : state) {
+    unique = 0;
+    for (const auto& [p, disparity] : in.matches) {
+      unique += UniqueAlongRow(in.left, in.right, p, disparity, in.min_disparity, in.max_disparity, options.zncc_radius,
+                               options.min_zncc);
+    }
+  }
+  state.counters["checks"] = double(in.matches.size());
+  state.counters["unique"] = double(unique);
+}
+BENCHMARK(BM_UniqueAlongRow)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_SimulatePair(benchmark::State& state) {
   const RoomPair& p = Pair();

@@ -217,14 +217,7 @@ std::optional<Eigen::Vector2d> MatchPixel(const PairMatchers& matchers, const Ei
     ++report->rejected_disagreement;
     return std::nullopt;
   }
-  if (dis_ok || sgbm_ok) {
-    const Eigen::Vector2d q = sgbm_ok ? sgbm.right : dis.right;
-    if (matchers.epipolar && !UniqueOnEpipolarLine(*matchers.epipolar, p, q, options)) {
-      ++report->rejected_ambiguous;
-      return std::nullopt;
-    }
-    return q;
-  }
+  if (dis_ok || sgbm_ok) return sgbm_ok ? sgbm.right : dis.right;  // uniqueness: later (UniqueMatch)
   const bool out_of_image = (!use_dis || dis.status == MatchStatus::kOutOfImage) &&
                             (!use_sgbm || sgbm.status == MatchStatus::kOutOfImage);
   const bool photometric = (use_dis && dis.status == MatchStatus::kPhotometric) ||
@@ -357,7 +350,7 @@ std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> SelectMatches(const Gra
   const std::vector<float> gradient = GradientMagnitude(left);
   const int stride = SamplingStride(camera, options.point_budget);
   using Matches = std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>;
-  // Rows are matched in parallel (the photometric and uniqueness checks are most of the time) and
+  // Rows are matched in parallel (the photometric check is most of the time) and
   // joined in row order: the matches and counts are those of one pass over the rows.
   const int rows = (left.height - stride / 2 + stride - 1) / stride;
   std::vector<Matches> row_matches(std::size_t(std::max(rows, 0)));
@@ -381,6 +374,11 @@ std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> SelectMatches(const Gra
     matches.insert(matches.end(), row_matches[row].begin(), row_matches[row].end());
   }
   return matches;
+}
+
+bool UniqueMatch(const PairMatchers& matchers, const Eigen::Vector2d& p, const Eigen::Vector2d& q,
+                 const ReconstructionOptions& options) {
+  return !matchers.epipolar || UniqueOnEpipolarLine(*matchers.epipolar, p, q, options);
 }
 
 PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv::Mat& a, const cv::Mat& b,

@@ -63,11 +63,19 @@ PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv
                          const ReconstructionOptions& options, ReconstructionReport* report);
 
 // The matches that pass the texture, image-bounds and matcher rules, on a pixel grid subsampled
-// to about twice the point budget (some are rejected later).
+// to about twice the point budget (some are rejected later). The uniqueness along the epipolar
+// line is not checked here: it is the dearest rule (~3 us a match), so the point budget runs it
+// only on the matches it would keep (UniqueMatch, TriangulateMatches' late check).
 std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> SelectMatches(const GrayImage& left,
                                                                        const PairMatchers& matchers,
                                                                        const PinholeCamera& camera,
                                                                        const ReconstructionOptions& options,
                                                                        ReconstructionReport* report);
+
+// Whether the match p -> q is the only place on its epipolar line where the patches correlate
+// (UniqueAlongRow in the check's rectified views); true where the pair has no check (it cannot be
+// rectified, the plane sweep ran, or require_unique_match is off). Thread safe.
+bool UniqueMatch(const PairMatchers& matchers, const Eigen::Vector2d& p, const Eigen::Vector2d& q,
+                 const ReconstructionOptions& options);
 
 }  // namespace scenic::pair_matching

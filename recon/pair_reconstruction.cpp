@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include <opencv2/core.hpp>
+#include <tbb/parallel_for.h>
 #include <opencv2/imgproc.hpp>
 
 #include "geometry/option_check.h"
@@ -127,16 +128,54 @@ std::string DegenerateGeometryReason(const Pose& left, const Pose& right, const 
   return "";
 }
 
+std::vector<std::size_t> BudgetPicks(std::size_t candidates, std::size_t budget,
+                                     const std::function<bool(std::size_t)>& accept, std::size_t* refused) {
+  *refused = 0;
+  std::vector<std::int8_t> verdict(candidates, -1);  // -1 not checked, 0 refused, 1 accepted
+  const auto check = [&](std::size_t i) {
+    if (verdict[i] < 0) verdict[i] = accept(i) ? 1 : 0;
+    return verdict[i] == 1;
+  };
+  const std::size_t slots = std::min(budget, candidates);
+  const auto even = [&](std::size_t slot) { return slot * candidates / slots; };  // == slot when all fit
+  // The evenly spaced picks are checked in parallel (accept is thread safe); the few replacements
+  // after a refusal are checked one by one below.
+  tbb::parallel_for(std::size_t(0), slots, [&](std::size_t slot) { verdict[even(slot)] = accept(even(slot)) ? 1 : 0; });
+  std::vector<std::size_t> picks;
+  picks.reserve(slots);
+  std::size_t next = 0;  // the first candidate not yet passed over
+  for (std::size_t slot = 0; slot < slots && next < candidates; ++slot) {
+    std::size_t i = std::max(even(slot), next);
+    while (i < candidates && !check(i)) ++i;
+    if (i == candidates) break;
+    picks.push_back(i);
+    next = i + 1;
+  }
+  // Replacements that ran past the last candidate leave slots empty: the first accepted candidates
+  // not yet picked fill them (a refusal near the end of the image must not cost points, nor make
+  // kAuto's retry rule see a pair under its budget).
+  if (picks.size() < slots) {
+    std::vector<std::uint8_t> picked(candidates, 0);
+    for (const std::size_t i : picks) picked[i] = 1;
+    for (std::size_t i = 0; i < candidates && picks.size() < slots; ++i)
+      if (!picked[i] && check(i)) picks.push_back(i);
+    std::sort(picks.begin(), picks.end());
+  }
+  for (const std::int8_t v : verdict) *refused += v == 0;
+  return picks;
+}
+
 void TriangulateMatches(const PinholeCamera& camera, const Pose& left, const Pose& right,
                         const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>& matches,
-                        const ReconstructionOptions& options, ReconstructionResult* result) {
+                        const ReconstructionOptions& options, ReconstructionResult* result, const LateCheck& late_check) {
   const auto start = std::chrono::steady_clock::now();
   ReconstructionReport& report = result->report;
   const double max_range = options.max_range > 0 ? options.max_range : camera.far;
-  // Budget: keep every k-th triangulated point when there are more than the budget.
   std::vector<Eigen::Vector3d> points;
   std::vector<Eigen::Matrix3d> covariances;
-  for (const auto& [a, b] : matches) {
+  std::vector<std::size_t> match_of;  // the match each point came from
+  for (std::size_t m = 0; m < matches.size(); ++m) {
+    const auto& [a, b] = matches[m];
     const auto point = TriangulatePixels(camera, left, right, a, b);
     if (!point) {
       ++report.rejected_parallel;
@@ -167,18 +206,26 @@ void TriangulateMatches(const PinholeCamera& camera, const Pose& left, const Pos
     }
     points.push_back(*point);
     covariances.push_back(*covariance);
+    match_of.push_back(m);
   }
+  // The budget: an evenly spaced subset (deterministic), each pick also passing the late check.
   const std::size_t budget = std::size_t(options.point_budget);
-  if (points.size() > budget) {
-    // Evenly spaced subset, deterministic.
+  if (points.size() > budget || late_check) {
+    std::size_t refused = 0;
+    const std::vector<std::size_t> picks = BudgetPicks(
+        points.size(), budget,
+        [&](std::size_t i) { return !late_check || late_check(matches[match_of[i]].first, matches[match_of[i]].second); },
+        &refused);
     std::vector<Eigen::Vector3d> kept_points;
     std::vector<Eigen::Matrix3d> kept_covariances;
-    for (std::size_t i = 0; i < budget; ++i) {
-      const std::size_t j = i * points.size() / budget;
+    kept_points.reserve(picks.size());
+    kept_covariances.reserve(picks.size());
+    for (const std::size_t j : picks) {
       kept_points.push_back(points[j]);
       kept_covariances.push_back(covariances[j]);
     }
-    report.dropped_by_budget = points.size() - budget;
+    report.rejected_ambiguous += refused;
+    report.dropped_by_budget = points.size() - picks.size() - refused;
     points.swap(kept_points);
     covariances.swap(kept_covariances);
   }
@@ -223,7 +270,8 @@ ReconstructionResult MatchAndTriangulate(const GrayImage& left, const GrayImage&
   const auto matches = pair_matching::SelectMatches(left, matchers, camera, options, &result.report);
   result.report.matched = matches.size();
   result.report.seconds_matching = SecondsSince(start);
-  TriangulateMatches(camera, left_pose, right_pose, matches, options, &result);
+  TriangulateMatches(camera, left_pose, right_pose, matches, options, &result,
+                     [&](const Eigen::Vector2d& p, const Eigen::Vector2d& q) { return pair_matching::UniqueMatch(matchers, p, q, options); });
   return result;
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -128,8 +129,9 @@ struct ReconstructionReport {
   std::size_t rejected_disagreement = 0;    // kBoth: the two matchers disagreed
   std::size_t rejected_photometric = 0;     // the patches around the match do not correlate
   std::size_t rejected_occlusion_edge = 0;  // the pixel lies at an edge of the rectified disparities
-  std::size_t rejected_ambiguous = 0;       // the patches correlate elsewhere on the epipolar line too
-  std::size_t matched = 0;  // passed both matching checks
+  std::size_t rejected_ambiguous = 0;       // the patches correlate elsewhere on the epipolar line too (checked
+                                            // on the points the budget picks only: TriangulateMatches)
+  std::size_t matched = 0;  // passed the matching rules (all but the uniqueness, which the budget runs)
   std::size_t rejected_parallel = 0;
   std::size_t rejected_behind_camera = 0;
   std::size_t rejected_reprojection = 0;
@@ -188,11 +190,27 @@ MatcherChoice ChooseMatcher(const Pose& left, const Pose& right, const PinholeCa
 // auto_retry_share of the point budget).
 bool AutoTriesTheSweep(const ReconstructionOptions& options, std::size_t points_kept);
 
+// The point budget's choice among `candidates` ordered ones: min(budget, candidates) slots at the
+// evenly spaced positions slot * candidates / slots; a slot whose candidate `accept` refuses takes
+// the next candidate after it that is accepted and not yet passed over; slots left empty when that
+// runs past the last candidate take the first accepted candidates not picked. The picks are in
+// order, min(budget, accepted candidates) of them. `accept` runs in parallel on the evenly spaced
+// candidates, then one by one on the replacements; each candidate is checked at most once, and
+// `refused` counts the refusals. Deterministic (the picks do not depend on the threads).
+std::vector<std::size_t> BudgetPicks(std::size_t candidates, std::size_t budget,
+                                     const std::function<bool(std::size_t)>& accept, std::size_t* refused);
+
 // Pixel correspondences (left pixel, right pixel) to points: triangulation, the rejection rules
-// and covariances. Shared by the image path and the synthetic sensor.
+// and covariances, then the point budget (BudgetPicks). Shared by the image path and the synthetic
+// sensor. `late_check` (thread safe; empty: none) is a rule run only on the points the budget
+// would keep (the image path's uniqueness along the epipolar line: the dearest rule, run on ~20 k
+// instead of ~50 k matches); its refusals count as rejected_ambiguous and a refused pick is
+// replaced by the next accepted point.
+using LateCheck = std::function<bool(const Eigen::Vector2d& left_px, const Eigen::Vector2d& right_px)>;
 void TriangulateMatches(const PinholeCamera& camera, const Pose& left, const Pose& right,
                         const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>& matches,
-                        const ReconstructionOptions& options, ReconstructionResult* result);
+                        const ReconstructionOptions& options, ReconstructionResult* result,
+                        const LateCheck& late_check = {});
 
 // The whole image path. Bad input (different sizes, empty images, camera failing Check(),
 // non-finite poses) throws std::invalid_argument; a degenerate pair (zero baseline, pure

@@ -1,6 +1,7 @@
 #include "recon/pair_reconstruction.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <iostream>
 #include <limits>
@@ -394,6 +395,90 @@ TEST_F(PlanePairTest, IntegrationCarvesFromBothCameraCentres) {
   for (const auto& p : result.points) in_occupied += map.StateAt(p) == VoxelState::kOccupied;
   EXPECT_GT(double(in_occupied) / double(result.points.size()), 0.5);
   EXPECT_GT(map.NumOccupied(), 1000u);
+}
+
+}  // namespace
+}  // namespace scenic
+
+namespace scenic {
+namespace {
+
+// By hand: 10 candidates, budget 4: slots at 0, 2 (10/4 = 2.5), 5, 7 (7.5). A refused pick is
+// replaced by the next accepted candidate after it; each candidate is checked at most once.
+TEST(BudgetPicksTest, EvenlySpacedPicksAndTheirReplacements) {
+  const auto picks = [](std::size_t n, std::size_t budget, std::vector<std::size_t> refuse, std::size_t* refused,
+                        std::size_t* calls) {
+    std::vector<int> checked(n, 0);
+    const auto result = BudgetPicks(n, budget, [&](std::size_t i) {
+      ++checked[i];
+      return std::find(refuse.begin(), refuse.end(), i) == refuse.end();
+    }, refused);
+    *calls = 0;
+    for (const int c : checked) {
+      EXPECT_LE(c, 1);
+      *calls += std::size_t(c);
+    }
+    return result;
+  };
+  std::size_t refused = 0, calls = 0;
+  EXPECT_EQ(picks(10, 4, {}, &refused, &calls), (std::vector<std::size_t>{0, 2, 5, 7}));
+  EXPECT_EQ(refused, 0u);
+  EXPECT_EQ(calls, 4u);  // only the picks are checked
+  EXPECT_EQ(picks(10, 4, {2}, &refused, &calls), (std::vector<std::size_t>{0, 3, 5, 7}));
+  EXPECT_EQ(refused, 1u);
+  // 5, 6 and 7 refused: slot 2 moves to 8, slot 3 (at 7, passed over) to 9.
+  EXPECT_EQ(picks(10, 4, {5, 6, 7}, &refused, &calls), (std::vector<std::size_t>{0, 2, 8, 9}));
+  EXPECT_EQ(refused, 3u);
+  // Under the budget every candidate is a pick; the refused ones are simply missing.
+  EXPECT_EQ(picks(3, 5, {}, &refused, &calls), (std::vector<std::size_t>{0, 1, 2}));
+  EXPECT_EQ(picks(3, 5, {1}, &refused, &calls), (std::vector<std::size_t>{0, 2}));
+  EXPECT_EQ(refused, 1u);
+  // Slots 0, 1, 2, 3 at 0, 1, 2, 3 of 5; 3 and 4 refused: slot 3 runs past the end, and no
+  // accepted candidate is left unpicked.
+  EXPECT_EQ(picks(5, 4, {3, 4}, &refused, &calls), (std::vector<std::size_t>{0, 1, 2}));
+  // 10 of 16, budget 8 (slots at even positions): 14 and 15 refused, so slot 7 (at 14) runs past
+  // the end and the first accepted candidate not picked, 1, fills it.
+  EXPECT_EQ(picks(16, 8, {14, 15}, &refused, &calls), (std::vector<std::size_t>{0, 1, 2, 4, 6, 8, 10, 12}));
+  EXPECT_EQ(refused, 2u);
+  EXPECT_TRUE(picks(0, 4, {}, &refused, &calls).empty());
+}
+
+// The late check on the pair path: run only on the points the budget keeps (about the budget, not
+// every match), the kept points all pass it, and without refusals the budget's choice is the one
+// it made before the late check existed (every k-th point).
+TEST(BudgetPicksTest, TheLateCheckRunsOnThePicksOnly) {
+  const PinholeCamera camera;
+  const Pose left = LookingDown(0.0, 0.0, 2.0), right = LookingDown(0.3, 0.0, 2.0);
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> matches;
+  for (int v = 20; v < 460; v += 4)
+    for (int u = 20; u < 620; u += 4) {
+      const Eigen::Vector3d world = left.CameraToWorld(2.0 * camera.PixelToRay(u, v));
+      matches.push_back({Eigen::Vector2d(u, v), camera.Project(right.WorldToCamera(world))});
+    }
+  ReconstructionOptions options;
+  options.point_budget = 4000;
+  ASSERT_GT(matches.size(), 3u * std::size_t(options.point_budget));
+  ReconstructionResult without, with;
+  TriangulateMatches(camera, left, right, matches, options, &without);
+  std::atomic<int> calls{0};
+  TriangulateMatches(camera, left, right, matches, options, &with, [&](const Eigen::Vector2d&, const Eigen::Vector2d&) {
+    ++calls;
+    return true;
+  });
+  EXPECT_EQ(calls.load(), options.point_budget);
+  ASSERT_EQ(with.points.size(), without.points.size());
+  for (std::size_t i = 0; i < with.points.size(); ++i) ASSERT_EQ(with.points[i], without.points[i]) << i;
+  // Refusing every match left of u = 320: the kept points all lie right of it, the budget still full.
+  ReconstructionResult refusing;
+  calls = 0;
+  TriangulateMatches(camera, left, right, matches, options, &refusing, [&](const Eigen::Vector2d& p, const Eigen::Vector2d&) {
+    ++calls;
+    return p.x() >= 320;
+  });
+  EXPECT_EQ(refusing.points.size(), std::size_t(options.point_budget));
+  EXPECT_GT(refusing.report.rejected_ambiguous, 0u);
+  EXPECT_LT(std::size_t(calls.load()), matches.size());
+  for (const Eigen::Vector3d& p : refusing.points) EXPECT_GE(camera.Project(left.WorldToCamera(p)).x(), 320 - 1e-6);
 }
 
 }  // namespace
