@@ -420,19 +420,28 @@ void VoxelMap::AssociatePoints(std::span<const Eigen::Vector3d> points, std::spa
                                const std::vector<std::uint32_t>& accepted, const std::vector<std::uint64_t>& end_keys,
                                IntegrationReport* report_out) {
   IntegrationReport& report = *report_out;
+  // Per point, in parallel (the tree is only read, each point's own work): whether its voxel is
+  // occupied, and the point as stored (its λe needs an eigen-decomposition). The association
+  // itself stays in point order (points of one voxel depend on each other).
+  std::vector<std::optional<MapPoint>> incoming(accepted.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, accepted.size(), 512),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      for (std::size_t j = range.begin(); j != range.end(); ++j)
+                        if (StateOf(UnpackKey(end_keys[j])) == VoxelState::kOccupied)
+                          incoming[j] = MakeMapPoint(points[accepted[j]], covariances[accepted[j]]);
+                    });
   std::vector<std::uint64_t> points_changed;
   for (std::size_t j = 0; j < accepted.size(); ++j) {
     const std::uint64_t packed = end_keys[j];
-    if (StateOf(UnpackKey(packed)) != VoxelState::kOccupied) {
+    if (!incoming[j]) {
       ++report.points_in_unoccupied_voxel;
       continue;
     }
-    const MapPoint incoming = MakeMapPoint(points[accepted[j]], covariances[accepted[j]]);
     std::vector<MapPoint>& stored = points_[packed];
     int best = -1;
     double best_distance = options_.association_gate;
     for (std::size_t i = 0; i < stored.size(); ++i) {
-      const double d2 = MahalanobisSquared(incoming.mean, incoming.covariance, stored[i].mean,
+      const double d2 = MahalanobisSquared(incoming[j]->mean, incoming[j]->covariance, stored[i].mean,
                                            stored[i].covariance);
       if (d2 < best_distance) {
         best_distance = d2;
@@ -440,10 +449,10 @@ void VoxelMap::AssociatePoints(std::span<const Eigen::Vector3d> points, std::spa
       }
     }
     if (best >= 0) {
-      stored[std::size_t(best)] = FusePoints(stored[std::size_t(best)], incoming);
+      stored[std::size_t(best)] = FusePoints(stored[std::size_t(best)], *incoming[j]);
       ++report.points_fused;
     } else {
-      stored.push_back(incoming);
+      stored.push_back(*incoming[j]);
       ++num_points_;
       ++report.points_added;
       if (stored.size() > std::size_t(options_.max_points_per_voxel)) {

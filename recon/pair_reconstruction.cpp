@@ -131,37 +131,36 @@ std::string DegenerateGeometryReason(const Pose& left, const Pose& right, const 
 std::vector<std::size_t> BudgetPicks(std::size_t candidates, std::size_t budget,
                                      const std::function<bool(std::size_t)>& accept, std::size_t* refused) {
   *refused = 0;
-  std::vector<std::int8_t> verdict(candidates, -1);  // -1 not checked, 0 refused, 1 accepted
-  const auto check = [&](std::size_t i) {
-    if (verdict[i] < 0) verdict[i] = accept(i) ? 1 : 0;
-    return verdict[i] == 1;
-  };
-  const std::size_t slots = std::min(budget, candidates);
-  const auto even = [&](std::size_t slot) { return slot * candidates / slots; };  // == slot when all fit
-  // The evenly spaced picks are checked in parallel (accept is thread safe); the few replacements
-  // after a refusal are checked one by one below.
-  tbb::parallel_for(std::size_t(0), slots, [&](std::size_t slot) { verdict[even(slot)] = accept(even(slot)) ? 1 : 0; });
-  std::vector<std::size_t> picks;
-  picks.reserve(slots);
-  std::size_t next = 0;  // the first candidate not yet passed over
-  for (std::size_t slot = 0; slot < slots && next < candidates; ++slot) {
-    std::size_t i = std::max(even(slot), next);
-    while (i < candidates && !check(i)) ++i;
-    if (i == candidates) break;
-    picks.push_back(i);
-    next = i + 1;
+  std::vector<std::size_t> picks, pool(candidates);
+  for (std::size_t i = 0; i < candidates; ++i) pool[i] = i;
+  std::size_t open = std::min(budget, candidates);  // slots to fill
+  // Rounds: `open` evenly spaced picks among the candidates not yet checked, checked in parallel
+  // (accept is thread safe); the refused ones' slots are drawn again, evenly, in the next round.
+  // A refused pick is not replaced by its neighbour: after a long refused run (a repetitive
+  // texture) its slots would pile up on the few points right after it.
+  for (bool first = true; open > 0 && !pool.empty(); first = false) {
+    const std::size_t draws = std::min(open, pool.size());
+    std::vector<std::uint8_t> passed(draws), drawn(pool.size(), 0);
+    // The first round from the first candidate on (the subset the budget took before the check
+    // moved into it); later ones at the middles of their intervals, so that a lone redraw does
+    // not always fall on the first candidate left.
+    const auto position = [&](std::size_t k) {
+      return first ? k * pool.size() / draws : (2 * k + 1) * pool.size() / (2 * draws);
+    };  // distinct, == k when all are drawn
+    tbb::parallel_for(std::size_t(0), draws, [&](std::size_t k) { passed[k] = accept(pool[position(k)]) ? 1 : 0; });
+    for (std::size_t k = 0; k < draws; ++k) {
+      drawn[position(k)] = 1;
+      if (passed[k]) picks.push_back(pool[position(k)]);
+      else ++*refused;
+    }
+    open -= std::size_t(std::count(passed.begin(), passed.end(), std::uint8_t(1)));
+    std::vector<std::size_t> rest;
+    rest.reserve(pool.size() - draws);
+    for (std::size_t i = 0; i < pool.size(); ++i)
+      if (!drawn[i]) rest.push_back(pool[i]);
+    pool.swap(rest);
   }
-  // Replacements that ran past the last candidate leave slots empty: the first accepted candidates
-  // not yet picked fill them (a refusal near the end of the image must not cost points, nor make
-  // kAuto's retry rule see a pair under its budget).
-  if (picks.size() < slots) {
-    std::vector<std::uint8_t> picked(candidates, 0);
-    for (const std::size_t i : picks) picked[i] = 1;
-    for (std::size_t i = 0; i < candidates && picks.size() < slots; ++i)
-      if (!picked[i] && check(i)) picks.push_back(i);
-    std::sort(picks.begin(), picks.end());
-  }
-  for (const std::int8_t v : verdict) *refused += v == 0;
+  std::sort(picks.begin(), picks.end());
   return picks;
 }
 

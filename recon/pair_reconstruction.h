@@ -191,12 +191,12 @@ MatcherChoice ChooseMatcher(const Pose& left, const Pose& right, const PinholeCa
 bool AutoTriesTheSweep(const ReconstructionOptions& options, std::size_t points_kept);
 
 // The point budget's choice among `candidates` ordered ones: min(budget, candidates) slots at the
-// evenly spaced positions slot * candidates / slots; a slot whose candidate `accept` refuses takes
-// the next candidate after it that is accepted and not yet passed over; slots left empty when that
-// runs past the last candidate take the first accepted candidates not picked. The picks are in
-// order, min(budget, accepted candidates) of them. `accept` runs in parallel on the evenly spaced
-// candidates, then one by one on the replacements; each candidate is checked at most once, and
-// `refused` counts the refusals. Deterministic (the picks do not depend on the threads).
+// evenly spaced positions slot * candidates / slots, each pick checked by `accept`; the slots of
+// refused picks are drawn again, evenly spaced over the candidates not yet checked, until the
+// slots are full or every candidate was checked. So the picks (in order) number min(budget,
+// accepted candidates), spread over all of them as the evenly spaced subset of the accepted ones
+// would be, and where nothing is refused they are that subset. `accept` runs in parallel, each
+// candidate at most once; `refused` counts the refusals. Deterministic (independent of threads).
 std::vector<std::size_t> BudgetPicks(std::size_t candidates, std::size_t budget,
                                      const std::function<bool(std::size_t)>& accept, std::size_t* refused);
 

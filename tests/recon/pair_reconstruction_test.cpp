@@ -403,9 +403,10 @@ TEST_F(PlanePairTest, IntegrationCarvesFromBothCameraCentres) {
 namespace scenic {
 namespace {
 
-// By hand: 10 candidates, budget 4: slots at 0, 2 (10/4 = 2.5), 5, 7 (7.5). A refused pick is
-// replaced by the next accepted candidate after it; each candidate is checked at most once.
-TEST(BudgetPicksTest, EvenlySpacedPicksAndTheirReplacements) {
+// By hand: 10 candidates, budget 4: slots at 0, 2 (10/4 = 2.5), 5, 7 (7.5). A refused pick's slot
+// is drawn again among the candidates not yet checked, at the middle of its interval; each
+// candidate is checked at most once.
+TEST(BudgetPicksTest, EvenlySpacedPicksAndTheirRedraws) {
   const auto picks = [](std::size_t n, std::size_t budget, std::vector<std::size_t> refuse, std::size_t* refused,
                         std::size_t* calls) {
     std::vector<int> checked(n, 0);
@@ -424,23 +425,45 @@ TEST(BudgetPicksTest, EvenlySpacedPicksAndTheirReplacements) {
   EXPECT_EQ(picks(10, 4, {}, &refused, &calls), (std::vector<std::size_t>{0, 2, 5, 7}));
   EXPECT_EQ(refused, 0u);
   EXPECT_EQ(calls, 4u);  // only the picks are checked
-  EXPECT_EQ(picks(10, 4, {2}, &refused, &calls), (std::vector<std::size_t>{0, 3, 5, 7}));
+  // 2 refused: one slot drawn again among {1, 3, 4, 6, 8, 9}, at the middle (6 / 2 = 3rd): 6.
+  EXPECT_EQ(picks(10, 4, {2}, &refused, &calls), (std::vector<std::size_t>{0, 5, 6, 7}));
   EXPECT_EQ(refused, 1u);
-  // 5, 6 and 7 refused: slot 2 moves to 8, slot 3 (at 7, passed over) to 9.
-  EXPECT_EQ(picks(10, 4, {5, 6, 7}, &refused, &calls), (std::vector<std::size_t>{0, 2, 8, 9}));
-  EXPECT_EQ(refused, 3u);
+  EXPECT_EQ(calls, 5u);
+  // 5, 6 and 7 refused: 5 and 7 were picks; two slots drawn among {1, 3, 4, 6, 8, 9} at 6 / 4 = 1
+  // and 18 / 4 = 4: 3 and 8 (6 is never checked).
+  EXPECT_EQ(picks(10, 4, {5, 6, 7}, &refused, &calls), (std::vector<std::size_t>{0, 2, 3, 8}));
+  EXPECT_EQ(refused, 2u);
   // Under the budget every candidate is a pick; the refused ones are simply missing.
   EXPECT_EQ(picks(3, 5, {}, &refused, &calls), (std::vector<std::size_t>{0, 1, 2}));
   EXPECT_EQ(picks(3, 5, {1}, &refused, &calls), (std::vector<std::size_t>{0, 2}));
   EXPECT_EQ(refused, 1u);
-  // Slots 0, 1, 2, 3 at 0, 1, 2, 3 of 5; 3 and 4 refused: slot 3 runs past the end, and no
-  // accepted candidate is left unpicked.
+  // Slots at 0, 1, 2, 3 of 5; 3 refused, its redraw 4 refused too: every candidate checked, 3 picks.
   EXPECT_EQ(picks(5, 4, {3, 4}, &refused, &calls), (std::vector<std::size_t>{0, 1, 2}));
-  // 10 of 16, budget 8 (slots at even positions): 14 and 15 refused, so slot 7 (at 14) runs past
-  // the end and the first accepted candidate not picked, 1, fills it.
-  EXPECT_EQ(picks(16, 8, {14, 15}, &refused, &calls), (std::vector<std::size_t>{0, 1, 2, 4, 6, 8, 10, 12}));
   EXPECT_EQ(refused, 2u);
+  // A refused run at the end of 16 (budget 8, slots at the even positions): slot 14's redraw goes to
+  // the middle of the odd positions left, 9, not next to the run.
+  EXPECT_EQ(picks(16, 8, {14, 15}, &refused, &calls), (std::vector<std::size_t>{0, 2, 4, 6, 8, 9, 10, 12}));
+  EXPECT_EQ(refused, 1u);
   EXPECT_TRUE(picks(0, 4, {}, &refused, &calls).empty());
+}
+
+// A long refused run (a repetitive texture over a tenth of the candidates) does not pile its slots
+// up after it: the picks stay evenly spread over the accepted candidates (each tenth of them keeps
+// about a tenth of the picks, as the evenly spaced subset of the accepted ones would).
+TEST(BudgetPicksTest, ARefusedRunSpreadsItsSlots) {
+  const std::size_t n = 50000, budget = 20000, run_begin = 20000, run_end = 25000;
+  std::size_t refused = 0;
+  const auto picks = BudgetPicks(n, budget, [&](std::size_t i) { return i < run_begin || i >= run_end; }, &refused);
+  ASSERT_EQ(picks.size(), budget);
+  EXPECT_TRUE(std::is_sorted(picks.begin(), picks.end()));
+  // The accepted candidates in tenths of 4500: each tenth holds 2000 +- 10 % of the picks.
+  std::vector<int> per_tenth(10, 0);
+  for (const std::size_t p : picks) {
+    ASSERT_FALSE(p >= run_begin && p < run_end);
+    const std::size_t rank = p < run_begin ? p : p - (run_end - run_begin);
+    ++per_tenth[std::min<std::size_t>(9, rank / 4500)];
+  }
+  for (int t = 0; t < 10; ++t) EXPECT_NEAR(per_tenth[std::size_t(t)], 2000, 200) << "tenth " << t;
 }
 
 // The late check on the pair path: run only on the points the budget keeps (about the budget, not
