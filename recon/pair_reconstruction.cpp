@@ -7,8 +7,8 @@
 #include <stdexcept>
 
 #include <opencv2/core.hpp>
-#include <tbb/parallel_for.h>
 #include <opencv2/imgproc.hpp>
+#include <tbb/parallel_for.h>
 
 #include "geometry/option_check.h"
 #include "geometry/ray_geometry.h"

@@ -148,7 +148,7 @@ struct ReconstructionReport {
   double rectified_share = 0;  // the rectified path: share of its textured pixels given a disparity
   bool searched_known_depths = false;  // the rectified path or the sweep searched the map's known depths
   double seconds_matching = 0;
-  double seconds_triangulation = 0;
+  double seconds_triangulation = 0;  // with the budget and its uniqueness checks (TriangulateMatches)
   std::string ToString() const;
 };
 
