@@ -127,7 +127,8 @@ void BM_PairByMatcher(benchmark::State& state) {
 BENCHMARK(BM_PairByMatcher)->ArgName("matcher")->DenseRange(0, 9)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The uniqueness check alone (UniqueAlongRow, one thread) on the rectified path's matches of the
-// benchmark pair at the pipeline's sampling grid (the rectified path's share of the matching time).
+// benchmark pair at the pipeline's sampling grid: the cost of one check (the budget runs it on
+// each of the ~20 k points it picks).
 struct CheckInputs {
   GrayImage left, right;
   double min_disparity = 0, max_disparity = 0;

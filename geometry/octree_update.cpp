@@ -6,6 +6,8 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
 
+#include "geometry/voxel_map.h"  // UnpackKey
+
 namespace scenic {
 namespace {
 
@@ -133,10 +135,7 @@ std::vector<OccupancyOutcome> UpdateOccupancyBatch(octomap::OcTree* tree, std::s
   if (tree->getRoot() == nullptr) {
     // Only OctoMap may create the root (a protected member): the first key goes through updateNode.
     const Entry& first = *begin++;
-    const octomap::OcTreeNode* leaf = tree->updateNode(octomap::OcTreeKey(std::uint16_t(keys[first.index] & 0xffff),
-                                                                          std::uint16_t((keys[first.index] >> 16) & 0xffff),
-                                                                          std::uint16_t((keys[first.index] >> 32) & 0xffff)),
-                                                       batch.Update(first), /*lazy_eval=*/true);
+    const octomap::OcTreeNode* leaf = tree->updateNode(UnpackKey(keys[first.index]), batch.Update(first), /*lazy_eval=*/true);
     outcomes[first.index].after = leaf->getLogOdds();
   }
   batch.Descend(tree->getRoot(), /*just_created=*/false, 0, begin, entries.data() + entries.size());
@@ -149,8 +148,7 @@ std::vector<OccupancyOutcome> UpdateOccupancyPerKey(octomap::OcTree* tree, std::
   const float clamp_min = tree->getClampingThresMinLog(), clamp_max = tree->getClampingThresMaxLog();
   std::vector<OccupancyOutcome> outcomes(keys.size());
   for (std::size_t i = 0; i < keys.size(); ++i) {
-    const octomap::OcTreeKey key(std::uint16_t(keys[i] & 0xffff), std::uint16_t((keys[i] >> 16) & 0xffff),
-                                 std::uint16_t((keys[i] >> 32) & 0xffff));
+    const octomap::OcTreeKey key = UnpackKey(keys[i]);
     const float update = hit[i] ? tree->getProbHitLog() : tree->getProbMissLog();
     OccupancyOutcome& out = outcomes[i];
     if (const octomap::OcTreeNode* node = tree->search(key)) {

@@ -377,15 +377,15 @@ void VoxelMap::ApplyOccupancy(const std::vector<std::uint64_t>& free_keys, const
   // A voxel already clamped in the direction of its update cannot change (OctoMap would only look
   // it up and return): in a mapped area most carved voxels are already fully empty. The updates
   // run in one descent per shared key prefix (UpdateOccupancyBatch, exactly OctoMap's per-key
-  // updateNode; measured on a 20 k-point pair: lookups and updates ~45 -> ~12 ms). Lazy: inner
+  // updateNode; measured on a 20 k-point pair: lookups and updates ~45 -> 13 ms). Lazy: inner
   // nodes are brought up to date once below, not along every leaf's path (131 -> 104 ms earlier).
+  // The two key lists are disjoint (Integrate removed the occupied keys from the free ones).
   std::vector<std::uint64_t> all_touched;
   std::vector<std::uint8_t> hit;
   all_touched.reserve(free_keys.size() + occupied_keys.size());
   hit.reserve(free_keys.size() + occupied_keys.size());
   for (std::size_t f = 0, o = 0; f < free_keys.size() || o < occupied_keys.size();) {  // the sorted union
-    const bool take_occupied = f == free_keys.size() || (o < occupied_keys.size() && occupied_keys[o] <= free_keys[f]);
-    if (take_occupied && f < free_keys.size() && free_keys[f] == occupied_keys[o]) ++f;  // occupied wins
+    const bool take_occupied = f == free_keys.size() || (o < occupied_keys.size() && occupied_keys[o] < free_keys[f]);
     all_touched.push_back(take_occupied ? occupied_keys[o++] : free_keys[f++]);
     hit.push_back(take_occupied ? 1 : 0);
   }

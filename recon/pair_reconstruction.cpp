@@ -269,8 +269,11 @@ ReconstructionResult MatchAndTriangulate(const GrayImage& left, const GrayImage&
   const auto matches = pair_matching::SelectMatches(left, matchers, camera, options, &result.report);
   result.report.matched = matches.size();
   result.report.seconds_matching = SecondsSince(start);
-  TriangulateMatches(camera, left_pose, right_pose, matches, options, &result,
-                     [&](const Eigen::Vector2d& p, const Eigen::Vector2d& q) { return pair_matching::UniqueMatch(matchers, p, q, options); });
+  // The uniqueness check where the pair has one (not for the sweep or an unrectifiable pair).
+  const LateCheck unique = [&](const Eigen::Vector2d& p, const Eigen::Vector2d& q) {
+    return pair_matching::UniqueMatch(matchers, p, q, options);
+  };
+  TriangulateMatches(camera, left_pose, right_pose, matches, options, &result, matchers.epipolar ? unique : LateCheck{});
   return result;
 }
 

@@ -204,8 +204,8 @@ std::vector<std::size_t> BudgetPicks(std::size_t candidates, std::size_t budget,
 // and covariances, then the point budget (BudgetPicks). Shared by the image path and the synthetic
 // sensor. `late_check` (thread safe; empty: none) is a rule run only on the points the budget
 // would keep (the image path's uniqueness along the epipolar line: the dearest rule, run on ~20 k
-// instead of ~50 k matches); its refusals count as rejected_ambiguous and a refused pick is
-// replaced by the next accepted point.
+// instead of ~50 k matches); its refusals count as rejected_ambiguous, and the slots of refused
+// picks are drawn again (BudgetPicks).
 using LateCheck = std::function<bool(const Eigen::Vector2d& left_px, const Eigen::Vector2d& right_px)>;
 void TriangulateMatches(const PinholeCamera& camera, const Pose& left, const Pose& right,
                         const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>& matches,

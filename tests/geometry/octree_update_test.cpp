@@ -78,7 +78,7 @@ void ExpectSameOutcomes(const std::vector<OccupancyOutcome>& a, const std::vecto
 
 TEST(UpdateOccupancyBatchTest, EqualsUpdateNodePerKeyOnRandomTrees) {
   std::mt19937 rng(7);
-  std::size_t skipped = 0, expanded_blocks_seen = 0;
+  std::size_t skipped = 0, trees_grown = 0;
   for (int trial = 0; trial < 6; ++trial) {
     const octomap::OcTree start = RandomTree(rng);
     const Update update = RandomUpdate(rng, 20000);
@@ -94,10 +94,10 @@ TEST(UpdateOccupancyBatchTest, EqualsUpdateNodePerKeyOnRandomTrees) {
     per_key.prune();
     EXPECT_EQ(Bytes(batch), Bytes(per_key)) << "trial " << trial << ": the pruned trees differ";
     for (const auto& o : batch_outcomes) skipped += o.skipped;
-    expanded_blocks_seen += batch.size() != start.size();
+    trees_grown += batch.size() != start.size();
   }
   EXPECT_GT(skipped, 100u) << "the trees should hold clamped leaves and blocks to skip";
-  EXPECT_GT(expanded_blocks_seen, 0u);
+  EXPECT_GT(trees_grown, 0u);
 }
 
 TEST(UpdateOccupancyBatchTest, EmptyTreeAndSingleKey) {
