@@ -76,6 +76,11 @@ struct Scored {
   std::size_t points = 0;
   double recall = 0, median_relative_error = NAN, gross_rate = 0, confident_gross_rate = 0, seconds = 0;
   std::string matcher_ran;
+  // Why sampled pixels gave no point (ReconstructionReport's counters; the triangulation's rules
+  // summed): which rule a pair's missing points fell to.
+  std::size_t sampled = 0, textured = 0, rejected_photometric = 0, rejected_ambiguous = 0, rejected_occlusion_edge = 0,
+              rejected_consistency = 0, rejected_range_end = 0, rejected_out_of_image = 0, rejected_disagreement = 0,
+              rejected_triangulation = 0;
 };
 
 // Each point against the mesh: its distance along the left camera's ray to the first surface
@@ -92,6 +97,18 @@ Scored Score(const ReconstructionResult& result, const Covisibility& covisible, 
   s.searched_max = result.report.max_disparity;
   s.sweep_planes = result.report.sweep_planes;
   s.sweep_step = result.report.sweep_plane_step;
+  const ReconstructionReport& report = result.report;
+  s.sampled = report.pixels_sampled;
+  s.textured = report.pixels_sampled - report.rejected_low_texture;
+  s.rejected_photometric = report.rejected_photometric;
+  s.rejected_ambiguous = report.rejected_ambiguous;
+  s.rejected_occlusion_edge = report.rejected_occlusion_edge;
+  s.rejected_consistency = report.rejected_forward_backward;
+  s.rejected_range_end = report.rejected_no_disparity;
+  s.rejected_out_of_image = report.rejected_out_of_image;
+  s.rejected_disagreement = report.rejected_disagreement;
+  s.rejected_triangulation = report.rejected_parallel + report.rejected_behind_camera + report.rejected_reprojection +
+                             report.rejected_small_angle + report.rejected_beyond_range;
   std::vector<double> relative;
   std::size_t gross = 0, confident = 0;
   for (std::size_t i = 0; i < result.points.size(); ++i) {
@@ -323,20 +340,42 @@ void WriteCsv(const std::vector<Row>& rows, const std::filesystem::path& path) {
   std::ofstream out(path.string() + ".tmp");
   out << "scene,baseline,vergence,depth,pair,axes_angle,covisible_fraction,matcher,matcher_ran,points,recall,"
          "median_relative_error,gross_rate,confident_gross_rate,seconds,gross_not_covisible,gross_depth_edge,"
-         "gross_weak_texture,gross_elsewhere,true_disparity_p5,true_disparity_p95,searched_min,searched_max,sweep_planes,sweep_step\n";
+         "gross_weak_texture,gross_elsewhere,true_disparity_p5,true_disparity_p95,searched_min,searched_max,sweep_planes,sweep_step,"
+         "sampled,textured,rejected_photometric,rejected_ambiguous,rejected_occlusion_edge,rejected_consistency,"
+         "rejected_range_end,rejected_out_of_image,rejected_disagreement,rejected_triangulation\n";
   for (const Row& r : rows)
     out << r.scene << "," << r.baseline << "," << r.vergence << "," << r.depth << "," << r.pair << "," << r.axes_angle
         << "," << r.covisible_fraction << "," << r.matcher << "," << r.scored.matcher_ran << "," << r.scored.points
         << "," << r.scored.recall << "," << r.scored.median_relative_error << "," << r.scored.gross_rate << ","
         << r.scored.confident_gross_rate << "," << r.scored.seconds << "," << r.scored.causes.not_covisible << ","
         << r.scored.causes.depth_edge << "," << r.scored.causes.weak_texture << "," << r.scored.causes.elsewhere << ","
-        << r.true_disparity_p5 << "," << r.true_disparity_p95 << "," << r.scored.searched_min << "," << r.scored.searched_max << "," << r.scored.sweep_planes << "," << r.scored.sweep_step << "\n";
+        << r.true_disparity_p5 << "," << r.true_disparity_p95 << "," << r.scored.searched_min << "," << r.scored.searched_max << "," << r.scored.sweep_planes << "," << r.scored.sweep_step
+        << "," << r.scored.sampled << "," << r.scored.textured << "," << r.scored.rejected_photometric << ","
+        << r.scored.rejected_ambiguous << "," << r.scored.rejected_occlusion_edge << "," << r.scored.rejected_consistency
+        << "," << r.scored.rejected_range_end << "," << r.scored.rejected_out_of_image << ","
+        << r.scored.rejected_disagreement << "," << r.scored.rejected_triangulation << "\n";
   out.close();
   std::filesystem::rename(path.string() + ".tmp", path);
 }
 
 }  // namespace
 }  // namespace scenic
+
+// "none" or unit normals "x,y,z;x,y,z" (PlaneSweepOptions::world_normals; normalised here).
+std::vector<Eigen::Vector3d> ParseNormals(const std::string& value) {
+  std::vector<Eigen::Vector3d> normals;
+  if (value == "none") return normals;
+  std::stringstream list(value);
+  for (std::string item; std::getline(list, item, ';');) {
+    Eigen::Vector3d n;
+    char comma1 = 0, comma2 = 0;
+    std::stringstream in(item);
+    if (!(in >> n.x() >> comma1 >> n.y() >> comma2 >> n.z()) || comma1 != ',' || comma2 != ',' || !(n.norm() > 0))
+      throw std::invalid_argument("--sweep-normals: \"" + item + "\" is not x,y,z");
+    normals.push_back(n.normalized());
+  }
+  return normals;
+}
 
 int main(int argc, char** argv) {
   std::string out_dir = "stereo_grid";
@@ -363,6 +402,7 @@ int main(int argc, char** argv) {
       else if (flag == "--geometry") grid.geometry = value;
       else if (flag == "--slant-radius") grid.reconstruction.sweep.slant_radius = std::stoi(value);
       else if (flag == "--edge-at-invalid") grid.reconstruction.occlusion_edge_at_invalid = value == "on";
+      else if (flag == "--sweep-normals") grid.reconstruction.sweep.world_normals = ParseNormals(value);
       else throw std::invalid_argument("unknown option " + flag);
     }
     for (const std::string& scene : scenes)
@@ -372,7 +412,7 @@ int main(int argc, char** argv) {
     grid.reconstruction.Check();
   } catch (const std::exception& e) {
     std::cerr << "stereo_grid: " << e.what() << "\nusage: stereo_grid [--out DIR] [--pairs N] [--seed S] "
-                 "[--scenes room|gallery|both] [--geometry side|along] [--matchers dis,sgbm,both,sweep,auto] [--min-zncc X] [--zncc-radius R] [--occlusion-radius R] [--unique-match on|off] [--min-rectified-share X] [--slant-radius CELLS] [--edge-at-invalid on|off]\n";
+                 "[--scenes room|gallery|both] [--geometry side|along] [--matchers dis,sgbm,both,sweep,auto] [--min-zncc X] [--zncc-radius R] [--occlusion-radius R] [--unique-match on|off] [--min-rectified-share X] [--slant-radius CELLS] [--edge-at-invalid on|off] [--sweep-normals none|X,Y,Z[;X,Y,Z...]]\n";
     return 2;
   }
   std::vector<scenic::Row> rows;

@@ -162,6 +162,7 @@ std::optional<Eigen::Vector2d> SweepPixel(const PairMatchers& matchers, const Ei
     case SweepStatus::kAmbiguous: ++report->rejected_ambiguous; return std::nullopt;
     case SweepStatus::kAtRangeEnd: ++report->rejected_no_disparity; return std::nullopt;
     case SweepStatus::kInconsistent: ++report->rejected_forward_backward; return std::nullopt;
+    case SweepStatus::kFamiliesDisagree: ++report->rejected_disagreement; return std::nullopt;
   }
   const Eigen::Vector3d world =
       matchers.left_pose.CameraToWorld(double(sweep.depth[std::size_t(k)]) * matchers.camera.PixelToRay(p.x(), p.y()));
@@ -291,9 +292,11 @@ std::optional<PlaneSweep> RunPlaneSweep(const GrayImage& left, const GrayImage& 
   rules.invalid_edge_radius = options.occlusion_edge_radius;
   rules.occlusion_edge_step = options.occlusion_edge_step;
   rules.occlusion_edge_at_invalid = options.occlusion_edge_at_invalid;
+  PlaneSweepOptions sweep_options = options.sweep;
+  if (sweep_options.enough_matches == 0) sweep_options.enough_matches = options.point_budget;
   PlaneSweep sweep = SweepPair(left, right, left_pose, right_pose, camera, min_depth, max_depth,
-                               SamplingStride(camera, options.point_budget), rules, options.sweep);
-  report->sweep_planes = int(sweep.inverse_depths.size());
+                               SamplingStride(camera, options.point_budget), rules, sweep_options);
+  report->sweep_planes = int(sweep.inverse_distances.size());
   report->sweep_plane_step = sweep.largest_step;
   if (!sweep.coarse_reason.empty()) report->matcher_reason += "; plane sweep: " + sweep.coarse_reason;
   report->searched_known_depths = options.known_max_depth > 0;

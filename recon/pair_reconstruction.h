@@ -126,7 +126,7 @@ struct ReconstructionReport {
   std::size_t rejected_forward_backward = 0;  // DIS's forward-backward check, the sweep's left-right check
   std::size_t rejected_out_of_image = 0;
   std::size_t rejected_no_disparity = 0;    // the rectified path had no consistent disparity
-  std::size_t rejected_disagreement = 0;    // kBoth: the two matchers disagreed
+  std::size_t rejected_disagreement = 0;    // kBoth: the two matchers disagreed; the sweep: two of its families
   std::size_t rejected_photometric = 0;     // the patches around the match do not correlate
   std::size_t rejected_occlusion_edge = 0;  // the pixel lies at an edge of the rectified disparities
   std::size_t rejected_ambiguous = 0;       // the patches correlate elsewhere on the epipolar line too (checked

@@ -223,6 +223,11 @@ void PlaneSweepOptions::Check() const {
   if (occlusion_edge_radius < 0) fail("occlusion_edge_radius", occlusion_edge_radius, "must be >= 0");
   if (slant_radius < 0) fail("slant_radius", slant_radius, "must be >= 0 (0: no slanted windows)");
   if (occlusion_gap_walk < 1) fail("occlusion_gap_walk", occlusion_gap_walk, "must be >= 1");
+  for (const Eigen::Vector3d& n : world_normals)
+    if (!n.allFinite() || !(std::abs(n.norm() - 1) < 1e-9)) fail("world_normals", n.norm(), "must be unit vectors");
+  if (!(family_agreement > 0)) fail("family_agreement", family_agreement, "must be positive");
+  if (estimated_families < 0) fail("estimated_families", estimated_families, "must be >= 0 (0: none)");
+  if (min_family_support < 1) fail("min_family_support", min_family_support, "must be >= 1");
 }
 
 void SweepCurve::Add(float score, bool inside, double min_zncc) {
@@ -261,29 +266,52 @@ long PlaneSweep::Index(const Eigen::Vector2d& p) const {
 }
 
 std::pair<std::vector<double>, double> SweepPlanes(const Pose& left, const Pose& right, const PinholeCamera& camera,
-                                                   double min_depth, double max_depth, const PlaneSweepOptions& options) {
+                                                   double min_depth, double max_depth, const PlaneSweepOptions& options,
+                                                   const Eigen::Vector3d& normal) {
   options.Check();
   if (!(min_depth > 0 && max_depth > min_depth)) throw std::invalid_argument("SweepPlanes: need 0 < min_depth < max_depth");
+  if (!(std::abs(normal.norm() - 1) < 1e-9)) throw std::invalid_argument("SweepPlanes: the normal must be a unit vector");
   const Eigen::Matrix3d rotation = (right.rotation.conjugate() * left.rotation).toRotationMatrix();
   const Eigen::Vector3d translation = right.rotation.conjugate() * (left.position - right.position);
-  // The point of left pixel p at inverse depth rho is, in the right camera, (R ray + rho t) / rho:
-  // its projection is that of a + rho b.
+  // Left pixel p's ray (z = 1) meets plane n^T X = 1 / rho at inverse depth rho c, c = n^T ray
+  // (fronto-parallel: c = 1). In the right camera that point is (R ray + rho c t) / (rho c): its
+  // projection is that of a + rho c t.
+  const auto sample_ray = [&](int sx, int sy) {
+    return camera.PixelToRay((sx + 0.5) * camera.width / 16, (sy + 0.5) * camera.height / 12);
+  };
+  double c_lo = INFINITY, c_hi = 0;  // the facing of the sampled pixels that face the planes
+  for (int sy = 0; sy < 12; ++sy)
+    for (int sx = 0; sx < 16; ++sx) {
+      const double c = normal.dot(sample_ray(sx, sy));
+      if (c < kMinFacing) continue;
+      c_lo = std::min(c_lo, c);
+      c_hi = std::max(c_hi, c);
+    }
+  if (!(c_hi > 0)) c_lo = c_hi = 1;  // no pixel faces the planes: a range that the sweep will not use
   constexpr int kBins = 2048;
-  const double rho_far = 1 / max_depth, rho_near = 1 / min_depth, bin = (rho_near - rho_far) / kBins;
+  const double zeta_far = 1 / max_depth, zeta_near = 1 / min_depth;  // inverse depths
+  const double rho_far = zeta_far / c_hi, rho_near = zeta_near / c_lo, bin = (rho_near - rho_far) / kBins;
   std::vector<double> worst(kBins, 0.0);
   const auto project = [&](const Eigen::Vector3d& x, Eigen::Vector2d* q) {
     if (!(x.z() > 1e-9)) return false;
     *q = camera.Project(x);
     return q->x() >= 0 && q->x() <= camera.width - 1 && q->y() >= 0 && q->y() <= camera.height - 1;
   };
+  // A pixel's point at an inverse depth outside the searched range does not count (a relative
+  // tolerance, so that the ends of the fronto-parallel range, where c = 1, always do).
+  const auto searched = [&](double zeta) { return zeta >= zeta_far * (1 - 1e-9) && zeta <= zeta_near * (1 + 1e-9); };
   for (int sy = 0; sy < 12; ++sy)
     for (int sx = 0; sx < 16; ++sx) {
-      const Eigen::Vector3d a = rotation * camera.PixelToRay((sx + 0.5) * camera.width / 16, (sy + 0.5) * camera.height / 12);
+      const Eigen::Vector3d ray = sample_ray(sx, sy);
+      const double c = normal.dot(ray);
+      if (c < kMinFacing) continue;
+      const Eigen::Vector3d a = rotation * ray;
       Eigen::Vector2d previous = Eigen::Vector2d::Zero();
-      bool previous_ok = project(a + rho_far * translation, &previous);
+      bool previous_ok = searched(rho_far * c) && project(a + (rho_far * c) * translation, &previous);
       for (int k = 0; k < kBins; ++k) {
         Eigen::Vector2d q = Eigen::Vector2d::Zero();
-        const bool ok = project(a + (rho_far + (k + 1) * bin) * translation, &q);
+        const double zeta = (rho_far + (k + 1) * bin) * c;
+        const bool ok = searched(zeta) && project(a + zeta * translation, &q);
         if (ok && previous_ok) worst[std::size_t(k)] = std::max(worst[std::size_t(k)], (q - previous).norm());
         previous = q;
         previous_ok = ok;
@@ -387,13 +415,15 @@ double FastWarpedWindowZncc(const GrayImage& left, const Eigen::Vector2i& p, con
   return sums.Zncc(radius);
 }
 
-// The photometric check of each candidate at its sub-plane depth (WarpedWindowZncc under that
-// depth's homography), then, where that fails, on its slanted window's plane (FittedNormal, when
-// slant_radius > 0); rows in parallel: below min_zncc (or flat, or off the image) it is kNoMatch.
+// The photometric check of each candidate at its sub-plane depth (WarpedWindowZncc under the
+// homography of its family's plane through that point), then, where that fails, on its slanted
+// window's plane (FittedNormal, when slant_radius > 0); rows in parallel: below min_zncc (or flat,
+// or off the image) it is kNoMatch.
 void CheckAtSubPlaneDepth(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
                           const PinholeCamera& camera, const SweepRules& rules, int slant_radius, PlaneSweep* sweep,
                           std::vector<double>* plane_index) {
   const PlaneHomographies homography(left_pose, right_pose, camera);
+  const Eigen::Vector3d family = sweep->plane_normal;
   const std::vector<float> candidate_depth = sweep->depth;  // the rows below change sweep->depth
   sweep->normal.assign(candidate_depth.size(), Eigen::Vector3f::Zero());
   tbb::parallel_for(0, sweep->rows, [&](int j) {
@@ -401,7 +431,8 @@ void CheckAtSubPlaneDepth(const GrayImage& left, const GrayImage& right, const P
       const std::size_t k = std::size_t(j) * std::size_t(sweep->columns) + std::size_t(i);
       if (sweep->status[k] != SweepStatus::kMatched) continue;
       const Eigen::Vector2i p = sweep->Pixel(i, j);
-      const double z = FastWarpedWindowZncc(left, p, right, homography.AtDepth(sweep->depth[k]), rules.radius);
+      const Eigen::Vector3d on_plane = double(sweep->depth[k]) * camera.PixelToRay(p.x(), p.y());
+      const double z = FastWarpedWindowZncc(left, p, right, homography.Of(family, family.dot(on_plane)), rules.radius);
       sweep->score[k] = float(z);
       if (z >= rules.min_zncc) continue;  // NaN fails
       if (slant_radius > 0) {
@@ -427,10 +458,12 @@ void CheckAtSubPlaneDepth(const GrayImage& left, const GrayImage& right, const P
 // them (its curves' ends are its range's ends: a best plane at either is refused); slanted windows
 // and the occlusion rule across gaps as `options` say.
 PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
-                         const PinholeCamera& camera, std::vector<double> planes, double step, const Grid& g,
-                         const SweepRules& rules, const std::vector<Tile>& tiles, const PlaneSweepOptions& options) {
+                         const PinholeCamera& camera, const Eigen::Vector3d& normal, std::vector<double> planes, double step,
+                         const Grid& g, const SweepRules& rules, const std::vector<Tile>& tiles,
+                         const PlaneSweepOptions& options) {
   PlaneSweep sweep;
-  sweep.inverse_depths = std::move(planes);
+  sweep.plane_normal = normal;
+  sweep.inverse_distances = std::move(planes);
   sweep.largest_step = step;
   sweep.stride = g.stride;
   sweep.columns = g.columns;
@@ -440,9 +473,16 @@ PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Po
   opencv::AsMat(right).convertTo(b, CV_32F);
   std::vector<Eigen::Matrix3d> homographies;
   const PlaneHomographies homography(left_pose, right_pose, camera);
-  for (const double rho : sweep.inverse_depths) homographies.push_back(homography.AtDepth(1 / rho));
-  const LeftWindows lw = LeftWindowSums(a, g);
+  for (const double rho : sweep.inverse_distances) homographies.push_back(homography.Of(normal, 1 / rho));
+  LeftWindows lw = LeftWindowSums(a, g);
   const std::size_t pixels = std::size_t(g.columns) * std::size_t(g.rows);
+  std::vector<double> facing(pixels);  // normal^T ray per grid pixel (fronto-parallel: 1)
+  for (int j = 0; j < g.rows; ++j)
+    for (int i = 0; i < g.columns; ++i) {
+      const std::size_t k = std::size_t(j) * std::size_t(g.columns) + std::size_t(i);
+      facing[k] = normal.dot(camera.PixelToRay(g.U(i), g.V(j)));
+      if (facing[k] < kMinFacing) lw.sum[k] = NAN;  // its ray does not meet the planes: not swept
+    }
   std::vector<SweepCurve> curves(pixels);
   tbb::parallel_for(0, int(tiles.size()), [&](int t) { SweepTile(a, b, homographies, g, lw, tiles[std::size_t(t)], rules.min_zncc, &curves); });
   sweep.status.assign(pixels, SweepStatus::kNoMatch);
@@ -460,7 +500,7 @@ PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Po
         if (curves[k].best() > -2) sweep.plane_score[k] = curves[k].best();
         if (sweep.status[k] != SweepStatus::kMatched) continue;
         plane_index[k] = t.p0 + index;
-        sweep.depth[k] = float(1 / InverseDepthAt(sweep.inverse_depths, plane_index[k]));
+        sweep.depth[k] = float(1 / (InverseDepthAt(sweep.inverse_distances, plane_index[k]) * facing[k]));
       }
   CheckAtSubPlaneDepth(left, right, left_pose, right_pose, camera, rules, options.slant_radius, &sweep, &plane_index);
   RefuseOcclusionEdges(plane_index, rules, options, &sweep);
@@ -478,8 +518,8 @@ struct CoarsePlanes {
   std::vector<int> plane;
 };
 std::optional<CoarsePlanes> CoarsePass(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
-                                       const Pose& right_pose, const PinholeCamera& camera, const std::vector<double>& planes,
-                                       double min_zncc, const PlaneSweepOptions& options) {
+                                       const Pose& right_pose, const PinholeCamera& camera, const Eigen::Vector3d& normal,
+                                       const std::vector<double>& planes, double min_zncc, const PlaneSweepOptions& options) {
   cv::Mat ca = opencv::AsMat(left), cb = opencv::AsMat(right);
   for (int level = 0; level < kCoarseLevels; ++level) {
     cv::pyrDown(ca, ca);
@@ -500,14 +540,16 @@ std::optional<CoarsePlanes> CoarsePass(const GrayImage& left, const GrayImage& r
   rules.min_zncc = min_zncc;
   rules.occlusion_edge_radius = 0;
   const Grid g{1, coarse.width, coarse.height, kCoarseRadius};
-  const PlaneSweep sweep = SweepOnPlanes(opencv::ToGray(ca), opencv::ToGray(cb), left_pose, right_pose, coarse, coarse_planes,
-                                         1.0, g, rules, CutIntoTiles(g, [&](const Tile&) { return std::pair{0, int(coarse_planes.size())}; }),
+  const PlaneSweep sweep = SweepOnPlanes(opencv::ToGray(ca), opencv::ToGray(cb), left_pose, right_pose, coarse, normal,
+                                         coarse_planes, 1.0, g, rules, CutIntoTiles(g, [&](const Tile&) { return std::pair{0, int(coarse_planes.size())}; }),
                                          options);
   CoarsePlanes out{g.columns, g.rows, std::vector<int>(sweep.status.size(), -1)};
   int found = 0;
   for (std::size_t k = 0; k < sweep.status.size(); ++k) {
     if (sweep.status[k] != SweepStatus::kMatched) continue;
-    const auto it = std::lower_bound(planes.begin(), planes.end(), 1 / double(sweep.depth[k]));
+    const int x = int(k % std::size_t(g.columns)), y = int(k / std::size_t(g.columns));
+    const double rho = 1 / (double(sweep.depth[k]) * normal.dot(coarse.PixelToRay(x, y)));
+    const auto it = std::lower_bound(planes.begin(), planes.end(), rho);
     out.plane[k] = std::clamp(int(it - planes.begin()), 0, int(planes.size()) - 1);
     ++found;
   }
@@ -554,15 +596,15 @@ std::pair<int, int> ImageWindow(const CoarsePlanes& coarse, int planes, int max_
 
 // One direction of the sweep: the planes, the coarse pass and its tiles, the sweep.
 PlaneSweep SweepOneWay(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
-                       const PinholeCamera& camera, double min_depth, double max_depth, int stride, const SweepRules& rules,
-                       const PlaneSweepOptions& options) {
+                       const PinholeCamera& camera, const Eigen::Vector3d& normal, double min_depth, double max_depth,
+                       int stride, const SweepRules& rules, const PlaneSweepOptions& options) {
   PlaneSweepOptions all = options;
   all.max_planes = kMaxPlanes;
-  auto [planes, step] = SweepPlanes(left_pose, right_pose, camera, min_depth, max_depth, all);
+  auto [planes, step] = SweepPlanes(left_pose, right_pose, camera, min_depth, max_depth, all, normal);
   const Grid g{stride, (left.width - stride / 2 + stride - 1) / stride, (left.height - stride / 2 + stride - 1) / stride, rules.radius};
   const int count = int(planes.size());
   std::optional<CoarsePlanes> coarse;
-  if (count > options.min_planes_for_coarse_pass) coarse = CoarsePass(left, right, left_pose, right_pose, camera, planes, rules.min_zncc, options);
+  if (count > options.min_planes_for_coarse_pass) coarse = CoarsePass(left, right, left_pose, right_pose, camera, normal, planes, rules.min_zncc, options);
   std::vector<Tile> tiles;
   std::string coarse_reason;
   if (coarse) {
@@ -571,11 +613,12 @@ PlaneSweep SweepOneWay(const GrayImage& left, const GrayImage& right, const Pose
   } else if (count <= options.max_planes) {
     tiles = CutIntoTiles(g, [&](const Tile&) { return std::pair{0, count}; });
   } else {  // the whole range, spaced wider
-    std::tie(planes, step) = SweepPlanes(left_pose, right_pose, camera, min_depth, max_depth, options);
+    std::tie(planes, step) = SweepPlanes(left_pose, right_pose, camera, min_depth, max_depth, options, normal);
     tiles = CutIntoTiles(g, [&](const Tile&) { return std::pair{0, int(planes.size())}; });
     coarse_reason = "the coarse pass found no reliable depths: the whole range, planes spaced wider";
   }
-  PlaneSweep sweep = SweepOnPlanes(left, right, left_pose, right_pose, camera, std::move(planes), step, g, rules, tiles, options);
+  PlaneSweep sweep =
+      SweepOnPlanes(left, right, left_pose, right_pose, camera, normal, std::move(planes), step, g, rules, tiles, options);
   sweep.coarse_reason = coarse_reason;
   for (const Tile& t : tiles) sweep.planes_swept += std::size_t(t.p1 - t.p0) * std::size_t(t.i1 - t.i0) * std::size_t(t.j1 - t.j0);
   return sweep;
@@ -652,21 +695,143 @@ void CheckLeftRight(const PlaneSweep& right_sweep, const Pose& left_pose, const 
 
 }  // namespace
 
-PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
-                     const PinholeCamera& camera, double min_depth, double max_depth, int stride, const SweepRules& rules,
-                     const PlaneSweepOptions& options) {
+PlaneSweep SweepFamily(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
+                       const PinholeCamera& camera, double min_depth, double max_depth, int stride, const SweepRules& rules,
+                       const PlaneSweepOptions& options, const std::optional<Eigen::Vector3d>& world_normal) {
   if (left.width != right.width || left.height != right.height || left.width != camera.width || left.height != camera.height)
     throw std::invalid_argument("SweepPair: both images must have the camera's size");
   if (stride < 1 || rules.radius < 1) throw std::invalid_argument("SweepPair: stride and radius must be >= 1");
   options.Check();
   if (!(min_depth > 0 && max_depth > min_depth)) throw std::invalid_argument("SweepPair: need 0 < min_depth < max_depth");
-  PlaneSweep sweep = SweepOneWay(left, right, left_pose, right_pose, camera, min_depth, max_depth, stride, rules, options);
+  const auto in_camera = [&](const Pose& pose) -> Eigen::Vector3d {
+    return world_normal ? Eigen::Vector3d(pose.rotation.conjugate() * *world_normal) : Eigen::Vector3d::UnitZ();
+  };
+  PlaneSweep sweep =
+      SweepOneWay(left, right, left_pose, right_pose, camera, in_camera(left_pose), min_depth, max_depth, stride, rules, options);
   if (options.left_right_max_diff <= 0) return sweep;
   const auto range = RightDepths(sweep, left_pose, right_pose, camera);
   if (!range) return sweep;  // nothing matched: nothing to check
-  const PlaneSweep back = SweepOneWay(right, left, right_pose, left_pose, camera, range->first, range->second, stride, rules, options);
+  const PlaneSweep back = SweepOneWay(right, left, right_pose, left_pose, camera, in_camera(right_pose), range->first,
+                                      range->second, stride, rules, options);
   CheckLeftRight(back, left_pose, right_pose, camera, options.left_right_max_diff, &sweep);
   sweep.planes_swept += back.planes_swept;
+  return sweep;
+}
+
+void MergeFamily(const PlaneSweep& other, const Pose& left_pose, const Pose& right_pose, const PinholeCamera& camera,
+                 double agreement, PlaneSweep* merged) {
+  if (other.columns != merged->columns || other.rows != merged->rows || other.stride != merged->stride ||
+      other.status.size() != merged->status.size())
+    throw std::invalid_argument("MergeFamily: the sweeps must be of one grid");
+  const auto right_pixel = [&](const PlaneSweep& s, std::size_t k) -> std::optional<Eigen::Vector2d> {
+    const Eigen::Vector2i p = s.Pixel(int(k % std::size_t(s.columns)), int(k / std::size_t(s.columns)));
+    const Eigen::Vector3d x = InCamera(left_pose, right_pose, camera, p.cast<double>(), s.depth[k]);
+    if (!(x.z() > 0)) return std::nullopt;
+    return camera.Project(x);
+  };
+  const auto refuse = [&](std::size_t k, SweepStatus why) {
+    merged->status[k] = why;
+    merged->depth[k] = NAN;
+  };
+  for (std::size_t k = 0; k < merged->status.size(); ++k) {
+    const SweepStatus mine = merged->status[k], theirs = other.status[k];
+    if (mine == SweepStatus::kAmbiguous || mine == SweepStatus::kFamiliesDisagree) continue;  // refused for good
+    if (theirs == SweepStatus::kAmbiguous) {
+      refuse(k, SweepStatus::kAmbiguous);
+      continue;
+    }
+    if (theirs != SweepStatus::kMatched) continue;
+    if (mine == SweepStatus::kMatched) {
+      const auto a = right_pixel(*merged, k), b = right_pixel(other, k);
+      if (!a || !b || (*a - *b).norm() > agreement) {
+        refuse(k, SweepStatus::kFamiliesDisagree);
+        continue;
+      }
+      if (!(other.score[k] > merged->score[k])) continue;  // the first family on a tie
+    }
+    merged->status[k] = SweepStatus::kMatched;
+    merged->depth[k] = other.depth[k];
+    merged->score[k] = other.score[k];
+    merged->plane_score[k] = other.plane_score[k];
+    merged->normal[k] = other.normal[k] == Eigen::Vector3f::Zero() ? other.plane_normal.cast<float>() : other.normal[k];
+  }
+}
+
+std::vector<Eigen::Vector3d> DominantNormals(const PlaneSweep& sweep, const Pose& left_pose, const PinholeCamera& camera,
+                                             const std::vector<Eigen::Vector3d>& excluded, int count, int min_support) {
+  std::vector<std::size_t> matched;
+  for (std::size_t k = 0; k < sweep.status.size(); ++k)
+    if (sweep.status[k] == SweepStatus::kMatched) matched.push_back(k);
+  constexpr std::size_t kMaxNormals = 4000;
+  const std::size_t step = std::max<std::size_t>(1, (matched.size() + kMaxNormals - 1) / kMaxNormals);
+  std::vector<Eigen::Vector3d> normals;  // world frame
+  for (std::size_t m = 0; m < matched.size(); m += step) {
+    const int i = int(matched[m] % std::size_t(sweep.columns)), j = int(matched[m] / std::size_t(sweep.columns));
+    if (const auto n = FittedNormal(sweep, sweep.depth, camera, i, j, 2)) normals.push_back(left_pose.rotation * *n);
+  }
+  const double cluster = std::cos(10 * M_PI / 180), apart = std::cos(20 * M_PI / 180);
+  std::vector<Eigen::Vector3d> taken = excluded;
+  taken.push_back(left_pose.rotation * Eigen::Vector3d::UnitZ());
+  const auto far_from_taken = [&](const Eigen::Vector3d& d) {
+    return std::all_of(taken.begin(), taken.end(), [&](const Eigen::Vector3d& t) { return d.dot(t) < apart; });
+  };
+  // Candidate directions: a Fibonacci sphere (deterministic, evenly spread; ~4.5 degrees apart).
+  constexpr int kCandidates = 2000;
+  std::vector<Eigen::Vector3d> candidates;
+  for (int c = 0; c < kCandidates; ++c) {
+    const double z = 1 - (2 * c + 1) / double(kCandidates), r = std::sqrt(1 - z * z);
+    const double phi = c * M_PI * (3 - std::sqrt(5.0));
+    candidates.emplace_back(r * std::cos(phi), r * std::sin(phi), z);
+  }
+  std::vector<std::uint8_t> used(normals.size(), 0);
+  std::vector<Eigen::Vector3d> found;
+  for (int round = 0; int(found.size()) < count && round < 4 * count; ++round) {
+    int best = -1, best_support = 0;
+    for (int c = 0; c < kCandidates; ++c) {
+      if (!far_from_taken(candidates[std::size_t(c)])) continue;
+      int support = 0;
+      for (std::size_t n = 0; n < normals.size(); ++n) support += !used[n] && normals[n].dot(candidates[std::size_t(c)]) >= cluster;
+      if (support > best_support) best = c, best_support = support;
+    }
+    if (best < 0 || best_support < min_support) break;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (std::size_t n = 0; n < normals.size(); ++n)
+      if (!used[n] && normals[n].dot(candidates[std::size_t(best)]) >= cluster) mean += normals[n];
+    const Eigen::Vector3d direction = mean.normalized();
+    // The refined direction may have drifted towards one already taken: then it is no new family
+    // (its support is spent all the same, so that the next round looks elsewhere).
+    if (far_from_taken(direction)) found.push_back(direction);
+    for (std::size_t n = 0; n < normals.size(); ++n) used[n] = used[n] || normals[n].dot(direction) >= apart;
+    taken.push_back(direction);
+  }
+  return found;
+}
+
+PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
+                     const PinholeCamera& camera, double min_depth, double max_depth, int stride, const SweepRules& rules,
+                     const PlaneSweepOptions& options) {
+  PlaneSweep sweep =
+      SweepFamily(left, right, left_pose, right_pose, camera, min_depth, max_depth, stride, rules, options, std::nullopt);
+  const auto enough = [&] {
+    if (options.enough_matches == 0) return false;
+    return std::size_t(std::count(sweep.status.begin(), sweep.status.end(), SweepStatus::kMatched)) >= options.enough_matches;
+  };
+  const auto add_family = [&](const Eigen::Vector3d& normal) {
+    const PlaneSweep family =
+        SweepFamily(left, right, left_pose, right_pose, camera, min_depth, max_depth, stride, rules, options, normal);
+    MergeFamily(family, left_pose, right_pose, camera, options.family_agreement, &sweep);
+    sweep.planes_swept += family.planes_swept;
+  };
+  for (const Eigen::Vector3d& normal : options.world_normals) {
+    if (enough()) return sweep;
+    add_family(normal);
+  }
+  if (options.estimated_families == 0 || enough()) return sweep;
+  for (const Eigen::Vector3d& normal :
+       DominantNormals(sweep, left_pose, camera, options.world_normals, options.estimated_families, options.min_family_support)) {
+    if (enough()) break;
+    add_family(normal);
+  }
   return sweep;
 }
 

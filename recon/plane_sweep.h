@@ -24,6 +24,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -85,6 +86,26 @@ struct PlaneSweepOptions {
   // 13.4 k -> 14.3 k, along gallery 11.8 k -> 12.6 k; gross errors and points beyond 4 sigma unchanged
   // (0.00 % beyond 4 sigma on all four). 0 = off.
   int slant_radius = 2;
+  // Sweeping directions besides the fronto-parallel one (Gallup et al. 2007): each a unit normal in
+  // the world frame, whose family of planes {X : normal^T (X - camera centre) = d, d > 0} is swept
+  // from each camera as well. A surface seen obliquely by the left camera is a plane of some family,
+  // and its windows correlate under that family's homographies where fronto-parallel ones do not.
+  // The families' matches are merged per grid pixel (SweepPair). Default: the horizontal planes
+  // below and above the cameras (floors, table tops; ceilings), the world's z being up (design.md).
+  std::vector<Eigen::Vector3d> world_normals = {{0, 0, -1}, {0, 0, 1}};
+  // Sweeping directions found in the pair itself (Gallup et al. take theirs from sparse points):
+  // after the fronto-parallel family and world_normals, the normals fitted to the matched pixels
+  // are clustered (DominantNormals) and up to estimated_families of them, each the normal of at least
+  // min_family_support matched grid pixels, swept as families too. 0: none.
+  int estimated_families = 2;
+  int min_family_support = 50;
+  // No further family is swept once this many grid pixels have a match: the families serve pairs
+  // that would leave part of the point budget unused. 0: every family, except in the image path
+  // (ReconstructPair), which then stops at its point budget.
+  std::size_t enough_matches = 0;
+  // Two families' matches of one pixel agree when their points project within this many pixels of
+  // each other in the right image; where matches disagree the pixel keeps none (kFamiliesDisagree).
+  double family_agreement = 1.0;
   void Check() const;  // throws std::invalid_argument naming the field
 };
 
@@ -111,6 +132,7 @@ enum class SweepStatus : std::uint8_t {
   kAtRangeEnd,     // the best plane is the nearest or the farthest swept
   kOcclusionEdge,  // near a step of the grid's depths or the edge of a region without them
   kInconsistent,   // the sweep from the right camera does not lead back to the pixel
+  kFamiliesDisagree,  // two sweeping directions matched the pixel at different depths
 };
 
 // One pixel's score curve over the planes, read in plane order (the sweep keeps one per sampled
@@ -136,7 +158,11 @@ class SweepCurve {
 // The result on the grid of sampled pixels (u, v) = (stride / 2 + i stride, stride / 2 + j stride).
 struct PlaneSweep {
   int stride = 1, columns = 0, rows = 0;
-  std::vector<double> inverse_depths;  // the planes, 1 / depth along the left optical axis, increasing
+  // The planes {X : plane_normal^T X = 1 / inverse_distances[i]} (left camera frame), increasing:
+  // fronto-parallel (plane_normal +z), 1 / depth along the left optical axis. A sweep of several
+  // families (PlaneSweepOptions::world_normals) reports its fronto-parallel family's planes here.
+  Eigen::Vector3d plane_normal = Eigen::Vector3d::UnitZ();
+  std::vector<double> inverse_distances;
   double largest_step = 0;             // pixels: the spacing the planes got (max_plane_step unless capped)
   std::string coarse_reason;           // non-empty: the coarse pass found nothing, and the spacing is wider
   std::size_t planes_swept = 0;        // grid pixels x planes scored (the work done)
@@ -144,26 +170,70 @@ struct PlaneSweep {
   std::vector<float> depth;            // per grid pixel: the depth along the left optical axis (NaN unless matched)
   std::vector<float> plane_score;      // per grid pixel: the best plane's ZNCC (NaN if none)
   std::vector<float> score;            // per grid pixel: the ZNCC at the sub-plane depth of a candidate (NaN if none)
-  // Per grid pixel: the unit normal (left camera, oriented away from it) of the slanted window that
-  // passed the photometric check; zero where the fronto-parallel window passed or the pixel is not matched.
+  // Per grid pixel: the unit normal (left camera, oriented away from it) of the window that passed
+  // the photometric check when it was not fronto-parallel (a slanted window, or the window of a
+  // family of world_normals); zero where the fronto-parallel window passed or the pixel is not matched.
   std::vector<Eigen::Vector3f> normal;
   // The grid pixel of left pixel p, or -1 when p is not a grid pixel; and the pixel of grid (i, j).
   long Index(const Eigen::Vector2d& p) const;
   Eigen::Vector2i Pixel(int i, int j) const { return {stride / 2 + i * stride, stride / 2 + j * stride}; }
 };
 
-// The planes between min_depth and max_depth (0 < min_depth < max_depth): spaced uniformly in the
-// largest displacement over the image, per inverse depth, that a point of the left image (on a
-// 16 x 12 sample of pixels) has in the right image while it lies inside it (and in front of its
-// camera: elsewhere it cannot be matched). {inverse depths, increasing; the spacing in pixels}.
-std::pair<std::vector<double>, double> SweepPlanes(const Pose& left, const Pose& right, const PinholeCamera& camera,
-                                                   double min_depth, double max_depth, const PlaneSweepOptions& options);
+// A left pixel's ray meets a family's planes only where normal^T ray >= kMinFacing (80 degrees off
+// the normal at most): elsewhere it is not swept (kOutOfImage).
+constexpr double kMinFacing = 0.17364817766693033;  // cos 80 degrees
 
-// The sweep of the left grid of `stride` over [min_depth, max_depth]. Throws std::invalid_argument
-// for different image sizes, a camera of another size, or a depth range that is not 0 < min < max.
+// The planes of the family with unit normal `normal` (left camera frame; default fronto-parallel)
+// whose points of the left image lie between depths min_depth and max_depth (0 < min_depth <
+// max_depth) along the optical axis, at the pixels facing the planes (kMinFacing): spaced
+// uniformly in the largest displacement over the image, per inverse distance, that a point of the
+// left image (on a 16 x 12 sample of pixels) has in the right image while it lies inside it (and
+// in front of its camera: elsewhere it cannot be matched). {inverse distances, increasing; the
+// spacing in pixels}. Fronto-parallel, the inverse distances are inverse depths.
+std::pair<std::vector<double>, double> SweepPlanes(const Pose& left, const Pose& right, const PinholeCamera& camera,
+                                                   double min_depth, double max_depth, const PlaneSweepOptions& options,
+                                                   const Eigen::Vector3d& normal = Eigen::Vector3d::UnitZ());
+
+// The sweep of the left grid of `stride` over [min_depth, max_depth]: the fronto-parallel family,
+// then each of options.world_normals, then the pair's own dominant normals (estimated_families),
+// until options.enough_matches grid pixels have a match; merged per grid pixel by MergeFamily: a
+// pixel one family matched keeps that match; one several matched keeps the match of the best score
+// (ZNCC at its sub-plane depth; the first family on a tie) when their points agree
+// (family_agreement), none otherwise (kFamiliesDisagree); one any family found ambiguous keeps none
+// (kAmbiguous); one no family matched keeps the fronto-parallel family's status. Throws
+// std::invalid_argument for different image sizes, a camera of another size, or a depth range
+// that is not 0 < min < max.
 PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
                      const PinholeCamera& camera, double min_depth, double max_depth, int stride,
                      const SweepRules& rules, const PlaneSweepOptions& options);
+
+// Folds the sweep of one more family, `other`, into `merged` (SweepPair's rule; both of one left
+// grid). A pixel either found ambiguous (its windows correlate at more than one place along the ray:
+// a repetitive texture, whatever the window's shape) or two families matched at points more than
+// `agreement` pixels apart in the right image is refused (kAmbiguous, kFamiliesDisagree) and stays
+// so, whatever a later family says. Otherwise a pixel keeps the match of the better score (merged's
+// on a tie), or takes other's where merged has none; a match taken from `other` brings its window's
+// normal (its slanted window's, or its family's plane normal). Throws std::invalid_argument unless
+// the grids are one.
+void MergeFamily(const PlaneSweep& other, const Pose& left_pose, const Pose& right_pose, const PinholeCamera& camera,
+                 double agreement, PlaneSweep* merged);
+
+// The dominant normals of the surfaces a sweep matched (world frame, away from the left camera):
+// each matched grid pixel's FittedNormal (radius 2 cells), clustered by support (the fitted
+// normals within 10 degrees of a direction, the direction chosen among ~2000 spread over the sphere,
+// then refined to the mean of its support). At most `count` normals, each supported by at least
+// min_support pixels, in decreasing support, none within 20 degrees of another, of an `excluded`
+// world normal or of the left camera's optical axis (the fronto-parallel family's normal).
+// Deterministic: at most 4000 fitted normals, evenly spaced over the matched pixels, are clustered.
+std::vector<Eigen::Vector3d> DominantNormals(const PlaneSweep& sweep, const Pose& left_pose, const PinholeCamera& camera,
+                                             const std::vector<Eigen::Vector3d>& excluded, int count, int min_support);
+
+// One family of the sweep: planes with the world normal `world_normal` (as in
+// PlaneSweepOptions::world_normals), or fronto-parallel to each camera when nullopt (the left sweep
+// to the left camera, the left-right check's to the right one). options.world_normals is ignored.
+PlaneSweep SweepFamily(const GrayImage& left, const GrayImage& right, const Pose& left_pose, const Pose& right_pose,
+                       const PinholeCamera& camera, double min_depth, double max_depth, int stride, const SweepRules& rules,
+                       const PlaneSweepOptions& options, const std::optional<Eigen::Vector3d>& world_normal);
 
 // The sweep's occlusion rule around regions without depths (PlaneSweepOptions::occlusion_across_gaps),
 // on the grid's plane indices: whether a region without depths near grid pixel (i, j) is an

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <random>
 #include <stdexcept>
 
@@ -30,11 +31,13 @@ bool WindowInside(const Eigen::Matrix3d& h, const Eigen::Vector2i& p, int r, con
 }
 
 // The homography of the window a matched grid pixel k (pixel p) passed the photometric check on:
-// the fronto-parallel plane at its depth, or its slanted window's plane through its point.
+// its family's plane through its point (fronto-parallel: the plane at its depth), or its slanted
+// window's plane there.
 Eigen::Matrix3d CheckedWindowHomography(const PlaneSweep& sweep, std::size_t k, const Eigen::Vector2i& p, const Pose& left,
                                         const Pose& right, const PinholeCamera& camera) {
-  const Eigen::Vector3d normal = sweep.normal[k].cast<double>();
-  if (normal.isZero()) return PrewarpHomography(left, right, camera, sweep.depth[k]);
+  Eigen::Vector3d normal = sweep.normal[k].cast<double>();
+  if (normal.isZero() && sweep.plane_normal == Eigen::Vector3d::UnitZ()) return PrewarpHomography(left, right, camera, sweep.depth[k]);
+  if (normal.isZero()) normal = sweep.plane_normal;
   const Eigen::Vector3d point = double(sweep.depth[k]) * camera.PixelToRay(p.x(), p.y());
   return PlaneHomography(left, right, camera, normal, normal.dot(point));
 }
@@ -127,7 +130,9 @@ TEST(SweepPlanesTest, EndsAreTheRangeAndNoSampledPointMovesMoreThanAStep) {
 // The fast path (OpenCV's warp and integral images, the window's inside test per row) against the
 // oracle: every plane of a pixel's curve scored by WarpedWindowZncc, read by the same SweepCurve.
 // OpenCV's bilinear warp rounds sample positions to 1/32 pixel, so scores agree to a stated bound,
-// not bit for bit; the best plane agrees unless two planes are that close.
+// not bit for bit; the best plane agrees unless two planes are that close. For the fronto-parallel
+// family and for one of a world normal (tilted 30 degrees off the vertical, so that its planes are
+// not fronto-parallel to the downward-looking left camera).
 TEST(PlaneSweepTest, FastScoresAreTheOracleCurve) {
   SweepScene s;
   s.right.rotation = s.right.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitX()));
@@ -138,39 +143,49 @@ TEST(PlaneSweepTest, FastScoresAreTheOracleCurve) {
   every_plane.min_planes_for_coarse_pass = kMaxPlanes;
   every_plane.max_planes = kMaxPlanes;
   every_plane.left_right_max_diff = 0;  // one direction: the work counted below
-  const PlaneSweep sweep = SweepPair(a, b, s.left, s.right, s.camera, 1.5, 5.0, 2, rules, every_plane);
-  ASSERT_EQ(sweep.planes_swept, sweep.inverse_depths.size() * std::size_t(sweep.columns * sweep.rows));
-  std::mt19937 rng(3);
-  std::uniform_int_distribution<int> column(0, sweep.columns - 1), row(0, sweep.rows - 1);
-  int compared = 0, matched = 0, same_plane = 0;
-  double worst = 0;
-  for (int trial = 0; trial < 600; ++trial) {
-    const int i = column(rng), j = row(rng);
-    const Eigen::Vector2i p(1 + 2 * i, 1 + 2 * j);
-    const std::size_t k = std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i);
-    SweepCurve oracle;
-    for (const double rho : sweep.inverse_depths) {
-      const Eigen::Matrix3d h = PrewarpHomography(s.left, s.right, s.camera, 1 / rho);
-      const bool inside = WindowInside(h, p, rules.radius, s.camera);
-      oracle.Add(inside ? float(WarpedWindowZncc(a, p, b, h, rules.radius)) : NAN, inside, rules.min_zncc);
+  const Eigen::Vector3d tilted(std::sin(M_PI / 6), 0, -std::cos(M_PI / 6));
+  for (const std::optional<Eigen::Vector3d>& family : {std::optional<Eigen::Vector3d>(), std::optional(tilted)}) {
+    SCOPED_TRACE(family ? "tilted family" : "fronto-parallel family");
+    const PlaneSweep sweep = SweepFamily(a, b, s.left, s.right, s.camera, 1.5, 5.0, 2, rules, every_plane, family);
+    const Eigen::Vector3d normal = family ? Eigen::Vector3d(s.left.rotation.conjugate() * *family) : Eigen::Vector3d::UnitZ();
+    ASSERT_LT((sweep.plane_normal - normal).norm(), 1e-12);
+    ASSERT_EQ(sweep.planes_swept, sweep.inverse_distances.size() * std::size_t(sweep.columns * sweep.rows));
+    std::mt19937 rng(3);
+    std::uniform_int_distribution<int> column(0, sweep.columns - 1), row(0, sweep.rows - 1);
+    int compared = 0, matched = 0, same_plane = 0;
+    double worst = 0;
+    for (int trial = 0; trial < 600; ++trial) {
+      const int i = column(rng), j = row(rng);
+      const Eigen::Vector2i p(1 + 2 * i, 1 + 2 * j);
+      const std::size_t k = std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i);
+      const double facing = normal.dot(s.camera.PixelToRay(p.x(), p.y()));
+      ASSERT_GE(facing, kMinFacing);  // every pixel of this view faces both families
+      SweepCurve oracle;
+      for (const double rho : sweep.inverse_distances) {
+        const Eigen::Matrix3d h = PlaneHomography(s.left, s.right, s.camera, normal, 1 / rho);
+        const bool inside = WindowInside(h, p, rules.radius, s.camera);
+        oracle.Add(inside ? float(WarpedWindowZncc(a, p, b, h, rules.radius)) : NAN, inside, rules.min_zncc);
+      }
+      double oracle_index = 0;
+      const SweepStatus want =
+          oracle.Classify(int(sweep.inverse_distances.size()), rules.min_zncc - rules.candidate_margin, &oracle_index);
+      if (want == SweepStatus::kOutOfImage) continue;
+      ++compared;
+      if (!std::isnan(sweep.plane_score[k]) && !std::isnan(oracle.best()))
+        worst = std::max(worst, double(std::abs(sweep.plane_score[k] - oracle.best())));
+      if (want != SweepStatus::kMatched || sweep.status[k] != SweepStatus::kMatched) continue;
+      ++matched;
+      // The plane's point on the pixel's ray: depth 1 / (rho n^T ray) along the optical axis.
+      const double oracle_depth = 1 / (sweep.inverse_distances[std::size_t(std::floor(oracle_index))] * facing);
+      same_plane += std::abs(sweep.depth[k] - oracle_depth) / oracle_depth < 0.02;
+      // The check at the sub-plane depth is the oracle's score there, on the window's plane.
+      EXPECT_NEAR(sweep.score[k], WarpedWindowZncc(a, p, b, CheckedWindowHomography(sweep, k, p, s.left, s.right, s.camera), rules.radius), 1e-6);
     }
-    double oracle_index = 0;
-    const SweepStatus want = oracle.Classify(int(sweep.inverse_depths.size()), rules.min_zncc - rules.candidate_margin, &oracle_index);
-    if (want == SweepStatus::kOutOfImage) continue;
-    ++compared;
-    if (!std::isnan(sweep.plane_score[k]) && !std::isnan(oracle.best()))
-      worst = std::max(worst, double(std::abs(sweep.plane_score[k] - oracle.best())));
-    if (want != SweepStatus::kMatched || sweep.status[k] != SweepStatus::kMatched) continue;
-    ++matched;
-    const double oracle_depth = 1 / (sweep.inverse_depths[std::size_t(std::floor(oracle_index))]);
-    same_plane += std::abs(sweep.depth[k] - oracle_depth) / oracle_depth < 0.02;
-    // The check at the sub-plane depth is the oracle's score there, on the window's plane.
-    EXPECT_NEAR(sweep.score[k], WarpedWindowZncc(a, p, b, CheckedWindowHomography(sweep, k, p, s.left, s.right, s.camera), rules.radius), 1e-6);
+    EXPECT_GT(compared, 200);
+    EXPECT_GT(matched, 100);
+    EXPECT_LT(worst, 2e-3) << "largest score difference";
+    EXPECT_GE(same_plane, matched * 99 / 100);
   }
-  EXPECT_GT(compared, 200);
-  EXPECT_GT(matched, 100);
-  EXPECT_LT(worst, 2e-3) << "largest score difference";
-  EXPECT_GE(same_plane, matched * 99 / 100);
 }
 
 // The coarse pass's tiles (each sweeping the planes its coarse matches span) against the sweep of
@@ -181,9 +196,9 @@ TEST(PlaneSweepTest, TilesFromTheCoarsePassAgreeWithTheFullSweep) {
   const GrayImage a = ToGray(Render(s.scene, s.left, s.camera)), b = ToGray(Render(s.scene, s.right, s.camera));
   PlaneSweepOptions full, tiled;
   full.min_planes_for_coarse_pass = full.max_planes = kMaxPlanes;
-  const PlaneSweep everywhere = SweepPair(a, b, s.left, s.right, s.camera, 0.5, 8.0, 2, {}, full);
-  const PlaneSweep coarse_to_fine = SweepPair(a, b, s.left, s.right, s.camera, 0.5, 8.0, 2, {}, tiled);
-  ASSERT_EQ(everywhere.inverse_depths, coarse_to_fine.inverse_depths);
+  const PlaneSweep everywhere = SweepFamily(a, b, s.left, s.right, s.camera, 0.5, 8.0, 2, {}, full, std::nullopt);
+  const PlaneSweep coarse_to_fine = SweepFamily(a, b, s.left, s.right, s.camera, 0.5, 8.0, 2, {}, tiled, std::nullopt);
+  ASSERT_EQ(everywhere.inverse_distances, coarse_to_fine.inverse_distances);
   ASSERT_TRUE(coarse_to_fine.coarse_reason.empty()) << coarse_to_fine.coarse_reason;
   std::size_t both = 0, agree = 0, only_full = 0, only_tiled = 0;
   for (std::size_t k = 0; k < everywhere.status.size(); ++k) {
@@ -287,8 +302,8 @@ TEST(PlaneSweepTest, SlantedWindowsMatchObliqueGround) {
   PlaneSweepOptions slanted, fronto;
   slanted.left_right_max_diff = fronto.left_right_max_diff = 0;
   fronto.slant_radius = 0;
-  const PlaneSweep with = SweepPair(a, b, left, right, camera, 0.5, 8.0, 2, rules, slanted);
-  const PlaneSweep without = SweepPair(a, b, left, right, camera, 0.5, 8.0, 2, rules, fronto);
+  const PlaneSweep with = SweepFamily(a, b, left, right, camera, 0.5, 8.0, 2, rules, slanted, std::nullopt);
+  const PlaneSweep without = SweepFamily(a, b, left, right, camera, 0.5, 8.0, 2, rules, fronto, std::nullopt);
   const Eigen::Vector3d ground_normal = left.rotation.conjugate() * Eigen::Vector3d(0, 0, -1);  // away from the camera
   const auto relative_error = [&](const PlaneSweep& sweep, int i, int j) {
     const Eigen::Vector2i p = sweep.Pixel(i, j);
@@ -311,8 +326,9 @@ TEST(PlaneSweepTest, SlantedWindowsMatchObliqueGround) {
       gross_with += relative.back() > 0.05;
       if (with.normal[k].isZero()) continue;
       const Eigen::Vector2i p = with.Pixel(i, j);
-      if (slanted_windows++ % 50 == 0)
+      if (slanted_windows++ % 50 == 0) {
         EXPECT_NEAR(with.score[k], WarpedWindowZncc(a, p, b, CheckedWindowHomography(with, k, p, left, right, camera), rules.radius), 1e-6);
+      }
       angles.push_back(std::acos(std::clamp(with.normal[k].cast<double>().dot(ground_normal), -1.0, 1.0)) * 180 / M_PI);
     }
   RecordProperty("matched_fronto_parallel", matched_without);
@@ -326,6 +342,171 @@ TEST(PlaneSweepTest, SlantedWindowsMatchObliqueGround) {
   EXPECT_LT(angles[angles.size() / 2], 20.0) << "median angle of the slanted windows' normals to the ground's";
   fronto.slant_radius = -1;
   EXPECT_THROW(fronto.Check(), std::invalid_argument);
+}
+
+// Multiple sweeping directions on the oblique ground of the test above (the slanted windows off, to
+// see the family alone): the fronto-parallel family matches few pixels there; with the ground's own
+// family ((0, 0, -1) in the world) the sweep matches many more, as accurately, and each of the
+// family's matches passed the check on the ground's plane through its point (the oracle's score).
+TEST(PlaneSweepTest, TheGroundsFamilyMatchesWhereFrontoParallelWindowsDoNot) {
+  const EmbreeDevice device;
+  const MeshScene scene(device, GroundPlane());
+  const PinholeCamera camera;
+  const Pose left = Pose::FromPositionYawPitch({0, 0, 1.0}, 0.35, -0.6);
+  const Pose right = Pose::FromPositionYawPitch({0.55, -0.85, 1.0}, 0.8, -0.6);
+  const GrayImage a = ToGray(Render(scene, left, camera)), b = ToGray(Render(scene, right, camera));
+  PlaneSweepOptions fronto, ground;
+  fronto.slant_radius = ground.slant_radius = 0;
+  fronto.world_normals = {};
+  fronto.estimated_families = ground.estimated_families = 0;
+  ground.world_normals = {Eigen::Vector3d(0, 0, -1)};
+  const PlaneSweep alone = SweepPair(a, b, left, right, camera, 0.5, 8.0, 2, {}, fronto);
+  const PlaneSweep merged = SweepPair(a, b, left, right, camera, 0.5, 8.0, 2, {}, ground);
+  const Eigen::Vector3f ground_normal = (left.rotation.conjugate() * Eigen::Vector3d(0, 0, -1)).cast<float>();
+  const auto count = [&](const PlaneSweep& sweep, std::vector<double>* relative, int* from_family) {
+    int matched = 0;
+    for (int j = 0; j < sweep.rows; ++j)
+      for (int i = 0; i < sweep.columns; ++i) {
+        const std::size_t k = std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i);
+        if (sweep.status[k] != SweepStatus::kMatched) continue;
+        ++matched;
+        const Eigen::Vector2i p = sweep.Pixel(i, j);
+        const double true_depth = 1.0 / -(left.rotation * camera.PixelToRay(p.x(), p.y())).z();
+        relative->push_back(std::abs(sweep.depth[k] - true_depth) / true_depth);
+        if (sweep.normal[k].isZero()) continue;
+        EXPECT_LT((sweep.normal[k] - ground_normal).norm(), 1e-6f);  // no slanted windows: the family's
+        if ((*from_family)++ % 50 == 0) {
+          const Eigen::Vector3d point = double(sweep.depth[k]) * camera.PixelToRay(p.x(), p.y());
+          const Eigen::Matrix3d h = PlaneHomography(left, right, camera, ground_normal.cast<double>(),
+                                                    ground_normal.cast<double>().dot(point));
+          EXPECT_NEAR(sweep.score[k], WarpedWindowZncc(a, p, b, h, 7), 1e-6);
+        }
+      }
+    return matched;
+  };
+  std::vector<double> relative_alone, relative_merged;
+  int family_alone = 0, family_merged = 0;
+  const int matched_alone = count(alone, &relative_alone, &family_alone);
+  const int matched_merged = count(merged, &relative_merged, &family_merged);
+  RecordProperty("matched_fronto_parallel", matched_alone);
+  RecordProperty("matched_with_the_grounds_family", matched_merged);
+  EXPECT_EQ(family_alone, 0);
+  ASSERT_GT(matched_merged, 2 * matched_alone + 1000) << "fronto-parallel alone: " << matched_alone;
+  ASSERT_GT(family_merged, matched_merged / 2);
+  const auto gross_share = [](const std::vector<double>& relative) {
+    return double(std::count_if(relative.begin(), relative.end(), [](double e) { return e > 0.05; })) / double(relative.size());
+  };
+  EXPECT_LE(gross_share(relative_merged), gross_share(relative_alone) + 0.005);
+  std::nth_element(relative_merged.begin(), relative_merged.begin() + long(relative_merged.size() / 2), relative_merged.end());
+  EXPECT_LT(relative_merged[relative_merged.size() / 2], 0.01);
+}
+
+// SweepPair's merge by hand, on a grid of 7 pixels in a row (the left camera's, 2 px apart), the
+// fronto-parallel sweep `merged` and a family's `other` (depth 2 m; 1 px at 2 m is ~0.5 % of depth
+// for this 0.3 m baseline):
+//  0: only merged matched: kept;     1: only other matched: taken, with other's plane normal;
+//  2: both, agreeing (0.01 % apart), other's score higher: other's depth and score;
+//  3: both, agreeing, merged's score higher (or equal): merged's;
+//  4: both, 20 % apart: kFamiliesDisagree, and stays so when a later family matches it alone;
+//  5: merged matched, other found it ambiguous: kAmbiguous (a repetitive texture);
+//  6: merged found it ambiguous, other matched: stays kAmbiguous.
+TEST(MergeFamilyTest, HandBuiltGrid) {
+  const PinholeCamera camera;
+  const Pose left = Pose::FromPositionYawPitch({0, 0, 1}, 0, 0);
+  Pose right = left;
+  right.position += left.rotation * Eigen::Vector3d(0.3, 0, 0);
+  const auto grid = [](std::initializer_list<SweepStatus> status, std::initializer_list<float> depth,
+                       std::initializer_list<float> score) {
+    PlaneSweep g;
+    g.stride = 2;
+    g.columns = 7;
+    g.rows = 1;
+    g.status = status;
+    g.depth = depth;
+    g.score = score;
+    g.plane_score = score;
+    g.normal.assign(7, Eigen::Vector3f::Zero());
+    return g;
+  };
+  const SweepStatus m = SweepStatus::kMatched, no = SweepStatus::kNoMatch, amb = SweepStatus::kAmbiguous;
+  PlaneSweep merged = grid({m, no, m, m, m, m, amb}, {2.0f, NAN, 2.0f, 2.0f, 2.0f, 2.0f, NAN},
+                           {0.95f, NAN, 0.91f, 0.96f, 0.95f, 0.95f, NAN});
+  PlaneSweep other = grid({no, m, m, m, m, amb, m}, {NAN, 2.0f, 2.0002f, 2.0002f, 2.4f, NAN, 2.0f},
+                          {NAN, 0.93f, 0.97f, 0.96f, 0.99f, NAN, 0.99f});
+  other.plane_normal = Eigen::Vector3d(0, 0.6, 0.8);
+  MergeFamily(other, left, right, camera, 1.0, &merged);
+  const std::vector<SweepStatus> want = {m, m, m, m, SweepStatus::kFamiliesDisagree, amb, amb};
+  EXPECT_EQ(merged.status, want);
+  EXPECT_EQ(merged.depth[0], 2.0f);
+  EXPECT_EQ(merged.depth[1], 2.0f);
+  EXPECT_EQ(merged.normal[1], Eigen::Vector3f(0, 0.6f, 0.8f));
+  EXPECT_EQ(merged.depth[2], 2.0002f);
+  EXPECT_EQ(merged.score[2], 0.97f);
+  EXPECT_EQ(merged.depth[3], 2.0f);
+  EXPECT_TRUE(merged.normal[3].isZero());
+  for (const int k : {4, 5, 6}) EXPECT_TRUE(std::isnan(merged.depth[std::size_t(k)])) << k;
+  const PlaneSweep later = grid({no, no, no, no, m, m, m}, {NAN, NAN, NAN, NAN, 2.0f, 2.0f, 2.0f},
+                                {NAN, NAN, NAN, NAN, 0.99f, 0.99f, 0.99f});
+  MergeFamily(later, left, right, camera, 1.0, &merged);
+  EXPECT_EQ(merged.status, want);
+  PlaneSweep smaller = later;
+  smaller.columns = 6;
+  EXPECT_THROW(MergeFamily(smaller, left, right, camera, 1.0, &merged), std::invalid_argument);
+}
+
+// DominantNormals on a hand-built sweep: the left camera 1.2 m up looking along world +x; the grid's
+// left third sees a wall turned 50 degrees (normal (cos 50, sin 50, 0) in the world), its middle a
+// wall facing the camera (fronto-parallel: never a family), its lower right the floor. Found: the
+// two surfaces that are not fronto-parallel, each within 3 degrees, the better supported first; an
+// excluded normal is not found again; with min_support above a surface's pixels, only the other.
+TEST(DominantNormalsTest, FindsTheObliqueSurfaces) {
+  const PinholeCamera camera;
+  const Pose left = Pose::FromPositionYawPitch({0, 0, 1.2}, 0, 0);
+  PlaneSweep sweep;
+  sweep.stride = 4;
+  sweep.columns = (camera.width - 2 + 3) / 4;
+  sweep.rows = (camera.height - 2 + 3) / 4;
+  const std::size_t n = std::size_t(sweep.columns) * std::size_t(sweep.rows);
+  sweep.status.assign(n, SweepStatus::kNoMatch);
+  sweep.depth.assign(n, NAN);
+  const Eigen::Vector3d wall(std::cos(50 * M_PI / 180), std::sin(50 * M_PI / 180), 0), floor(0, 0, -1);
+  // A world plane n^T (X - c) = d seen from camera centre c: the depth along the optical axis of
+  // pixel p is d / (n_cam^T ray), n_cam = R^T n.
+  const auto depth_on = [&](const Eigen::Vector3d& world_normal, double d, const Eigen::Vector2i& p) {
+    return float(d / (left.rotation.conjugate() * world_normal).dot(camera.PixelToRay(p.x(), p.y())));
+  };
+  int on_wall = 0, on_floor = 0;
+  for (int j = 0; j < sweep.rows; ++j)
+    for (int i = 0; i < sweep.columns; ++i) {
+      const std::size_t k = std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i);
+      const Eigen::Vector2i p = sweep.Pixel(i, j);
+      sweep.status[k] = SweepStatus::kMatched;
+      if (i < sweep.columns / 3) {
+        sweep.depth[k] = depth_on(wall, 2.0, p);
+        ++on_wall;
+      } else if (j > sweep.rows * 2 / 3 && i > sweep.columns * 2 / 3) {
+        sweep.depth[k] = depth_on(floor, 1.2, p);
+        ++on_floor;
+      } else {
+        sweep.depth[k] = 3.0f;  // a wall facing the camera
+      }
+    }
+  ASSERT_GT(on_wall, on_floor);
+  const auto angle = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return std::acos(std::clamp(a.dot(b), -1.0, 1.0)) * 180 / M_PI;
+  };
+  const std::vector<Eigen::Vector3d> found = DominantNormals(sweep, left, camera, {}, 3, 50);
+  ASSERT_EQ(found.size(), 2u);
+  EXPECT_LT(angle(found[0], wall), 3.0);
+  EXPECT_LT(angle(found[1], floor), 3.0);
+  const std::vector<Eigen::Vector3d> without_floor = DominantNormals(sweep, left, camera, {floor}, 3, 50);
+  ASSERT_EQ(without_floor.size(), 1u);
+  EXPECT_LT(angle(without_floor[0], wall), 3.0);
+  // The fitted normals are subsampled to 4000, evenly: the floor's share of them.
+  const int floor_fitted = int(double(on_floor) * 4000 / double(n)) - 50;
+  const std::vector<Eigen::Vector3d> wall_only = DominantNormals(sweep, left, camera, {}, 3, floor_fitted + 200);
+  ASSERT_EQ(wall_only.size(), 1u);
+  EXPECT_LT(angle(wall_only[0], wall), 3.0);
 }
 
 // Holes that are not occlusions: the forward-motion pair over the ground with 12 squares of 40 x 40
@@ -357,8 +538,9 @@ TEST(PlaneSweepTest, HolesOnOneSurfaceAreNotOcclusions) {
     return matched;
   };
   int gross_across = 0, gross_everywhere = 0;
-  const int kept_across = count(SweepPair(a, b, s.left, s.right, s.camera, 1.0, 8.0, 2, {}, across), &gross_across);
-  const int kept_everywhere = count(SweepPair(a, b, s.left, s.right, s.camera, 1.0, 8.0, 2, {}, everywhere), &gross_everywhere);
+  const int kept_across = count(SweepFamily(a, b, s.left, s.right, s.camera, 1.0, 8.0, 2, {}, across, std::nullopt), &gross_across);
+  const int kept_everywhere =
+      count(SweepFamily(a, b, s.left, s.right, s.camera, 1.0, 8.0, 2, {}, everywhere, std::nullopt), &gross_everywhere);
   RecordProperty("kept_across_gaps", kept_across);
   RecordProperty("kept_rule_everywhere", kept_everywhere);
   // A hole is 20 x 20 grid pixels; its ring within 2 cells (4 px), (20 + 4)^2 - 20^2 = 176 grid
@@ -376,6 +558,23 @@ TEST(PlaneSweepTest, BadInputThrows) {
   EXPECT_THROW(SweepPair(a, a, s.left, s.right, s.camera, 0, 5, 2, {}, {}), std::invalid_argument);
   EXPECT_THROW(SweepPair(a, a, s.left, s.right, s.camera, 1, 5, 0, {}, {}), std::invalid_argument);
   EXPECT_EQ(ParseMatcher("sweep"), ReconstructionOptions::Matcher::kSweep);
+  PlaneSweepOptions bad;
+  bad.world_normals = {{0, 0, -2}};
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+  bad.world_normals = {{NAN, 0, 1}};
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+  bad = {};
+  bad.family_agreement = 0;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+  bad = {};
+  bad.estimated_families = -1;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+  bad = {};
+  bad.min_family_support = 0;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+  bad = {};
+  bad.world_normals = {{0, 0, -2}};
+  EXPECT_THROW(SweepPair(a, a, s.left, s.right, s.camera, 1, 5, 2, {}, bad), std::invalid_argument);
 }
 
 }  // namespace
