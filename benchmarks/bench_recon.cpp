@@ -43,6 +43,23 @@ const RoomPair& Pair() {
   return pair;
 }
 
+// A wide pair of the same room: the right camera 1 m to the left camera's right, turned to the
+// point 2 m ahead of it (vergence 29 degrees), where fronto-parallel windows leave most of the
+// point budget unused and the sweep tries more families.
+const RoomPair& WidePair() {
+  static const RoomPair pair = [] {
+    RoomPair p;
+    p.right_pose = Pose::FromPositionYawPitch({1.765, 0.175, 1.4}, 1.064, -0.15);
+    const EmbreeDevice device;
+    const MeshScene scene(device, MakeDefaultRoom());
+    const RenderedImage r = Render(scene, p.right_pose, p.camera);
+    p.right = {r.width, r.height, r.gray};
+    p.right_depth = {r.width, r.height, r.depth};
+    return p;
+  }();
+  return pair;
+}
+
 // populated:0 integrates into an empty map (the first pair of a run: every carved voxel is new);
 // populated:1 into a map that already holds an earlier pair from nearby (the steady state).
 void BM_ReconstructPair(benchmark::State& state) {
@@ -126,6 +143,22 @@ void BM_PairByMatcher(benchmark::State& state) {
 }
 BENCHMARK(BM_PairByMatcher)->ArgName("matcher")->DenseRange(0, 9)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The plane sweep's families on the wide pair (the sweep alone, no map): 0 = the fronto-parallel
+// family alone (as before multiple sweeping directions), 1 = and the horizontal planes below and
+// above the cameras, 2 = and the families estimated from the pair (the default).
+void BM_SweepFamilies(benchmark::State& state) {
+  const RoomPair& p = WidePair();
+  ReconstructionOptions options;
+  options.matcher = ReconstructionOptions::Matcher::kSweep;
+  if (state.range(0) == 0) options.sweep.world_normals = {};
+  if (state.range(0) <= 1) options.sweep.estimated_families = 0;
+  ReconstructionReport report;
+  for (auto _ : state) report = ReconstructPair(p.left, p.right, p.left_pose, p.right_pose, p.camera, options).report;
+  state.counters["points"] = double(report.kept);
+  state.counters["families"] = double(report.sweep_families);
+}
+BENCHMARK(BM_SweepFamilies)->ArgName("families")->DenseRange(0, 2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 // The uniqueness check alone (UniqueAlongRow, one thread) on the rectified path's matches of the
 // benchmark pair at the pipeline's sampling grid: the cost of one check (the budget runs it on
 // each of the ~20 k points it picks).
@@ -208,5 +241,7 @@ int main(int argc, char** argv) {
        Ratio{"sweep_one_way_over_sweep_time", "BM_PairByMatcher/matcher:8/real_time",
              "BM_PairByMatcher/matcher:6/real_time", "real_time", 0.0},
        Ratio{"sweep_fronto_parallel_over_sweep_time", "BM_PairByMatcher/matcher:9/real_time",
-             "BM_PairByMatcher/matcher:6/real_time", "real_time", 0.0}});
+             "BM_PairByMatcher/matcher:6/real_time", "real_time", 0.0},
+       Ratio{"wide_pair_families_over_fronto_parallel_time", "BM_SweepFamilies/families:2/real_time",
+             "BM_SweepFamilies/families:0/real_time", "real_time", 0.0}});
 }

@@ -298,6 +298,7 @@ std::optional<PlaneSweep> RunPlaneSweep(const GrayImage& left, const GrayImage& 
                                SamplingStride(camera, options.point_budget), rules, sweep_options);
   report->sweep_planes = int(sweep.inverse_distances.size());
   report->sweep_plane_step = sweep.largest_step;
+  report->sweep_families = sweep.families;
   if (!sweep.coarse_reason.empty()) report->matcher_reason += "; plane sweep: " + sweep.coarse_reason;
   report->searched_known_depths = options.known_max_depth > 0;
   return sweep;

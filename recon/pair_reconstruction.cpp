@@ -108,7 +108,9 @@ std::string ReconstructionReport::ToString() const {
   if (max_disparity > min_disparity)
     out << "; rectified path: disparities " << min_disparity << " to " << max_disparity << ", "
         << 100 * rectified_share << " % of its textured pixels given one";
-  if (sweep_planes > 0) out << "; plane sweep: " << sweep_planes << " planes, " << sweep_plane_step << " px apart";
+  if (sweep_planes > 0)
+    out << "; plane sweep: " << sweep_planes << " planes, " << sweep_plane_step << " px apart, " << sweep_families
+        << (sweep_families == 1 ? " family" : " families");
   out << "\n"
       << "rejected: parallel " << rejected_parallel << ", behind camera " << rejected_behind_camera
       << ", reprojection " << rejected_reprojection << ", small angle " << rejected_small_angle

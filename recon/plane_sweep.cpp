@@ -821,6 +821,7 @@ PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& 
         SweepFamily(left, right, left_pose, right_pose, camera, min_depth, max_depth, stride, rules, options, normal);
     MergeFamily(family, left_pose, right_pose, camera, options.family_agreement, &sweep);
     sweep.planes_swept += family.planes_swept;
+    ++sweep.families;
   };
   for (const Eigen::Vector3d& normal : options.world_normals) {
     if (enough()) return sweep;

@@ -166,6 +166,7 @@ struct PlaneSweep {
   double largest_step = 0;             // pixels: the spacing the planes got (max_plane_step unless capped)
   std::string coarse_reason;           // non-empty: the coarse pass found nothing, and the spacing is wider
   std::size_t planes_swept = 0;        // grid pixels x planes scored (the work done)
+  int families = 1;                    // families of planes swept (SweepPair: 1 + those of world normals)
   std::vector<SweepStatus> status;     // per grid pixel, row-major
   std::vector<float> depth;            // per grid pixel: the depth along the left optical axis (NaN unless matched)
   std::vector<float> plane_score;      // per grid pixel: the best plane's ZNCC (NaN if none)
