@@ -757,6 +757,16 @@ void MergeFamily(const PlaneSweep& other, const Pose& left_pose, const Pose& rig
   }
 }
 
+bool IsNewFamily(const Eigen::Vector3d& world_normal, const Pose& left_pose, const PinholeCamera& camera) {
+  const Eigen::Vector3d n = left_pose.rotation.conjugate() * world_normal;
+  if (n.z() >= std::cos(20 * M_PI / 180)) return false;  // the fronto-parallel family, nearly
+  // n^T ray is affine in the pixel (ray z = 1): its largest value over the image is at a corner.
+  for (const double u : {0.0, camera.width - 1.0})
+    for (const double v : {0.0, camera.height - 1.0})
+      if (n.dot(camera.PixelToRay(u, v)) >= kMinFacing) return true;
+  return false;
+}
+
 std::vector<Eigen::Vector3d> DominantNormals(const PlaneSweep& sweep, const Pose& left_pose, const PinholeCamera& camera,
                                              const std::vector<Eigen::Vector3d>& excluded, int count, int min_support) {
   std::vector<std::size_t> matched;
@@ -825,7 +835,7 @@ PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& 
   };
   for (const Eigen::Vector3d& normal : options.world_normals) {
     if (enough()) return sweep;
-    add_family(normal);
+    if (IsNewFamily(normal, left_pose, camera)) add_family(normal);
   }
   if (options.estimated_families == 0 || enough()) return sweep;
   for (const Eigen::Vector3d& normal :

@@ -196,7 +196,7 @@ std::pair<std::vector<double>, double> SweepPlanes(const Pose& left, const Pose&
                                                    const Eigen::Vector3d& normal = Eigen::Vector3d::UnitZ());
 
 // The sweep of the left grid of `stride` over [min_depth, max_depth]: the fronto-parallel family,
-// then each of options.world_normals, then the pair's own dominant normals (estimated_families),
+// then each of options.world_normals that IsNewFamily, then the pair's own dominant normals (estimated_families),
 // until options.enough_matches grid pixels have a match; merged per grid pixel by MergeFamily: a
 // pixel one family matched keeps that match; one several matched keeps the match of the best score
 // (ZNCC at its sub-plane depth; the first family on a tie) when their points agree
@@ -218,6 +218,11 @@ PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& 
 // the grids are one.
 void MergeFamily(const PlaneSweep& other, const Pose& left_pose, const Pose& right_pose, const PinholeCamera& camera,
                  double agreement, PlaneSweep* merged);
+
+// Whether the family of planes with this world normal is worth sweeping from the left camera: its
+// normal is more than 20 degrees off the left optical axis (else it is nearly the fronto-parallel
+// family) and some pixel of the image faces its planes (kMinFacing).
+bool IsNewFamily(const Eigen::Vector3d& world_normal, const Pose& left_pose, const PinholeCamera& camera);
 
 // The dominant normals of the surfaces a sweep matched (world frame, away from the left camera):
 // each matched grid pixel's FittedNormal (radius 2 cells), clustered by support (the fitted

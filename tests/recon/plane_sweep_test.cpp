@@ -509,6 +509,21 @@ TEST(DominantNormalsTest, FindsTheObliqueSurfaces) {
   EXPECT_LT(angle(wall_only[0], wall), 3.0);
 }
 
+// IsNewFamily by hand: the floor's family (normal (0, 0, -1)) from a camera looking straight down
+// is the fronto-parallel family (skipped); from one looking ahead, 30 degrees down or 10 degrees up,
+// some pixels face the floor (the lowest row's rays, 23.4 degrees below the axis, meet it at most
+// 80 degrees off its normal); from one looking 60 degrees up or straight up, none does.
+TEST(IsNewFamilyTest, HandBuiltPoses) {
+  const PinholeCamera camera;
+  const Eigen::Vector3d floor(0, 0, -1);
+  EXPECT_FALSE(IsNewFamily(floor, LookingDown(0, 0, 2), camera));
+  EXPECT_TRUE(IsNewFamily(floor, Pose::FromPositionYawPitch({0, 0, 1}, 0, 0), camera));
+  EXPECT_TRUE(IsNewFamily(floor, Pose::FromPositionYawPitch({0, 0, 1}, 0, -M_PI / 6), camera));
+  EXPECT_TRUE(IsNewFamily(floor, Pose::FromPositionYawPitch({0, 0, 1}, 0, M_PI / 18), camera));
+  EXPECT_FALSE(IsNewFamily(floor, Pose::FromPositionYawPitch({0, 0, 1}, 0, M_PI / 3), camera));
+  EXPECT_FALSE(IsNewFamily(floor, Pose::FromPositionYawPitch({0, 0, 1}, 0, M_PI / 2), camera));
+}
+
 // Holes that are not occlusions: the forward-motion pair over the ground with 12 squares of 40 x 40
 // px of the left image made flat (no window there matches). Refusing every match within 4 px of a
 // region without depths (the rule before occlusion_across_gaps) refuses a ring around each hole;
