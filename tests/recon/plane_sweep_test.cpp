@@ -42,6 +42,25 @@ Eigen::Matrix3d CheckedWindowHomography(const PlaneSweep& sweep, std::size_t k, 
   return PlaneHomography(left, right, camera, normal, normal.dot(point));
 }
 
+// Calls visit(k, pixel) for each matched grid pixel of the sweep, in grid order; returns how many.
+template <typename Visit>
+int ForEachMatch(const PlaneSweep& sweep, Visit visit) {
+  int matched = 0;
+  for (int j = 0; j < sweep.rows; ++j)
+    for (int i = 0; i < sweep.columns; ++i) {
+      const std::size_t k = std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i);
+      if (sweep.status[k] != SweepStatus::kMatched) continue;
+      ++matched;
+      visit(k, sweep.Pixel(i, j));
+    }
+  return matched;
+}
+
+// The true depth along the optical axis of the ground z = 0 at pixel p of a camera `height` up.
+double GroundDepth(const Pose& pose, const PinholeCamera& camera, const Eigen::Vector2i& p, double height) {
+  return height / -(pose.rotation * camera.PixelToRay(p.x(), p.y())).z();
+}
+
 SweepCurve CurveOf(const std::vector<float>& scores, double min_zncc = 0.9) {
   SweepCurve curve;
   for (const float s : scores) curve.Add(s, !std::isnan(s), min_zncc);
@@ -282,6 +301,17 @@ TEST(GapIsOcclusionTest, HandBuiltGrids) {
   EXPECT_THROW(GapIsOcclusion(g, columns, rows + 1, 3, 4, 2, 32), std::invalid_argument);
 }
 
+// The ground seen obliquely: cameras 1 m up looking 34 degrees down, 1 m apart, their views 26
+// degrees apart in yaw (SlantedWindowsMatchObliqueGround, TheGroundsFamily...).
+struct ObliqueGroundPair {
+  EmbreeDevice device;
+  MeshScene scene{device, GroundPlane()};
+  PinholeCamera camera;
+  Pose left = Pose::FromPositionYawPitch({0, 0, 1.0}, 0.35, -0.6);
+  Pose right = Pose::FromPositionYawPitch({0.55, -0.85, 1.0}, 0.8, -0.6);
+  GrayImage a = ToGray(Render(scene, left, camera)), b = ToGray(Render(scene, right, camera));
+};
+
 // The ground seen obliquely (cameras 1 m up looking 34 degrees down, 1 m apart, their views 26
 // degrees apart in yaw): the ground is foreshortened and turned differently in the two views; at
 // its true depth 18 % of the pixels' windows reach 0.9 fronto-parallel, 92 % on the ground's plane.
@@ -290,12 +320,10 @@ TEST(GapIsOcclusionTest, HandBuiltGrids) {
 // occlusion rules and the left-right check are off: on this pair they leave under 200 matches
 // either way (the matches are patchy, and the rule around regions without depths takes most).
 TEST(PlaneSweepTest, SlantedWindowsMatchObliqueGround) {
-  const EmbreeDevice device;
-  const MeshScene scene(device, GroundPlane());
-  const PinholeCamera camera;
-  const Pose left = Pose::FromPositionYawPitch({0, 0, 1.0}, 0.35, -0.6);
-  const Pose right = Pose::FromPositionYawPitch({0.55, -0.85, 1.0}, 0.8, -0.6);
-  const GrayImage a = ToGray(Render(scene, left, camera)), b = ToGray(Render(scene, right, camera));
+  const ObliqueGroundPair pair;
+  const PinholeCamera& camera = pair.camera;
+  const Pose &left = pair.left, &right = pair.right;
+  const GrayImage &a = pair.a, &b = pair.b;
   SweepRules rules;
   rules.occlusion_edge_radius = 0;
   rules.invalid_edge_radius = 0;
@@ -349,12 +377,10 @@ TEST(PlaneSweepTest, SlantedWindowsMatchObliqueGround) {
 // family ((0, 0, -1) in the world) the sweep matches many more, as accurately, and each of the
 // family's matches passed the check on the ground's plane through its point (the oracle's score).
 TEST(PlaneSweepTest, TheGroundsFamilyMatchesWhereFrontoParallelWindowsDoNot) {
-  const EmbreeDevice device;
-  const MeshScene scene(device, GroundPlane());
-  const PinholeCamera camera;
-  const Pose left = Pose::FromPositionYawPitch({0, 0, 1.0}, 0.35, -0.6);
-  const Pose right = Pose::FromPositionYawPitch({0.55, -0.85, 1.0}, 0.8, -0.6);
-  const GrayImage a = ToGray(Render(scene, left, camera)), b = ToGray(Render(scene, right, camera));
+  const ObliqueGroundPair pair;
+  const PinholeCamera& camera = pair.camera;
+  const Pose &left = pair.left, &right = pair.right;
+  const GrayImage &a = pair.a, &b = pair.b;
   PlaneSweepOptions fronto, ground;
   fronto.slant_radius = ground.slant_radius = 0;
   fronto.world_normals = {};
@@ -364,25 +390,18 @@ TEST(PlaneSweepTest, TheGroundsFamilyMatchesWhereFrontoParallelWindowsDoNot) {
   const PlaneSweep merged = SweepPair(a, b, left, right, camera, 0.5, 8.0, 2, {}, ground);
   const Eigen::Vector3f ground_normal = (left.rotation.conjugate() * Eigen::Vector3d(0, 0, -1)).cast<float>();
   const auto count = [&](const PlaneSweep& sweep, std::vector<double>* relative, int* from_family) {
-    int matched = 0;
-    for (int j = 0; j < sweep.rows; ++j)
-      for (int i = 0; i < sweep.columns; ++i) {
-        const std::size_t k = std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i);
-        if (sweep.status[k] != SweepStatus::kMatched) continue;
-        ++matched;
-        const Eigen::Vector2i p = sweep.Pixel(i, j);
-        const double true_depth = 1.0 / -(left.rotation * camera.PixelToRay(p.x(), p.y())).z();
-        relative->push_back(std::abs(sweep.depth[k] - true_depth) / true_depth);
-        if (sweep.normal[k].isZero()) continue;
-        EXPECT_LT((sweep.normal[k] - ground_normal).norm(), 1e-6f);  // no slanted windows: the family's
-        if ((*from_family)++ % 50 == 0) {
-          const Eigen::Vector3d point = double(sweep.depth[k]) * camera.PixelToRay(p.x(), p.y());
-          const Eigen::Matrix3d h = PlaneHomography(left, right, camera, ground_normal.cast<double>(),
-                                                    ground_normal.cast<double>().dot(point));
-          EXPECT_NEAR(sweep.score[k], WarpedWindowZncc(a, p, b, h, 7), 1e-6);
-        }
+    return ForEachMatch(sweep, [&](std::size_t k, const Eigen::Vector2i& p) {
+      const double true_depth = GroundDepth(left, camera, p, 1.0);
+      relative->push_back(std::abs(sweep.depth[k] - true_depth) / true_depth);
+      if (sweep.normal[k].isZero()) return;
+      EXPECT_LT((sweep.normal[k] - ground_normal).norm(), 1e-6f);  // no slanted windows: the family's
+      if ((*from_family)++ % 50 == 0) {
+        const Eigen::Vector3d point = double(sweep.depth[k]) * camera.PixelToRay(p.x(), p.y());
+        const Eigen::Matrix3d h = PlaneHomography(left, right, camera, ground_normal.cast<double>(),
+                                                  ground_normal.cast<double>().dot(point));
+        EXPECT_NEAR(sweep.score[k], WarpedWindowZncc(a, p, b, h, 7), 1e-6);
       }
-    return matched;
+    });
   };
   std::vector<double> relative_alone, relative_merged;
   int family_alone = 0, family_merged = 0;
@@ -540,17 +559,10 @@ TEST(PlaneSweepTest, HolesOnOneSurfaceAreNotOcclusions) {
   PlaneSweepOptions across, everywhere;
   everywhere.occlusion_across_gaps = false;
   const auto count = [&](const PlaneSweep& sweep, int* gross) {
-    int matched = 0;
-    for (int j = 0; j < sweep.rows; ++j)
-      for (int i = 0; i < sweep.columns; ++i) {
-        const std::size_t k = std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i);
-        if (sweep.status[k] != SweepStatus::kMatched) continue;
-        ++matched;
-        const Eigen::Vector2i p = sweep.Pixel(i, j);
-        const double true_depth = 3.0 / -(s.left.rotation * s.camera.PixelToRay(p.x(), p.y())).z();  // the ground from 3 m up
-        *gross += std::abs(sweep.depth[k] - true_depth) > 0.05 * true_depth;
-      }
-    return matched;
+    return ForEachMatch(sweep, [&](std::size_t k, const Eigen::Vector2i& p) {
+      const double true_depth = GroundDepth(s.left, s.camera, p, 3.0);  // the ground from 3 m up
+      *gross += std::abs(sweep.depth[k] - true_depth) > 0.05 * true_depth;
+    });
   };
   int gross_across = 0, gross_everywhere = 0;
   const int kept_across = count(SweepFamily(a, b, s.left, s.right, s.camera, 1.0, 8.0, 2, {}, across, std::nullopt), &gross_across);
