@@ -3,20 +3,23 @@
 // near an image (the second camera ahead of or behind the first along its view), which is where
 // most of scenic's pairs landed in the experiment (issue 13: 91 of 150 pairs on the room, seed 1;
 // DIS failed on 46 of the 47 co-visible ones among them). It needs no rectification: for each of a
-// set of planes fronto-parallel to the left camera, the right image is warped into the left view by
-// the plane's homography, and every sampled left pixel scores the plane by the ZNCC of its
-// (2 r + 1)^2 window against the warped window. The score's parabola through the best plane and
-// its two neighbours gives a sub-plane depth. A pixel keeps it when
-//  - the ZNCC of its window under that depth's homography passes the photometric check (or, where
-//    the fronto-parallel window fails, a window slanted to the plane its neighbours' depths span),
+// family of parallel planes (fronto-parallel to the left camera first, then, where those leave the
+// point budget unmatched, families with other normals: SweepPair), the right image is warped into
+// the left view by the plane's homography, and every sampled left pixel scores the plane by the
+// ZNCC of its (2 r + 1)^2 window against the warped window. The score's parabola through the best
+// plane and its two neighbours gives a sub-plane depth. A pixel keeps it when
+//  - the ZNCC of its window under the homography of its family's plane through that point passes
+//    the photometric check (or, where that fails, a window slanted to the plane its neighbours'
+//    depths span),
 //  - the planes reaching the threshold form one run (the sweep's uniqueness rule, as
 //    UniqueAlongRow's on a rectified row),
 //  - the best plane is not at an end of the planes swept (the true depth may lie beyond),
 //  - it is not near an occlusion boundary (NearDisparityEdges on the grid of sampled pixels; near a
 //    region without depths only where that region is an occlusion, GapIsOcclusion),
-//  - the sweep from the right camera leads back to it (the left-right check).
-// Wide depth ranges go coarse to fine (PlaneSweepOptions). Measured: the stereo grid's pairs with
-// the baseline along the view, real photographs (README).
+//  - the sweep from the right camera leads back to it (the left-right check),
+//  - the families agree on it (MergeFamily).
+// Wide depth ranges go coarse to fine
+// (PlaneSweepOptions). Measured: the stereo grid, real photographs (README).
 //
 // Deterministic: every plane's scores are computed alone and each pixel's curve is read in plane
 // order, whatever the number of threads.
