@@ -76,11 +76,7 @@ struct Scored {
   std::size_t points = 0;
   double recall = 0, median_relative_error = NAN, gross_rate = 0, confident_gross_rate = 0, seconds = 0;
   std::string matcher_ran;
-  // Why sampled pixels gave no point (ReconstructionReport's counters; the triangulation's rules
-  // summed): which rule a pair's missing points fell to.
-  std::size_t sampled = 0, textured = 0, rejected_photometric = 0, rejected_ambiguous = 0, rejected_occlusion_edge = 0,
-              rejected_consistency = 0, rejected_range_end = 0, rejected_out_of_image = 0, rejected_disagreement = 0,
-              rejected_triangulation = 0;
+  ReconstructionReport report;  // its rejection counters go to the CSV: which rule a pair's missing points fell to
 };
 
 // Each point against the mesh: its distance along the left camera's ray to the first surface
@@ -97,18 +93,7 @@ Scored Score(const ReconstructionResult& result, const Covisibility& covisible, 
   s.searched_max = result.report.max_disparity;
   s.sweep_planes = result.report.sweep_planes;
   s.sweep_step = result.report.sweep_plane_step;
-  const ReconstructionReport& report = result.report;
-  s.sampled = report.pixels_sampled;
-  s.textured = report.pixels_sampled - report.rejected_low_texture;
-  s.rejected_photometric = report.rejected_photometric;
-  s.rejected_ambiguous = report.rejected_ambiguous;
-  s.rejected_occlusion_edge = report.rejected_occlusion_edge;
-  s.rejected_consistency = report.rejected_forward_backward;
-  s.rejected_range_end = report.rejected_no_disparity;
-  s.rejected_out_of_image = report.rejected_out_of_image;
-  s.rejected_disagreement = report.rejected_disagreement;
-  s.rejected_triangulation = report.rejected_parallel + report.rejected_behind_camera + report.rejected_reprojection +
-                             report.rejected_small_angle + report.rejected_beyond_range;
+  s.report = result.report;
   std::vector<double> relative;
   std::size_t gross = 0, confident = 0;
   for (std::size_t i = 0; i < result.points.size(); ++i) {
@@ -336,6 +321,18 @@ nlohmann::json Summarise(const std::vector<Row>& rows) {
   return out;
 }
 
+// The CSV's rejection columns from a pair's report (the triangulation's rules summed; textured =
+// sampled less the low-texture ones).
+std::string RejectionColumns(const ReconstructionReport& r) {
+  std::ostringstream out;
+  out << r.pixels_sampled << "," << r.pixels_sampled - r.rejected_low_texture << "," << r.rejected_photometric << ","
+      << r.rejected_ambiguous << "," << r.rejected_occlusion_edge << "," << r.rejected_forward_backward << ","
+      << r.rejected_no_disparity << "," << r.rejected_out_of_image << "," << r.rejected_disagreement << ","
+      << r.rejected_parallel + r.rejected_behind_camera + r.rejected_reprojection + r.rejected_small_angle +
+             r.rejected_beyond_range;
+  return out.str();
+}
+
 void WriteCsv(const std::vector<Row>& rows, const std::filesystem::path& path) {
   std::ofstream out(path.string() + ".tmp");
   out << "scene,baseline,vergence,depth,pair,axes_angle,covisible_fraction,matcher,matcher_ran,points,recall,"
@@ -350,10 +347,7 @@ void WriteCsv(const std::vector<Row>& rows, const std::filesystem::path& path) {
         << r.scored.confident_gross_rate << "," << r.scored.seconds << "," << r.scored.causes.not_covisible << ","
         << r.scored.causes.depth_edge << "," << r.scored.causes.weak_texture << "," << r.scored.causes.elsewhere << ","
         << r.true_disparity_p5 << "," << r.true_disparity_p95 << "," << r.scored.searched_min << "," << r.scored.searched_max << "," << r.scored.sweep_planes << "," << r.scored.sweep_step
-        << "," << r.scored.sampled << "," << r.scored.textured << "," << r.scored.rejected_photometric << ","
-        << r.scored.rejected_ambiguous << "," << r.scored.rejected_occlusion_edge << "," << r.scored.rejected_consistency
-        << "," << r.scored.rejected_range_end << "," << r.scored.rejected_out_of_image << ","
-        << r.scored.rejected_disagreement << "," << r.scored.rejected_triangulation << "\n";
+        << "," << RejectionColumns(r.scored.report) << "\n";
   out.close();
   std::filesystem::rename(path.string() + ".tmp", path);
 }

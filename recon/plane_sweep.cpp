@@ -276,14 +276,18 @@ std::pair<std::vector<double>, double> SweepPlanes(const Pose& left, const Pose&
   // Left pixel p's ray (z = 1) meets plane n^T X = 1 / rho at inverse depth rho c, c = n^T ray
   // (fronto-parallel: c = 1). In the right camera that point is (R ray + rho c t) / (rho c): its
   // projection is that of a + rho c t.
-  const auto sample_ray = [&](int sx, int sy) {
-    return camera.PixelToRay((sx + 0.5) * camera.width / 16, (sy + 0.5) * camera.height / 12);
+  struct Sample {
+    Eigen::Vector3d ray;
+    double c;
   };
-  double c_lo = INFINITY, c_hi = 0;  // the facing of the sampled pixels that face the planes
+  std::vector<Sample> samples;  // the sampled pixels that face the planes
+  double c_lo = INFINITY, c_hi = 0;
   for (int sy = 0; sy < 12; ++sy)
     for (int sx = 0; sx < 16; ++sx) {
-      const double c = normal.dot(sample_ray(sx, sy));
+      const Eigen::Vector3d ray = camera.PixelToRay((sx + 0.5) * camera.width / 16, (sy + 0.5) * camera.height / 12);
+      const double c = normal.dot(ray);
       if (c < kMinFacing) continue;
+      samples.push_back({ray, c});
       c_lo = std::min(c_lo, c);
       c_hi = std::max(c_hi, c);
     }
@@ -300,23 +304,19 @@ std::pair<std::vector<double>, double> SweepPlanes(const Pose& left, const Pose&
   // A pixel's point at an inverse depth outside the searched range does not count (a relative
   // tolerance, so that the ends of the fronto-parallel range, where c = 1, always do).
   const auto searched = [&](double zeta) { return zeta >= zeta_far * (1 - 1e-9) && zeta <= zeta_near * (1 + 1e-9); };
-  for (int sy = 0; sy < 12; ++sy)
-    for (int sx = 0; sx < 16; ++sx) {
-      const Eigen::Vector3d ray = sample_ray(sx, sy);
-      const double c = normal.dot(ray);
-      if (c < kMinFacing) continue;
-      const Eigen::Vector3d a = rotation * ray;
-      Eigen::Vector2d previous = Eigen::Vector2d::Zero();
-      bool previous_ok = searched(rho_far * c) && project(a + (rho_far * c) * translation, &previous);
-      for (int k = 0; k < kBins; ++k) {
-        Eigen::Vector2d q = Eigen::Vector2d::Zero();
-        const double zeta = (rho_far + (k + 1) * bin) * c;
-        const bool ok = searched(zeta) && project(a + zeta * translation, &q);
-        if (ok && previous_ok) worst[std::size_t(k)] = std::max(worst[std::size_t(k)], (q - previous).norm());
-        previous = q;
-        previous_ok = ok;
-      }
+  for (const auto& [ray, c] : samples) {
+    const Eigen::Vector3d a = rotation * ray;
+    Eigen::Vector2d previous = Eigen::Vector2d::Zero();
+    bool previous_ok = searched(rho_far * c) && project(a + (rho_far * c) * translation, &previous);
+    for (int k = 0; k < kBins; ++k) {
+      Eigen::Vector2d q = Eigen::Vector2d::Zero();
+      const double zeta = (rho_far + (k + 1) * bin) * c;
+      const bool ok = searched(zeta) && project(a + zeta * translation, &q);
+      if (ok && previous_ok) worst[std::size_t(k)] = std::max(worst[std::size_t(k)], (q - previous).norm());
+      previous = q;
+      previous_ok = ok;
     }
+  }
   std::vector<double> cumulative(kBins + 1, 0.0);
   for (int k = 0; k < kBins; ++k) cumulative[std::size_t(k) + 1] = cumulative[std::size_t(k)] + worst[std::size_t(k)];
   const double total = cumulative.back();
@@ -699,10 +699,10 @@ PlaneSweep SweepFamily(const GrayImage& left, const GrayImage& right, const Pose
                        const PinholeCamera& camera, double min_depth, double max_depth, int stride, const SweepRules& rules,
                        const PlaneSweepOptions& options, const std::optional<Eigen::Vector3d>& world_normal) {
   if (left.width != right.width || left.height != right.height || left.width != camera.width || left.height != camera.height)
-    throw std::invalid_argument("SweepPair: both images must have the camera's size");
-  if (stride < 1 || rules.radius < 1) throw std::invalid_argument("SweepPair: stride and radius must be >= 1");
+    throw std::invalid_argument("plane sweep: both images must have the camera's size");
+  if (stride < 1 || rules.radius < 1) throw std::invalid_argument("plane sweep: stride and radius must be >= 1");
   options.Check();
-  if (!(min_depth > 0 && max_depth > min_depth)) throw std::invalid_argument("SweepPair: need 0 < min_depth < max_depth");
+  if (!(min_depth > 0 && max_depth > min_depth)) throw std::invalid_argument("plane sweep: need 0 < min_depth < max_depth");
   const auto in_camera = [&](const Pose& pose) -> Eigen::Vector3d {
     return world_normal ? Eigen::Vector3d(pose.rotation.conjugate() * *world_normal) : Eigen::Vector3d::UnitZ();
   };

@@ -35,9 +35,7 @@ bool WindowInside(const Eigen::Matrix3d& h, const Eigen::Vector2i& p, int r, con
 // window's plane there.
 Eigen::Matrix3d CheckedWindowHomography(const PlaneSweep& sweep, std::size_t k, const Eigen::Vector2i& p, const Pose& left,
                                         const Pose& right, const PinholeCamera& camera) {
-  Eigen::Vector3d normal = sweep.normal[k].cast<double>();
-  if (normal.isZero() && sweep.plane_normal == Eigen::Vector3d::UnitZ()) return PrewarpHomography(left, right, camera, sweep.depth[k]);
-  if (normal.isZero()) normal = sweep.plane_normal;
+  const Eigen::Vector3d normal = sweep.normal[k].isZero() ? sweep.plane_normal : sweep.normal[k].cast<double>();
   const Eigen::Vector3d point = double(sweep.depth[k]) * camera.PixelToRay(p.x(), p.y());
   return PlaneHomography(left, right, camera, normal, normal.dot(point));
 }
