@@ -52,7 +52,7 @@ if(SCENIC_BUILD_BENCHMARKS)
 endif()
 find_package(Threads REQUIRED)
 find_package(embree 3 REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video calib3d features2d)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(ompl REQUIRED)
 

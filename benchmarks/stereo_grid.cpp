@@ -339,7 +339,7 @@ void WriteCsv(const std::vector<Row>& rows, const std::filesystem::path& path) {
          "median_relative_error,gross_rate,confident_gross_rate,seconds,gross_not_covisible,gross_depth_edge,"
          "gross_weak_texture,gross_elsewhere,true_disparity_p5,true_disparity_p95,searched_min,searched_max,sweep_planes,sweep_step,"
          "sampled,textured,rejected_photometric,rejected_ambiguous,rejected_occlusion_edge,rejected_consistency,"
-         "rejected_range_end,rejected_out_of_image,rejected_disagreement,rejected_triangulation\n";
+         "rejected_range_end,rejected_out_of_image,rejected_disagreement,rejected_triangulation,sweep_families\n";
   for (const Row& r : rows)
     out << r.scene << "," << r.baseline << "," << r.vergence << "," << r.depth << "," << r.pair << "," << r.axes_angle
         << "," << r.covisible_fraction << "," << r.matcher << "," << r.scored.matcher_ran << "," << r.scored.points
@@ -347,7 +347,7 @@ void WriteCsv(const std::vector<Row>& rows, const std::filesystem::path& path) {
         << r.scored.confident_gross_rate << "," << r.scored.seconds << "," << r.scored.causes.not_covisible << ","
         << r.scored.causes.depth_edge << "," << r.scored.causes.weak_texture << "," << r.scored.causes.elsewhere << ","
         << r.true_disparity_p5 << "," << r.true_disparity_p95 << "," << r.scored.searched_min << "," << r.scored.searched_max << "," << r.scored.sweep_planes << "," << r.scored.sweep_step
-        << "," << RejectionColumns(r.scored.report) << "\n";
+        << "," << RejectionColumns(r.scored.report) << "," << r.scored.report.sweep_families << "\n";
   out.close();
   std::filesystem::rename(path.string() + ".tmp", path);
 }
@@ -397,6 +397,8 @@ int main(int argc, char** argv) {
       else if (flag == "--slant-radius") grid.reconstruction.sweep.slant_radius = std::stoi(value);
       else if (flag == "--edge-at-invalid") grid.reconstruction.occlusion_edge_at_invalid = value == "on";
       else if (flag == "--sweep-normals") grid.reconstruction.sweep.world_normals = ParseNormals(value);
+      else if (flag == "--feature-families") grid.reconstruction.sweep.feature_families = std::stoi(value);
+      else if (flag == "--estimated-families") grid.reconstruction.sweep.estimated_families = std::stoi(value);
       else throw std::invalid_argument("unknown option " + flag);
     }
     for (const std::string& scene : scenes)
@@ -406,7 +408,7 @@ int main(int argc, char** argv) {
     grid.reconstruction.Check();
   } catch (const std::exception& e) {
     std::cerr << "stereo_grid: " << e.what() << "\nusage: stereo_grid [--out DIR] [--pairs N] [--seed S] "
-                 "[--scenes room|gallery|both] [--geometry side|along] [--matchers dis,sgbm,both,sweep,auto] [--min-zncc X] [--zncc-radius R] [--occlusion-radius R] [--unique-match on|off] [--min-rectified-share X] [--slant-radius CELLS] [--edge-at-invalid on|off] [--sweep-normals none|X,Y,Z[;X,Y,Z...]]\n";
+                 "[--scenes room|gallery|both] [--geometry side|along] [--matchers dis,sgbm,both,sweep,auto] [--min-zncc X] [--zncc-radius R] [--occlusion-radius R] [--unique-match on|off] [--min-rectified-share X] [--slant-radius CELLS] [--edge-at-invalid on|off] [--sweep-normals none|X,Y,Z[;X,Y,Z...]] [--feature-families N] [--estimated-families N]\n";
     return 2;
   }
   std::vector<scenic::Row> rows;

@@ -6,6 +6,7 @@ add_library(scenic_recon
   pair_matching.cpp
   rectified_stereo.cpp
   plane_sweep.cpp
+  sweep_directions.cpp
   photometric.cpp
   covisibility.cpp
   synthetic_sensor.cpp

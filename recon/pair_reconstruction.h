@@ -145,7 +145,7 @@ struct ReconstructionReport {
   double min_disparity = 0, max_disparity = 0;  // the rectified path's searched range
   int sweep_planes = 0;             // the plane sweep: planes swept (0: it did not run)
   double sweep_plane_step = 0;      // and their spacing in right-image pixels (max_plane_step unless capped)
-  int sweep_families = 0;           // families of planes swept (the fronto-parallel one and those of world normals)
+  int sweep_families = 0;           // families of planes swept (the fronto-parallel one and every other SweepPair swept)
   double rectified_share = 0;  // the rectified path: share of its textured pixels given a disparity
   bool searched_known_depths = false;  // the rectified path or the sweep searched the map's known depths
   double seconds_matching = 0;

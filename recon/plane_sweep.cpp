@@ -1,4 +1,5 @@
 #include "recon/plane_sweep.h"
+#include "recon/sweep_directions.h"
 
 #include <algorithm>
 #include <cmath>
@@ -228,6 +229,9 @@ void PlaneSweepOptions::Check() const {
   if (!(family_agreement > 0)) fail("family_agreement", family_agreement, "must be positive");
   if (estimated_families < 0) fail("estimated_families", estimated_families, "must be >= 0 (0: none)");
   if (min_family_support < 1) fail("min_family_support", min_family_support, "must be >= 1");
+  if (feature_families < 0) fail("feature_families", feature_families, "must be >= 0 (0: none)");
+  if (min_feature_plane_points < 3) fail("min_feature_plane_points", min_feature_plane_points, "must be >= 3");
+  if (!(feature_plane_tolerance > 0)) fail("feature_plane_tolerance", feature_plane_tolerance, "must be positive");
 }
 
 void SweepCurve::Add(float score, bool inside, double min_zncc) {
@@ -837,9 +841,24 @@ PlaneSweep SweepPair(const GrayImage& left, const GrayImage& right, const Pose& 
     if (enough()) return sweep;
     if (IsNewFamily(normal, left_pose, camera)) add_family(normal);
   }
+  std::vector<Eigen::Vector3d> excluded = options.world_normals;
+  if (options.feature_families > 0 && !enough()) {
+    std::vector<Eigen::Vector3d> points;
+    for (const FeatureMatch& m : EpipolarFeatureMatches(left, right, left_pose, right_pose, camera, min_depth, max_depth))
+      points.push_back(m.point);
+    std::vector<Eigen::Vector3d> not_new = excluded;
+    not_new.push_back(left_pose.rotation * Eigen::Vector3d::UnitZ());  // the fronto-parallel family
+    for (const Eigen::Vector3d& normal :
+         DominantPlaneNormals(points, left_pose.position, not_new, options.feature_families,
+                              options.min_feature_plane_points, options.feature_plane_tolerance)) {
+      if (enough()) return sweep;
+      excluded.push_back(normal);
+      if (IsNewFamily(normal, left_pose, camera)) add_family(normal);
+    }
+  }
   if (options.estimated_families == 0 || enough()) return sweep;
   for (const Eigen::Vector3d& normal :
-       DominantNormals(sweep, left_pose, camera, options.world_normals, options.estimated_families, options.min_family_support)) {
+       DominantNormals(sweep, left_pose, camera, excluded, options.estimated_families, options.min_family_support)) {
     if (enough()) break;
     add_family(normal);
   }

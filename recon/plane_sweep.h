@@ -96,8 +96,17 @@ struct PlaneSweepOptions {
   // The families' matches are merged per grid pixel (SweepPair). Default: the horizontal planes
   // below and above the cameras (floors, table tops; ceilings), the world's z being up (design.md).
   std::vector<Eigen::Vector3d> world_normals = {{0, 0, -1}, {0, 0, 1}};
-  // Sweeping directions found in the pair itself (Gallup et al. take theirs from sparse points):
-  // after the fronto-parallel family and world_normals, the normals fitted to the matched pixels
+  // Planes of the pair's sparse features (sweep_directions.h: SIFT keypoints matched under the
+  // pair's epipolar geometry, triangulated, and the normals of the planes they lie on, sequential
+  // RANSAC): after world_normals, up to feature_families of them that IsNewFamily, each the plane of
+  // at least min_feature_plane_points points within feature_plane_tolerance times their distance
+  // from the left camera. Needs no match of the sweep's, so it serves the wide pairs where the
+  // families before it match too little for DominantNormals. 0: none.
+  int feature_families = 2;
+  int min_feature_plane_points = 30;
+  double feature_plane_tolerance = 0.01;
+  // Sweeping directions found in the pair's matches (Gallup et al. also use sparse points): after
+  // the fronto-parallel family, world_normals and the feature families, the normals fitted to the matched pixels
   // are clustered (DominantNormals) and up to estimated_families of them, each the normal of at least
   // min_family_support matched grid pixels, swept as families too. 0: none.
   int estimated_families = 2;
@@ -169,7 +178,7 @@ struct PlaneSweep {
   double largest_step = 0;             // pixels: the spacing the planes got (max_plane_step unless capped)
   std::string coarse_reason;           // non-empty: the coarse pass found nothing, and the spacing is wider
   std::size_t planes_swept = 0;        // grid pixels x planes scored (the work done)
-  int families = 1;                    // families of planes swept (SweepPair: 1 + those of world normals)
+  int families = 1;                    // families of planes swept (SweepPair: 1 + the other families it swept)
   std::vector<SweepStatus> status;     // per grid pixel, row-major
   std::vector<float> depth;            // per grid pixel: the depth along the left optical axis (NaN unless matched)
   std::vector<float> plane_score;      // per grid pixel: the best plane's ZNCC (NaN if none)
@@ -199,7 +208,8 @@ std::pair<std::vector<double>, double> SweepPlanes(const Pose& left, const Pose&
                                                    const Eigen::Vector3d& normal = Eigen::Vector3d::UnitZ());
 
 // The sweep of the left grid of `stride` over [min_depth, max_depth]: the fronto-parallel family,
-// then each of options.world_normals that IsNewFamily, then the pair's own dominant normals (estimated_families),
+// then each of options.world_normals that IsNewFamily, then the normals of the planes of the pair's
+// sparse features (feature_families) that IsNewFamily, then the sweep's own dominant normals (estimated_families),
 // until options.enough_matches grid pixels have a match; merged per grid pixel by MergeFamily: a
 // pixel one family matched keeps that match; one several matched keeps the match of the best score
 // (ZNCC at its sub-plane depth; the first family on a tie) when their points agree

@@ -383,6 +383,7 @@ TEST(PlaneSweepTest, TheGroundsFamilyMatchesWhereFrontoParallelWindowsDoNot) {
   fronto.slant_radius = ground.slant_radius = 0;
   fronto.world_normals = {};
   fronto.estimated_families = ground.estimated_families = 0;
+  fronto.feature_families = ground.feature_families = 0;
   ground.world_normals = {Eigen::Vector3d(0, 0, -1)};
   const PlaneSweep alone = SweepPair(a, b, left, right, camera, 0.5, 8.0, 2, {}, fronto);
   const PlaneSweep merged = SweepPair(a, b, left, right, camera, 0.5, 8.0, 2, {}, ground);
@@ -596,6 +597,15 @@ TEST(PlaneSweepTest, BadInputThrows) {
   EXPECT_THROW(bad.Check(), std::invalid_argument);
   bad = {};
   bad.min_family_support = 0;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+  bad = {};
+  bad.feature_families = -1;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+  bad = {};
+  bad.min_feature_plane_points = 2;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+  bad = {};
+  bad.feature_plane_tolerance = 0;
   EXPECT_THROW(bad.Check(), std::invalid_argument);
   bad = {};
   bad.world_normals = {{0, 0, -2}};
