@@ -4,7 +4,8 @@
 // most of scenic's pairs landed in the experiment (issue 13: 91 of 150 pairs on the room, seed 1;
 // DIS failed on 46 of the 47 co-visible ones among them). It needs no rectification: for each of a
 // family of parallel planes (fronto-parallel to the left camera first, then, where those leave the
-// point budget unmatched, families with other normals: SweepPair), the right image is warped into
+// point budget unmatched, families with other normals, among them the planes of the pair's sparse
+// features (sweep_directions.h): SweepPair), the right image is warped into
 // the left view by the plane's homography, and every sampled left pixel scores the plane by the
 // ZNCC of its (2 r + 1)^2 window against the warped window. The score's parabola through the best
 // plane and its two neighbours gives a sub-plane depth. A pixel keeps it when

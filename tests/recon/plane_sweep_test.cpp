@@ -40,20 +40,6 @@ Eigen::Matrix3d CheckedWindowHomography(const PlaneSweep& sweep, std::size_t k, 
   return PlaneHomography(left, right, camera, normal, normal.dot(point));
 }
 
-// Calls visit(k, pixel) for each matched grid pixel of the sweep, in grid order; returns how many.
-template <typename Visit>
-int ForEachMatch(const PlaneSweep& sweep, Visit visit) {
-  int matched = 0;
-  for (int j = 0; j < sweep.rows; ++j)
-    for (int i = 0; i < sweep.columns; ++i) {
-      const std::size_t k = std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i);
-      if (sweep.status[k] != SweepStatus::kMatched) continue;
-      ++matched;
-      visit(k, sweep.Pixel(i, j));
-    }
-  return matched;
-}
-
 // The true depth along the optical axis of the ground z = 0 at pixel p of a camera `height` up.
 double GroundDepth(const Pose& pose, const PinholeCamera& camera, const Eigen::Vector2i& p, double height) {
   return height / -(pose.rotation * camera.PixelToRay(p.x(), p.y())).z();
@@ -589,24 +575,19 @@ TEST(PlaneSweepTest, BadInputThrows) {
   EXPECT_THROW(bad.Check(), std::invalid_argument);
   bad.world_normals = {{NAN, 0, 1}};
   EXPECT_THROW(bad.Check(), std::invalid_argument);
-  bad = {};
-  bad.family_agreement = 0;
-  EXPECT_THROW(bad.Check(), std::invalid_argument);
-  bad = {};
-  bad.estimated_families = -1;
-  EXPECT_THROW(bad.Check(), std::invalid_argument);
-  bad = {};
-  bad.min_family_support = 0;
-  EXPECT_THROW(bad.Check(), std::invalid_argument);
-  bad = {};
-  bad.feature_families = -1;
-  EXPECT_THROW(bad.Check(), std::invalid_argument);
-  bad = {};
-  bad.min_feature_plane_points = 2;
-  EXPECT_THROW(bad.Check(), std::invalid_argument);
-  bad = {};
-  bad.feature_plane_tolerance = 0;
-  EXPECT_THROW(bad.Check(), std::invalid_argument);
+  const std::vector<void (*)(PlaneSweepOptions*)> families_out_of_range = {
+      [](PlaneSweepOptions* o) { o->family_agreement = 0; },
+      [](PlaneSweepOptions* o) { o->estimated_families = -1; },
+      [](PlaneSweepOptions* o) { o->min_family_support = 0; },
+      [](PlaneSweepOptions* o) { o->feature_families = -1; },
+      [](PlaneSweepOptions* o) { o->min_feature_plane_points = 2; },
+      [](PlaneSweepOptions* o) { o->feature_plane_tolerance = 0; },
+  };
+  for (const auto& spoil : families_out_of_range) {
+    bad = {};
+    spoil(&bad);
+    EXPECT_THROW(bad.Check(), std::invalid_argument);
+  }
   bad = {};
   bad.world_normals = {{0, 0, -2}};
   EXPECT_THROW(SweepPair(a, a, s.left, s.right, s.camera, 1, 5, 2, {}, bad), std::invalid_argument);

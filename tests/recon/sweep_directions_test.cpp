@@ -129,16 +129,9 @@ TEST(DominantPlaneNormalsTest, TheWideRoomPairsPlanesAreTheRoomsAxes) {
   without.feature_families = 0;
   const auto count = [&](const PlaneSweepOptions& options, int* gross) {
     const PlaneSweep sweep = SweepPair(pair.a, pair.b, pair.left, pair.right, pair.camera, 0.3, 10.0, 4, {}, options);
-    int matched = 0;
-    for (int j = 0; j < sweep.rows; ++j)
-      for (int i = 0; i < sweep.columns; ++i) {
-        const std::size_t k = std::size_t(j) * std::size_t(sweep.columns) + std::size_t(i);
-        if (sweep.status[k] != SweepStatus::kMatched) continue;
-        ++matched;
-        const Eigen::Vector2i p = sweep.Pixel(i, j);
-        *gross += std::abs(sweep.depth[k] - pair.rendered_left.Depth(p.x(), p.y())) > 0.05;
-      }
-    return matched;
+    return ForEachMatch(sweep, [&](std::size_t k, const Eigen::Vector2i& p) {
+      *gross += std::abs(sweep.depth[k] - pair.rendered_left.Depth(p.x(), p.y())) > 0.05;
+    });
   };
   int gross_with = 0, gross_without = 0;
   const int matched_with = count(with, &gross_with), matched_without = count(without, &gross_without);
