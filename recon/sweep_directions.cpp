@@ -85,6 +85,14 @@ std::pair<Eigen::Vector3d, double> FitPlane(const std::vector<Eigen::Vector3d>& 
   return {normal, normal.dot(mean)};
 }
 
+// The normal rounded to 1e-4 per coordinate (0.006 degrees), then normalised: SIFT's keypoints
+// come from OpenCV's SIMD paths chosen for the CPU, whose last bits may differ between machines,
+// and the families' planes should not.
+Eigen::Vector3d Rounded(const Eigen::Vector3d& normal) {
+  const Eigen::Vector3d rounded = (normal * 1e4).array().round() / 1e4;
+  return rounded.normalized();
+}
+
 }  // namespace
 
 std::vector<FeatureMatch> EpipolarFeatureMatches(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
@@ -173,6 +181,7 @@ std::vector<Eigen::Vector3d> DominantPlaneNormals(const std::vector<Eigen::Vecto
     if (refined.size() >= std::size_t(min_inliers)) best = std::move(refined);
     std::tie(normal, offset) = FitPlane(points, best);
     if (normal.dot(viewpoint) > offset) normal = -normal;  // away from the viewpoint
+    normal = Rounded(normal);
     const bool is_new = std::all_of(taken.begin(), taken.end(), [&](const Eigen::Vector3d& t) { return normal.dot(t) < kSeparation; });
     if (is_new) found.push_back(normal);
     taken.push_back(normal);

@@ -49,6 +49,11 @@ TEST(DominantPlaneNormalsTest, HandBuiltPlanes) {
   ASSERT_EQ(without_floor.size(), 1u);
   EXPECT_LT(AngleDegrees(without_floor[0], {1, 0, 0}), 0.01);
   EXPECT_EQ(DominantPlaneNormals(points, viewpoint, {}, 4, 30, 0.01), found);  // deterministic
+  // Points a few ulps off (as another CPU's SIMD path may give SIFT's keypoints): the same normals,
+  // bit for bit (they are rounded).
+  std::vector<Eigen::Vector3d> nudged = points;
+  for (std::size_t i = 0; i < nudged.size(); ++i) nudged[i] *= 1 + 1e-12 * double(i % 7);
+  EXPECT_EQ(DominantPlaneNormals(nudged, viewpoint, {}, 4, 30, 0.01), found);
   EXPECT_TRUE(DominantPlaneNormals(points, viewpoint, {}, 0, 30, 0.01).empty());
   EXPECT_TRUE(DominantPlaneNormals({}, viewpoint, {}, 2, 30, 0.01).empty());
   EXPECT_THROW(DominantPlaneNormals(points, viewpoint, {}, -1, 30, 0.01), std::invalid_argument);
