@@ -20,9 +20,14 @@ namespace {
 constexpr double kSeparation = 0.93969262078590843;  // cos 20 degrees: DominantNormals' separation
 constexpr int kDrawsPerPlane = 300;
 
+struct Described {
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;  // one row per keypoint
+};
+
 // The strongest keypoints of the image, sorted by response, then position (SIFT's own order
 // depends on its threads), with their descriptors.
-std::pair<std::vector<cv::KeyPoint>, cv::Mat> Keypoints(const GrayImage& image) {
+Described Keypoints(const GrayImage& image) {
   const cv::Ptr<cv::SIFT> sift = cv::SIFT::create();
   std::vector<cv::KeyPoint> keypoints;
   sift->detect(opencv::AsMat(image), keypoints);
@@ -50,10 +55,41 @@ Eigen::Matrix3d Fundamental(const Pose& left, const Pose& right, const PinholeCa
   return k_inverse.transpose() * cross * rotation * k_inverse;
 }
 
+// A right keypoint on a left keypoint's epipolar line, its descriptor distance and triangulated point.
 struct Candidate {
   int left, right;
   float distance;
+  Eigen::Vector3d point;
 };
+
+Eigen::Vector2d Pixel(const cv::KeyPoint& k) { return {k.pt.x, k.pt.y}; }
+
+// Every pair of keypoints within kMaxEpipolarDistance of the epipolar line whose point lies in front
+// of both cameras at a depth in [min_depth, max_depth] along the left optical axis, in left then
+// right keypoint order.
+std::vector<Candidate> EpipolarCandidates(const Described& left, const Described& right, const Pose& left_pose,
+                                          const Pose& right_pose, const PinholeCamera& camera, double min_depth,
+                                          double max_depth) {
+  const Eigen::Matrix3d f = Fundamental(left_pose, right_pose, camera);
+  const Eigen::Vector3d left_axis = left_pose.rotation * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d right_axis = right_pose.rotation * Eigen::Vector3d::UnitZ();
+  std::vector<Candidate> candidates;
+  for (std::size_t i = 0; i < left.keypoints.size(); ++i) {
+    const Eigen::Vector3d line = f * Pixel(left.keypoints[i]).homogeneous();
+    const double scale = std::hypot(line.x(), line.y());
+    if (!(scale > 0)) continue;
+    for (std::size_t j = 0; j < right.keypoints.size(); ++j) {
+      if (std::abs(line.dot(Pixel(right.keypoints[j]).homogeneous())) > kMaxEpipolarDistance * scale) continue;
+      const auto point = TriangulatePixels(camera, left_pose, right_pose, Pixel(left.keypoints[i]), Pixel(right.keypoints[j]));
+      if (!point) continue;
+      const double depth = left_axis.dot(*point - left_pose.position);
+      if (depth < min_depth || depth > max_depth || right_axis.dot(*point - right_pose.position) <= 0) continue;
+      const float distance = float(cv::norm(left.descriptors.row(int(i)), right.descriptors.row(int(j))));
+      candidates.push_back({int(i), int(j), distance, *point});
+    }
+  }
+  return candidates;
+}
 
 // For each keypoint (left when by_left, else right), the nearest and second-nearest descriptor
 // distances among its candidates, and the nearest's candidate index.
@@ -104,46 +140,18 @@ std::vector<FeatureMatch> EpipolarFeatureMatches(const GrayImage& left, const Gr
     throw std::invalid_argument("EpipolarFeatureMatches: need two images of the camera's size");
   if (!(min_depth > 0) || !(max_depth > min_depth))
     throw std::invalid_argument("EpipolarFeatureMatches: need depths 0 < min_depth < max_depth");
-  const auto [left_keypoints, left_descriptors] = Keypoints(left);
-  const auto [right_keypoints, right_descriptors] = Keypoints(right);
-  const Eigen::Matrix3d f = Fundamental(left_pose, right_pose, camera);
-  std::vector<Candidate> candidates;
-  for (std::size_t i = 0; i < left_keypoints.size(); ++i) {
-    const Eigen::Vector3d line = f * Eigen::Vector3d(left_keypoints[i].pt.x, left_keypoints[i].pt.y, 1);
-    const double scale = std::hypot(line.x(), line.y());
-    if (!(scale > 0)) continue;
-    for (std::size_t j = 0; j < right_keypoints.size(); ++j) {
-      const Eigen::Vector3d x(right_keypoints[j].pt.x, right_keypoints[j].pt.y, 1);
-      if (std::abs(line.dot(x)) > kMaxEpipolarDistance * scale) continue;
-      candidates.push_back({int(i), int(j), float(cv::norm(left_descriptors.row(int(i)), right_descriptors.row(int(j))))});
-    }
-  }
-  const Eigen::Vector3d left_axis = left_pose.rotation * Eigen::Vector3d::UnitZ();
-  const Eigen::Vector3d right_axis = right_pose.rotation * Eigen::Vector3d::UnitZ();
+  const Described left_features = Keypoints(left), right_features = Keypoints(right);
+  const std::vector<Candidate> candidates =
+      EpipolarCandidates(left_features, right_features, left_pose, right_pose, camera, min_depth, max_depth);
+  const std::vector<Nearest> by_left = NearestOf(candidates, left_features.keypoints.size(), true);
+  const std::vector<Nearest> by_right = NearestOf(candidates, right_features.keypoints.size(), false);
   std::vector<FeatureMatch> matches;
-  // Candidates whose point is out of the searched depths (or behind a camera) are no candidates.
-  std::vector<Candidate> in_range;
-  std::vector<Eigen::Vector3d> points;
-  for (const Candidate& c : candidates) {
-    const Eigen::Vector2d a(left_keypoints[std::size_t(c.left)].pt.x, left_keypoints[std::size_t(c.left)].pt.y);
-    const Eigen::Vector2d b(right_keypoints[std::size_t(c.right)].pt.x, right_keypoints[std::size_t(c.right)].pt.y);
-    const auto point = TriangulatePixels(camera, left_pose, right_pose, a, b);
-    if (!point) continue;
-    const double depth = left_axis.dot(*point - left_pose.position);
-    if (depth < min_depth || depth > max_depth || right_axis.dot(*point - right_pose.position) <= 0) continue;
-    in_range.push_back(c);
-    points.push_back(*point);
-  }
-  const std::vector<Nearest> by_left = NearestOf(in_range, left_keypoints.size(), true);
-  const std::vector<Nearest> by_right = NearestOf(in_range, right_keypoints.size(), false);
-  for (std::size_t i = 0; i < by_left.size(); ++i) {
-    const Nearest& n = by_left[i];
+  for (const Nearest& n : by_left) {
     if (n.candidate < 0 || !(n.best < kMaxDescriptorRatio * n.second)) continue;  // an infinite second passes
-    const Candidate& c = in_range[std::size_t(n.candidate)];
+    const Candidate& c = candidates[std::size_t(n.candidate)];
     if (by_right[std::size_t(c.right)].candidate != n.candidate) continue;  // not mutual
-    matches.push_back({{left_keypoints[i].pt.x, left_keypoints[i].pt.y},
-                       {right_keypoints[std::size_t(c.right)].pt.x, right_keypoints[std::size_t(c.right)].pt.y},
-                       points[std::size_t(n.candidate)]});
+    matches.push_back({Pixel(left_features.keypoints[std::size_t(c.left)]),
+                       Pixel(right_features.keypoints[std::size_t(c.right)]), c.point});
   }
   return matches;
 }
