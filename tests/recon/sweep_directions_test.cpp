@@ -126,7 +126,7 @@ TEST(DominantPlaneNormalsTest, TheWideRoomPairsPlanesAreTheRoomsAxes) {
   ASSERT_GE(found.size(), 2u);
   for (const Eigen::Vector3d& n : found) {
     double nearest = 180;
-    for (const Eigen::Vector3d& axis : {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()})
+    for (const Eigen::Vector3d axis : {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()})
       nearest = std::min({nearest, AngleDegrees(n, axis), AngleDegrees(n, -axis)});
     EXPECT_LT(nearest, 5) << n.transpose();
   }
