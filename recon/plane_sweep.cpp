@@ -763,7 +763,7 @@ void MergeFamily(const PlaneSweep& other, const Pose& left_pose, const Pose& rig
 
 bool IsNewFamily(const Eigen::Vector3d& world_normal, const Pose& left_pose, const PinholeCamera& camera) {
   const Eigen::Vector3d n = left_pose.rotation.conjugate() * world_normal;
-  if (n.z() >= std::cos(20 * M_PI / 180)) return false;  // the fronto-parallel family, nearly
+  if (n.z() >= kFamilySeparationCos) return false;  // the fronto-parallel family, nearly
   // n^T ray is affine in the pixel (ray z = 1): its largest value over the image is at a corner.
   for (const double u : {0.0, camera.width - 1.0})
     for (const double v : {0.0, camera.height - 1.0})
@@ -783,7 +783,7 @@ std::vector<Eigen::Vector3d> DominantNormals(const PlaneSweep& sweep, const Pose
     const int i = int(matched[m] % std::size_t(sweep.columns)), j = int(matched[m] / std::size_t(sweep.columns));
     if (const auto n = FittedNormal(sweep, sweep.depth, camera, i, j, 2)) normals.push_back(left_pose.rotation * *n);
   }
-  const double cluster = std::cos(10 * M_PI / 180), apart = std::cos(20 * M_PI / 180);
+  const double cluster = std::cos(10 * M_PI / 180), apart = kFamilySeparationCos;
   std::vector<Eigen::Vector3d> taken = excluded;
   taken.push_back(left_pose.rotation * Eigen::Vector3d::UnitZ());
   const auto far_from_taken = [&](const Eigen::Vector3d& d) {

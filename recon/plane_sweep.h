@@ -197,6 +197,10 @@ struct PlaneSweep {
 // the normal at most): elsewhere it is not swept (kOutOfImage).
 constexpr double kMinFacing = 0.17364817766693033;  // cos 80 degrees
 
+// Two sweeping directions less than 20 degrees apart are one family (IsNewFamily against the
+// fronto-parallel one, DominantNormals, DominantPlaneNormals).
+constexpr double kFamilySeparationCos = 0.9396926207859084;  // cos 20 degrees
+
 // The planes of the family with unit normal `normal` (left camera frame; default fronto-parallel)
 // whose points of the left image lie between depths min_depth and max_depth (0 < min_depth <
 // max_depth) along the optical axis, at the pixels facing the planes (kMinFacing): spaced

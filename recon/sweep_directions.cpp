@@ -12,12 +12,12 @@
 #include <opencv2/features2d.hpp>
 
 #include "recon/opencv_image.h"
+#include "recon/plane_sweep.h"
 #include "recon/triangulation.h"
 
 namespace scenic {
 namespace {
 
-constexpr double kSeparation = 0.93969262078590843;  // cos 20 degrees: DominantNormals' separation
 constexpr int kDrawsPerPlane = 300;
 
 struct Described {
@@ -190,7 +190,7 @@ std::vector<Eigen::Vector3d> DominantPlaneNormals(const std::vector<Eigen::Vecto
     std::tie(normal, offset) = FitPlane(points, best);
     if (normal.dot(viewpoint) > offset) normal = -normal;  // away from the viewpoint
     normal = Rounded(normal);
-    const bool is_new = std::all_of(taken.begin(), taken.end(), [&](const Eigen::Vector3d& t) { return normal.dot(t) < kSeparation; });
+    const bool is_new = std::all_of(taken.begin(), taken.end(), [&](const Eigen::Vector3d& t) { return normal.dot(t) < kFamilySeparationCos; });
     if (is_new) found.push_back(normal);
     taken.push_back(normal);
     std::vector<std::size_t> remaining;

@@ -49,8 +49,10 @@ std::vector<FeatureMatch> EpipolarFeatureMatches(const GrayImage& left, const Gr
 // refitted to its inliers (least squares) and they are removed; planes with fewer than min_inliers
 // end the search. A plane's normal within 20 degrees of an `excluded` normal or of one already found
 // is no new direction (its points are removed all the same): a room's parallel boxes give one
-// family. The normals are rounded to 1e-4 per coordinate, then normalised (the keypoints' last bits
-// depend on the SIMD path OpenCV picks for the CPU; the families should not). Throws std::invalid_argument for count < 0, min_inliers < 3 or tolerance <= 0.
+// family (the separation is kFamilySeparationCos). The normals are rounded to 1e-4 per coordinate,
+// then normalised (the keypoints' last bits depend on the SIMD path OpenCV picks for the CPU; the
+// families should not). Throws std::invalid_argument for count < 0, min_inliers < 3 or
+// tolerance <= 0.
 std::vector<Eigen::Vector3d> DominantPlaneNormals(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& viewpoint,
                                                   const std::vector<Eigen::Vector3d>& excluded, int count, int min_inliers,
                                                   double tolerance);

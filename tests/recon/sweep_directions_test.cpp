@@ -142,7 +142,7 @@ TEST(DominantPlaneNormalsTest, TheWideRoomPairsPlanesAreTheRoomsAxes) {
   const int matched_with = count(with, &gross_with), matched_without = count(without, &gross_without);
   RecordProperty("matched_with_feature_families", matched_with);
   RecordProperty("matched_without", matched_without);
-  EXPECT_GT(matched_with, matched_without + matched_without / 5);  // 5,183 against 3,620 when written
+  EXPECT_GT(matched_with, matched_without + matched_without / 5);  // 5,184 against 3,620 when written
   EXPECT_LE(gross_with, gross_without + matched_with / 200);      // 0 and 0
 }
 
