@@ -138,6 +138,8 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
          o->map_depths = v == "on";
        },
        [o]() { return std::string(o->map_depths ? "on" : "off"); }},
+      {"feature-families", "N", "sweeping directions the plane sweep may take from the pair's sparse features (0: none)",
+       integer(&o->feature_families), show(&o->feature_families)},
       {"metrics-every", "N", "pairs between metric rows", integer(&o->metrics_every), show(&o->metrics_every)},
       {"particle-snapshots", "K[,K...]", "iterations whose particle sets are written as PLY",
        [o](const std::string& v) {

@@ -39,6 +39,7 @@ void ExperimentOptions::Check() const {
     }
   if (agents < 2 || agents > 8) throw std::invalid_argument("ExperimentOptions.agents must be in [2, 8]");
   if (pairs < 2) throw std::invalid_argument("ExperimentOptions.pairs must be >= 2");
+  if (feature_families < 0) throw std::invalid_argument("ExperimentOptions.feature_families must be >= 0 (0: none)");
   dataset.Check();
   if (dataset.poses < 10) throw std::invalid_argument("ExperimentOptions.dataset.poses must be >= 10");
   if (!(snap_rotation_weight >= 0) || !std::isfinite(snap_rotation_weight))

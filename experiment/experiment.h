@@ -14,6 +14,7 @@
 #include "geometry/types.h"
 #include "planning/state_space.h"
 #include "raycast/exploration_gain.h"
+#include "recon/plane_sweep.h"
 
 namespace scenic {
 
@@ -52,6 +53,9 @@ struct ExperimentOptions {
   // The rectified stereo path searches the disparities of the depths the map already holds in the
   // left view (Mission::KnownDepths) instead of the camera's whole [near, far] (issue 13).
   bool map_depths = true;
+  // The plane sweep's sweeping directions from the pair's sparse features (PlaneSweepOptions; issue
+  // 13): how many feature planes it may add. 0 sweeps what it swept before them.
+  int feature_families = PlaneSweepOptions{}.feature_families;
   int metrics_every = 10;          // pairs between metric rows of the active runs
   std::vector<int> particle_snapshots = {1, 10, 50};  // iterations whose particle sets are written
   std::uint64_t seed = 1;

@@ -27,6 +27,7 @@ nlohmann::json ParametersJson(const ExperimentOptions& o) {
           {"camera_height", o.camera_height}, {"step", o.step}, {"robot_radius", o.robot_radius},
           {"plan_seconds", o.plan_seconds},
           {"sensor", o.synthetic_sensor ? "synthetic" : "images"}, {"map_depths", o.map_depths},
+          {"feature_families", o.feature_families},
           {"poses", o.snap_to_dataset ? "dataset" : "free"}};
 }
 

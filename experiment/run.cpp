@@ -91,6 +91,7 @@ void Run::Reconstruct(const Pose& left, const Pose& right) {
       mission.SyncScene();
       reconstruction = mission.PairReconstructionOptions(left);
     }
+    reconstruction.sweep.feature_families = options.feature_families;
     result = ReconstructPair({a.width, a.height, a.gray}, {b.width, b.height, b.gray}, left, right, world.camera,
                              reconstruction);
   }

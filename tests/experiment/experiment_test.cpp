@@ -120,6 +120,9 @@ TEST(ExperimentOptionsTest, PresetsAndChecks) {
   bad = o;
   bad.pairs = 1;
   EXPECT_THROW(bad.Check(), std::invalid_argument);
+  bad = o;
+  bad.feature_families = -1;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
 }
 
 }  // namespace
