@@ -57,5 +57,9 @@ scenic_test(server writer_first_mutex_test scenic_server)
 add_test(NAME server/server_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/server/server_test.py $<TARGET_FILE:scenic>)
 set_tests_properties(server/server_test PROPERTIES TIMEOUT 300)
 
+# scripts/: the study tools on hand-built runs whose answer is known.
+add_test(NAME scripts/compare_seeds_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/compare_seeds_test.py
+         ${PROJECT_SOURCE_DIR}/scripts/compare_seeds.py)
+
 # The build itself: an include against the stage order fails to compile.
 add_test(NAME cmake/stage_order_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cmake/stage_order_test.py ${CMAKE_BINARY_DIR})
