@@ -3,11 +3,13 @@
 pair_failures.py (the share of pairs under 100 points, the median recall, the share of co-visible
 >= 30 % pairs under 1,000 points, the final coverage and outlier ratio) as the mean over the seeds
 of A and of B, and the paired difference B - A with its 95 % confidence interval (Student t, seed
-by seed). A difference whose interval excludes 0 is marked *.
+by seed). A difference whose interval excludes 0 is marked *. Then, per seed, the first pair at
+which the two runs differ (its points kept, or its baseline): before it the runs are the same.
 
 usage: compare_seeds.py A_DIR B_DIR [LABEL]   (each the --out of `scenic experiment --seeds ...`,
                                               holding seed<k>/pairs.csv and metrics.csv)
 """
+import csv
 import glob
 import math
 import os
@@ -33,6 +35,18 @@ def seeds(folder):
         if match and os.path.isdir(run_dir) and os.path.exists(os.path.join(run_dir, "pairs.csv")):
             out[int(match.group(1))] = run_values(run_dir)
     return out
+
+
+def first_difference(run_a, run_b, planner):
+    """The first pair (1-based) whose row differs between two runs of one planner, or None."""
+    def rows(run):
+        with open(os.path.join(run, "pairs.csv")) as f:
+            return [(r["pair"], r["baseline_m"], r["kept"]) for r in csv.DictReader(f) if r["planner"] == planner]
+    a, b = rows(run_a), rows(run_b)
+    for i, (x, y) in enumerate(zip(a, b)):
+        if x != y:
+            return i + 1
+    return None if len(a) == len(b) else min(len(a), len(b)) + 1
 
 
 def interval(differences):
@@ -66,6 +80,11 @@ def main(argv):
             print("| %s%s | %d | %s | %.3f | %.3f | %+.3f [%+.3f, %+.3f]%s |" % (
                 label + " | " if label else "", planner, len(common), key, statistics.mean(va), statistics.mean(vb),
                 mean, low, high, mark))
+    print()
+    for planner in planners:
+        for seed in common:
+            first = first_difference(os.path.join(argv[1], "seed%d" % seed), os.path.join(argv[2], "seed%d" % seed), planner)
+            print("%s seed %d: %s" % (planner, seed, "identical runs" if first is None else "the runs differ from pair %d" % first))
     return 0
 
 

@@ -7,7 +7,7 @@ import sys
 import tempfile
 
 SCRIPT = sys.argv[1]
-PAIRS_HEADER = "planner,gamma,pair,covisible_fraction,recall,kept\n"
+PAIRS_HEADER = "planner,gamma,pair,baseline_m,covisible_fraction,recall,kept\n"
 METRICS_HEADER = "planner,pairs,coverage,outlier_ratio\n"
 
 
@@ -18,7 +18,7 @@ def write_seed(folder, seed, coverage, kept):
     with open(os.path.join(run, "pairs.csv"), "w") as f:
         f.write(PAIRS_HEADER)
         for i, k in enumerate(kept):
-            f.write("scenic,0.7,%d,0.5,0.4,%d\n" % (i + 1, k))
+            f.write("scenic,0.7,%d,0.3,0.5,0.4,%d\n" % (i + 1, k))
     with open(os.path.join(run, "metrics.csv"), "w") as f:
         f.write(METRICS_HEADER + "scenic,2,0.1,0.05\nscenic,4,%g,0.04\n" % coverage)
 
@@ -45,9 +45,17 @@ def main():
         assert coverage[5] == "+0.120 [+0.070, +0.170] *", coverage
         assert row(out, "under_100")[3:6] == ["0.250", "0.000", "-0.250 [-0.250, -0.250] *"], out
         assert row(out, "covisible_under_1000")[3:5] == ["0.500", "0.250"], out
+        assert "scenic seed 1: the runs differ from pair 1" in out, out  # 50 against 5000 points
         # The same folder against itself: no difference, no mark.
         same = subprocess.run([sys.executable, SCRIPT, a, a], check=True, capture_output=True, text=True).stdout
         assert row(same, "coverage")[5] == "+0.000 [+0.000, +0.000]", same
+        assert "scenic seed 2: identical runs" in same, same
+        # Runs equal up to their third pair.
+        c, d = os.path.join(work, "c"), os.path.join(work, "d")
+        write_seed(c, 1, 0.5, [50, 500, 5000, 5000])
+        write_seed(d, 1, 0.5, [50, 500, 4999, 5000])
+        third = subprocess.run([sys.executable, SCRIPT, c, d], check=True, capture_output=True, text=True).stdout
+        assert "scenic seed 1: the runs differ from pair 3" in third, third
         # No common seed: an error, not an empty table.
         empty = os.path.join(work, "empty")
         os.makedirs(empty)
