@@ -1,5 +1,6 @@
 #include "raycast/nbv_cost.h"
 
+#include <algorithm>
 #include <cmath>
 #include <bit>
 #include <cstring>
@@ -53,7 +54,10 @@ inline float VoxelRayCostSoA(const MapScene::HitBox& hit, float rx, float ry, fl
       const float cz = b.x[j] * ry - b.y[j] * rx;
       phi[j] = ExpNonPositive(-std::sqrt(cx * cx + cy * cy + cz * cz));  // eq. 2
     }
-    for (std::uint32_t j = 0; j < kLanes; ++j) sum += block * kLanes + j < count ? phi[j] : 0.0f;
+    // Only the block's points: the padded lanes would add +0.0f, which changes no sum (the sum is
+    // never -0), so this is the sum over all lanes bit for bit, with fewer dependent adds.
+    const std::uint32_t points = std::min(kLanes, count - block * kLanes);
+    for (std::uint32_t j = 0; j < points; ++j) sum += phi[j];
   }
   return sum / float(count);
 }
@@ -135,16 +139,23 @@ double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
   const Eigen::Vector3f origin = pose.position.cast<float>();
   MapIntersectContext context;
   InitMapIntersectContext(&context, scene_, /*prefetch_hit=*/true);
-  // Software pipelining over three stages, so that each load has a whole traversal to arrive: the
-  // traversal of ray i prefetches the record of its hit box (the callback); after ray i + 1's
-  // traversal that record is read and the box's points are prefetched; after ray i + 2's, ray i's
-  // psi is computed from them. The costs are still summed in ray order, so the result is bit-identical
-  // to computing each ray's cost at once.
+  // Software pipelining, so that each load has whole traversals to arrive: the traversal of ray i
+  // prefetches the record of its hit box (the callback); after ray i + kReadLag's traversal that
+  // record is read and the box's points are prefetched; after ray i + kPsiLag's, ray i's psi is
+  // computed from them. The costs are still summed in ray order, so the result is bit-identical to
+  // computing each ray's cost at once.
   struct Pending {
     MapScene::HitBox hit{nullptr, nullptr};  // box null: the ray's cost is gamma
     float rx = 0, ry = 0, rz = 0;             // unit ray direction
   };
-  Pending cast, loaded;  // rays i - 1 (box record prefetched) and i - 2 (points prefetched)
+  // The lags as measured (bench_raycast, 5000 views, 2 threads, binaries alternated; traversal
+  // alone / full cost, median of five rounds): record read after 1 and psi after 2 traversals (the
+  // previous code) 0.75, 1 and 3 0.77, 2 and 4 0.78 (2 and 5: 0.71-0.74 in three runs). With 1 and
+  // 2, perf put the evaluation's hottest load on the points' second cache line; with 1 and 3, on
+  // the points' prefetch, which waits for the record.
+  constexpr std::size_t kReadLag = 2, kPsiLag = 4, kRing = 8;
+  static_assert(kReadLag >= 1 && kPsiLag > kReadLag && kPsiLag < kRing);
+  Pending ring[kRing];  // ray j in ring[j % kRing]
   double sum = 0;
   const auto load = [](Pending* p) {  // the record is in cache: keep occupied boxes, prefetch points
     if (p->hit.box == nullptr) return;
@@ -160,24 +171,23 @@ double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
   const auto finish = [&](const Pending& p) {
     sum += p.hit.box ? double(VoxelRayCostSoA(p.hit, p.rx, p.ry, p.rz)) : options_.gamma;
   };
-  for (std::size_t i = 0; i < grid_.size(); ++i) {
+  const std::size_t n = grid_.size();
+  for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f d = rotation * grid_[i].cast<float>();
     const RTCRayHit rh = CastMapRay(scene_, &context, origin, d, float(camera_.near), float(camera_.far));
-    Pending next;
+    Pending& next = ring[i % kRing];
+    next = {};
     if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
       const float s = grid_inverse_norm_[i];
       next = {scene_.Resolve(rh.hit), d.x() * s, d.y() * s, d.z() * s};  // the box is not read yet
     }
-    if (i > 1) finish(loaded);
-    load(&cast);
-    loaded = cast;
-    cast = next;
+    if (i >= kReadLag) load(&ring[(i - kReadLag) % kRing]);
+    if (i >= kPsiLag) finish(ring[(i - kPsiLag) % kRing]);
   }
-  // The last two rays drain here, not in two extra loop steps: a branch around the cast in the
-  // loop cost 1-3 % of the full cost (bench_raycast, alternated).
-  if (grid_.size() > 1) finish(loaded);
-  load(&cast);
-  finish(cast);
+  // The last rays drain here, not in extra loop steps: a branch around the cast in the loop cost
+  // 1-3 % of the full cost (bench_raycast, alternated).
+  for (std::size_t j = n > kReadLag ? n - kReadLag : 0; j < n; ++j) load(&ring[j % kRing]);
+  for (std::size_t j = n > kPsiLag ? n - kPsiLag : 0; j < n; ++j) finish(ring[j % kRing]);
   return sum / double(grid_.size());  // eq. 4
 }
 

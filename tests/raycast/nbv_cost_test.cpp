@@ -170,6 +170,20 @@ TEST(NbvCostTest, PipelinedEvaluateIsTheMeanOfCastViewBitForBit) {
     EXPECT_EQ(costs[p], ViewCost(ray_costs)) << "pose " << p;
   }
   EXPECT_GT(occupied_rays, random.poses.size() * 100);  // the comparison is about psi, not gamma
+  // Views of fewer rays than the pipeline has stages, and around its lags: the drain after the loop.
+  for (int rays = 1; rays <= 9; ++rays) {
+    NbvCostOptions options;
+    options.rays_x = rays;
+    options.rays_y = 1;
+    const NbvCostEvaluator few(scene, SmallRangeCamera(), options);
+    const std::vector<double> few_costs = few.Evaluate(random.poses);
+    for (std::size_t p = 0; p < random.poses.size(); ++p) {
+      std::vector<double> ray_costs;
+      for (const RayResult& r : few.CastView(random.poses[p])) ray_costs.push_back(r.cost);
+      ASSERT_EQ(ray_costs.size(), std::size_t(rays));
+      EXPECT_EQ(few_costs[p], ViewCost(ray_costs)) << rays << " rays, pose " << p;
+    }
+  }
 }
 
 TEST(NbvCostTest, OneAndTwoThreadsGiveBitIdenticalCosts) {
