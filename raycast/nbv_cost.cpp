@@ -153,8 +153,9 @@ double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
   // previous code) 0.75, 1 and 3 0.77, 2 and 4 0.78 (2 and 5: 0.71-0.74 in three runs). With 1 and
   // 2, perf put the evaluation's hottest load on the points' second cache line; with 1 and 3, on
   // the points' prefetch, which waits for the record.
-  constexpr std::size_t kReadLag = 2, kPsiLag = 4, kRing = 8;
-  static_assert(kReadLag >= 1 && kPsiLag > kReadLag && kPsiLag < kRing);
+  constexpr std::size_t kReadLag = 2, kPsiLag = 4;
+  constexpr std::size_t kRing = 8;  // more slots than the last lag, a power of two: % is a mask
+  static_assert(kReadLag >= 1 && kPsiLag > kReadLag && kPsiLag < kRing && (kRing & (kRing - 1)) == 0);
   Pending ring[kRing];  // ray j in ring[j % kRing]
   double sum = 0;
   const auto load = [](Pending* p) {  // the record is in cache: keep occupied boxes, prefetch points
@@ -175,11 +176,12 @@ double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f d = rotation * grid_[i].cast<float>();
     const RTCRayHit rh = CastMapRay(scene_, &context, origin, d, float(camera_.near), float(camera_.far));
-    Pending& next = ring[i % kRing];
-    next = {};
+    Pending& next = ring[i % kRing];  // ray i - kRing's slot, finished kRing - kPsiLag rays ago
     if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
       const float s = grid_inverse_norm_[i];
       next = {scene_.Resolve(rh.hit), d.x() * s, d.y() * s, d.z() * s};  // the box is not read yet
+    } else {
+      next = {};
     }
     if (i >= kReadLag) load(&ring[(i - kReadLag) % kRing]);
     if (i >= kPsiLag) finish(ring[(i - kPsiLag) % kRing]);
@@ -188,7 +190,7 @@ double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
   // 1-3 % of the full cost (bench_raycast, alternated).
   for (std::size_t j = n > kReadLag ? n - kReadLag : 0; j < n; ++j) load(&ring[j % kRing]);
   for (std::size_t j = n > kPsiLag ? n - kPsiLag : 0; j < n; ++j) finish(ring[j % kRing]);
-  return sum / double(grid_.size());  // eq. 4
+  return sum / double(n);  // eq. 4
 }
 
 std::vector<double> NbvCostEvaluator::Evaluate(std::span<const Pose> poses) const {

@@ -20,7 +20,8 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from pair_failures import run_values  # noqa: E402  (one definition of the per-run statistics)
 
-# Two-sided 95 % quantiles of Student's t for 1..30 degrees of freedom.
+# Two-sided 95 % quantiles of Student's t for 1..30 degrees of freedom; beyond 30 the 30's is used
+# (2.042 against 1.96 in the limit: an interval a little too wide, never too narrow).
 T_975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145,
          2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048,
          2.045, 2.042]

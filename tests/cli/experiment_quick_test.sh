@@ -37,6 +37,7 @@ for p in ("scenic", "rrtstar", "prm", "batch"):
     r = s["planners"][p]
     assert 0 <= r["coverage"] <= 1 and 0 <= r["outlier_ratio"] <= 1 and r["pairs"] >= 1, (p, r)
 assert s["parameters"]["preset"] == "paper" and "seed" in s and "version" in s
+assert s["parameters"]["feature_families"] == 2, s["parameters"]  # the sweep's default, recorded
 sizes = {"float": 4, "uchar": 1, "int": 4}
 for name in os.listdir(run):
     if not name.endswith(".ply"):
@@ -96,6 +97,10 @@ assert s["dataset"]["random_snapping"]["poses"] == 10000, s["dataset"]
 PY
 # Reproducible: the same seed gives the same pairs byte for byte and the same metrics (but the
 # timing columns), for every planner, whatever ran before it in the process.
+# An impossible option: a clear error naming the field, and no output folder.
+if "$scenic" experiment --quick --feature-families -1 --out "$dir/bad" > /dev/null 2> "$dir/bad.err"; then fail "--feature-families -1 accepted"; fi
+grep -q "feature_families" "$dir/bad.err" || fail "the error does not name feature_families"
+[ ! -e "$dir/bad" ] || fail "a rejected run wrote $dir/bad"
 "$scenic" experiment --quick --planners prm --out "$dir/prm_alone" > /dev/null 2>&1 || fail "prm alone failed"
 "$scenic" experiment --quick --planners prm --out "$dir/prm_again" > /dev/null 2>&1 || fail "prm again failed"
 cmp -s "$dir/prm_alone/pairs.csv" "$dir/prm_again/pairs.csv" || fail "PRM pairs differ between two runs of one seed"
