@@ -197,7 +197,18 @@ struct Row {
   double true_disparity_p5, true_disparity_p95;  // of co-visible grid pixels, rectified; NaN if not rectifiable
   std::string matcher;
   Scored scored;
+  Pose left, right;  // to rebuild the pair (PoseColumns)
 };
+
+// A pose as "x y z qw qx qy qz" at full precision: a cell's pair rebuilt from the CSV renders
+// the same images.
+std::string PoseColumns(const Pose& pose) {
+  std::ostringstream out;
+  out.precision(17);
+  out << pose.position.x() << " " << pose.position.y() << " " << pose.position.z() << " " << pose.rotation.w() << " "
+      << pose.rotation.x() << " " << pose.rotation.y() << " " << pose.rotation.z();
+  return out.str();
+}
 
 
 // The 5th and 95th percentile of the rectified disparities of the co-visible grid pixels, from the
@@ -276,7 +287,7 @@ void RunScene(const std::string& name, const TriangleMesh& mesh, const GridOptio
               scored = Score(ReconstructPair(ga, gb, left, right, camera, options), covisible, surface, left, right, camera, views);
             }
             by_matcher[matcher] = scored;
-            rows->push_back({name, baseline, vergence, depth, k, axes, covisible.Fraction(), p5, p95, matcher, scored});
+            rows->push_back({name, baseline, vergence, depth, k, axes, covisible.Fraction(), p5, p95, matcher, scored, left, right});
           }
         }
       }
@@ -339,7 +350,8 @@ void WriteCsv(const std::vector<Row>& rows, const std::filesystem::path& path) {
          "median_relative_error,gross_rate,confident_gross_rate,seconds,gross_not_covisible,gross_depth_edge,"
          "gross_weak_texture,gross_elsewhere,true_disparity_p5,true_disparity_p95,searched_min,searched_max,sweep_planes,sweep_step,"
          "sampled,textured,rejected_photometric,rejected_ambiguous,rejected_occlusion_edge,rejected_consistency,"
-         "rejected_range_end,rejected_out_of_image,rejected_disagreement,rejected_triangulation,sweep_families\n";
+         "rejected_range_end,rejected_out_of_image,rejected_disagreement,rejected_triangulation,sweep_families,"
+         "left_pose,right_pose\n";
   for (const Row& r : rows)
     out << r.scene << "," << r.baseline << "," << r.vergence << "," << r.depth << "," << r.pair << "," << r.axes_angle
         << "," << r.covisible_fraction << "," << r.matcher << "," << r.scored.matcher_ran << "," << r.scored.points
@@ -347,7 +359,8 @@ void WriteCsv(const std::vector<Row>& rows, const std::filesystem::path& path) {
         << r.scored.confident_gross_rate << "," << r.scored.seconds << "," << r.scored.causes.not_covisible << ","
         << r.scored.causes.depth_edge << "," << r.scored.causes.weak_texture << "," << r.scored.causes.elsewhere << ","
         << r.true_disparity_p5 << "," << r.true_disparity_p95 << "," << r.scored.searched_min << "," << r.scored.searched_max << "," << r.scored.sweep_planes << "," << r.scored.sweep_step
-        << "," << RejectionColumns(r.scored.report) << "," << r.scored.report.sweep_families << "\n";
+        << "," << RejectionColumns(r.scored.report) << "," << r.scored.report.sweep_families << "," << PoseColumns(r.left)
+        << "," << PoseColumns(r.right) << "\n";
   out.close();
   std::filesystem::rename(path.string() + ".tmp", path);
 }

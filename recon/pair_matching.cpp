@@ -230,17 +230,25 @@ std::optional<Eigen::Vector2d> MatchPixel(const PairMatchers& matchers, const Ei
   return std::nullopt;
 }
 
-// The share of the rectified left view's textured pixels (the pixels the image path samples) that
-// the rectified path gave a disparity.
-double TexturedShareWithDisparity(const DisparityImage& disparity, double min_gradient) {
-  if (disparity.rectified_left.pixels.empty()) return 0;
-  const std::vector<float> gradient = GradientMagnitude(disparity.rectified_left);
+// The share of the textured pixels the image path samples (SelectMatches' grid on the left image)
+// that the rectified path gives a disparity (MatchThroughDisparity); a pixel outside the rectified
+// view counts as given none. Taken over the rectified view's own textured pixels instead, the
+// share weighs the view's regions by the rectification's scale, not by the pixels asked: on the
+// room's stereo-grid pair at 1 m / 45 deg / 1.2 m (seed 2) that share passed 0.5 while the
+// rectified path gave no disparity to 39.6 k of the 72 k sampled pixels, so DIS was not asked on
+// them and kBoth kept 17.6 k points to DIS alone's 20 k.
+double SampledShareWithDisparity(const GrayImage& left, const RectifiedMatcher& matcher, int stride,
+                                 const ReconstructionOptions& options) {
+  const std::vector<float> gradient = GradientMagnitude(left);
   std::size_t textured = 0, given = 0;
-  for (std::size_t i = 0; i < gradient.size(); ++i) {
-    if (gradient[i] < min_gradient) continue;
-    ++textured;
-    given += std::isfinite(disparity.disparity[i]);
-  }
+  for (int v = stride / 2; v < left.height; v += stride)
+    for (int u = stride / 2; u < left.width; u += stride) {
+      if (gradient[std::size_t(v) * std::size_t(left.width) + std::size_t(u)] < options.min_gradient) continue;
+      ++textured;
+      given += MatchThroughDisparity(matcher.rectification, matcher.disparity, Eigen::Vector2d(u, v),
+                                     options.sgbm.max_disparity_spread)
+                   .has_value();
+    }
   return textured ? double(given) / double(textured) : 0;
 }
 
@@ -268,7 +276,7 @@ std::optional<RectifiedMatcher> RunRectifiedMatcher(const GrayImage& left, const
   }
   RectifiedMatcher matcher{*rectification, ComputeRectifiedDisparity(left, right, *rectification, camera, min_depth,
                                                                      max_depth, options.sgbm), {}};
-  matcher.textured_share = TexturedShareWithDisparity(matcher.disparity, options.min_gradient);
+  matcher.textured_share = SampledShareWithDisparity(left, matcher, SamplingStride(camera, options.point_budget), options);
   if (options.occlusion_edge_radius > 0)
     matcher.near_edge = NearDisparityEdges(matcher.disparity, options.occlusion_edge_step, options.occlusion_edge_radius,
                                            options.occlusion_edge_at_invalid);

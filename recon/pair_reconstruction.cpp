@@ -107,7 +107,7 @@ std::string ReconstructionReport::ToString() const {
       << "matcher " << matcher << " (" << matcher_reason << ")";
   if (max_disparity > min_disparity)
     out << "; rectified path: disparities " << min_disparity << " to " << max_disparity << ", "
-        << 100 * rectified_share << " % of its textured pixels given one";
+        << 100 * rectified_share << " % of the sampled textured pixels given one";
   if (sweep_planes > 0)
     out << "; plane sweep: " << sweep_planes << " planes, " << sweep_plane_step << " px apart, " << sweep_families
         << (sweep_families == 1 ? " family" : " families");

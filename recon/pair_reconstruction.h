@@ -54,8 +54,9 @@ struct ReconstructionOptions {
   double known_depth_margin = 1.25;
   double max_matcher_disagreement = 1.0;  // pixels, in the right image
   // kBoth: where the rectified path searched a pixel and gave it no disparity, DIS's match is kept
-  // only when the rectified path gave disparities to under this share of its textured pixels
-  // (it failed on the pair as a whole, and DIS is the fallback); above, the pixel is refused.
+  // only when the rectified path gave disparities to under this share of the textured pixels the
+  // image path samples (SampledShareWithDisparity: it failed on the pair as a whole, and DIS is the
+  // fallback); above, the pixel is refused.
   double min_rectified_share = 0.5;
   double auto_retry_share = 1.0;  // kAuto: the share of point_budget under which the sweep is tried too
   // Matching: OpenCV DIS optical flow in both directions, from preset 0 = ultrafast, 1 = fast or
@@ -146,7 +147,7 @@ struct ReconstructionReport {
   int sweep_planes = 0;             // the plane sweep: planes swept (0: it did not run)
   double sweep_plane_step = 0;      // and their spacing in right-image pixels (max_plane_step unless capped)
   int sweep_families = 0;           // families of planes swept (the fronto-parallel one and every other SweepPair swept)
-  double rectified_share = 0;  // the rectified path: share of its textured pixels given a disparity
+  double rectified_share = 0;  // the rectified path: share of the sampled textured pixels given a disparity
   bool searched_known_depths = false;  // the rectified path or the sweep searched the map's known depths
   double seconds_matching = 0;
   double seconds_triangulation = 0;  // with the budget and its uniqueness checks (TriangulateMatches)

@@ -9,6 +9,8 @@
 #include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
+#include "geometry/metrics.h"
+#include "geometry/scenes.h"
 #include "recon/rectified_stereo.h"
 #include "recon/synthetic_sensor.h"
 #include "recon_test_util.h"
@@ -174,6 +176,39 @@ TEST_F(PlanePairTest, RectifiedPathMatchesWideVergedPairs) {
     std::cout << vergence_degrees << " deg: sgbm " << a.points.size() << ", dis " << b.points.size() << "\n"
               << a.report.ToString() << "\n" << b.report.ToString() << "\n";
   }
+}
+
+// The room's stereo-grid pair at 1 m / 45 deg / 1.2 m (stereo_grid --seed 2, poses from its CSV).
+// The rectified path gives disparities to 45 % of the textured pixels the image path samples, so
+// kBoth keeps DIS's matches where the rectified path gave none (min_rectified_share). With the
+// share taken over the rectified view's own textured pixels it passed 0.5, DIS was not asked on
+// 39.6 k of 72 k sampled pixels, and kBoth kept 17.6 k points to DIS alone's 20 k.
+TEST(RoomPairTest, BothFallsBackToDisWhereTheRectifiedPathAnswersUnderHalfTheSampledPixels) {
+  const TriangleMesh room = MakeDefaultRoom();
+  const EmbreeDevice device;
+  const MeshScene scene(device, room);
+  const MeshSurface surface(room);
+  const PinholeCamera camera;
+  const Pose left = Pose::FromPositionQuaternion({4.4578933690077402, 1.2297297078008587, 1.0475494691512588},
+                                                 0.0060607697507463285, -0.0052324689607508483, -0.65346784607189112,
+                                                 0.75691192518599304);
+  const Pose right = Pose::FromPositionQuaternion({3.458021592330534, 1.2457431460439914, 1.0475494691512588},
+                                                  -0.19042166497989932, 0.18278291519486967, -0.67722451208813794,
+                                                  0.68680197702549717);
+  const RenderedImage a = Render(scene, left, camera), b = Render(scene, right, camera);
+  ReconstructionOptions dis, both;
+  dis.matcher = ReconstructionOptions::Matcher::kDis;
+  both.matcher = ReconstructionOptions::Matcher::kBoth;
+  const ReconstructionResult d = ReconstructPair(ToGray(a), ToGray(b), left, right, camera, dis);
+  const ReconstructionResult r = ReconstructPair(ToGray(a), ToGray(b), left, right, camera, both);
+  RecordProperty("points_dis", std::to_string(d.points.size()));
+  RecordProperty("points_both", std::to_string(r.points.size()));
+  EXPECT_GT(r.report.rectified_share, 0.3) << r.report.ToString();
+  EXPECT_LT(r.report.rectified_share, both.min_rectified_share) << r.report.ToString();
+  EXPECT_GE(r.points.size(), d.points.size() * 9 / 10) << r.report.ToString() << "\n" << d.report.ToString();
+  const std::vector<double> distances = surface.Distances(r.points);
+  const auto gross = std::count_if(distances.begin(), distances.end(), [](double e) { return e > 0.05; });
+  EXPECT_LT(double(gross), 0.02 * double(r.points.size())) << gross << " gross errors";
 }
 
 // The plane homography maps a left pixel to the right pixel of the same plane point (by hand: the
