@@ -1,7 +1,8 @@
 // The stereo grid (issue 13): rendered pairs of the built-in room and gallery over a fixed grid
 // of baseline x vergence x surface depth, each reconstructed by every matcher (DIS, the rectified
 // path, both, the plane sweep and the automatic choice), scored against the mesh. Machine-readable output:
-//   OUT/stereo_grid.csv   one row per pair and matcher
+//   OUT/stereo_grid.csv   one row per pair and matcher, with the pair's poses (left_pose,
+//                         right_pose: "x y z qw qx qy qz") to rebuild it elsewhere
 //   OUT/stereo_grid.json  per cell and matcher: medians and rates, and the targets checked
 // Plot with scripts/plot_stereo_grid.py OUT.
 //
