@@ -210,7 +210,7 @@ std::optional<Eigen::Vector2d> MatchPixel(const PairMatchers& matchers, const Ei
   // cost the room's stereo grid (seed 2, one pair per cell) 14.1 k -> 11.9 k median points and
   // 10 of 90 cells where DIS alone keeps over 10 % more; per pair as here: 14.1 k, 3 of 90 cells,
   // still 0.00 % beyond 4 sigma.
-  if (use_sgbm && sgbm.status == MatchStatus::kRejected && matchers.sgbm->textured_share >= options.min_rectified_share) {
+  if (use_sgbm && sgbm.status == MatchStatus::kRejected && matchers.sgbm->sampled_share >= options.min_rectified_share) {
     ++report->rejected_no_disparity;
     return std::nullopt;
   }
@@ -276,7 +276,7 @@ std::optional<RectifiedMatcher> RunRectifiedMatcher(const GrayImage& left, const
   }
   RectifiedMatcher matcher{*rectification, ComputeRectifiedDisparity(left, right, *rectification, camera, min_depth,
                                                                      max_depth, options.sgbm), {}};
-  matcher.textured_share = SampledShareWithDisparity(left, matcher, SamplingStride(camera, options.point_budget), options);
+  matcher.sampled_share = SampledShareWithDisparity(left, matcher, SamplingStride(camera, options.point_budget), options);
   if (options.occlusion_edge_radius > 0)
     matcher.near_edge = NearDisparityEdges(matcher.disparity, options.occlusion_edge_step, options.occlusion_edge_radius,
                                            options.occlusion_edge_at_invalid);
@@ -419,7 +419,7 @@ PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv
         report->matcher_reason += "; rectified path: " + matchers.sgbm->disparity.unreliable_reason;
       report->min_disparity = matchers.sgbm->disparity.min_disparity;
       report->max_disparity = matchers.sgbm->disparity.max_disparity;
-      report->rectified_share = matchers.sgbm->textured_share;
+      report->rectified_share = matchers.sgbm->sampled_share;
       report->searched_known_depths = options.known_max_depth > 0;
       if (report->searched_known_depths) {
         const auto [near, far] = SearchedDepths(camera, options);

@@ -33,7 +33,7 @@ struct RectifiedMatcher {
   StereoRectification rectification;
   DisparityImage disparity;
   std::vector<std::uint8_t> near_edge;  // NearDisparityEdges of the disparities (empty: rule off)
-  double textured_share = 0;  // the share of the sampled textured left pixels given a disparity (SampledShareWithDisparity)
+  double sampled_share = 0;  // the share of the sampled textured left pixels given a disparity (SampledShareWithDisparity)
 };
 
 // The rectified views in which every match's uniqueness along its epipolar line is checked
