@@ -209,7 +209,8 @@ std::optional<Eigen::Vector2d> MatchPixel(const PairMatchers& matchers, const Ei
   // the rectified path gave 85 % of its textured pixels a disparity). Refusing them on every pair
   // cost the room's stereo grid (seed 2, one pair per cell) 14.1 k -> 11.9 k median points and
   // 10 of 90 cells where DIS alone keeps over 10 % more; per pair as here: 14.1 k, 3 of 90 cells,
-  // still 0.00 % beyond 4 sigma.
+  // still 0.00 % beyond 4 sigma; with the share over the sampled pixels (SampledShareWithDisparity)
+  // 2 of 90 (the room's 0.05 and 0.6 m at 45 deg and 1.2 m, where auto runs the sweep).
   if (use_sgbm && sgbm.status == MatchStatus::kRejected && matchers.sgbm->sampled_share >= options.min_rectified_share) {
     ++report->rejected_no_disparity;
     return std::nullopt;
