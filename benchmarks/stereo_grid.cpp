@@ -211,7 +211,6 @@ std::string PoseColumns(const Pose& pose) {
   return out.str();
 }
 
-
 // The 5th and 95th percentile of the rectified disparities of the co-visible grid pixels, from the
 // rendered depth: the range the rectified path has to find.
 std::pair<double, double> TrueDisparities(const Views& views, const Pose& left, const Pose& right, const PinholeCamera& camera) {

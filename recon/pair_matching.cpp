@@ -231,20 +231,18 @@ std::optional<Eigen::Vector2d> MatchPixel(const PairMatchers& matchers, const Ei
   return std::nullopt;
 }
 
-// The share of the textured pixels the image path samples (SelectMatches' grid on the left image)
-// that the rectified path gives a disparity (MatchThroughDisparity); a pixel outside the rectified
-// view counts as given none. Taken over the rectified view's own textured pixels instead, the
-// share weighs the view's regions by the rectification's scale, not by the pixels asked: on the
-// room's stereo-grid pair at 1 m / 45 deg / 1.2 m (seed 2) that share passed 0.5 while the
-// rectified path gave no disparity to 39.6 k of the 72 k sampled pixels, so DIS was not asked on
-// them and kBoth kept 17.6 k points to DIS alone's 20 k.
-double SampledShareWithDisparity(const GrayImage& left, const RectifiedMatcher& matcher, int stride,
-                                 const ReconstructionOptions& options) {
-  const std::vector<float> gradient = GradientMagnitude(left);
+// The share of the textured pixels the image path samples (SelectMatches' grid on the left image,
+// `left_gradient` its GradientMagnitude) that the rectified path gives a disparity
+// (MatchThroughDisparity); a pixel outside the rectified view counts as given none. Taken over the
+// rectified view's own textured pixels instead, the share weighs the view's regions by the
+// rectification's scale, not by the pixels asked (the case: RoomPairTest in
+// pair_reconstruction_test).
+double SampledShareWithDisparity(const std::vector<float>& left_gradient, int width, int height,
+                                 const RectifiedMatcher& matcher, int stride, const ReconstructionOptions& options) {
   std::size_t textured = 0, given = 0;
-  for (int v = stride / 2; v < left.height; v += stride)
-    for (int u = stride / 2; u < left.width; u += stride) {
-      if (gradient[std::size_t(v) * std::size_t(left.width) + std::size_t(u)] < options.min_gradient) continue;
+  for (int v = stride / 2; v < height; v += stride)
+    for (int u = stride / 2; u < width; u += stride) {
+      if (left_gradient[std::size_t(v) * std::size_t(width) + std::size_t(u)] < options.min_gradient) continue;
       ++textured;
       given += MatchThroughDisparity(matcher.rectification, matcher.disparity, Eigen::Vector2d(u, v),
                                      options.sgbm.max_disparity_spread)
@@ -265,7 +263,8 @@ std::pair<double, double> SearchedDepths(const PinholeCamera& camera, const Reco
 }
 
 // The rectified path's disparities over the camera's [near, far], or nullopt with the reason.
-std::optional<RectifiedMatcher> RunRectifiedMatcher(const GrayImage& left, const GrayImage& right, const Pose& left_pose,
+std::optional<RectifiedMatcher> RunRectifiedMatcher(const GrayImage& left, const GrayImage& right,
+                                                    const std::vector<float>& left_gradient, const Pose& left_pose,
                                                     const Pose& right_pose, const PinholeCamera& camera,
                                                     const ReconstructionOptions& options, std::string* reason) {
   auto rectification = RectifyPair(left_pose, right_pose, camera, reason);
@@ -277,7 +276,8 @@ std::optional<RectifiedMatcher> RunRectifiedMatcher(const GrayImage& left, const
   }
   RectifiedMatcher matcher{*rectification, ComputeRectifiedDisparity(left, right, *rectification, camera, min_depth,
                                                                      max_depth, options.sgbm), {}};
-  matcher.sampled_share = SampledShareWithDisparity(left, matcher, SamplingStride(camera, options.point_budget), options);
+  matcher.sampled_share = SampledShareWithDisparity(left_gradient, left.width, left.height, matcher,
+                                                    SamplingStride(camera, options.point_budget), options);
   if (options.occlusion_edge_radius > 0)
     matcher.near_edge = NearDisparityEdges(matcher.disparity, options.occlusion_edge_step, options.occlusion_edge_radius,
                                            options.occlusion_edge_at_invalid);
@@ -360,7 +360,7 @@ std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> SelectMatches(const Gra
                                                                        const PinholeCamera& camera,
                                                                        const ReconstructionOptions& options,
                                                                        ReconstructionReport* report) {
-  const std::vector<float> gradient = GradientMagnitude(left);
+  const std::vector<float>& gradient = matchers.left_gradient;
   const int stride = SamplingStride(camera, options.point_budget);
   using Matches = std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>;
   // Rows are matched in parallel (the photometric check is most of the time) and
@@ -409,9 +409,10 @@ PairMatchers RunMatchers(const GrayImage& left, const GrayImage& right, const cv
   matchers.camera = camera;
   matchers.left_pose = left_pose;
   matchers.right_pose = right_pose;
+  matchers.left_gradient = GradientMagnitude(left);
   if (matcher == Matcher::kSgbm || matcher == Matcher::kBoth) {
     std::string why;
-    matchers.sgbm = RunRectifiedMatcher(left, right, left_pose, right_pose, camera, options, &why);
+    matchers.sgbm = RunRectifiedMatcher(left, right, matchers.left_gradient, left_pose, right_pose, camera, options, &why);
     if (!matchers.sgbm) {
       matcher = Matcher::kDis;
       report->matcher_reason += "; rectified path impossible (" + why + "): DIS";

@@ -54,6 +54,7 @@ struct PairMatchers {
   PinholeCamera camera;             // the sweep's depths to right pixels
   Pose left_pose, right_pose;
   std::optional<EpipolarCheck> epipolar;
+  std::vector<float> left_gradient;  // GradientMagnitude(left): SelectMatches' texture test and the rectified share
 };
 
 // The matchers the options (or, for kAuto, the pair's geometry) ask for, run on the pair (a, b

@@ -203,6 +203,8 @@ TEST(RoomPairTest, BothFallsBackToDisWhereTheRectifiedPathAnswersUnderHalfTheSam
   const ReconstructionResult r = ReconstructPair(ToGray(a), ToGray(b), left, right, camera, both);
   RecordProperty("points_dis", std::to_string(d.points.size()));
   RecordProperty("points_both", std::to_string(r.points.size()));
+  // The rectified path ran and answered a good part of the pair: the fallback is the rule's, not
+  // a failed rectification's.
   EXPECT_GT(r.report.rectified_share, 0.3) << r.report.ToString();
   EXPECT_LT(r.report.rectified_share, both.min_rectified_share) << r.report.ToString();
   EXPECT_GE(r.points.size(), d.points.size() * 9 / 10) << r.report.ToString() << "\n" << d.report.ToString();
