@@ -2,7 +2,9 @@
 // of baseline x vergence x surface depth, each reconstructed by every matcher (DIS, the rectified
 // path, both, the plane sweep and the automatic choice), scored against the mesh. Machine-readable output:
 //   OUT/stereo_grid.csv   one row per pair and matcher, with the pair's poses (left_pose,
-//                         right_pose: "x y z qw qx qy qz") to rebuild it elsewhere
+//                         right_pose: "x y z qw qx qy qz") to rebuild it elsewhere, and what its
+//                         windows score on the true planes (MeasureTruePlaneWindows: windows,
+//                         passing, median ZNCC, median scale change between the views)
 //   OUT/stereo_grid.json  per cell and matcher: medians and rates, and the targets checked
 // Plot with scripts/plot_stereo_grid.py OUT.
 //
@@ -196,6 +198,7 @@ struct Row {
   int pair;
   double axes_angle, covisible_fraction;
   double true_disparity_p5, true_disparity_p95;  // of co-visible grid pixels, rectified; NaN if not rectifiable
+  TruePlaneWindows true_plane;                   // the best a window matcher could do (covisibility.h)
   std::string matcher;
   Scored scored;
   Pose left, right;  // to rebuild the pair (PoseColumns)
@@ -271,6 +274,8 @@ void RunScene(const std::string& name, const TriangleMesh& mesh, const GridOptio
           Views views{{a.width, a.height, a.depth}, {b.width, b.height, b.depth}, GradientMagnitude(ga)};
           const Covisibility covisible = MeasureCovisibility(views.left_depth, views.right_depth, ga, left, right, camera);
           const auto [p5, p95] = TrueDisparities(views, left, right, camera);
+          const TruePlaneWindows true_plane =
+              MeasureTruePlaneWindows(views.left_depth, views.right_depth, ga, gb, left, right, camera, grid.reconstruction);
           const double axes = std::acos(std::clamp(left.OpticalAxis().dot(right.OpticalAxis()), -1.0, 1.0)) * 180 / M_PI;
           std::map<std::string, Scored> by_matcher;
           const std::string chosen = ToString(ChooseMatcher(left, right, camera).matcher);
@@ -287,7 +292,8 @@ void RunScene(const std::string& name, const TriangleMesh& mesh, const GridOptio
               scored = Score(ReconstructPair(ga, gb, left, right, camera, options), covisible, surface, left, right, camera, views);
             }
             by_matcher[matcher] = scored;
-            rows->push_back({name, baseline, vergence, depth, k, axes, covisible.Fraction(), p5, p95, matcher, scored, left, right});
+            rows->push_back({name, baseline, vergence, depth, k, axes, covisible.Fraction(), p5, p95, true_plane, matcher, scored,
+                             left, right});
           }
         }
       }
@@ -309,7 +315,7 @@ nlohmann::json Summarise(const std::vector<Row>& rows) {
   }
   nlohmann::json out = nlohmann::json::array();
   for (const auto& [key, list] : cells) {
-    std::vector<double> points, recall, error, gross, confident, covisible, seconds;
+    std::vector<double> points, recall, error, gross, confident, covisible, seconds, true_plane;
     for (const Row* r : list) {
       points.push_back(double(r->scored.points));
       recall.push_back(r->scored.recall);
@@ -318,6 +324,7 @@ nlohmann::json Summarise(const std::vector<Row>& rows) {
       confident.push_back(r->scored.confident_gross_rate);
       covisible.push_back(r->covisible_fraction);
       seconds.push_back(r->scored.seconds);
+      true_plane.push_back(r->true_plane.PassingShare());
     }
     const Row& r = *list.front();
     out.push_back({{"scene", r.scene}, {"baseline", r.baseline}, {"vergence", r.vergence}, {"depth", r.depth},
@@ -327,7 +334,8 @@ nlohmann::json Summarise(const std::vector<Row>& rows) {
                    {"max_gross_rate", *std::max_element(gross.begin(), gross.end())},
                    {"confident_gross_rate", Median(confident)},
                    {"max_confident_gross_rate", *std::max_element(confident.begin(), confident.end())},
-                   {"covisible_fraction", Median(covisible)}, {"seconds", Median(seconds)}});
+                   {"covisible_fraction", Median(covisible)}, {"seconds", Median(seconds)},
+                   {"true_plane_passing_share", Median(true_plane)}});
   }
   return out;
 }
@@ -351,7 +359,7 @@ void WriteCsv(const std::vector<Row>& rows, const std::filesystem::path& path) {
          "gross_weak_texture,gross_elsewhere,true_disparity_p5,true_disparity_p95,searched_min,searched_max,sweep_planes,sweep_step,"
          "sampled,textured,rejected_photometric,rejected_ambiguous,rejected_occlusion_edge,rejected_consistency,"
          "rejected_range_end,rejected_out_of_image,rejected_disagreement,rejected_triangulation,sweep_families,"
-         "left_pose,right_pose\n";
+         "left_pose,right_pose,true_plane_windows,true_plane_passing,true_plane_median_zncc,scale_change_median\n";
   for (const Row& r : rows)
     out << r.scene << "," << r.baseline << "," << r.vergence << "," << r.depth << "," << r.pair << "," << r.axes_angle
         << "," << r.covisible_fraction << "," << r.matcher << "," << r.scored.matcher_ran << "," << r.scored.points
@@ -360,7 +368,8 @@ void WriteCsv(const std::vector<Row>& rows, const std::filesystem::path& path) {
         << r.scored.causes.depth_edge << "," << r.scored.causes.weak_texture << "," << r.scored.causes.elsewhere << ","
         << r.true_disparity_p5 << "," << r.true_disparity_p95 << "," << r.scored.searched_min << "," << r.scored.searched_max << "," << r.scored.sweep_planes << "," << r.scored.sweep_step
         << "," << RejectionColumns(r.scored.report) << "," << r.scored.report.sweep_families << "," << PoseColumns(r.left)
-        << "," << PoseColumns(r.right) << "\n";
+        << "," << PoseColumns(r.right) << "," << r.true_plane.windows << "," << r.true_plane.passing << ","
+        << r.true_plane.median_zncc << "," << r.true_plane.median_scale_change << "\n";
   out.close();
   std::filesystem::rename(path.string() + ".tmp", path);
 }

@@ -105,7 +105,8 @@ void ExperimentOutputs::Write(const std::filesystem::path& out) const {
                       "planner,gamma,pair,baseline_m,rotation_deg,baseline_to_axis_deg,matched,kept,"
                       "rejected_small_angle,rejected_forward_backward,degenerate,short_baseline,matcher,covisible_fraction,"
                       "recall,rejected_low_texture,rejected_no_disparity,rejected_disagreement,rejected_photometric,"
-                      "rejected_occlusion_edge,rejected_ambiguous,rejected_reprojection,map_depths,matcher_reason\n" + pair_rows_);
+                      "rejected_occlusion_edge,rejected_ambiguous,rejected_reprojection,map_depths,true_plane_windows,"
+                      "true_plane_passing_share,scale_change_median,matcher_reason\n" + pair_rows_);
 }
 
 }  // namespace scenic

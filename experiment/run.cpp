@@ -82,6 +82,14 @@ void Run::Reconstruct(const Pose& left, const Pose& right) {
   if (options.synthetic_sensor) covisibility_rule.min_gradient = 0;  // no texture rendered: every co-visible pixel counts
   const Covisibility covisible = MeasureCovisibility({a.width, a.height, a.depth}, {b.width, b.height, b.depth},
                                                      {a.width, a.height, a.gray}, left, right, world.camera, covisibility_rule);
+  // And what its windows score on the true planes: a pair whose views differ too much for any
+  // window to pass the photometric check, told apart from a pair the matcher failed on. A share
+  // needs no more than ~1,000 windows: every 8th grid pixel each way.
+  const TruePlaneWindows true_plane =
+      options.synthetic_sensor ? TruePlaneWindows{}
+                               : MeasureTruePlaneWindows({a.width, a.height, a.depth}, {b.width, b.height, b.depth},
+                                                         {a.width, a.height, a.gray}, {b.width, b.height, b.gray}, left,
+                                                         right, world.camera, ReconstructionOptions{}, /*subsample=*/8);
   if (options.synthetic_sensor) {
     result = SimulatePair({a.width, a.height, a.depth}, {b.width, b.height, b.depth}, left, right, world.camera,
                           ReconstructionOptions{}, options.seed + std::uint64_t(pairs));
@@ -112,7 +120,9 @@ void Run::Reconstruct(const Pose& left, const Pose& right) {
            << covisible.Fraction() << ',' << covisible.Recall(r) << ',' << r.rejected_low_texture << ','
            << r.rejected_no_disparity << ',' << r.rejected_disagreement << ',' << r.rejected_photometric << ','
            << r.rejected_occlusion_edge << ',' << r.rejected_ambiguous << ',' << r.rejected_reprojection << ','
-           << r.searched_known_depths << ',' << CsvField(r.matcher_reason) << '\n';
+           << r.searched_known_depths << ',' << true_plane.windows << ','
+           << (true_plane.windows ? true_plane.PassingShare() : NAN) << ','
+           << true_plane.median_scale_change << ',' << CsvField(r.matcher_reason) << '\n';
   const int every = planner == "batch" ? std::max(options.metrics_every, options.batch_pairs / 20) : options.metrics_every;
   if (pairs % every == 0 || pairs == target_pairs || (planner == "batch" && pairs == options.pairs)) Measure();
 }

@@ -60,6 +60,8 @@ set_tests_properties(server/server_test PROPERTIES TIMEOUT 300)
 # scripts/: the study tools on hand-built runs whose answer is known.
 add_test(NAME scripts/compare_seeds_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/compare_seeds_test.py
          ${PROJECT_SOURCE_DIR}/scripts/compare_seeds.py)
+add_test(NAME scripts/pair_failures_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/pair_failures_test.py
+         ${PROJECT_SOURCE_DIR}/scripts/pair_failures.py)
 
 # The build itself: an include against the stage order fails to compile.
 add_test(NAME cmake/stage_order_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cmake/stage_order_test.py ${CMAKE_BINARY_DIR})

@@ -89,5 +89,80 @@ TEST(CovisibilityTest, SizesMustMatchTheCamera) {
                std::invalid_argument);
 }
 
+// By hand: two cameras 2 m above the plane, 20 / fx m apart along the image x axis, so every point
+// of the plane moves by exactly 10 pixels: the true plane's homography is a translation (scale
+// change 1) and each left window meets the same texture at the same footprint in the right image.
+TEST(TruePlaneWindowsTest, SidewaysPairOverAPlaneScoresItsWindowsNearOne) {
+  const PinholeCamera camera;
+  const Pose left = LookingDown(0, 0, 2), right = LookingDown(20 / camera.fx, 0, 2);
+  const Views v = RenderViews(GroundPlane(), left, right, camera);
+  const TruePlaneWindows t =
+      MeasureTruePlaneWindows(ToDepth(v.left), ToDepth(v.right), ToGray(v.left), ToGray(v.right), left, right, camera);
+  ASSERT_GT(t.windows, 1000u);
+  EXPECT_NEAR(t.median_scale_change, 1.0, 1e-6);
+  EXPECT_GT(t.median_zncc, 0.99);
+  EXPECT_GT(t.PassingShare(), 0.95);
+}
+
+// By hand: the right camera twice as high (2.4 m against 1.2 m): the plane's homography scales by
+// 1.2 / 2.4, so the scale change is 2 everywhere. The renderer fades a texture octave out between 3
+// and 1.5 pixels per wavelength (RenderOptions): the 7.5 mm octave is 3.5 px in the left view (full
+// weight) and 1.7 px in the right (0.15), so even on the true plane the left windows hold detail the
+// right ones lack, and they correlate far less than the sideways pair's (measured: median 0.77,
+// 8 % of the windows reach 0.9). This is what the stereo grid's wide cells meet (README).
+TEST(TruePlaneWindowsTest, AViewTwiceAsFarHasScaleChangeTwoAndLowerScores) {
+  const PinholeCamera camera;
+  const Pose left = LookingDown(0, 0, 1.2), right = LookingDown(0.1, 0, 2.4);
+  const Views v = RenderViews(GroundPlane(), left, right, camera);
+  const TruePlaneWindows t =
+      MeasureTruePlaneWindows(ToDepth(v.left), ToDepth(v.right), ToGray(v.left), ToGray(v.right), left, right, camera);
+  ASSERT_GT(t.windows, 1000u);
+  EXPECT_NEAR(t.median_scale_change, 2.0, 1e-6);
+  EXPECT_LT(t.median_zncc, 0.85);
+  EXPECT_LT(t.PassingShare(), 0.25);
+}
+
+// A step: the plane z = 0 for x < 0 and z = 0.5 for x >= 0, seen from straight above x = 0 (the
+// step's face edge-on), with the right camera on the left one (the homography is the identity, so
+// every window scores 1 and the count is the test). Windows crossing the step, whose centres lie
+// within the window radius of the step's column cx, are not on one plane and are not scored: with
+// a grid step of 8 px (stride 2, subsample 4), the centres u = 316 and 324, on every row of centres.
+TEST(TruePlaneWindowsTest, WindowsAcrossADepthStepAreNotScored) {
+  const PinholeCamera camera;
+  const Pose pose = LookingDown(0, 0, 2);
+  TriangleMesh step;
+  step.vertices = {{-30, -30, 0}, {0, -30, 0}, {0, 30, 0}, {-30, 30, 0}, {0, -30, 0.5}, {30, -30, 0.5}, {30, 30, 0.5}, {0, 30, 0.5}};
+  step.triangles = {{0, 1, 2}, {0, 2, 3}, {4, 5, 6}, {4, 6, 7}};
+  ReconstructionOptions every_pixel;
+  every_pixel.min_gradient = 0;  // texture plays no part in the count
+  const Views flat = RenderViews(GroundPlane(), pose, pose, camera), stepped = RenderViews(step, pose, pose, camera);
+  const TruePlaneWindows f = MeasureTruePlaneWindows(ToDepth(flat.left), ToDepth(flat.right), ToGray(flat.left),
+                                                     ToGray(flat.right), pose, pose, camera, every_pixel);
+  const TruePlaneWindows s = MeasureTruePlaneWindows(ToDepth(stepped.left), ToDepth(stepped.right), ToGray(stepped.left),
+                                                     ToGray(stepped.right), pose, pose, camera, every_pixel);
+  const int grid = SamplingStride(camera, every_pixel.point_budget) * 4, r = every_pixel.zncc_radius;
+  std::size_t rows = 0, columns = 0;  // centres whose window lies inside the image
+  for (int v = grid / 2; v < camera.height; v += grid) rows += v >= r && v + r < camera.height;
+  for (int u = grid / 2; u < camera.width; u += grid) columns += u >= r && u + r < camera.width;
+  EXPECT_EQ(f.windows, rows * columns);
+  EXPECT_EQ(f.passing, f.windows);
+  ASSERT_EQ(grid, 8);
+  EXPECT_EQ(s.windows, rows * (columns - 2));
+  EXPECT_NEAR(s.median_zncc, 1.0, 1e-9);
+}
+
+TEST(TruePlaneWindowsTest, BadInputIsRefused) {
+  const PinholeCamera camera;
+  const Pose left = LookingDown(0, 0, 2), right = LookingDown(0.1, 0, 2);
+  const Views v = RenderViews(GroundPlane(), left, right, camera);
+  const DepthImage d = ToDepth(v.left);
+  const GrayImage g = ToGray(v.left);
+  EXPECT_THROW(MeasureTruePlaneWindows(d, d, g, GrayImage{}, left, right, camera), std::invalid_argument);
+  EXPECT_THROW(MeasureTruePlaneWindows(d, d, g, g, left, right, camera, {}, 0), std::invalid_argument);
+  ReconstructionOptions no_window;
+  no_window.zncc_radius = 0;
+  EXPECT_THROW(MeasureTruePlaneWindows(d, d, g, g, left, right, camera, no_window), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace scenic
