@@ -256,11 +256,16 @@ SweepStatus SweepCurve::Classify(int planes, double min_candidate, double* plane
   if (!(best_ >= min_candidate)) return SweepStatus::kNoMatch;
   if (runs_ > 1) return SweepStatus::kAmbiguous;
   if (best_plane_ == 0 || best_plane_ == planes - 1) return SweepStatus::kAtRangeEnd;
+  *plane_index = BestIndex();
+  return SweepStatus::kMatched;
+}
+
+double SweepCurve::BestIndex() const {
+  if (best_plane_ < 0) return NAN;
   double offset = 0;
   const double curvature = double(before_best_) - 2.0 * best_ + after_best_;
   if (std::isfinite(curvature) && curvature < 0) offset = std::clamp(0.5 * (before_best_ - after_best_) / curvature, -0.5, 0.5);
-  *plane_index = best_plane_ + offset;
-  return SweepStatus::kMatched;
+  return best_plane_ + offset;
 }
 
 long PlaneSweep::Index(const Eigen::Vector2d& p) const {
@@ -493,6 +498,7 @@ PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Po
   sweep.depth.assign(pixels, NAN);
   sweep.score.assign(pixels, NAN);
   sweep.plane_score.assign(pixels, NAN);
+  sweep.best_depth.assign(pixels, NAN);
   std::vector<double> plane_index(pixels, NAN);
   for (const Tile& t : tiles)
     for (int j = t.j0; j < t.j1; ++j)
@@ -501,7 +507,10 @@ PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Po
         double index = 0;
         sweep.status[k] = t.p1 > t.p0 ? curves[k].Classify(t.p1 - t.p0, rules.min_zncc - rules.candidate_margin, &index)
                                       : SweepStatus::kOutOfImage;
-        if (curves[k].best() > -2) sweep.plane_score[k] = curves[k].best();
+        if (curves[k].best() > -2) {
+          sweep.plane_score[k] = curves[k].best();
+          sweep.best_depth[k] = float(1 / (InverseDepthAt(sweep.inverse_distances, t.p0 + curves[k].BestIndex()) * facing[k]));
+        }
         if (sweep.status[k] != SweepStatus::kMatched) continue;
         plane_index[k] = t.p0 + index;
         sweep.depth[k] = float(1 / (InverseDepthAt(sweep.inverse_distances, plane_index[k]) * facing[k]));
@@ -633,8 +642,20 @@ Eigen::Vector3d InCamera(const Pose& from, const Pose& to, const PinholeCamera& 
   return to.WorldToCamera(from.CameraToWorld(depth * camera.PixelToRay(p.x(), p.y())));
 }
 
-// The depth along the optical axis at pixel q, bilinear from the four grid pixels around it when
-// all four matched and lie within 2 % of each other (a sample across a depth edge is none).
+// The depth the left-right check reads from the sweep from the right camera at grid pixel k: its
+// match's where it matched; its best plane's (PlaneSweep::best_depth) where it refused the pixel
+// at the photometric check alone (kNoMatch), as SGBM's check reads the winners of its right
+// disparities; none where it refused it as ambiguous, at its range's end or at an occlusion edge,
+// the refusals that mark an occlusion or a doubt (read there too, Middlebury's Aloe kept 1.03 % of
+// the sweep's points beyond 4 sigma instead of 0.19 %).
+float CheckDepth(const PlaneSweep& sweep, std::size_t k) {
+  if (sweep.status[k] == SweepStatus::kMatched) return sweep.depth[k];
+  return sweep.status[k] == SweepStatus::kNoMatch ? sweep.best_depth[k] : NAN;
+}
+
+// The depth along the optical axis at pixel q, bilinear from the four grid pixels around it
+// (CheckDepth) when all four have one and they lie within 2 % of each other (a sample across a
+// depth edge is none).
 std::optional<double> DepthAt(const PlaneSweep& sweep, const Eigen::Vector2d& q) {
   const double x = (q.x() - sweep.stride / 2) / sweep.stride, y = (q.y() - sweep.stride / 2) / sweep.stride;
   if (!(x >= 0 && y >= 0 && x <= sweep.columns - 1 && y <= sweep.rows - 1)) return std::nullopt;
@@ -644,8 +665,8 @@ std::optional<double> DepthAt(const PlaneSweep& sweep, const Eigen::Vector2d& q)
   for (int dj = 0; dj < 2; ++dj)
     for (int di = 0; di < 2; ++di) {
       const std::size_t k = std::size_t(j + dj) * std::size_t(sweep.columns) + std::size_t(i + di);
-      if (sweep.status[k] != SweepStatus::kMatched) return std::nullopt;
-      const double d = sweep.depth[k];
+      const double d = CheckDepth(sweep, k);
+      if (!std::isfinite(d)) return std::nullopt;
       lo = std::min(lo, d);
       hi = std::max(hi, d);
       value += (di ? fx : 1 - fx) * (dj ? fy : 1 - fy) * d;

@@ -161,6 +161,9 @@ class SweepCurve {
   // the true depth can lie above the planes' (the caller checks the score at the sub-plane depth).
   SweepStatus Classify(int planes, double min_candidate, double* plane_index) const;
   float best() const { return best_; }
+  // The sub-plane index of the best score, whatever the status: the vertex of the parabola through
+  // the best plane and its neighbours, within half a plane of the best; NaN when no plane scored.
+  double BestIndex() const;
 
  private:
   float best_ = -2, before_best_ = NAN, after_best_ = NAN, last_ = NAN;
@@ -184,6 +187,11 @@ struct PlaneSweep {
   std::vector<float> depth;            // per grid pixel: the depth along the left optical axis (NaN unless matched)
   std::vector<float> plane_score;      // per grid pixel: the best plane's ZNCC (NaN if none)
   std::vector<float> score;            // per grid pixel: the ZNCC at the sub-plane depth of a candidate (NaN if none)
+  // Per grid pixel: the depth of the best plane (BestIndex), whatever the pixel's status; NaN where
+  // no plane scored. The left-right check reads the sweep from the right camera here where that
+  // sweep refused the pixel at the photometric check (kNoMatch), as SGBM's check reads the winners
+  // of its right disparities.
+  std::vector<float> best_depth;
   // Per grid pixel: the unit normal (left camera, oriented away from it) of the window that passed
   // the photometric check when it was not fronto-parallel (a slanted window, or the window of a
   // family of world_normals); zero where the fronto-parallel window passed or the pixel is not matched.

@@ -213,6 +213,36 @@ TEST(RoomPairTest, BothFallsBackToDisWhereTheRectifiedPathAnswersUnderHalfTheSam
   EXPECT_LT(double(gross), 0.02 * double(r.points.size())) << gross << " gross errors";
 }
 
+// The gallery's stereo-grid pair at 1.5 m / 20 deg / 2 m (stereo_grid --seed 2, poses from its CSV):
+// the right view sees the walls at 1.44 times the left's scale (MeasureTruePlaneWindows' median),
+// and the sweep from the right camera, whose windows meet the left image minified, refuses most of
+// the pixels the left sweep matched at its photometric check. The left-right check reads that
+// sweep's best plane there (PlaneSweep::best_depth), as SGBM's check reads its right winners: when
+// it required the right sweep's own match, 33.8 k of the left's matches were refused and the sweep
+// kept 419 points (measured now: 9,034).
+TEST(GalleryPairTest, TheLeftRightCheckReadsTheRightSweepsBestPlanesWhereItsPhotometricCheckRefused) {
+  const TriangleMesh gallery = MakeGalleryScene();
+  const EmbreeDevice device;
+  const MeshScene scene(device, gallery);
+  const MeshSurface surface(gallery);
+  const PinholeCamera camera;
+  const Pose left = Pose::FromPositionQuaternion({3.832206216801838, 1.832971009508118, 2.5496794249241224},
+                                                 0.69451971994396344, -0.71450172203791673, -0.060546779414483561,
+                                                 0.058853507256102201);
+  const Pose right = Pose::FromPositionQuaternion({5.3108172733604073, 2.0853781081062976, 2.5496794249241224},
+                                                  0.58261102113254815, -0.68698495011802962, -0.34716915066249193,
+                                                  0.26093994940311771);
+  const RenderedImage a = Render(scene, left, camera), b = Render(scene, right, camera);
+  ReconstructionOptions sweep;
+  sweep.matcher = ReconstructionOptions::Matcher::kSweep;
+  const ReconstructionResult r = ReconstructPair(ToGray(a), ToGray(b), left, right, camera, sweep);
+  RecordProperty("points", std::to_string(r.points.size()));
+  EXPECT_GE(r.points.size(), 8000u) << r.report.ToString();
+  const std::vector<double> distances = surface.Distances(r.points);
+  const auto gross = std::count_if(distances.begin(), distances.end(), [](double e) { return e > 0.05; });
+  EXPECT_LT(double(gross), 0.02 * double(r.points.size())) << gross << " gross errors";
+}
+
 // The plane homography maps a left pixel to the right pixel of the same plane point (by hand: the
 // projections of one point of the plane z = 0 into both cameras).
 TEST(PrewarpHomographyTest, MapsPlanePointsBetweenTheViews) {

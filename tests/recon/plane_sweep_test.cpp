@@ -74,6 +74,13 @@ TEST(SweepCurveTest, HandBuiltCurves) {
   EXPECT_EQ(CurveOf({0.1f, 0.95f, 0.95f, 0.2f}).Classify(4, 0.9, &index), SweepStatus::kMatched);
   EXPECT_GE(index, 0.5);
   EXPECT_LE(index, 1.5);
+  // The best plane whatever the status (what the left-right check reads where a sweep refused a
+  // pixel): the matched curve's sub-plane index; by hand for the unmatched one, the parabola through
+  // 0.5, 0.8, 0.3 has its vertex 0.5 (0.5 - 0.3) / (0.5 - 1.6 + 0.3) = -0.125 planes off plane 2.
+  EXPECT_NEAR(CurveOf({0.1f, 0.8f, 0.95f, 0.9f, 0.2f}).BestIndex(), 2.25, 1e-6);
+  EXPECT_NEAR(CurveOf({0.1f, 0.5f, 0.8f, 0.3f}).BestIndex(), 1.875, 1e-6);
+  EXPECT_EQ(CurveOf({0.97f, 0.91f, 0.3f, 0.2f}).BestIndex(), 0.0);  // at an end: no neighbour, no offset
+  EXPECT_TRUE(std::isnan(CurveOf({NAN, NAN, NAN}).BestIndex()));
 }
 
 struct SweepScene {
