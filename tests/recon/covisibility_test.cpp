@@ -92,12 +92,16 @@ TEST(CovisibilityTest, SizesMustMatchTheCamera) {
 // By hand: two cameras 2 m above the plane, 20 / fx m apart along the image x axis, so every point
 // of the plane moves by exactly 10 pixels: the true plane's homography is a translation (scale
 // change 1) and each left window meets the same texture at the same footprint in the right image.
-TEST(TruePlaneWindowsTest, SidewaysPairOverAPlaneScoresItsWindowsNearOne) {
+TruePlaneWindows MeasureOver(const TriangleMesh& mesh, const Pose& left, const Pose& right,
+                             const ReconstructionOptions& options = {}) {
   const PinholeCamera camera;
-  const Pose left = LookingDown(0, 0, 2), right = LookingDown(20 / camera.fx, 0, 2);
-  const Views v = RenderViews(GroundPlane(), left, right, camera);
-  const TruePlaneWindows t =
-      MeasureTruePlaneWindows(ToDepth(v.left), ToDepth(v.right), ToGray(v.left), ToGray(v.right), left, right, camera);
+  const Views v = RenderViews(mesh, left, right, camera);
+  return MeasureTruePlaneWindows(ToDepth(v.left), ToDepth(v.right), ToGray(v.left), ToGray(v.right), left, right, camera,
+                                 options);
+}
+
+TEST(TruePlaneWindowsTest, SidewaysPairOverAPlaneScoresItsWindowsNearOne) {
+  const TruePlaneWindows t = MeasureOver(GroundPlane(), LookingDown(0, 0, 2), LookingDown(20 / PinholeCamera{}.fx, 0, 2));
   ASSERT_GT(t.windows, 1000u);
   EXPECT_NEAR(t.median_scale_change, 1.0, 1e-6);
   EXPECT_GT(t.median_zncc, 0.99);
@@ -111,11 +115,7 @@ TEST(TruePlaneWindowsTest, SidewaysPairOverAPlaneScoresItsWindowsNearOne) {
 // right ones lack, and they correlate far less than the sideways pair's (measured: median 0.77,
 // 8 % of the windows reach 0.9). This is what the stereo grid's wide cells meet (README).
 TEST(TruePlaneWindowsTest, AViewTwiceAsFarHasScaleChangeTwoAndLowerScores) {
-  const PinholeCamera camera;
-  const Pose left = LookingDown(0, 0, 1.2), right = LookingDown(0.1, 0, 2.4);
-  const Views v = RenderViews(GroundPlane(), left, right, camera);
-  const TruePlaneWindows t =
-      MeasureTruePlaneWindows(ToDepth(v.left), ToDepth(v.right), ToGray(v.left), ToGray(v.right), left, right, camera);
+  const TruePlaneWindows t = MeasureOver(GroundPlane(), LookingDown(0, 0, 1.2), LookingDown(0.1, 0, 2.4));
   ASSERT_GT(t.windows, 1000u);
   EXPECT_NEAR(t.median_scale_change, 2.0, 1e-6);
   EXPECT_LT(t.median_zncc, 0.85);
@@ -135,11 +135,7 @@ TEST(TruePlaneWindowsTest, WindowsAcrossADepthStepAreNotScored) {
   step.triangles = {{0, 1, 2}, {0, 2, 3}, {4, 5, 6}, {4, 6, 7}};
   ReconstructionOptions every_pixel;
   every_pixel.min_gradient = 0;  // texture plays no part in the count
-  const Views flat = RenderViews(GroundPlane(), pose, pose, camera), stepped = RenderViews(step, pose, pose, camera);
-  const TruePlaneWindows f = MeasureTruePlaneWindows(ToDepth(flat.left), ToDepth(flat.right), ToGray(flat.left),
-                                                     ToGray(flat.right), pose, pose, camera, every_pixel);
-  const TruePlaneWindows s = MeasureTruePlaneWindows(ToDepth(stepped.left), ToDepth(stepped.right), ToGray(stepped.left),
-                                                     ToGray(stepped.right), pose, pose, camera, every_pixel);
+  const TruePlaneWindows f = MeasureOver(GroundPlane(), pose, pose, every_pixel), s = MeasureOver(step, pose, pose, every_pixel);
   const int grid = SamplingStride(camera, every_pixel.point_budget) * 4, r = every_pixel.zncc_radius;
   std::size_t rows = 0, columns = 0;  // centres whose window lies inside the image
   for (int v = grid / 2; v < camera.height; v += grid) rows += v >= r && v + r < camera.height;

@@ -1,6 +1,7 @@
 #include "recon/pair_reconstruction.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <iostream>
@@ -178,39 +179,53 @@ TEST_F(PlanePairTest, RectifiedPathMatchesWideVergedPairs) {
   }
 }
 
+// A stereo-grid pair of a built-in scene rebuilt from the grid CSV's poses (x y z qw qx qy qz) and
+// rendered; Gross counts the points farther than 5 cm from the mesh.
+struct GridPair {
+  GridPair(const TriangleMesh& scene_mesh, const std::array<double, 7>& left_pose, const std::array<double, 7>& right_pose)
+      : mesh(scene_mesh), left(PoseOf(left_pose)), right(PoseOf(right_pose)) {}
+  static Pose PoseOf(const std::array<double, 7>& p) {
+    return Pose::FromPositionQuaternion({p[0], p[1], p[2]}, p[3], p[4], p[5], p[6]);
+  }
+  ReconstructionResult Reconstruct(ReconstructionOptions::Matcher matcher) const {
+    ReconstructionOptions options;
+    options.matcher = matcher;
+    return ReconstructPair(ToGray(a), ToGray(b), left, right, camera, options);
+  }
+  std::size_t Gross(const std::vector<Eigen::Vector3d>& points) const {
+    const std::vector<double> distances = surface.Distances(points);
+    return std::size_t(std::count_if(distances.begin(), distances.end(), [](double e) { return e > 0.05; }));
+  }
+  TriangleMesh mesh;
+  EmbreeDevice device;
+  MeshScene scene{device, mesh};
+  MeshSurface surface{mesh};
+  PinholeCamera camera;
+  Pose left, right;
+  RenderedImage a = Render(scene, left, camera), b = Render(scene, right, camera);
+};
+
 // The room's stereo-grid pair at 1 m / 45 deg / 1.2 m (stereo_grid --seed 2, poses from its CSV).
 // The rectified path gives disparities to 45 % of the textured pixels the image path samples, so
 // kBoth keeps DIS's matches where the rectified path gave none (min_rectified_share). With the
 // share taken over the rectified view's own textured pixels it passed 0.5, DIS was not asked on
 // 39.6 k of 72 k sampled pixels, and kBoth kept 17.6 k points to DIS alone's 20 k.
 TEST(RoomPairTest, BothFallsBackToDisWhereTheRectifiedPathAnswersUnderHalfTheSampledPixels) {
-  const TriangleMesh room = MakeDefaultRoom();
-  const EmbreeDevice device;
-  const MeshScene scene(device, room);
-  const MeshSurface surface(room);
-  const PinholeCamera camera;
-  const Pose left = Pose::FromPositionQuaternion({4.4578933690077402, 1.2297297078008587, 1.0475494691512588},
-                                                 0.0060607697507463285, -0.0052324689607508483, -0.65346784607189112,
-                                                 0.75691192518599304);
-  const Pose right = Pose::FromPositionQuaternion({3.458021592330534, 1.2457431460439914, 1.0475494691512588},
-                                                  -0.19042166497989932, 0.18278291519486967, -0.67722451208813794,
-                                                  0.68680197702549717);
-  const RenderedImage a = Render(scene, left, camera), b = Render(scene, right, camera);
-  ReconstructionOptions dis, both;
-  dis.matcher = ReconstructionOptions::Matcher::kDis;
-  both.matcher = ReconstructionOptions::Matcher::kBoth;
-  const ReconstructionResult d = ReconstructPair(ToGray(a), ToGray(b), left, right, camera, dis);
-  const ReconstructionResult r = ReconstructPair(ToGray(a), ToGray(b), left, right, camera, both);
+  const GridPair pair(MakeDefaultRoom(),
+                      {4.4578933690077402, 1.2297297078008587, 1.0475494691512588, 0.0060607697507463285,
+                       -0.0052324689607508483, -0.65346784607189112, 0.75691192518599304},
+                      {3.458021592330534, 1.2457431460439914, 1.0475494691512588, -0.19042166497989932,
+                       0.18278291519486967, -0.67722451208813794, 0.68680197702549717});
+  const ReconstructionResult d = pair.Reconstruct(ReconstructionOptions::Matcher::kDis);
+  const ReconstructionResult r = pair.Reconstruct(ReconstructionOptions::Matcher::kBoth);
   RecordProperty("points_dis", std::to_string(d.points.size()));
   RecordProperty("points_both", std::to_string(r.points.size()));
   // The rectified path ran and answered a good part of the pair: the fallback is the rule's, not
   // a failed rectification's.
   EXPECT_GT(r.report.rectified_share, 0.3) << r.report.ToString();
-  EXPECT_LT(r.report.rectified_share, both.min_rectified_share) << r.report.ToString();
+  EXPECT_LT(r.report.rectified_share, ReconstructionOptions{}.min_rectified_share) << r.report.ToString();
   EXPECT_GE(r.points.size(), d.points.size() * 9 / 10) << r.report.ToString() << "\n" << d.report.ToString();
-  const std::vector<double> distances = surface.Distances(r.points);
-  const auto gross = std::count_if(distances.begin(), distances.end(), [](double e) { return e > 0.05; });
-  EXPECT_LT(double(gross), 0.02 * double(r.points.size())) << gross << " gross errors";
+  EXPECT_LT(double(pair.Gross(r.points)), 0.02 * double(r.points.size()));
 }
 
 // The gallery's stereo-grid pair at 1.5 m / 20 deg / 2 m (stereo_grid --seed 2, poses from its CSV):
@@ -221,26 +236,15 @@ TEST(RoomPairTest, BothFallsBackToDisWhereTheRectifiedPathAnswersUnderHalfTheSam
 // it required the right sweep's own match, 33.8 k of the left's matches were refused and the sweep
 // kept 419 points (measured now: 9,034).
 TEST(GalleryPairTest, TheLeftRightCheckReadsTheRightSweepsBestPlanesWhereItsPhotometricCheckRefused) {
-  const TriangleMesh gallery = MakeGalleryScene();
-  const EmbreeDevice device;
-  const MeshScene scene(device, gallery);
-  const MeshSurface surface(gallery);
-  const PinholeCamera camera;
-  const Pose left = Pose::FromPositionQuaternion({3.832206216801838, 1.832971009508118, 2.5496794249241224},
-                                                 0.69451971994396344, -0.71450172203791673, -0.060546779414483561,
-                                                 0.058853507256102201);
-  const Pose right = Pose::FromPositionQuaternion({5.3108172733604073, 2.0853781081062976, 2.5496794249241224},
-                                                  0.58261102113254815, -0.68698495011802962, -0.34716915066249193,
-                                                  0.26093994940311771);
-  const RenderedImage a = Render(scene, left, camera), b = Render(scene, right, camera);
-  ReconstructionOptions sweep;
-  sweep.matcher = ReconstructionOptions::Matcher::kSweep;
-  const ReconstructionResult r = ReconstructPair(ToGray(a), ToGray(b), left, right, camera, sweep);
+  const GridPair pair(MakeGalleryScene(),
+                      {3.832206216801838, 1.832971009508118, 2.5496794249241224, 0.69451971994396344,
+                       -0.71450172203791673, -0.060546779414483561, 0.058853507256102201},
+                      {5.3108172733604073, 2.0853781081062976, 2.5496794249241224, 0.58261102113254815,
+                       -0.68698495011802962, -0.34716915066249193, 0.26093994940311771});
+  const ReconstructionResult r = pair.Reconstruct(ReconstructionOptions::Matcher::kSweep);
   RecordProperty("points", std::to_string(r.points.size()));
   EXPECT_GE(r.points.size(), 8000u) << r.report.ToString();
-  const std::vector<double> distances = surface.Distances(r.points);
-  const auto gross = std::count_if(distances.begin(), distances.end(), [](double e) { return e > 0.05; });
-  EXPECT_LT(double(gross), 0.02 * double(r.points.size())) << gross << " gross errors";
+  EXPECT_LT(double(pair.Gross(r.points)), 0.02 * double(r.points.size()));
 }
 
 // The plane homography maps a left pixel to the right pixel of the same plane point (by hand: the
