@@ -17,7 +17,8 @@
 //  - the best plane is not at an end of the planes swept (the true depth may lie beyond),
 //  - it is not near an occlusion boundary (NearDisparityEdges on the grid of sampled pixels; near a
 //    region without depths only where that region is an occlusion, GapIsOcclusion),
-//  - the sweep from the right camera leads back to it (the left-right check),
+//  - the sweep from the right camera leads back to it (the left-right check; its best plane where
+//    its own photometric check refused the pixel, PlaneSweep::best_depth),
 //  - the families agree on it (MergeFamily).
 // Wide depth ranges go coarse to fine
 // (PlaneSweepOptions). Measured: the stereo grid, real photographs (README).
@@ -59,7 +60,10 @@ struct PlaneSweepOptions {
   int max_planes = 192;
   // The left-right check: the sweep is run again from the right camera (over the depths, there,
   // of the left sweep's matches), and a left match stands only when the right sweep's depth at its
-  // right pixel leads back to within this many pixels of it, as SGBM's disp12MaxDiff. 0 = off.
+  // right pixel leads back to within this many pixels of it, as SGBM's disp12MaxDiff. The right
+  // sweep's depth is its match's, or its best plane's where it refused the pixel at the
+  // photometric check alone (PlaneSweep::best_depth; none where it refused it as ambiguous, at its
+  // range's end or at an occlusion edge). 0 = off.
   double left_right_max_diff = 1.0;
   // The occlusion-boundary rule's radius around depth steps for the sweep (when the image path's
   // rule is on; around the edges of regions without depths it keeps the image path's radius): its
