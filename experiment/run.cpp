@@ -77,19 +77,6 @@ void Run::Reconstruct(const Pose& left, const Pose& right) {
   const RenderedImage& a = *left_view;
   const RenderedImage& b = *right_view;
   ReconstructionResult result;
-  // What the pair could give at all (issue 13): its co-visible share, from the rendered depth.
-  ReconstructionOptions covisibility_rule;
-  if (options.synthetic_sensor) covisibility_rule.min_gradient = 0;  // no texture rendered: every co-visible pixel counts
-  const Covisibility covisible = MeasureCovisibility({a.width, a.height, a.depth}, {b.width, b.height, b.depth},
-                                                     {a.width, a.height, a.gray}, left, right, world.camera, covisibility_rule);
-  // And what its windows score on the true planes: a pair whose views differ too much for any
-  // window to pass the photometric check, told apart from a pair the matcher failed on. A share
-  // needs no more than ~1,000 windows: every 8th grid pixel each way.
-  const TruePlaneWindows true_plane =
-      options.synthetic_sensor ? TruePlaneWindows{}
-                               : MeasureTruePlaneWindows({a.width, a.height, a.depth}, {b.width, b.height, b.depth},
-                                                         {a.width, a.height, a.gray}, {b.width, b.height, b.gray}, left,
-                                                         right, world.camera, ReconstructionOptions{}, /*subsample=*/8);
   if (options.synthetic_sensor) {
     result = SimulatePair({a.width, a.height, a.depth}, {b.width, b.height, b.depth}, left, right, world.camera,
                           ReconstructionOptions{}, options.seed + std::uint64_t(pairs));
@@ -105,6 +92,20 @@ void Run::Reconstruct(const Pose& left, const Pose& right) {
   }
   mission.ObservePair(result, left, right);
   sensor_seconds += Seconds(t0);
+  // The evaluation, outside the sensing clock. What the pair could give at all (issue 13): its
+  // co-visible share, from the rendered depth.
+  ReconstructionOptions covisibility_rule;
+  if (options.synthetic_sensor) covisibility_rule.min_gradient = 0;  // no texture rendered: every co-visible pixel counts
+  const Covisibility covisible = MeasureCovisibility({a.width, a.height, a.depth}, {b.width, b.height, b.depth},
+                                                     {a.width, a.height, a.gray}, left, right, world.camera, covisibility_rule);
+  // And what its windows score on the true planes: a pair whose views differ too much for any
+  // window to pass the photometric check, told apart from a pair the matcher failed on. A share
+  // needs no more than ~1,000 windows: every 8th grid pixel each way.
+  const TruePlaneWindows true_plane =
+      options.synthetic_sensor ? TruePlaneWindows{}
+                               : MeasureTruePlaneWindows({a.width, a.height, a.depth}, {b.width, b.height, b.depth},
+                                                         {a.width, a.height, a.gray}, {b.width, b.height, b.gray}, left,
+                                                         right, world.camera, ReconstructionOptions{}, /*subsample=*/8);
   ++pairs;
   const ReconstructionReport& r = result.report;
   const Eigen::Vector3d baseline = right.position - left.position;

@@ -647,7 +647,8 @@ Eigen::Vector3d InCamera(const Pose& from, const Pose& to, const PinholeCamera& 
 // at the photometric check alone (kNoMatch), as SGBM's check reads the winners of its right
 // disparities; none where it refused it as ambiguous, at its range's end or at an occlusion edge,
 // the refusals that mark an occlusion or a doubt (read there too, Middlebury's Aloe kept 1.03 % of
-// the sweep's points beyond 4 sigma instead of 0.19 %).
+// the sweep's points beyond 4 sigma instead of 0.19 %). best_depth is the family's own: the check
+// runs before MergeFamily, which does not carry it.
 float CheckDepth(const PlaneSweep& sweep, std::size_t k) {
   if (sweep.status[k] == SweepStatus::kMatched) return sweep.depth[k];
   return sweep.status[k] == SweepStatus::kNoMatch ? sweep.best_depth[k] : NAN;

@@ -89,9 +89,7 @@ TEST(CovisibilityTest, SizesMustMatchTheCamera) {
                std::invalid_argument);
 }
 
-// By hand: two cameras 2 m above the plane, 20 / fx m apart along the image x axis, so every point
-// of the plane moves by exactly 10 pixels: the true plane's homography is a translation (scale
-// change 1) and each left window meets the same texture at the same footprint in the right image.
+// The true-plane windows of a rendered pair of the mesh.
 TruePlaneWindows MeasureOver(const TriangleMesh& mesh, const Pose& left, const Pose& right,
                              const ReconstructionOptions& options = {}) {
   const PinholeCamera camera;
@@ -100,6 +98,9 @@ TruePlaneWindows MeasureOver(const TriangleMesh& mesh, const Pose& left, const P
                                  options);
 }
 
+// By hand: two cameras 2 m above the plane, 20 / fx m apart along the image x axis, so every point
+// of the plane moves by exactly 10 pixels: the true plane's homography is a translation (scale
+// change 1) and each left window meets the same texture at the same footprint in the right image.
 TEST(TruePlaneWindowsTest, SidewaysPairOverAPlaneScoresItsWindowsNearOne) {
   const TruePlaneWindows t = MeasureOver(GroundPlane(), LookingDown(0, 0, 2), LookingDown(20 / PinholeCamera{}.fx, 0, 2));
   ASSERT_GT(t.windows, 1000u);
