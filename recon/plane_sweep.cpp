@@ -16,6 +16,7 @@
 #include "geometry/option_check.h"
 #include "recon/opencv_image.h"
 #include "recon/pair_reconstruction.h"
+#include "recon/perspective_warp.h"
 #include "recon/rectified_stereo.h"
 
 namespace scenic {
@@ -138,10 +139,10 @@ void SweepTile(const cv::Mat& left, const cv::Mat& right, const std::vector<Eige
       continue;
     }
     const Eigen::Matrix3d ht = h * shift;
-    cv::Mat m(3, 3, CV_64F);
+    double m[9];
     for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) m.at<double>(a, b) = ht(a, b);
-    cv::warpPerspective(right, warped, m, left_tile.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 0);
+      for (int b = 0; b < 3; ++b) m[3 * a + b] = ht(a, b);
+    WarpPerspectiveLinear(right, m, left_tile.size(), &warped);  // cv::warpPerspective's values, faster
     cv::multiply(left_tile, warped, product);
     cv::integral(warped, sum, sq, CV_64F, CV_64F);
     cv::integral(product, cross, CV_64F);

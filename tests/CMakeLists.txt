@@ -28,6 +28,8 @@ scenic_test(recon triangulation_test scenic_recon)
 scenic_test(recon pair_reconstruction_test scenic_recon scenic_raycast)
 scenic_test(recon rectified_stereo_test scenic_recon scenic_raycast)
 scenic_test(recon plane_sweep_test scenic_recon scenic_raycast)
+scenic_test(recon perspective_warp_test scenic_recon ${OpenCV_LIBS})
+target_include_directories(perspective_warp_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 scenic_test(recon sweep_directions_test scenic_recon scenic_raycast)
 scenic_test(recon covisibility_test scenic_recon scenic_raycast)
 # Real photographs (not rendered) with known geometry: the sample data of Debian's opencv-doc.

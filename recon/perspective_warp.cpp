@@ -1,0 +1,139 @@
+#include "recon/perspective_warp.h"
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <stdexcept>
+
+#ifdef __AVX2__
+#include <immintrin.h>
+#endif
+
+namespace scenic {
+namespace {
+
+constexpr int kFractionBits = 5, kFractions = 1 << kFractionBits;  // OpenCV's INTER_BITS, INTER_TAB_SIZE
+constexpr int kBlockPixels = 32 * 32;                             // OpenCV's BLOCK_SZ^2
+
+// The fixed-point source coordinates (1/32 pixel) of a block's row: pixel x1 of the block is
+// (X0 + h00 x1, Y0 + h10 x1, W0 + h20 x1) homogeneous.
+void BlockCoordinates(const double h[9], double x0, double y0, double w0, int count, int* xs, int* ys) {
+  int x1 = 0;
+#ifdef __AVX2__
+  const __m256d h00 = _mm256_set1_pd(h[0]), h10 = _mm256_set1_pd(h[3]), h20 = _mm256_set1_pd(h[6]);
+  const __m256d vx0 = _mm256_set1_pd(x0), vy0 = _mm256_set1_pd(y0), vw0 = _mm256_set1_pd(w0);
+  const __m256d fractions = _mm256_set1_pd(kFractions), zero = _mm256_setzero_pd();
+  const __m256d lowest = _mm256_set1_pd(double(INT_MIN)), highest = _mm256_set1_pd(double(INT_MAX));
+  const __m256d four = _mm256_set1_pd(4);
+  __m256d column = _mm256_set_pd(3, 2, 1, 0);
+  for (; x1 + 4 <= count; x1 += 4, column = _mm256_add_pd(column, four)) {
+    __m256d w = _mm256_add_pd(vw0, _mm256_mul_pd(h20, column));
+    w = _mm256_and_pd(_mm256_cmp_pd(w, zero, _CMP_NEQ_UQ), _mm256_div_pd(fractions, w));
+    __m256d fx = _mm256_mul_pd(_mm256_add_pd(vx0, _mm256_mul_pd(h00, column)), w);
+    __m256d fy = _mm256_mul_pd(_mm256_add_pd(vy0, _mm256_mul_pd(h10, column)), w);
+    // std::max(INT_MIN, std::min(INT_MAX, f)) as the scalar loop below (a NaN becomes INT_MAX).
+    fx = _mm256_max_pd(_mm256_min_pd(fx, highest), lowest);
+    fy = _mm256_max_pd(_mm256_min_pd(fy, highest), lowest);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(xs + x1), _mm256_cvtpd_epi32(fx));  // nearest even
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(ys + x1), _mm256_cvtpd_epi32(fy));
+  }
+#endif
+  for (; x1 < count; ++x1) {
+    double w = w0 + h[6] * x1;
+    w = w != 0 ? kFractions / w : 0;
+    xs[x1] = int(std::lrint(std::max(double(INT_MIN), std::min(double(INT_MAX), (x0 + h[0] * x1) * w))));
+    ys[x1] = int(std::lrint(std::max(double(INT_MIN), std::min(double(INT_MAX), (y0 + h[3] * x1) * w))));
+  }
+}
+
+struct Source {
+  const float* pixels;
+  int step, width, height;  // step in floats
+};
+
+// The bilinear weights of a fixed-point coordinate's fractions, as OpenCV's float table holds them.
+struct Weights {
+  float w0, w1, w2, w3;
+};
+inline Weights FractionWeights(int x, int y) {
+  const float ax = float(x & (kFractions - 1)) * (1.f / kFractions), ay = float(y & (kFractions - 1)) * (1.f / kFractions);
+  return {(1.f - ay) * (1.f - ax), (1.f - ay) * ax, ay * (1.f - ax), ay * ax};
+}
+
+// One destination pixel from its fixed-point source coordinate, any position.
+float Sample(const Source& s, int x, int y) {
+  const int sx = std::clamp(x >> kFractionBits, SHRT_MIN, SHRT_MAX), sy = std::clamp(y >> kFractionBits, SHRT_MIN, SHRT_MAX);
+  if (sx >= s.width || sx + 1 < 0 || sy >= s.height || sy + 1 < 0) return 0;  // all four outside
+  const bool left = sx >= 0, right = sx + 1 < s.width, top = sy >= 0, bottom = sy + 1 < s.height;
+  const float* row = s.pixels + std::ptrdiff_t(sy) * s.step;
+  const float v0 = left && top ? row[sx] : 0.f, v1 = right && top ? row[sx + 1] : 0.f;
+  const float v2 = left && bottom ? row[s.step + sx] : 0.f, v3 = right && bottom ? row[s.step + sx + 1] : 0.f;
+  const Weights w = FractionWeights(x, y);
+  return v0 * w.w0 + v1 * w.w1 + v2 * w.w2 + v3 * w.w3;
+}
+
+// A block's row of destination pixels; where eight in a row have all four neighbours inside the
+// source, their offsets and weights are computed eight at a time (the reads stay scalar: gathers
+// were slower on our machines).
+void BlockRow(const Source& s, const int* xs, const int* ys, int count, float* out) {
+  int x1 = 0;
+#ifdef __AVX2__
+  const __m256i mask = _mm256_set1_epi32(kFractions - 1), none = _mm256_setzero_si256();
+  const __m256i last_x = _mm256_set1_epi32(s.width - 1), last_y = _mm256_set1_epi32(s.height - 1);
+  const __m256i short_min = _mm256_set1_epi32(SHRT_MIN), short_max = _mm256_set1_epi32(SHRT_MAX);
+  const __m256i step = _mm256_set1_epi32(s.step);
+  const __m256 scale = _mm256_set1_ps(1.f / kFractions), one = _mm256_set1_ps(1.f);
+  for (; x1 + 8 <= count; x1 += 8) {
+    const __m256i x = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(xs + x1));
+    const __m256i y = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(ys + x1));
+    const __m256i sx = _mm256_min_epi32(_mm256_max_epi32(_mm256_srai_epi32(x, kFractionBits), short_min), short_max);
+    const __m256i sy = _mm256_min_epi32(_mm256_max_epi32(_mm256_srai_epi32(y, kFractionBits), short_min), short_max);
+    // 0 <= sx < width - 1 and 0 <= sy < height - 1: remapBilinear's inlier test
+    const __m256i inside_x = _mm256_andnot_si256(_mm256_cmpgt_epi32(none, sx), _mm256_cmpgt_epi32(last_x, sx));
+    const __m256i inside_y = _mm256_andnot_si256(_mm256_cmpgt_epi32(none, sy), _mm256_cmpgt_epi32(last_y, sy));
+    if (_mm256_movemask_epi8(_mm256_and_si256(inside_x, inside_y)) != -1) {
+      for (int k = 0; k < 8; ++k) out[x1 + k] = Sample(s, xs[x1 + k], ys[x1 + k]);
+      continue;
+    }
+    const __m256 ax = _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_and_si256(x, mask)), scale);
+    const __m256 ay = _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_and_si256(y, mask)), scale);
+    const __m256 bx = _mm256_sub_ps(one, ax), by = _mm256_sub_ps(one, ay);
+    alignas(32) int offset[8];
+    alignas(32) float w0[8], w1[8], w2[8], w3[8];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(offset), _mm256_add_epi32(_mm256_mullo_epi32(sy, step), sx));
+    _mm256_store_ps(w0, _mm256_mul_ps(by, bx));
+    _mm256_store_ps(w1, _mm256_mul_ps(by, ax));
+    _mm256_store_ps(w2, _mm256_mul_ps(ay, bx));
+    _mm256_store_ps(w3, _mm256_mul_ps(ay, ax));
+    for (int k = 0; k < 8; ++k) {
+      const float* p = s.pixels + offset[k];
+      out[x1 + k] = p[0] * w0[k] + p[1] * w1[k] + p[s.step] * w2[k] + p[s.step + 1] * w3[k];
+    }
+  }
+#endif
+  for (; x1 < count; ++x1) out[x1] = Sample(s, xs[x1], ys[x1]);
+}
+
+}  // namespace
+
+void WarpPerspectiveLinear(const cv::Mat& src, const double h[9], cv::Size size, cv::Mat* dst) {
+  if (src.empty() || src.type() != CV_32FC1) throw std::invalid_argument("WarpPerspectiveLinear: the source must be a non-empty CV_32FC1 image");
+  if (size.width < 1 || size.height < 1) throw std::invalid_argument("WarpPerspectiveLinear: the destination must have at least one pixel");
+  for (int k = 0; k < 9; ++k)
+    if (!std::isfinite(h[k])) throw std::invalid_argument("WarpPerspectiveLinear: the homography is not finite");
+  dst->create(size, CV_32FC1);
+  const Source s{src.ptr<float>(0), int(src.step1()), src.cols, src.rows};
+  // OpenCV's block: 16 rows (fewer in a shorter image) by as many columns as make 1024 pixels.
+  const int block_columns = std::min(kBlockPixels / std::min(16, size.height), size.width);
+  int xs[kBlockPixels], ys[kBlockPixels];
+  for (int y = 0; y < size.height; ++y) {
+    float* out = dst->ptr<float>(y);
+    for (int x = 0; x < size.width; x += block_columns) {
+      const int count = std::min(block_columns, size.width - x);
+      BlockCoordinates(h, h[0] * x + h[1] * y + h[2], h[3] * x + h[4] * y + h[5], h[6] * x + h[7] * y + h[8], count, xs, ys);
+      BlockRow(s, xs, ys, count, out + x);
+    }
+  }
+}
+
+}  // namespace scenic
