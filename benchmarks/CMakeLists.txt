@@ -8,7 +8,8 @@ add_library(scenic_bench_room STATIC bench_room.cpp)
 scenic_stage_options(scenic_bench_room)
 target_link_libraries(scenic_bench_room PUBLIC scenic_geometry)
 scenic_benchmark(bench_raycast scenic_raycast scenic_bench_room)
-scenic_benchmark(bench_recon scenic_recon scenic_raycast)
+scenic_benchmark(bench_recon scenic_recon scenic_raycast ${OpenCV_LIBS})
+target_include_directories(bench_recon SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})  # BM_SweepPlaneTile's OpenCV path
 scenic_benchmark(bench_planning scenic_planning scenic_bench_room)
 # The stereo grid (reconstruction quality per pair geometry and matcher; not a timing benchmark).
 add_executable(stereo_grid stereo_grid.cpp)

@@ -10,10 +10,13 @@
 #include "benchmarks/ratio_summary.h"
 
 #include <benchmark/benchmark.h>
+#include <opencv2/imgproc.hpp>
 
 #include "geometry/scenes.h"
 #include "raycast/renderer.h"
+#include "recon/opencv_image.h"
 #include "recon/pair_reconstruction.h"
+#include "recon/perspective_warp.h"
 #include "recon/photometric.h"
 #include "recon/rectified_stereo.h"
 #include "recon/synthetic_sensor.h"
@@ -217,6 +220,37 @@ void BM_SimulatePair(benchmark::State& state) {
 }
 BENCHMARK(BM_SimulatePair)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The sweep's work for one tile (203 x 203 pixels: 48 x 48 windows of 15 x 15 at stride 4) and
+// one plane, on the benchmark pair's images under a homography of the wide pair's kind (a shift,
+// a slight rotation, perspective): impl 0 = as the sweep did it before (OpenCV's warpPerspective
+// of the float image, multiply, two integral images), impl 1 = WarpedWindowSums (the same bits).
+void BM_SweepPlaneTile(benchmark::State& state) {
+  const RoomPair& p = Pair();
+  const cv::Mat left8 = opencv::AsMat(p.left), right8 = opencv::AsMat(p.right);
+  cv::Mat left, right;
+  left8.convertTo(left, CV_32F);
+  right8.convertTo(right, CV_32F);
+  const double h[9] = {0.98, 0.02, 30, -0.01, 1.01, 5, 1e-5, 2e-5, 1};
+  const WindowGrid grid{cv::Rect(200, 120, 203, 203), 207, 127, 4, 48, 48, 7};
+  std::vector<WindowPairSums3> sums(48 * 48);
+  cv::Mat warped, product, sum, sq, cross;
+  for (auto _ : state) {
+    if (state.range(0) == 0) {
+      cv::warpPerspective(right, warped, cv::Mat(3, 3, CV_64F, const_cast<double*>(h)), grid.rect.size(),
+                          cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 0);
+      cv::multiply(left(grid.rect), warped, product);
+      cv::integral(warped, sum, sq, CV_64F, CV_64F);
+      cv::integral(product, cross, CV_64F);
+      benchmark::DoNotOptimize(cross.ptr<double>(100)[100]);
+    } else {
+      WarpedWindowSums(left8, PerspectiveWarp(right8, h, grid.rect.size()), grid, sums.data());
+      benchmark::DoNotOptimize(sums[100].ab);
+    }
+  }
+  state.SetItemsProcessed(std::int64_t(state.iterations()) * grid.rect.area());
+}
+BENCHMARK(BM_SweepPlaneTile)->ArgName("impl")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond)->UseRealTime();
+
 }  // namespace
 }  // namespace scenic
 
@@ -242,6 +276,8 @@ int main(int argc, char** argv) {
              "BM_PairByMatcher/matcher:6/real_time", "real_time", 0.0},
        Ratio{"sweep_fronto_parallel_over_sweep_time", "BM_PairByMatcher/matcher:9/real_time",
              "BM_PairByMatcher/matcher:6/real_time", "real_time", 0.0},
+       Ratio{"sweep_tile_opencv_over_ours_time", "BM_SweepPlaneTile/impl:0/real_time", "BM_SweepPlaneTile/impl:1/real_time",
+             "real_time", 0.0},
        Ratio{"wide_pair_families_over_fronto_parallel_time", "BM_SweepFamilies/families:2/real_time",
              "BM_SweepFamilies/families:0/real_time", "real_time", 0.0}});
 }

@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <climits>
+#include <cstdint>
 #include <cmath>
+#include <limits>
+#include <vector>
 #include <stdexcept>
 
 #ifdef __AVX2__
@@ -14,6 +17,7 @@ namespace {
 
 constexpr int kFractionBits = 5, kFractions = 1 << kFractionBits;  // OpenCV's INTER_BITS, INTER_TAB_SIZE
 constexpr int kBlockPixels = 32 * 32;                             // OpenCV's BLOCK_SZ^2
+constexpr std::int64_t kUnit = 1024;  // the weights' denominator: a warped 8-bit value is k / 1024, k an integer
 
 // The fixed-point source coordinates (1/32 pixel) of a block's row: pixel x1 of the block is
 // (X0 + h00 x1, Y0 + h10 x1, W0 + h20 x1) homogeneous.
@@ -47,8 +51,8 @@ void BlockCoordinates(const double h[9], double x0, double y0, double w0, int co
 }
 
 struct Source {
-  const float* pixels;
-  int step, width, height;  // step in floats
+  const std::uint8_t* pixels;
+  int step, width, height;  // step in bytes
 };
 
 // The bilinear weights of a fixed-point coordinate's fractions, as OpenCV's float table holds them.
@@ -65,9 +69,9 @@ float Sample(const Source& s, int x, int y) {
   const int sx = std::clamp(x >> kFractionBits, SHRT_MIN, SHRT_MAX), sy = std::clamp(y >> kFractionBits, SHRT_MIN, SHRT_MAX);
   if (sx >= s.width || sx + 1 < 0 || sy >= s.height || sy + 1 < 0) return 0;  // all four outside
   const bool left = sx >= 0, right = sx + 1 < s.width, top = sy >= 0, bottom = sy + 1 < s.height;
-  const float* row = s.pixels + std::ptrdiff_t(sy) * s.step;
-  const float v0 = left && top ? row[sx] : 0.f, v1 = right && top ? row[sx + 1] : 0.f;
-  const float v2 = left && bottom ? row[s.step + sx] : 0.f, v3 = right && bottom ? row[s.step + sx + 1] : 0.f;
+  const std::uint8_t* row = s.pixels + std::ptrdiff_t(sy) * s.step;
+  const float v0 = left && top ? float(row[sx]) : 0.f, v1 = right && top ? float(row[sx + 1]) : 0.f;
+  const float v2 = left && bottom ? float(row[s.step + sx]) : 0.f, v3 = right && bottom ? float(row[s.step + sx + 1]) : 0.f;
   const Weights w = FractionWeights(x, y);
   return v0 * w.w0 + v1 * w.w1 + v2 * w.w2 + v3 * w.w3;
 }
@@ -106,8 +110,8 @@ void BlockRow(const Source& s, const int* xs, const int* ys, int count, float* o
     _mm256_store_ps(w2, _mm256_mul_ps(ay, bx));
     _mm256_store_ps(w3, _mm256_mul_ps(ay, ax));
     for (int k = 0; k < 8; ++k) {
-      const float* p = s.pixels + offset[k];
-      out[x1 + k] = p[0] * w0[k] + p[1] * w1[k] + p[s.step] * w2[k] + p[s.step + 1] * w3[k];
+      const std::uint8_t* p = s.pixels + offset[k];
+      out[x1 + k] = float(p[0]) * w0[k] + float(p[1]) * w1[k] + float(p[s.step]) * w2[k] + float(p[s.step + 1]) * w3[k];
     }
   }
 #endif
@@ -116,23 +120,97 @@ void BlockRow(const Source& s, const int* xs, const int* ys, int count, float* o
 
 }  // namespace
 
-void WarpPerspectiveLinear(const cv::Mat& src, const double h[9], cv::Size size, cv::Mat* dst) {
-  if (src.empty() || src.type() != CV_32FC1) throw std::invalid_argument("WarpPerspectiveLinear: the source must be a non-empty CV_32FC1 image");
-  if (size.width < 1 || size.height < 1) throw std::invalid_argument("WarpPerspectiveLinear: the destination must have at least one pixel");
-  for (int k = 0; k < 9; ++k)
-    if (!std::isfinite(h[k])) throw std::invalid_argument("WarpPerspectiveLinear: the homography is not finite");
-  dst->create(size, CV_32FC1);
-  const Source s{src.ptr<float>(0), int(src.step1()), src.cols, src.rows};
+PerspectiveWarp::PerspectiveWarp(const cv::Mat& src, const double h[9], cv::Size size)
+    : size_(size) {
+  if (src.empty() || src.type() != CV_8UC1) throw std::invalid_argument("PerspectiveWarp: the source must be a non-empty CV_8UC1 image");
+  if (size.width < 1 || size.height < 1) throw std::invalid_argument("PerspectiveWarp: the destination must have at least one pixel");
+  for (int k = 0; k < 9; ++k) {
+    if (!std::isfinite(h[k])) throw std::invalid_argument("PerspectiveWarp: the homography is not finite");
+    h_[k] = h[k];
+  }
+  pixels_ = src.ptr<std::uint8_t>(0);
+  step_ = int(src.step[0]);
+  width_ = src.cols;
+  height_ = src.rows;
   // OpenCV's block: 16 rows (fewer in a shorter image) by as many columns as make 1024 pixels.
-  const int block_columns = std::min(kBlockPixels / std::min(16, size.height), size.width);
+  block_columns_ = std::min(kBlockPixels / std::min(16, size.height), size.width);
+}
+
+void PerspectiveWarp::Row(int y, float* out) const {
+  const Source s{pixels_, step_, width_, height_};
+  const double* h = h_;
   int xs[kBlockPixels], ys[kBlockPixels];
-  for (int y = 0; y < size.height; ++y) {
-    float* out = dst->ptr<float>(y);
-    for (int x = 0; x < size.width; x += block_columns) {
-      const int count = std::min(block_columns, size.width - x);
-      BlockCoordinates(h, h[0] * x + h[1] * y + h[2], h[3] * x + h[4] * y + h[5], h[6] * x + h[7] * y + h[8], count, xs, ys);
-      BlockRow(s, xs, ys, count, out + x);
+  for (int x = 0; x < size_.width; x += block_columns_) {
+    const int count = std::min(block_columns_, size_.width - x);
+    BlockCoordinates(h, h[0] * x + h[1] * y + h[2], h[3] * x + h[4] * y + h[5], h[6] * x + h[7] * y + h[8], count, xs, ys);
+    BlockRow(s, xs, ys, count, out + x);
+  }
+}
+
+void WarpPerspectiveLinear(const cv::Mat& src, const double h[9], cv::Size size, cv::Mat* dst) {
+  const PerspectiveWarp warp(src, h, size);
+  dst->create(size, CV_32FC1);
+  for (int y = 0; y < size.height; ++y) warp.Row(y, dst->ptr<float>(y));
+}
+
+void WarpedWindowSums(const cv::Mat& left, const PerspectiveWarp& warp, const WindowGrid& grid, WindowPairSums3* out) {
+  const cv::Rect& rect = grid.rect;
+  if (left.type() != CV_8UC1) throw std::invalid_argument("WarpedWindowSums: the left image must be CV_8UC1");
+  if ((rect & cv::Rect(0, 0, left.cols, left.rows)) != rect || rect.size() != warp.size() || rect.area() > (1 << 26))
+    throw std::invalid_argument("WarpedWindowSums: the rectangle must lie inside the left image, be the warp's size and hold at most 2^26 pixels");
+  if (grid.stride < 1 || grid.radius < 0 || grid.columns < 0 || grid.rows < 0)
+    throw std::invalid_argument("WarpedWindowSums: stride >= 1, radius >= 0, columns and rows >= 0");
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::fill(out, out + std::size_t(grid.columns) * std::size_t(grid.rows), WindowPairSums3{nan, nan, nan});
+  const int width = rect.width, r = grid.radius, side = 2 * r + 1;
+  // The last `side` rows' values per column (in slot row % side), in units of 2^-10 (b, a b) and
+  // 2^-20 (b^2): exact integers (see the header); their column sums over those rows; one grid row's
+  // prefix sums along the row.
+  const std::size_t w = std::size_t(width);
+  std::vector<std::int32_t> k_rows(std::size_t(side) * w), p_rows(std::size_t(side) * w);
+  std::vector<std::int64_t> kk_rows(std::size_t(side) * w);
+  std::vector<std::int64_t> k_column(w, 0), kk_column(w, 0), p_column(w, 0);
+  std::vector<std::int64_t> k_prefix(w + 1, 0), kk_prefix(w + 1, 0), p_prefix(w + 1, 0);
+  std::vector<float> warped(w);
+  int j = 0;  // the next grid row to sum
+  while (j < grid.rows && grid.v0 + j * grid.stride - r - rect.y < 0) ++j;  // its window starts above the rectangle
+  for (int y = 0; y < rect.height && j < grid.rows; ++y) {
+    warp.Row(y, warped.data());
+    const std::uint8_t* a = left.ptr<std::uint8_t>(rect.y + y) + rect.x;
+    const std::size_t slot = std::size_t(y % side) * w;
+    std::int32_t* k = k_rows.data() + slot;
+    std::int32_t* p = p_rows.data() + slot;
+    std::int64_t* kk = kk_rows.data() + slot;
+    if (y >= side)  // the row leaving the windows
+      for (std::size_t x = 0; x < w; ++x) {
+        k_column[x] -= k[x];
+        kk_column[x] -= kk[x];
+        p_column[x] -= p[x];
+      }
+    for (std::size_t x = 0; x < w; ++x) {
+      const float b = warped[x];
+      k[x] = std::int32_t(b * float(kUnit));               // b = k / 1024 exactly
+      p[x] = std::int32_t(float(a[x]) * b * float(kUnit));  // the float product, as cv::multiply's
+      kk[x] = std::int64_t(k[x]) * k[x];
+      k_column[x] += k[x];
+      kk_column[x] += kk[x];
+      p_column[x] += p[x];
     }
+    if (y + 1 < side || grid.v0 + j * grid.stride + r - rect.y != y) continue;  // no window ends on this row
+    for (std::size_t x = 0; x < w; ++x) {
+      k_prefix[x + 1] = k_prefix[x] + k_column[x];
+      kk_prefix[x + 1] = kk_prefix[x] + kk_column[x];
+      p_prefix[x + 1] = p_prefix[x] + p_column[x];
+    }
+    for (; j < grid.rows && grid.v0 + j * grid.stride + r - rect.y == y; ++j)
+      for (int i = 0; i < grid.columns; ++i) {
+        const int x0 = grid.u0 + i * grid.stride - r - rect.x, x1 = x0 + side;  // prefix indices
+        if (x0 < 0 || x1 > width) continue;
+        WindowPairSums3& o = out[std::size_t(j) * std::size_t(grid.columns) + std::size_t(i)];
+        o.b = double(k_prefix[std::size_t(x1)] - k_prefix[std::size_t(x0)]) / kUnit;
+        o.bb = double(kk_prefix[std::size_t(x1)] - kk_prefix[std::size_t(x0)]) / (double(kUnit) * kUnit);
+        o.ab = double(p_prefix[std::size_t(x1)] - p_prefix[std::size_t(x0)]) / kUnit;
+      }
   }
 }
 

@@ -24,11 +24,15 @@ namespace {
 
 constexpr double kFlatVariance = 1e-6;  // gray levels^2, as PatchZncc
 
-// ZNCC from window sums (n samples): NaN when either window is flat.
-double ZnccFromSums(double n, double sa, double saa, double sb, double sbb, double sab) {
-  const double var_a = saa - sa * sa / n, var_b = sbb - sb * sb / n;
+// ZNCC from window sums (n samples), the left window's variance term var_a = saa - sa^2 / n given
+// (the sweep computes it once per pixel, not per plane): NaN when either window is flat.
+double ZnccFromLeftVariance(double n, double sa, double var_a, double sb, double sbb, double sab) {
+  const double var_b = sbb - sb * sb / n;
   if (!(var_a > kFlatVariance * n && var_b > kFlatVariance * n)) return NAN;
   return (sab - sa * sb / n) / std::sqrt(var_a * var_b);
+}
+double ZnccFromSums(double n, double sa, double saa, double sb, double sbb, double sab) {
+  return ZnccFromLeftVariance(n, sa, saa - sa * sa / n, sb, sbb, sab);
 }
 
 // The sums of a window pair sample by sample (a left value a, its right value b), for ZnccFromSums.
@@ -81,12 +85,12 @@ struct Grid {
 
 // The left window's sums per grid pixel (NaN where the window leaves the left image).
 struct LeftWindows {
-  std::vector<double> sum, sum_sq;
+  std::vector<double> sum, sum_sq, variance;  // variance: sum_sq - sum^2 / n, ZnccFromLeftVariance's
 };
 LeftWindows LeftWindowSums(const cv::Mat& left, const Grid& g) {
   cv::Mat sum, sq;
   cv::integral(left, sum, sq, CV_64F, CV_64F);
-  LeftWindows w{std::vector<double>(std::size_t(g.columns) * std::size_t(g.rows), NAN), {}};
+  LeftWindows w{std::vector<double>(std::size_t(g.columns) * std::size_t(g.rows), NAN), {}, {}};
   w.sum_sq = w.sum;
   for (int j = 0; j < g.rows; ++j)
     for (int i = 0; i < g.columns; ++i) {
@@ -96,6 +100,9 @@ LeftWindows LeftWindowSums(const cv::Mat& left, const Grid& g) {
       w.sum[k] = WindowSum(sum, u - r, v - r, u + r, v + r);
       w.sum_sq[k] = WindowSum(sq, u - r, v - r, u + r, v + r);
     }
+  const double n = double((2 * g.radius + 1) * (2 * g.radius + 1));
+  w.variance.resize(w.sum.size());
+  for (std::size_t k = 0; k < w.sum.size(); ++k) w.variance[k] = w.sum_sq[k] - w.sum[k] * w.sum[k] / n;
   return w;
 }
 
@@ -106,14 +113,15 @@ struct Tile {
 };
 
 // One tile through its planes, in plane order: the right image warped into the tile's part of the
-// left view (with the windows' margin), and each grid pixel's window scored.
+// left view (with the windows' margin), and each grid pixel's window scored (WarpedWindowSums:
+// the window sums of the warped tile in one pass).
 void SweepTile(const cv::Mat& left, const cv::Mat& right, const std::vector<Eigen::Matrix3d>& homographies, const Grid& g,
                const LeftWindows& lw, const Tile& t, double min_zncc, std::vector<SweepCurve>* curves) {
   const int r = g.radius;
   const int x0 = std::max(0, g.U(t.i0) - r), x1 = std::min(left.cols - 1, g.U(t.i1 - 1) + r);
   const int y0 = std::max(0, g.V(t.j0) - r), y1 = std::min(left.rows - 1, g.V(t.j1 - 1) + r);
-  const cv::Mat left_tile = left(cv::Range(y0, y1 + 1), cv::Range(x0, x1 + 1));
-  cv::Mat warped, product, sum, sq, cross;
+  const WindowGrid windows{cv::Rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1), g.U(t.i0), g.V(t.j0), g.stride, t.i1 - t.i0, t.j1 - t.j0, r};
+  std::vector<WindowPairSums3> sums(std::size_t(windows.columns) * std::size_t(windows.rows));
   Eigen::Matrix3d shift = Eigen::Matrix3d::Identity();
   shift(0, 2) = x0;  // tile pixel (x, y) is left pixel (x + x0, y + y0)
   shift(1, 2) = y0;
@@ -142,22 +150,17 @@ void SweepTile(const cv::Mat& left, const cv::Mat& right, const std::vector<Eige
     double m[9];
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 3; ++b) m[3 * a + b] = ht(a, b);
-    WarpPerspectiveLinear(right, m, left_tile.size(), &warped);  // cv::warpPerspective's values, faster
-    cv::multiply(left_tile, warped, product);
-    cv::integral(warped, sum, sq, CV_64F, CV_64F);
-    cv::integral(product, cross, CV_64F);
+    WarpedWindowSums(left, PerspectiveWarp(right, m, windows.rect.size()), windows, sums.data());
     for (int j = t.j0; j < t.j1; ++j)
       for (int i = t.i0; i < t.i1; ++i) {
         const std::size_t k = std::size_t(j) * std::size_t(g.columns) + std::size_t(i);
         SweepCurve& curve = (*curves)[k];
-        const int u = g.U(i), v = g.V(j);
-        if (std::isnan(lw.sum[k]) || !window_inside(u, v)) {
+        if (std::isnan(lw.sum[k]) || !window_inside(g.U(i), g.V(j))) {
           curve.Add(NAN, false, min_zncc);
           continue;
         }
-        const int a = u - r - x0, b = v - r - y0, c = u + r - x0, d = v + r - y0;
-        const double sb = WindowSum(sum, a, b, c, d), sbb = WindowSum(sq, a, b, c, d), sab = WindowSum(cross, a, b, c, d);
-        curve.Add(float(ZnccFromSums(n, lw.sum[k], lw.sum_sq[k], sb, sbb, sab)), true, min_zncc);
+        const WindowPairSums3& s = sums[std::size_t(j - t.j0) * std::size_t(windows.columns) + std::size_t(i - t.i0)];
+        curve.Add(float(ZnccFromLeftVariance(n, lw.sum[k], lw.variance[k], s.b, s.bb, s.ab)), true, min_zncc);
       }
   }
 }
@@ -478,9 +481,9 @@ PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Po
   sweep.stride = g.stride;
   sweep.columns = g.columns;
   sweep.rows = g.rows;
-  cv::Mat a, b;
-  opencv::AsMat(left).convertTo(a, CV_32F);
-  opencv::AsMat(right).convertTo(b, CV_32F);
+  const cv::Mat left8 = opencv::AsMat(left), right8 = opencv::AsMat(right);
+  cv::Mat a;
+  left8.convertTo(a, CV_32F);
   std::vector<Eigen::Matrix3d> homographies;
   const PlaneHomographies homography(left_pose, right_pose, camera);
   for (const double rho : sweep.inverse_distances) homographies.push_back(homography.Of(normal, 1 / rho));
@@ -494,7 +497,7 @@ PlaneSweep SweepOnPlanes(const GrayImage& left, const GrayImage& right, const Po
       if (facing[k] < kMinFacing) lw.sum[k] = NAN;  // its ray does not meet the planes: not swept
     }
   std::vector<SweepCurve> curves(pixels);
-  tbb::parallel_for(0, int(tiles.size()), [&](int t) { SweepTile(a, b, homographies, g, lw, tiles[std::size_t(t)], rules.min_zncc, &curves); });
+  tbb::parallel_for(0, int(tiles.size()), [&](int t) { SweepTile(left8, right8, homographies, g, lw, tiles[std::size_t(t)], rules.min_zncc, &curves); });
   sweep.status.assign(pixels, SweepStatus::kNoMatch);
   sweep.depth.assign(pixels, NAN);
   sweep.score.assign(pixels, NAN);
