@@ -82,7 +82,7 @@ float Sample(const Source& s, int x, int y) {
 void BlockRow(const Source& s, const int* xs, const int* ys, int count, float* out) {
   int x1 = 0;
 #ifdef __AVX2__
-  const __m256i mask = _mm256_set1_epi32(kFractions - 1), none = _mm256_setzero_si256();
+  const __m256i mask = _mm256_set1_epi32(kFractions - 1), none = _mm256_setzero_si256(), minus_one = _mm256_set1_epi32(-1);
   const __m256i last_x = _mm256_set1_epi32(s.width - 1), last_y = _mm256_set1_epi32(s.height - 1);
   const __m256i short_min = _mm256_set1_epi32(SHRT_MIN), short_max = _mm256_set1_epi32(SHRT_MAX);
   const __m256i step = _mm256_set1_epi32(s.step);
@@ -96,6 +96,14 @@ void BlockRow(const Source& s, const int* xs, const int* ys, int count, float* o
     const __m256i inside_x = _mm256_andnot_si256(_mm256_cmpgt_epi32(none, sx), _mm256_cmpgt_epi32(last_x, sx));
     const __m256i inside_y = _mm256_andnot_si256(_mm256_cmpgt_epi32(none, sy), _mm256_cmpgt_epi32(last_y, sy));
     if (_mm256_movemask_epi8(_mm256_and_si256(inside_x, inside_y)) != -1) {
+      // all four neighbours outside the source (Sample's first test): sx >= width, sx + 1 < 0, ...
+      const __m256i outside = _mm256_or_si256(
+          _mm256_or_si256(_mm256_cmpgt_epi32(sx, last_x), _mm256_cmpgt_epi32(minus_one, sx)),
+          _mm256_or_si256(_mm256_cmpgt_epi32(sy, last_y), _mm256_cmpgt_epi32(minus_one, sy)));
+      if (_mm256_movemask_epi8(outside) == -1) {
+        _mm256_storeu_ps(out + x1, _mm256_setzero_ps());
+        continue;
+      }
       for (int k = 0; k < 8; ++k) out[x1 + k] = Sample(s, xs[x1 + k], ys[x1 + k]);
       continue;
     }
@@ -212,6 +220,34 @@ void WarpedWindowSums(const cv::Mat& left, const PerspectiveWarp& warp, const Wi
         o.ab = double(p_prefix[std::size_t(x1)] - p_prefix[std::size_t(x0)]) / kUnit;
       }
   }
+}
+
+double ZnccFromLeftVariance(double n, double flat_variance, double sa, double var_a, double sb, double sbb, double sab) {
+  const double var_b = sbb - sb * sb / n;
+  if (!(var_a > flat_variance * n && var_b > flat_variance * n)) return std::numeric_limits<double>::quiet_NaN();
+  return (sab - sa * sb / n) / std::sqrt(var_a * var_b);
+}
+
+void ZnccRow(double n, double flat_variance, const double* sa, const double* var_a, const WindowPairSums3* sums, int count,
+             float* out) {
+  int i = 0;
+#ifdef __AVX2__
+  const __m256d vn = _mm256_set1_pd(n), flat = _mm256_set1_pd(flat_variance * n);
+  const __m256d nan = _mm256_set1_pd(std::numeric_limits<double>::quiet_NaN());
+  for (; i + 4 <= count; i += 4) {
+    const WindowPairSums3* s = sums + i;
+    const __m256d b = _mm256_set_pd(s[3].b, s[2].b, s[1].b, s[0].b);
+    const __m256d bb = _mm256_set_pd(s[3].bb, s[2].bb, s[1].bb, s[0].bb);
+    const __m256d ab = _mm256_set_pd(s[3].ab, s[2].ab, s[1].ab, s[0].ab);
+    const __m256d a = _mm256_loadu_pd(sa + i), va = _mm256_loadu_pd(var_a + i);
+    const __m256d vb = _mm256_sub_pd(bb, _mm256_div_pd(_mm256_mul_pd(b, b), vn));
+    const __m256d flat_enough = _mm256_and_pd(_mm256_cmp_pd(va, flat, _CMP_GT_OQ), _mm256_cmp_pd(vb, flat, _CMP_GT_OQ));
+    const __m256d z = _mm256_div_pd(_mm256_sub_pd(ab, _mm256_div_pd(_mm256_mul_pd(a, b), vn)), _mm256_sqrt_pd(_mm256_mul_pd(va, vb)));
+    _mm_storeu_ps(out + i, _mm256_cvtpd_ps(_mm256_blendv_pd(nan, z, flat_enough)));
+  }
+#endif
+  for (; i < count; ++i)
+    out[i] = float(ZnccFromLeftVariance(n, flat_variance, sa[i], var_a[i], sums[i].b, sums[i].bb, sums[i].ab));
 }
 
 }  // namespace scenic

@@ -83,4 +83,14 @@ struct WindowPairSums3 {
 // it, not the warp's size or over 2^26 pixels, or stride < 1, radius < 0, columns < 0 or rows < 0.
 void WarpedWindowSums(const cv::Mat& left, const PerspectiveWarp& warp, const WindowGrid& grid, WindowPairSums3* out);
 
+// ZNCC of a window pair from its sums over n samples, the left window's variance term
+// var_a = saa - sa^2 / n given (the sweep computes it once per pixel, not per plane): NaN where
+// either window's variance term is at most flat_variance n.
+double ZnccFromLeftVariance(double n, double flat_variance, double sa, double var_a, double sb, double sbb, double sab);
+// The same for `count` windows, as floats (out[i] = float(ZnccFromLeftVariance(.., sa[i], var_a[i],
+// sums[i]..))), four at a time with AVX2: the same IEEE operations per lane (no multiply feeds an
+// add, so nothing to fuse), hence the same bits; the oracle test compares the two.
+void ZnccRow(double n, double flat_variance, const double* sa, const double* var_a, const WindowPairSums3* sums, int count,
+             float* out);
+
 }  // namespace scenic

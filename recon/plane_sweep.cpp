@@ -24,15 +24,9 @@ namespace {
 
 constexpr double kFlatVariance = 1e-6;  // gray levels^2, as PatchZncc
 
-// ZNCC from window sums (n samples), the left window's variance term var_a = saa - sa^2 / n given
-// (the sweep computes it once per pixel, not per plane): NaN when either window is flat.
-double ZnccFromLeftVariance(double n, double sa, double var_a, double sb, double sbb, double sab) {
-  const double var_b = sbb - sb * sb / n;
-  if (!(var_a > kFlatVariance * n && var_b > kFlatVariance * n)) return NAN;
-  return (sab - sa * sb / n) / std::sqrt(var_a * var_b);
-}
+// ZNCC from window sums (n samples): NaN when either window is flat.
 double ZnccFromSums(double n, double sa, double saa, double sb, double sbb, double sab) {
-  return ZnccFromLeftVariance(n, sa, saa - sa * sa / n, sb, sbb, sab);
+  return ZnccFromLeftVariance(n, kFlatVariance, sa, saa - sa * sa / n, sb, sbb, sab);
 }
 
 // The sums of a window pair sample by sample (a left value a, its right value b), for ZnccFromSums.
@@ -122,6 +116,7 @@ void SweepTile(const cv::Mat& left, const cv::Mat& right, const std::vector<Eige
   const int y0 = std::max(0, g.V(t.j0) - r), y1 = std::min(left.rows - 1, g.V(t.j1 - 1) + r);
   const WindowGrid windows{cv::Rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1), g.U(t.i0), g.V(t.j0), g.stride, t.i1 - t.i0, t.j1 - t.j0, r};
   std::vector<WindowPairSums3> sums(std::size_t(windows.columns) * std::size_t(windows.rows));
+  std::vector<float> scores(std::size_t(windows.columns));  // one grid row's, on one plane
   Eigen::Matrix3d shift = Eigen::Matrix3d::Identity();
   shift(0, 2) = x0;  // tile pixel (x, y) is left pixel (x + x0, y + y0)
   shift(1, 2) = y0;
@@ -151,17 +146,16 @@ void SweepTile(const cv::Mat& left, const cv::Mat& right, const std::vector<Eige
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 3; ++b) m[3 * a + b] = ht(a, b);
     WarpedWindowSums(left, PerspectiveWarp(right, m, windows.rect.size()), windows, sums.data());
-    for (int j = t.j0; j < t.j1; ++j)
+    for (int j = t.j0; j < t.j1; ++j) {
+      const std::size_t row = std::size_t(j) * std::size_t(g.columns) + std::size_t(t.i0);
+      ZnccRow(n, kFlatVariance, lw.sum.data() + row, lw.variance.data() + row,
+              sums.data() + std::size_t(j - t.j0) * std::size_t(windows.columns), windows.columns, scores.data());
       for (int i = t.i0; i < t.i1; ++i) {
-        const std::size_t k = std::size_t(j) * std::size_t(g.columns) + std::size_t(i);
-        SweepCurve& curve = (*curves)[k];
-        if (std::isnan(lw.sum[k]) || !window_inside(g.U(i), g.V(j))) {
-          curve.Add(NAN, false, min_zncc);
-          continue;
-        }
-        const WindowPairSums3& s = sums[std::size_t(j - t.j0) * std::size_t(windows.columns) + std::size_t(i - t.i0)];
-        curve.Add(float(ZnccFromLeftVariance(n, lw.sum[k], lw.variance[k], s.b, s.bb, s.ab)), true, min_zncc);
+        const std::size_t k = row + std::size_t(i - t.i0);
+        const bool scored = !std::isnan(lw.sum[k]) && window_inside(g.U(i), g.V(j));
+        (*curves)[k].Add(scored ? scores[std::size_t(i - t.i0)] : NAN, scored, min_zncc);
       }
+    }
   }
 }
 

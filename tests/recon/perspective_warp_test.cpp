@@ -199,6 +199,49 @@ TEST(PerspectiveWarpTest, WindowSumsHandComputed) {
   EXPECT_THROW(WarpedWindowSums(left, PerspectiveWarp(right, identity, cv::Size(5, 5)), g, &out), std::invalid_argument);
 }
 
+// ZNCC by hand: windows a = (1, 2, 3) against b = 2 a + 1 (correlation 1) and against b = -a (-1);
+// a flat right window (NaN).
+TEST(PerspectiveWarpTest, ZnccFromLeftVarianceHandComputed) {
+  const double n = 3, sa = 6, saa = 14, var_a = saa - sa * sa / n;  // 2
+  EXPECT_DOUBLE_EQ(ZnccFromLeftVariance(n, 1e-6, sa, var_a, 15, 83, 34), 1.0);    // b = 3, 5, 7
+  EXPECT_DOUBLE_EQ(ZnccFromLeftVariance(n, 1e-6, sa, var_a, -6, 14, -14), -1.0);  // b = -1, -2, -3
+  EXPECT_TRUE(std::isnan(ZnccFromLeftVariance(n, 1e-6, sa, var_a, 12, 48, 24)));  // b = 4, 4, 4
+}
+
+// The four-at-a-time ZnccRow against the scalar function, bit for bit, on random sums of real
+// windows (some flat on either side, some NaN: windows leaving the rectangle), every row length
+// from 0 to 13 (the scalar tail).
+TEST(PerspectiveWarpTest, ZnccRowEqualsTheScalarZnccBitForBit) {
+  std::mt19937 rng(13);
+  std::uniform_int_distribution<int> gray(0, 255), coin(0, 9);
+  const double n = 9;
+  for (int c = 0; c < 2000; ++c) {
+    const int count = c % 14;
+    std::vector<double> sa(static_cast<std::size_t>(count)), var_a(static_cast<std::size_t>(count));
+    std::vector<WindowPairSums3> sums(static_cast<std::size_t>(count));
+    for (int i = 0; i < count; ++i) {
+      double s = 0, ss = 0, b = 0, bb = 0, ab = 0;
+      const int flat = coin(rng);  // 0: the left window flat, 1: the right one, 2: NaN sums
+      const int a0 = gray(rng), b0 = gray(rng);
+      for (int k = 0; k < 9; ++k) {
+        const double a = flat == 0 ? a0 : gray(rng), v = flat == 1 ? b0 : gray(rng) + gray(rng) / 1024.0;
+        s += a, ss += a * a, b += v, bb += v * v, ab += a * v;
+      }
+      sa[std::size_t(i)] = s;
+      var_a[std::size_t(i)] = ss - s * s / n;
+      sums[std::size_t(i)] = flat == 2 ? WindowPairSums3{NAN, NAN, NAN} : WindowPairSums3{b, bb, ab};
+    }
+    std::vector<float> row(static_cast<std::size_t>(count));
+    ZnccRow(n, 1e-6, sa.data(), var_a.data(), sums.data(), count, row.data());
+    for (int i = 0; i < count; ++i) {
+      const std::size_t k = std::size_t(i);
+      const float scalar = float(ZnccFromLeftVariance(n, 1e-6, sa[k], var_a[k], sums[k].b, sums[k].bb, sums[k].ab));
+      ASSERT_TRUE(std::memcmp(&scalar, &row[k], sizeof(float)) == 0 || (std::isnan(scalar) && std::isnan(row[k])))
+          << "case " << c << ", window " << i << ": " << scalar << " vs " << row[k];
+    }
+  }
+}
+
 TEST(PerspectiveWarpTest, RefusesBadInputAndLeavesTheDestinationAlone) {
   const cv::Mat gray_float(4, 4, CV_32FC1, cv::Scalar(1));
   const cv::Mat src(4, 4, CV_8UC1, cv::Scalar(1));
