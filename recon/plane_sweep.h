@@ -31,7 +31,6 @@
 #include <cstdint>
 #include <optional>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -296,5 +295,14 @@ bool GapIsOcclusion(const std::vector<double>& plane_index, int columns, int row
 // window is flat (variance under 1e-6 gray levels^2).
 double WarpedWindowZncc(const GrayImage& left, const Eigen::Vector2i& p, const GrayImage& right,
                         const Eigen::Matrix3d& h, int radius);
+
+// WarpedWindowZncc, faster (the sweep's sub-plane check): the window's four corners decide whether
+// every sample lies inside the right image and in front of its camera (the third coordinate is
+// affine in the pixel, so positive at the corners means positive over the square; the image of the
+// square is then a convex quadrilateral, inside the convex image when its corners are), and the
+// homography advances by its first column along a row instead of a product per sample. The same
+// value up to rounding (the oracle tests compare the sweep's scores with WarpedWindowZncc).
+double FastWarpedWindowZncc(const GrayImage& left, const Eigen::Vector2i& p, const GrayImage& right,
+                            const Eigen::Matrix3d& h, int radius);
 
 }  // namespace scenic

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <optional>
 #include <random>
 #include <stdexcept>
@@ -567,6 +568,79 @@ TEST(PlaneSweepTest, HolesOnOneSurfaceAreNotOcclusions) {
   // 27.2 k (202 per hole). Asserted: at least half the rings.
   EXPECT_GT(kept_across, kept_everywhere + 12 * 88) << "rule everywhere: " << kept_everywhere;
   EXPECT_LE(gross_across, gross_everywhere + kept_across / 1000);
+}
+
+// The sweep's former sub-plane score, one sample at a time (the oracle of the vectorised rows of
+// FastWarpedWindowZncc: compiled with the same flags, the same expression must give the same bits).
+double OneSampleAtATimeZncc(const GrayImage& left, const Eigen::Vector2i& p, const GrayImage& right, const Eigen::Matrix3d& h,
+                            int radius) {
+  const int u0 = p.x() - radius, v0 = p.y() - radius, u1 = p.x() + radius, v1 = p.y() + radius;
+  if (u0 < 0 || v0 < 0 || u1 >= left.width || v1 >= left.height) return NAN;
+  for (const int u : {u0, u1})
+    for (const int v : {v0, v1}) {
+      const Eigen::Vector3d x = h * Eigen::Vector3d(u, v, 1.0);
+      if (!(x.z() > 0)) return NAN;
+      const double qx = x.x() / x.z(), qy = x.y() / x.z();
+      if (!(qx >= 0 && qy >= 0 && qx <= right.width - 1 && qy <= right.height - 1)) return NAN;
+    }
+  const Eigen::Vector3d step = h.col(0);
+  const std::uint8_t* image = right.pixels.data();
+  const int width = right.width;
+  double sa = 0, saa = 0, sb = 0, sbb = 0, sab = 0;
+  for (int v = v0; v <= v1; ++v) {
+    Eigen::Vector3d x = h * Eigen::Vector3d(u0, v, 1.0);
+    const std::uint8_t* row = left.pixels.data() + std::size_t(v) * std::size_t(left.width);
+    for (int u = u0; u <= u1; ++u, x += step) {
+      const double w = 1 / x.z(), qx = x.x() * w, qy = x.y() * w;
+      const int ix = std::clamp(int(qx), 0, width - 2), iy = std::clamp(int(qy), 0, right.height - 2);
+      const double fx = qx - ix, fy = qy - iy;
+      const std::uint8_t* top = image + std::size_t(iy) * std::size_t(width) + std::size_t(ix);
+      const std::uint8_t* bottom = top + width;
+      const double a = row[u], b = (1 - fy) * ((1 - fx) * top[0] + fx * top[1]) + fy * ((1 - fx) * bottom[0] + fx * bottom[1]);
+      sa += a;
+      saa += a * a;
+      sb += b;
+      sbb += b * b;
+      sab += a * b;
+    }
+  }
+  const double n = double((2 * radius + 1) * (2 * radius + 1));
+  const double var_a = saa - sa * sa / n, var_b = sbb - sb * sb / n;
+  if (!(var_a > 1e-6 * n && var_b > 1e-6 * n)) return NAN;
+  return (sab - sa * sb / n) / std::sqrt(var_a * var_b);
+}
+
+// The sub-plane check's fast score against the one-sample-at-a-time code bit for bit and against
+// WarpedWindowZncc within rounding, on random textures and homographies (windows inside, across the
+// right image's border, behind its camera: NaN), radii 1-9 (over 7: rows longer than the vector
+// path's 16 samples).
+TEST(FastWarpedWindowZnccTest, EqualsTheOneSampleLoopBitForBitAndTheOracleWithinRounding) {
+  std::mt19937 rng(21);
+  std::uniform_int_distribution<int> gray(0, 255);
+  GrayImage left{160, 120, std::vector<std::uint8_t>(160 * 120)}, right = left;
+  for (auto& v : left.pixels) v = std::uint8_t(gray(rng));
+  for (auto& v : right.pixels) v = std::uint8_t(gray(rng));
+  std::uniform_real_distribution<double> unit(-1, 1);
+  std::uniform_int_distribution<int> column(0, 159), row(0, 119), radius(1, 9);
+  int scored = 0, refused = 0;
+  for (int c = 0; c < 4000; ++c) {
+    const Eigen::Vector2i p(column(rng), row(rng));
+    Eigen::Matrix3d h;
+    h << 1 + 0.2 * unit(rng), 0.2 * unit(rng), 20 * unit(rng), 0.2 * unit(rng), 1 + 0.2 * unit(rng), 20 * unit(rng),
+        2e-3 * unit(rng), 2e-3 * unit(rng), 1 + 0.1 * unit(rng);
+    const int r = c < 3000 ? 7 : radius(rng);
+    const double fast = FastWarpedWindowZncc(left, p, right, h, r), slow = OneSampleAtATimeZncc(left, p, right, h, r);
+    if (std::isnan(slow)) {
+      EXPECT_TRUE(std::isnan(fast));
+      ++refused;
+      continue;
+    }
+    ASSERT_EQ(std::memcmp(&fast, &slow, sizeof(double)), 0) << "case " << c << ", radius " << r << ": " << fast << " vs " << slow;
+    EXPECT_NEAR(fast, WarpedWindowZncc(left, p, right, h, r), 1e-9);
+    ++scored;
+  }
+  EXPECT_GT(scored, 1000);
+  EXPECT_GT(refused, 1000);
 }
 
 TEST(PlaneSweepTest, BadInputThrows) {
