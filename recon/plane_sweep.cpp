@@ -79,26 +79,25 @@ struct Grid {
   int V(int j) const { return stride / 2 + j * stride; }
 };
 
-// The left window's sums per grid pixel (NaN where the window leaves the left image).
+// The left window's sum and variance term (sum of squares - sum^2 / n, ZnccFromLeftVariance's) per
+// grid pixel (NaN where the window leaves the left image).
 struct LeftWindows {
-  std::vector<double> sum, sum_sq, variance;  // variance: sum_sq - sum^2 / n, ZnccFromLeftVariance's
+  std::vector<double> sum, variance;
 };
 LeftWindows LeftWindowSums(const cv::Mat& left, const Grid& g) {
   cv::Mat sum, sq;
   cv::integral(left, sum, sq, CV_64F, CV_64F);
-  LeftWindows w{std::vector<double>(std::size_t(g.columns) * std::size_t(g.rows), NAN), {}, {}};
-  w.sum_sq = w.sum;
+  LeftWindows w{std::vector<double>(std::size_t(g.columns) * std::size_t(g.rows), NAN), {}};
+  w.variance = w.sum;
+  const double n = double((2 * g.radius + 1) * (2 * g.radius + 1));
   for (int j = 0; j < g.rows; ++j)
     for (int i = 0; i < g.columns; ++i) {
       const int u = g.U(i), v = g.V(j), r = g.radius;
       if (u - r < 0 || v - r < 0 || u + r >= left.cols || v + r >= left.rows) continue;
       const std::size_t k = std::size_t(j) * std::size_t(g.columns) + std::size_t(i);
       w.sum[k] = WindowSum(sum, u - r, v - r, u + r, v + r);
-      w.sum_sq[k] = WindowSum(sq, u - r, v - r, u + r, v + r);
+      w.variance[k] = WindowSum(sq, u - r, v - r, u + r, v + r) - w.sum[k] * w.sum[k] / n;
     }
-  const double n = double((2 * g.radius + 1) * (2 * g.radius + 1));
-  w.variance.resize(w.sum.size());
-  for (std::size_t k = 0; k < w.sum.size(); ++k) w.variance[k] = w.sum_sq[k] - w.sum[k] * w.sum[k] / n;
   return w;
 }
 
@@ -420,6 +419,7 @@ inline double RightSample(const GrayImage& right, const Eigen::Vector3d& x) {
 // multiply-adds as the scalar code (the oracle test compares them bit for bit); the reads scalar.
 using Double4 = double __attribute__((vector_size(32)));
 using Int4 = std::int32_t __attribute__((vector_size(16)));
+// out holds 16 values (those past count are written and meaningless).
 void RightSamplesRow(const GrayImage& right, Eigen::Vector3d x, const Eigen::Vector3d& step, int count, double* out) {
   alignas(32) double xs[16], ys[16], zs[16];
   for (int k = 0; k < count; ++k, x += step) {
@@ -435,7 +435,6 @@ void RightSamplesRow(const GrayImage& right, Eigen::Vector3d x, const Eigen::Vec
   const int width = right.width;
   const Int4 zero = {0, 0, 0, 0}, last_x = {width - 2, width - 2, width - 2, width - 2};
   const Int4 last_y = {right.height - 2, right.height - 2, right.height - 2, right.height - 2};
-  alignas(32) double samples[16];
   for (int k = 0; k < count; k += 4) {
     Double4 px, py, pz;
     std::memcpy(&px, xs + k, sizeof(px));
@@ -457,9 +456,8 @@ void RightSamplesRow(const GrayImage& right, Eigen::Vector3d x, const Eigen::Vec
     const Double4 top0 = __builtin_convertvector(t0, Double4), top1 = __builtin_convertvector(t1, Double4);
     const Double4 bottom0 = __builtin_convertvector(b0, Double4), bottom1 = __builtin_convertvector(b1, Double4);
     const Double4 b = (1 - fy) * ((1 - fx) * top0 + fx * top1) + fy * ((1 - fx) * bottom0 + fx * bottom1);
-    std::memcpy(samples + k, &b, sizeof(b));
+    std::memcpy(out + k, &b, sizeof(b));
   }
-  std::memcpy(out, samples, sizeof(double) * std::size_t(count));
 }
 
 }  // namespace
@@ -498,25 +496,12 @@ void CheckAtSubPlaneDepth(const GrayImage& left, const GrayImage& right, const P
   const std::vector<float> candidate_depth = sweep->depth;  // the rows below change sweep->depth
   sweep->normal.assign(candidate_depth.size(), Eigen::Vector3f::Zero());
   tbb::parallel_for(0, sweep->rows, [&](int j) {
-    // The row's candidates scored on their family's plane, then (in the same order) the checks.
-    std::vector<int> candidates;
-    std::vector<Eigen::Matrix3d> planes;
     for (int i = 0; i < sweep->columns; ++i) {
       const std::size_t k = std::size_t(j) * std::size_t(sweep->columns) + std::size_t(i);
       if (sweep->status[k] != SweepStatus::kMatched) continue;
       const Eigen::Vector2i p = sweep->Pixel(i, j);
       const Eigen::Vector3d on_plane = double(sweep->depth[k]) * camera.PixelToRay(p.x(), p.y());
-      candidates.push_back(i);
-      planes.push_back(homography.Of(family, family.dot(on_plane)));
-    }
-    std::vector<double> zncc(candidates.size());
-    for (std::size_t m = 0; m < candidates.size(); ++m)
-      zncc[m] = FastWarpedWindowZncc(left, sweep->Pixel(candidates[m], j), right, planes[m], rules.radius);
-    for (std::size_t m = 0; m < candidates.size(); ++m) {
-      const int i = candidates[m];
-      const std::size_t k = std::size_t(j) * std::size_t(sweep->columns) + std::size_t(i);
-      const Eigen::Vector2i p = sweep->Pixel(i, j);
-      const double z = zncc[m];
+      const double z = FastWarpedWindowZncc(left, p, right, homography.Of(family, family.dot(on_plane)), rules.radius);
       sweep->score[k] = float(z);
       if (z >= rules.min_zncc) continue;  // NaN fails
       if (slant_radius > 0) {
