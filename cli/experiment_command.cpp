@@ -105,6 +105,10 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
          for (const std::string& g : Split(v)) o->gammas.push_back(ParseNumber("gamma", g));
        },
        [o]() { return Join(o->gammas); }},
+      {"lambda-unit", "U", "unit of lambda in eq. 2, m^2 (1: covariances in m^2, the paper's literal reading; 0: the squared voxel size)",
+       number(&o->lambda_unit), show(&o->lambda_unit)},
+      {"min-covisible", "S", "least share of a collaborative mover's view its partner must be predicted to see (0: no check)",
+       number(&o->min_covisible_share), show(&o->min_covisible_share)},
       {"alpha", "A", "stereo baseline ratio of eq. 5", number(&o->alpha), show(&o->alpha)},
       {"weight-baseline", "W", "sigma_1 of eq. 9", number(&o->weight_baseline), show(&o->weight_baseline)},
       {"weight-vergence", "W", "sigma_2 of eq. 9", number(&o->weight_vergence), show(&o->weight_vergence)},

@@ -6,6 +6,7 @@ add_library(scenic_experiment STATIC
   world.cpp
   run.cpp
   active_loop.cpp
+  trace.cpp
   outputs.cpp
   experiment.cpp
   aggregate.cpp

@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "experiment/run.h"
+#include "experiment/trace.h"
 #include "planning/state_space.h"
 
 namespace scenic {
@@ -27,9 +28,13 @@ struct Proposal {
   std::vector<std::optional<Pose>> first;
   std::vector<std::optional<Pose>> goals;  // exploration planners: the goal each chose (else the SMC's)
   std::vector<std::string> why_still;  // per agent: why it would not move
+  std::vector<std::string> plan;       // per agent: the status of the path it follows (the trace)
+  std::vector<double> path_cost;       // and that path's cost
+  double predicted_covisible = -1;     // a collaborative pair: the map's prediction of its overlap
   int mover = -1, partner = -1;
   explicit Proposal(std::size_t agents)
-      : first(agents), goals(agents), why_still(agents, "the planner's first pose is its current pose") {}
+      : first(agents), goals(agents), why_still(agents, "the planner's first pose is its current pose"),
+        plan(agents, "-"), path_cost(agents, 0.0) {}
 };
 
 // Scenic: the joint decision of section 3.3.2 (independent SfM trees or a collaborative pair).
@@ -44,12 +49,17 @@ Proposal ProposeScenic(Run* run, const std::vector<Pose>& goals) {
   for (std::size_t i = 0; i < mission.agents(); ++i) {
     if (Moved(decision->next_poses[i], mission.AgentPose(int(i)))) proposal.first[i] = decision->next_poses[i];
     const PlanResult& sfm = decision->sfm_paths[i];
+    const PlanResult& followed = int(i) == decision->partner ? sfm : decision->paths[i];
+    proposal.plan[i] = int(i) == decision->partner ? "holds" : ToString(followed.status);
+    proposal.path_cost[i] = followed.cost;
     if (sfm.seconds >= run->options.plan_seconds) ++run->time_capped_plans;
     if (!sfm.Solved() && sfm.status != PlanResult::Status::kPartial)
       proposal.why_still[i] = std::string("its SfM plan: ") + ToString(sfm.status);
   }
   proposal.mover = decision->mover;
   proposal.partner = decision->partner;
+  if (decision->mover >= 0)
+    proposal.predicted_covisible = decision->formed_covisible[std::size_t(decision->mover)][std::size_t(decision->partner)];
   run->mode = decision->mode == CollaborationDecision::Mode::kCollaborativeStereo ? "stereo" : "sfm";
   return proposal;
 }
@@ -68,6 +78,8 @@ Proposal ProposePaths(Run* run, PlannerKind kind, const std::vector<Pose>& goals
     query.seconds = run->options.plan_seconds;
     const PlanResult result = *mission.Path(query);  // a goal is given or chosen: always a result
     if (result.seconds >= run->options.plan_seconds) ++run->time_capped_plans;
+    proposal.plan[i] = ToString(result.status);
+    proposal.path_cost[i] = result.cost;
     if (result.path.size() < 2) {
       proposal.why_still[i] = std::string("its plan: ") + ToString(result.status);
       continue;
@@ -110,14 +122,39 @@ Proposal Propose(Run* run, const std::vector<Pose>& goals, int iteration) {
   return ProposeBaseline(run, goals, iteration);
 }
 
+// The trace's record of an agent's SMC iteration: its goal, the particle set, the volumes, what
+// the goal view would see.
+void TraceGoal(const Mission& mission, int agent, const GoalUpdate& update, double known_free_m3,
+               AgentIterationTrace* trace) {
+  const double voxel = std::pow(mission.options().resolution, 3);
+  trace->smc_status = update.iterated ? ToString(update.report.status) : "not_iterated";
+  trace->particles = SummariseCosts(mission.estimator(agent).particles());
+  trace->from_kept = update.report.kept_best;
+  trace->from_resampled = update.report.resampled;
+  trace->from_uniform = update.report.uniform;
+  trace->known_free_m3 = known_free_m3;
+  trace->reachable_m3 = double(update.report.reachable_voxels) * voxel;
+  if (!update.goal || update.report.status != SmcIterationReport::Status::kOk) return;
+  trace->has_goal = true;
+  trace->goal = update.goal->pose;
+  trace->goal_cost = update.goal->cost;
+  trace->goal_rays = ShareOfRays(mission.CastView(trace->goal));
+  trace->goal_distance = (trace->goal.position - trace->pose.position).norm();
+}
+
 // Every agent's SMC iteration; the goals (an agent without one keeps its pose as its goal).
-std::vector<Pose> Goals(Run* run) {
+std::vector<Pose> Goals(Run* run, std::vector<AgentIterationTrace>* traces) {
   Mission& mission = run->mission;
   std::vector<Pose> goals;
   run->spread = 0;
   const std::optional<PlannerKind> kind = ParsePlannerKind(run->planner);
+  const double known_free_m3 = double(mission.map().NumEmpty()) * std::pow(mission.options().resolution, 3);
   if (kind && IsExplorationPlanner(*kind)) {  // they choose their own goals: no SMC
-    for (std::size_t i = 0; i < mission.agents(); ++i) goals.push_back(mission.AgentPose(int(i)));
+    for (std::size_t i = 0; i < mission.agents(); ++i) {
+      goals.push_back(mission.AgentPose(int(i)));
+      (*traces)[i].smc_status = "own_goal";
+      (*traces)[i].known_free_m3 = known_free_m3;
+    }
     return goals;
   }
   for (std::size_t i = 0; i < mission.agents(); ++i) {
@@ -125,6 +162,7 @@ std::vector<Pose> Goals(Run* run) {
     goals.push_back(update.goal && update.report.status == SmcIterationReport::Status::kOk ? update.goal->pose
                                                                                            : mission.AgentPose(int(i)));
     run->spread += update.report.spread / double(mission.agents());
+    TraceGoal(mission, int(i), update, known_free_m3, &(*traces)[i]);
   }
   return goals;
 }
@@ -155,14 +193,15 @@ std::vector<Pose> Execute(Run* run, const Proposal& proposal, const std::vector<
 }
 
 // The new pairs: the collaborative mover with its partner, or each moving agent with its own
-// previous view.
-void TakePairs(Run* run, const Proposal& proposal, const std::vector<Pose>& next) {
+// previous view. Each agent's trace gets the pairs its move made and their new coverage.
+void TakePairs(Run* run, const Proposal& proposal, const std::vector<Pose>& next, std::vector<AgentIterationTrace>* traces) {
   Mission& mission = run->mission;
   if (proposal.mover >= 0) {
     const int m = proposal.mover, p = proposal.partner;
     if ((next[std::size_t(m)].position - mission.AgentPose(m).position).norm() > 1e-6) {
       run->Move(m, next[std::size_t(m)]);
-      run->Reconstruct(mission.AgentPose(m), mission.AgentPose(p));
+      (*traces)[std::size_t(m)].new_coverage += run->Reconstruct(mission.AgentPose(m), mission.AgentPose(p), "stereo");
+      ++(*traces)[std::size_t(m)].new_pairs;
     }
     return;
   }
@@ -170,7 +209,48 @@ void TakePairs(Run* run, const Proposal& proposal, const std::vector<Pose>& next
     const Pose from = mission.AgentPose(int(i));
     if ((next[i].position - from.position).norm() < 1e-6) continue;
     run->Move(int(i), next[i]);
-    run->Reconstruct(from, next[i]);
+    (*traces)[i].new_coverage += run->Reconstruct(from, next[i], "sfm");
+    ++(*traces)[i].new_pairs;
+  }
+}
+
+// The trace's record of what the planner and the execution rule made of the goal.
+void TraceMove(const Run& run, const Proposal& proposal, const std::vector<Pose>& next, std::vector<AgentIterationTrace>* traces) {
+  for (std::size_t i = 0; i < traces->size(); ++i) {
+    AgentIterationTrace& t = (*traces)[i];
+    t.mode = run.mode;
+    t.role = proposal.mover < 0 ? "independent" : int(i) == proposal.mover ? "mover" : int(i) == proposal.partner ? "partner" : "independent";
+    t.plan = proposal.plan[i] != "-" ? proposal.plan[i] : proposal.why_still[i];
+    t.path_cost = proposal.path_cost[i];
+    if (int(i) == proposal.mover) t.predicted_covisible = proposal.predicted_covisible;
+    t.move_m = (next[i].position - t.pose.position).norm();
+    t.move_deg = next[i].rotation.angularDistance(t.pose.rotation) * 180 / M_PI;
+  }
+}
+
+// Starts each agent's record of iteration `iteration`.
+std::vector<AgentIterationTrace> BeginTraces(const Run& run, int iteration) {
+  std::vector<AgentIterationTrace> traces(run.mission.agents());
+  for (std::size_t i = 0; i < traces.size(); ++i) {
+    traces[i].iteration = iteration;
+    traces[i].agent = int(i);
+    traces[i].pairs_before = run.pairs;
+    traces[i].pose = run.mission.AgentPose(int(i));
+  }
+  return traces;
+}
+
+// Ends them: the shift of each goal from the agent's last one; the rows of iterations.csv.
+void EndTraces(Run* run, std::vector<AgentIterationTrace>* traces, std::vector<std::optional<Pose>>* last_goals) {
+  for (std::size_t i = 0; i < traces->size(); ++i) {
+    AgentIterationTrace& t = (*traces)[i];
+    std::optional<Pose>& last = (*last_goals)[i];
+    if (t.has_goal && last) {
+      t.goal_shift = (t.goal.position - last->position).norm();
+      t.goal_turn_deg = t.goal.rotation.angularDistance(last->rotation) * 180 / M_PI;
+    }
+    if (t.has_goal) last = t.goal;
+    run->iteration_log << IterationCsvRow(run->label, run->gamma, t);
   }
 }
 
@@ -208,14 +288,16 @@ std::vector<Pose> InitialPoses(const World& world, int agents) {
 
 void RunActive(Run* run) {
   const ExperimentOptions& options = run->options;
-  run->Reconstruct(run->mission.AgentPose(0), run->mission.AgentPose(1));
+  run->Reconstruct(run->mission.AgentPose(0), run->mission.AgentPose(1), "initial");
   run->ClearFootprints();
   int stalls = 0, iteration = 0;
   std::vector<std::string> last_still;
+  std::vector<std::optional<Pose>> last_goals(run->mission.agents());
   while (run->pairs < options.pairs && stalls < 5) {
     ++iteration;
+    std::vector<AgentIterationTrace> traces = BeginTraces(*run, iteration);
     Clock::time_point t0 = Clock::now();
-    const std::vector<Pose> goals = Goals(run);
+    const std::vector<Pose> goals = Goals(run, &traces);
     run->smc_seconds += Seconds(t0);
     if (std::find(options.particle_snapshots.begin(), options.particle_snapshots.end(), iteration) !=
         options.particle_snapshots.end())
@@ -225,8 +307,10 @@ void RunActive(Run* run) {
     const std::vector<Pose> next = Execute(run, proposal, goals);
     run->plan_seconds += Seconds(t0);
     last_still = proposal.why_still;
+    TraceMove(*run, proposal, next, &traces);
     const int before = run->pairs;
-    TakePairs(run, proposal, next);
+    TakePairs(run, proposal, next, &traces);
+    EndTraces(run, &traces, &last_goals);
     run->ClearFootprints();  // after the new pairs' outliers
     stalls = run->pairs == before ? stalls + 1 : 0;
   }
@@ -254,7 +338,7 @@ void RunBatch(Run* run) {
   for (const auto& [i, j] : chosen) {
     if (i != chosen[0].first) run->Move(0, d[i]);
     run->Move(0, d[j]);
-    run->Reconstruct(d[i], d[j]);
+    run->Reconstruct(d[i], d[j], "batch");
   }
   if (run->rows.empty() || run->rows.back().pairs != run->pairs) run->Measure();
 }

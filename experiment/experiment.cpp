@@ -52,6 +52,10 @@ void ExperimentOptions::Check() const {
   if (gammas.empty()) throw std::invalid_argument("ExperimentOptions.gammas is empty");
   for (double g : gammas)
     if (!(g >= 0 && g <= 1)) throw std::invalid_argument("ExperimentOptions.gammas: each gamma must be in [0, 1]");
+  if (!(min_covisible_share >= 0 && min_covisible_share <= 1))
+    throw std::invalid_argument("ExperimentOptions.min_covisible_share must be in [0, 1] (0: no check)");
+  if (!(lambda_unit >= 0 && lambda_unit <= 1e6))
+    throw std::invalid_argument("ExperimentOptions.lambda_unit must be in [0, 1e6] m^2 (0: the squared voxel size)");
   if (!(alpha > 0.5 && std::isfinite(alpha))) throw std::invalid_argument("ExperimentOptions.alpha must be > 0.5");
   for (double w : {weight_baseline, weight_vergence, weight_intersection})
     if (!(w >= 0 && std::isfinite(w))) throw std::invalid_argument("ExperimentOptions.weight_*: must be finite and >= 0");

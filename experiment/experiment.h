@@ -12,6 +12,7 @@
 #include "geometry/mesh.h"
 #include "geometry/metrics.h"
 #include "geometry/types.h"
+#include "mission/mission_options.h"
 #include "planning/state_space.h"
 #include "raycast/exploration_gain.h"
 #include "recon/plane_sweep.h"
@@ -37,8 +38,10 @@ struct ExperimentOptions {
   int particles = 1000;        // SMC particles per agent
   ViewGain gain = ViewGain::kPaper;  // the SMC goal's view cost (--gain paper|unobserved|entropy|rear-side)
   std::vector<double> gammas = {0.7};  // NBV cost of unobserved rays; several values = the figure-7 sweep
+  double lambda_unit = MissionOptions{}.lambda_unit;  // the unit of lambda in eq. 2, m^2 (0: squared voxel)
   double alpha = 3.0;          // eq. 5
   double weight_baseline = 1.0, weight_vergence = 1.0, weight_intersection = 1.0;  // sigma_1..3 of eq. 9
+  double min_covisible_share = MissionOptions{}.min_covisible_share;  // a collaborative pair's predicted overlap
   double inlier_threshold = 0.05;  // d_i
   double visibility_cell = 0.05;   // m: cell size of the visible surface that point errors look up
   StateSpace goal_space = StateSpace::kYaw;   // SMC particles

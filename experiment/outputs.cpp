@@ -3,6 +3,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "experiment/trace.h"
 #include "geometry/file_io.h"
 #include "scenic/version.h"
 
@@ -20,7 +21,8 @@ nlohmann::json ParametersJson(const ExperimentOptions& o) {
           {"snap_rotation_weight", o.snap_rotation_weight}, {"batch_pairs", o.batch_pairs},
           {"max_angle_step", o.max_angle_step}, {"plan_iterations", o.plan_iterations},
           {"visibility_cell", o.visibility_cell},
-          {"particles", o.particles}, {"gain", ToString(o.gain)}, {"gammas", o.gammas}, {"alpha", o.alpha},
+          {"particles", o.particles}, {"gain", ToString(o.gain)}, {"gammas", o.gammas}, {"lambda_unit", o.lambda_unit},
+          {"min_covisible_share", o.min_covisible_share}, {"alpha", o.alpha},
           {"weights", {o.weight_baseline, o.weight_vergence, o.weight_intersection}},
           {"inlier_threshold", o.inlier_threshold},
           {"goal_space", ToString(o.goal_space)}, {"plan_space", ToString(o.plan_space)},
@@ -89,6 +91,7 @@ void ExperimentOutputs::Add(const Run& run) {
   summary_["planners"][run.label] = RunJson(run, options_);
   rows_.insert(rows_.end(), run.rows.begin(), run.rows.end());
   pair_rows_ += run.pair_log.str();
+  iteration_rows_ += run.iteration_log.str();
 }
 
 void ExperimentOutputs::Write(const std::filesystem::path& out) const {
@@ -106,7 +109,9 @@ void ExperimentOutputs::Write(const std::filesystem::path& out) const {
                       "rejected_small_angle,rejected_forward_backward,degenerate,short_baseline,matcher,covisible_fraction,"
                       "recall,rejected_low_texture,rejected_no_disparity,rejected_disagreement,rejected_photometric,"
                       "rejected_occlusion_edge,rejected_ambiguous,rejected_reprojection,map_depths,true_plane_windows,"
-                      "true_plane_passing_share,scale_change_median,matcher_reason\n" + pair_rows_);
+                      "true_plane_passing_share,scale_change_median,matcher_reason,kind,new_coverage,stereo_cost,stereo_degenerate\n" +
+                          pair_rows_);
+  WriteFileAtomically(out / "iterations.csv", IterationCsvHeader() + iteration_rows_);
 }
 
 }  // namespace scenic

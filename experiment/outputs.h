@@ -1,5 +1,6 @@
 // The experiment's files: ground_truth.ply and dataset.ply for the world; metrics.csv (one row
-// per measurement), pairs.csv (one row per pair) and summary.json (the world, the parameters
+// per measurement), pairs.csv (one row per pair), iterations.csv (one row per agent and iteration
+// of the active runs, experiment/trace.h) and summary.json (the world, the parameters
 // and one record per run) for the runs. Every file is written atomically.
 #pragma once
 
@@ -30,6 +31,7 @@ class ExperimentOutputs {
   nlohmann::json summary_;
   std::vector<MetricsRow> rows_;
   std::string pair_rows_;
+  std::string iteration_rows_;
 };
 
 }  // namespace scenic

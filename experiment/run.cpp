@@ -8,6 +8,7 @@
 
 #include "geometry/file_io.h"
 #include "geometry/metrics.h"
+#include "planning/stereo_cost.h"
 #include "recon/covisibility.h"
 #include "recon/pair_reconstruction.h"
 #include "recon/synthetic_sensor.h"
@@ -36,6 +37,8 @@ MissionOptions MissionFor(const ExperimentOptions& options, const PinholeCamera&
   MissionOptions m;
   m.camera = camera;
   m.gamma = gamma;
+  m.lambda_unit = options.lambda_unit;
+  m.min_covisible_share = options.min_covisible_share;
   m.gain = options.gain;
   m.alpha = options.alpha;
   m.weight_baseline = options.weight_baseline;
@@ -56,7 +59,8 @@ MissionOptions MissionFor(const ExperimentOptions& options, const PinholeCamera&
 
 Run::Run(const World& w, const ExperimentOptions& o, std::string name, double g, const std::vector<Pose>& start_poses)
     : world(w), options(o), planner(std::move(name)), label(RunLabel(planner, g, o.gammas.size() > 1)), gamma(g),
-      mission(MissionFor(o, w.camera, g), start_poses), target_pairs(planner == "batch" ? o.batch_pairs : o.pairs) {
+      mission(MissionFor(o, w.camera, g), start_poses), target_pairs(planner == "batch" ? o.batch_pairs : o.pairs),
+      first_covered(w.truth, o.inlier_threshold) {
   for (const Pose& p : start_poses) trajectories.push_back({p});
 }
 
@@ -71,7 +75,10 @@ std::shared_ptr<const RenderedImage> Run::View(const Pose& pose) {
   return image;
 }
 
-void Run::Reconstruct(const Pose& left, const Pose& right) {
+double Run::Reconstruct(const Pose& left, const Pose& right, const char* kind) {
+  // The stereo cost (eq. 9) of the pair as formed, on the map before it: what the collaboration
+  // priced (or would have priced) this pair at.
+  const StereoCostTerms stereo = StereoPairCost(left, right, mission.map(), mission.options().Planner(PlannerKind::kScenic, 0, 0).stereo);
   const Clock::time_point t0 = Clock::now();
   const std::shared_ptr<const RenderedImage> left_view = View(left), right_view = View(right);
   const RenderedImage& a = *left_view;
@@ -107,6 +114,7 @@ void Run::Reconstruct(const Pose& left, const Pose& right) {
                                                          {a.width, a.height, a.gray}, {b.width, b.height, b.gray}, left,
                                                          right, world.camera, ReconstructionOptions{}, /*subsample=*/8);
   ++pairs;
+  const double new_coverage = world.truth.empty() ? 0.0 : double(first_covered.Cover(result.points)) / double(world.truth.size());
   const ReconstructionReport& r = result.report;
   const Eigen::Vector3d baseline = right.position - left.position;
   const bool short_baseline = baseline.norm() < kShortBaseline;
@@ -123,9 +131,11 @@ void Run::Reconstruct(const Pose& left, const Pose& right) {
            << r.rejected_occlusion_edge << ',' << r.rejected_ambiguous << ',' << r.rejected_reprojection << ','
            << r.searched_known_depths << ',' << true_plane.windows << ','
            << (true_plane.windows ? true_plane.PassingShare() : NAN) << ','
-           << true_plane.median_scale_change << ',' << CsvField(r.matcher_reason) << '\n';
+           << true_plane.median_scale_change << ',' << CsvField(r.matcher_reason) << ',' << kind << ',' << new_coverage << ','
+           << stereo.total << ',' << stereo.degenerate << '\n';
   const int every = planner == "batch" ? std::max(options.metrics_every, options.batch_pairs / 20) : options.metrics_every;
   if (pairs % every == 0 || pairs == target_pairs || (planner == "batch" && pairs == options.pairs)) Measure();
+  return new_coverage;
 }
 
 void Run::Move(int agent, const Pose& to) {

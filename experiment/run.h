@@ -11,6 +11,7 @@
 
 #include "experiment/experiment.h"
 #include "experiment/world.h"
+#include "geometry/metrics.h"
 #include "mission/mission.h"
 #include "raycast/renderer.h"
 
@@ -31,8 +32,9 @@ class Run {
   Mission mission;
 
   // Renders (or reuses) both views, reconstructs the pair (or simulates it), integrates it and
-  // logs it; measures every metrics_every pairs.
-  void Reconstruct(const Pose& left, const Pose& right);
+  // logs it as `kind` (initial, sfm, stereo, batch); measures every metrics_every pairs. Returns
+  // the share of the ground-truth samples this pair was the first to cover.
+  double Reconstruct(const Pose& left, const Pose& right, const char* kind);
   // Moves agent `agent` (its swept body cleared) and records the trajectory.
   void Move(int agent, const Pose& to);
   // Clears the bodies of every agent at its current pose.
@@ -57,6 +59,8 @@ class Run {
   std::vector<std::vector<Pose>> trajectories;       // per agent, every pose it took
   std::vector<MetricsRow> rows;
   std::ostringstream pair_log;                       // pairs.csv rows
+  std::ostringstream iteration_log;                  // iterations.csv rows (experiment/trace.h)
+  CoverageTracker first_covered;                     // the samples some pair of this run has covered
 
  private:
   std::shared_ptr<const RenderedImage> View(const Pose& pose);

@@ -1,8 +1,10 @@
 #include "geometry/metrics.h"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <string>
 
 #include <CGAL/AABB_traits.h>
 #include <CGAL/AABB_tree.h>
@@ -160,6 +162,46 @@ ReconstructionMetrics ComputeMetrics(const std::vector<Eigen::Vector3d>& reconst
     metrics.coverage = double(covered) / double(ground_truth_samples.size());
   }
   return metrics;
+}
+
+CoverageTracker::CoverageTracker(std::vector<Eigen::Vector3d> ground_truth_samples, double inlier_threshold)
+    : samples_(std::move(ground_truth_samples)), d_i_(inlier_threshold), is_covered_(samples_.size(), false) {
+  if (!(d_i_ > 0) || !std::isfinite(d_i_))
+    throw std::invalid_argument("CoverageTracker: inlier_threshold must be finite and positive, got " + std::to_string(d_i_));
+  if (samples_.size() > std::numeric_limits<std::uint32_t>::max()) throw std::invalid_argument("CoverageTracker: too many samples");
+  for (std::size_t i = 0; i < samples_.size(); ++i) {
+    const Eigen::Vector3d c = (samples_[i] / d_i_).array().floor();
+    cells_[CellKey(long(c.x()), long(c.y()), long(c.z()))].push_back(std::uint32_t(i));
+  }
+}
+
+// 21 bits per axis, offset so that +-2^20 cells (52 km at 5 cm) map without collisions.
+std::uint64_t CoverageTracker::CellKey(long x, long y, long z) const {
+  const auto axis = [](long v) { return std::uint64_t(v + (1L << 20)) & ((1ULL << 21) - 1); };
+  return axis(x) << 42 | axis(y) << 21 | axis(z);
+}
+
+std::size_t CoverageTracker::Cover(const std::vector<Eigen::Vector3d>& points) {
+  const double d_i2 = d_i_ * d_i_;
+  std::size_t fresh = 0;
+  for (const Eigen::Vector3d& p : points) {
+    if (!p.allFinite()) continue;
+    const Eigen::Vector3d c = (p / d_i_).array().floor();
+    if (c.cwiseAbs().maxCoeff() >= double(1L << 20)) continue;  // no sample is that far
+    for (long dx = -1; dx <= 1; ++dx)
+      for (long dy = -1; dy <= 1; ++dy)
+        for (long dz = -1; dz <= 1; ++dz) {
+          const auto cell = cells_.find(CellKey(long(c.x()) + dx, long(c.y()) + dy, long(c.z()) + dz));
+          if (cell == cells_.end()) continue;
+          for (std::uint32_t i : cell->second)
+            if (!is_covered_[i] && (samples_[i] - p).squaredNorm() <= d_i2) {
+              is_covered_[i] = true;
+              ++fresh;
+            }
+        }
+  }
+  covered_ += fresh;
+  return fresh;
 }
 
 }  // namespace scenic

@@ -1,7 +1,9 @@
 // Reconstruction metrics of section 4.1.3 against a ground-truth mesh.
 #pragma once
 
+#include <cstdint>
 #include <memory>
+#include <unordered_map>
 #include <optional>
 #include <vector>
 
@@ -70,5 +72,30 @@ ReconstructionMetrics ComputeMetrics(const std::vector<Eigen::Vector3d>& reconst
                                      const SurfaceVisibility& visibility = {});
 
 
+
+// Which ground-truth samples some observation has covered so far (coverage's rule: a sample
+// within d_i of a point, distance squared compared as in ComputeMetrics), for telling a pair that
+// brought new surface from one that re-observed known surface. Unlike ComputeMetrics's coverage
+// it never decreases: a point the map later drops has still covered its samples once.
+// Samples are bucketed once in a hash grid of cell d_i, so each point looks at 27 cells.
+// Deterministic; not thread safe (Cover mutates).
+class CoverageTracker {
+ public:
+  // Throws std::invalid_argument for a non-positive or non-finite d_i.
+  CoverageTracker(std::vector<Eigen::Vector3d> ground_truth_samples, double inlier_threshold);
+  // Marks the samples within d_i of any of `points` (non-finite points are ignored) and returns
+  // how many of them no earlier call had covered.
+  std::size_t Cover(const std::vector<Eigen::Vector3d>& points);
+  std::size_t covered() const { return covered_; }
+  std::size_t samples() const { return samples_.size(); }
+
+ private:
+  std::uint64_t CellKey(long x, long y, long z) const;
+  std::vector<Eigen::Vector3d> samples_;
+  double d_i_;
+  std::vector<bool> is_covered_;
+  std::size_t covered_ = 0;
+  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> cells_;
+};
 
 }  // namespace scenic

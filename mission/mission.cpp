@@ -39,7 +39,7 @@ Mission::Mission(const MissionOptions& options, const std::vector<Pose>& agent_p
     throw std::invalid_argument("Mission: 1 to 16 agents, got " + std::to_string(agent_poses.size()));
   for (std::size_t i = 0; i < agent_poses.size(); ++i)
     if (!agent_poses[i].IsFinite()) throw std::invalid_argument("Mission: agent " + std::to_string(i) + "'s pose is not finite");
-  scene_ = std::make_unique<MapScene>(device_, map_);
+  scene_ = std::make_unique<MapScene>(device_, map_, options_.Scene());
   free_grid_ = std::make_unique<SharedFreeGrid>(map_, options_.Body());
   evaluator_ = std::make_unique<NbvCostEvaluator>(*scene_, options_.camera, options_.Cost());
   if (options_.gain != ViewGain::kPaper)
@@ -281,6 +281,12 @@ ReconstructionOptions Mission::PairReconstructionOptions(const Pose& left) const
 std::vector<double> Mission::Cost(std::span<const Pose> poses) const {
   if (scene_version_ != version_) throw std::logic_error("Mission::Cost: the scene is behind the map (call SyncScene)");
   return gain_evaluator_ ? gain_evaluator_->Evaluate(poses) : evaluator_->Evaluate(poses);
+}
+
+std::vector<RayResult> Mission::CastView(const Pose& pose) const {
+  if (scene_version_ != version_) throw std::logic_error("Mission::CastView: the scene is behind the map (call SyncScene)");
+  if (!pose.IsFinite()) throw std::invalid_argument("Mission::CastView: the pose is not finite");
+  return evaluator_->CastView(pose);
 }
 
 }  // namespace scenic

@@ -147,6 +147,9 @@ class Mission {
   ReconstructionOptions PairReconstructionOptions(const Pose& left) const;
   // C_view of each pose (eq. 4, or 1 - the information gain the options choose).
   std::vector<double> Cost(std::span<const Pose> poses) const;
+  // What each ray of the paper's cost grid sees from `pose` (occupied, frontier = unobserved, or
+  // nothing within range), whatever the options' gain. Same precondition as Cost.
+  std::vector<RayResult> CastView(const Pose& pose) const;
   // A sampler over `agent`'s particle set (SAMPLENBVCOSTSPACE); valid while the mission lives.
   PoseSampler SamplerOf(int agent) const;
 

@@ -11,9 +11,12 @@ void MissionOptions::Check() const {
   if (!(resolution >= 0.005 && resolution <= 1.0)) fail("resolution", resolution, "must be in [0.005, 1] m");
   camera.Check();
   if (!(gamma >= 0 && gamma <= 1)) fail("gamma", gamma, "must be in [0, 1]");
+  if (!(lambda_unit >= 0 && lambda_unit <= 1e6)) fail("lambda_unit", lambda_unit, "must be in [0, 1e6] m^2 (0: the squared voxel size)");
   if (!(alpha > 0.5 && alpha < 100)) fail("alpha", alpha, "must be in (0.5, 100)");
   for (double w : {weight_baseline, weight_vergence, weight_intersection})
     if (!(w >= 0 && w < 1e6)) fail("weight_*", w, "must be finite and >= 0");
+  if (!(min_covisible_share >= 0 && min_covisible_share <= 1))
+    fail("min_covisible_share", min_covisible_share, "must be in [0, 1] (0: no check)");
   if (!std::isfinite(se2_height)) fail("se2_height", se2_height, "must be finite");
   if (particles < 10 || particles > 100000) fail("particles", particles, "must be in [10, 100000]");
   if (!(robot_radius >= 0 && robot_radius <= 5)) fail("robot_radius", robot_radius, "must be in [0, 5] m");
@@ -32,6 +35,12 @@ VoxelMapOptions MissionOptions::Map() const {
 NbvCostOptions MissionOptions::Cost() const {
   NbvCostOptions o;
   o.gamma = gamma;
+  return o;
+}
+
+MapSceneOptions MissionOptions::Scene() const {
+  MapSceneOptions o;
+  o.lambda_unit = lambda_unit;
   return o;
 }
 
@@ -98,6 +107,8 @@ CollaborationOptions MissionOptions::Collaboration(int round, double seconds_per
   o.planner.navigability = s.navigability;
   o.planner.seed = s.seed;
   o.budget = Budget(seconds_per_tree);
+  o.min_covisible_share = min_covisible_share;
+  o.camera = camera;
   return o;
 }
 

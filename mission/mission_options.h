@@ -22,11 +22,20 @@ struct MissionOptions {
   double resolution = 0.05;     // voxel edge (m)
   PinholeCamera camera;         // every agent's camera (the cost's rays, the matcher's intrinsics)
   double gamma = 0.7;           // NBV cost of unobserved rays (eq. 4)
+  // The unit of lambda in eq. 2, m^2 (MapSceneOptions::lambda_unit; 0: the squared voxel size).
+  // The paper gives none; it sets what a ray onto known geometry costs against gamma. 1 (Sigma_p
+  // in m^2, the literal reading) is the default measured best over eight seeds (README, "The unit
+  // of lambda"): with the voxel's square a point of 5 cm deviation costs as little as 0.37 < gamma
+  // and the goal keeps refining what is known instead of exploring (design.md).
+  double lambda_unit = 1.0;
   // What the SMC goal scores views with: the paper's cost (eqs. 2-4) or an information gain
   // (raycast/exploration_gain.h) over rays to the camera's far range.
   ViewGain gain = ViewGain::kPaper;
   double alpha = 3.0;           // eq. 5
   double weight_baseline = 1.0, weight_vergence = 1.0, weight_intersection = 1.0;  // sigma_1..3 of eq. 9
+  // The least share of the mover's view its static partner must be predicted to see for a
+  // collaborative pair to compete (CollaborationOptions::min_covisible_share; 0: no check).
+  double min_covisible_share = CollaborationOptions{}.min_covisible_share;
   StateSpace goal_space = StateSpace::kYaw;  // SMC particles
   StateSpace plan_space = StateSpace::kSe3;  // planners and the execution rule
   double se2_height = 1.0;      // SE(2): the fixed camera height (m)
@@ -42,6 +51,7 @@ struct MissionOptions {
   // ---- the translation, in one place ------------------------------------------------------
   VoxelMapOptions Map() const;
   NbvCostOptions Cost() const;
+  MapSceneOptions Scene() const;
   ExplorationGainOptions Gain() const;  // gain != kPaper
   NavigabilityOptions Body() const;
   // Agent `agent`'s SMC estimator: seeded seed + 17 agent.

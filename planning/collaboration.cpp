@@ -3,6 +3,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "geometry/option_check.h"
+
 namespace scenic {
 namespace {
 
@@ -18,15 +20,23 @@ Pose NextPose(const PlanResult& path, const Pose& current) { return path.path.si
 
 }  // namespace
 
+void CollaborationOptions::Check() const {
+  const OptionCheckFailure fail("CollaborationOptions");
+  if (!(min_covisible_share >= 0 && min_covisible_share <= 1)) fail("min_covisible_share", min_covisible_share, "must be in [0, 1]");
+  camera.Check();
+}
+
 CollaborationDecision PlanJoint(const VoxelMap& map, const std::vector<AgentPlanInput>& agents,
                                 const CollaborationOptions& options) {
   if (agents.size() < 2) throw std::invalid_argument("PlanJoint: needs at least two agents");
+  options.Check();
   for (const auto& a : agents)
     if (!a.sampler) throw std::invalid_argument("PlanJoint: an agent has no sampler");
   const std::size_t n = agents.size();
   CollaborationDecision decision;
   decision.sfm_paths.resize(n);
   decision.collaborative_paths.assign(n, std::vector<PlanResult>(n));
+  decision.formed_covisible.assign(n, std::vector<double>(n, -1.0));
   for (std::size_t i = 0; i < n; ++i) {
     PlanRequest request = options.budget;
     request.start = agents[i].pose;
@@ -41,10 +51,13 @@ CollaborationDecision PlanJoint(const VoxelMap& map, const std::vector<AgentPlan
       collaborative.mode = TreeMode::kCollaborative;
       collaborative.other_agent = agents[j].pose;
       collaborative.seed = options.planner.seed + 1000 * i + j + 1;
-      decision.collaborative_paths[i][j] = ScenicPlanner(map, agents[i].sampler, collaborative).Solve(request);
+      const PlanResult& path = decision.collaborative_paths[i][j] =
+          ScenicPlanner(map, agents[i].sampler, collaborative).Solve(request);
+      if (Usable(path) && options.min_covisible_share > 0)
+        decision.formed_covisible[i][j] = MapCovisibleShare(map, NextPose(path, agents[i].pose), agents[j].pose, options.camera);
     }
   }
-  // The cheapest usable path decides.
+  // The cheapest usable path decides (a collaborative one only if the pair it forms can be matched).
   const PlanResult* best = nullptr;
   int best_mover = -1, best_partner = -1;
   for (std::size_t i = 0; i < n; ++i) {
@@ -57,7 +70,8 @@ CollaborationDecision PlanJoint(const VoxelMap& map, const std::vector<AgentPlan
     for (std::size_t j = 0; j < n; ++j) {
       if (i == j) continue;
       const PlanResult& c = decision.collaborative_paths[i][j];
-      if (Usable(c) && (!best || Better(c, *best))) {
+      const bool matchable = options.min_covisible_share <= 0 || decision.formed_covisible[i][j] >= options.min_covisible_share;
+      if (Usable(c) && matchable && (!best || Better(c, *best))) {
         best = &c;
         best_mover = int(i);
         best_partner = int(j);

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "planning/scenic_planner.h"
+#include "raycast/map_covisibility.h"
 
 namespace scenic {
 
@@ -25,6 +26,16 @@ struct AgentPlanInput {
 struct CollaborationOptions {
   ScenicPlannerOptions planner;  // mode and other_agent are set per tree
   PlanRequest budget;            // goal_tolerance, max_iterations, time_budget per tree (start/goal ignored)
+  // The pair a collaborative path forms now (its first pose against the static partner: "we only
+  // use the first pose in the path before re-planning") competes only if the map predicts that
+  // at least this share of the mover's view is seen by the partner too (MapCovisibleShare). Eq. 9
+  // does not see overlap: its C_B is scale-free, so two agents metres apart whose principal rays
+  // meet behind a wall form a cheap "pair" with no pixel in common, which the paper's
+  // collaborative stereo never meant. 0.3 is the evaluation's own line between a pair that
+  // ought to match and one that need not (scripts/pair_failures.py); 0 turns the check off.
+  double min_covisible_share = 0.3;
+  PinholeCamera camera;          // the agents' camera, for that prediction
+  void Check() const;            // throws std::invalid_argument naming the field
 };
 
 struct CollaborationDecision {
@@ -37,9 +48,12 @@ struct CollaborationDecision {
   std::vector<PlanResult> sfm_paths;   // per agent
   // collaborative_paths[i][j]: agent i moving while agent j stays (i != j).
   std::vector<std::vector<PlanResult>> collaborative_paths;
+  // formed_covisible[i][j]: the predicted share of the pair agent i's collaborative path forms
+  // with agent j (-1 where the path was not usable, or the check is off).
+  std::vector<std::vector<double>> formed_covisible;
 };
 
-// Throws std::invalid_argument with fewer than two agents or a missing sampler.
+// Throws std::invalid_argument with fewer than two agents, a missing sampler or bad options.
 CollaborationDecision PlanJoint(const VoxelMap& map, const std::vector<AgentPlanInput>& agents,
                                 const CollaborationOptions& options);
 

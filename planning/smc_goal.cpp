@@ -11,6 +11,16 @@
 
 namespace scenic {
 
+const char* ToString(SmcIterationReport::Status status) {
+  switch (status) {
+    case SmcIterationReport::Status::kOk: return "ok";
+    case SmcIterationReport::Status::kAgentOutsideMap: return "agent_outside_map";
+    case SmcIterationReport::Status::kAgentBlocked: return "agent_blocked";
+    case SmcIterationReport::Status::kNoReachableSpace: return "no_reachable_space";
+  }
+  return "?";
+}
+
 void SmcOptions::Check() const {
   const OptionCheckFailure fail("SmcOptions");
   if (particles < 1 || particles > 10000000) fail("particles", particles, "must be in [1, 1e7]");

@@ -58,6 +58,9 @@ struct SmcIterationReport {
   double fraction_near_goal = 0;        // particles within 0.5 m of the goal
 };
 
+// ok, agent_outside_map, agent_blocked, no_reachable_space.
+const char* ToString(SmcIterationReport::Status status);
+
 // Thread safety: one thread per estimator (the cost evaluation inside runs in parallel).
 class SmcGoalEstimator {
  public:

@@ -10,6 +10,7 @@ add_library(scenic_raycast
   ray_march.cpp
   exploration_gain.cpp
   map_depth.cpp
+  map_covisibility.cpp
 )
 scenic_stage(scenic_raycast raycast)
 target_link_libraries(scenic_raycast PUBLIC scenic_geometry embree TBB::tbb)

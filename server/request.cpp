@@ -158,6 +158,8 @@ SessionRequest ParseConfigure(const nlohmann::json& r) {
   o.resolution = NumberOr(r, "resolution", o.resolution);
   o.alpha = NumberOr(r, "alpha", o.alpha);
   o.gamma = NumberOr(r, "gamma", o.gamma);
+  o.lambda_unit = NumberOr(r, "lambda_unit", o.lambda_unit);
+  o.min_covisible_share = NumberOr(r, "min_covisible_share", o.min_covisible_share);
   if (Field(r, "gain")) {
     const std::string name = StringOr(r, "gain", "");
     const std::optional<ViewGain> gain = ParseViewGain(name);

@@ -28,6 +28,34 @@ assert rows and all(r["matcher"] == "synthetic" for r in rows), rows[:1]
 assert all(0 <= float(r["covisible_fraction"]) <= 1 and float(r["recall"]) >= 0 for r in rows)
 assert any(float(r["covisible_fraction"]) > 0.3 for r in rows)
 PY
+# iterations.csv: one row per agent and iteration of every active run; each agent's new pairs and
+# new coverage add up to pairs.csv's (the initial pair aside); shares in [0, 1] summing to 1 when a
+# goal exists; the particle costs ordered (I_p keeps the goal: none worse than the best); I_p + I_q + I_u the particle count.
+$py - "$run" <<'PY' || fail "iterations.csv malformed or inconsistent with pairs.csv"
+import csv, os, sys
+run = sys.argv[1]
+its = list(csv.DictReader(open(os.path.join(run, "iterations.csv"))))
+pairs = list(csv.DictReader(open(os.path.join(run, "pairs.csv"))))
+for planner in ("scenic", "rrtstar", "prm"):
+    rows = [r for r in its if r["planner"] == planner]
+    assert rows, planner
+    assert {r["agent"] for r in rows} == {"0", "1"}, planner
+    ps = [p for p in pairs if p["planner"] == planner]
+    assert ps[0]["kind"] == "initial" and all(p["kind"] in ("sfm", "stereo") for p in ps[1:]), planner
+    assert sum(int(r["new_pairs"]) for r in rows) == len(ps) - 1, planner
+    fresh = sum(float(r["new_coverage"]) for r in rows) + float(ps[0]["new_coverage"])
+    assert abs(fresh - sum(float(p["new_coverage"]) for p in ps)) < 1e-4, (planner, fresh)
+    for r in rows:
+        assert r["smc_status"] == "ok" and r["has_goal"] == "1", r
+        shares = [float(r[k]) for k in ("goal_rays_unobserved", "goal_rays_occupied", "goal_rays_none")]
+        assert all(0 <= x <= 1 for x in shares) and abs(sum(shares) - 1) < 1e-9, r
+        assert float(r["best_cost"]) <= float(r["median_cost"]) <= float(r["worst_cost"]) and float(r["best_cost"]) <= float(r["goal_cost"]), r
+        assert int(r["from_kept"]) + int(r["from_resampled"]) + int(r["from_uniform"]) == 200, r
+        assert 0 < float(r["reachable_m3"]) <= float(r["known_free_m3"]), r
+        assert float(r["move_m"]) >= 0 and r["role"] in ("independent", "mover", "partner"), r
+b = [p for p in pairs if p["planner"] == "batch"]
+assert b and all(p["kind"] == "batch" for p in b) and not [r for r in its if r["planner"] == "batch"]
+PY
 # summary.json parses and names every planner with its final metrics; every PLY's size matches its header.
 $py - "$run" <<'PY' || fail "summary or PLY malformed"
 import json, os, re, struct, sys

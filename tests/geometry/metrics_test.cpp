@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
 namespace scenic {
 namespace {
 
@@ -49,6 +53,43 @@ TEST(MetricsTest, EmptyInputsAndBadOptions) {
   EXPECT_EQ(m.outlier_ratio, 0.0);
   EXPECT_THROW(ComputeMetrics({}, surface, {}, MetricsOptions{-1.0}), std::invalid_argument);
   EXPECT_THROW(MeshSurface(TriangleMesh{}), std::invalid_argument);
+}
+
+// Hand-computed: two samples near the first pair's points, one more near the second pair's
+// (and one already covered again), one never: 2, then 1 new, then nothing new.
+TEST(CoverageTrackerTest, CountsOnlySamplesNoEarlierPairCovered) {
+  CoverageTracker tracker({{0, 0, 0}, {1, 0, 0}, {2, 0, 0}, {5, 5, 5}}, 0.05);
+  EXPECT_EQ(tracker.Cover({{0, 0, 0.04}, {1.03, 0, 0.03}}), 2u);  // 4 cm and sqrt(18) < 5 cm
+  EXPECT_EQ(tracker.Cover({{0, 0.01, 0}, {2, 0, -0.049}, {3, 0, 0}}), 1u);
+  EXPECT_EQ(tracker.Cover({{2, 0, 0}, {5, 5, 5.06}, {NAN, 0, 0}}), 0u);  // 6 cm: not within d_i
+  EXPECT_EQ(tracker.covered(), 3u);
+  EXPECT_EQ(tracker.samples(), 4u);
+  EXPECT_THROW(CoverageTracker({}, 0.0), std::invalid_argument);
+  EXPECT_THROW(CoverageTracker({}, NAN), std::invalid_argument);
+}
+
+// Oracle: the union of what the tracker covered equals ComputeMetrics's coverage of all the
+// points together (the same rule), on random points around a plane, with negative coordinates.
+TEST(CoverageTrackerTest, CumulativeCoverageEqualsComputeMetrics) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> xy(-3, 3), z(-0.08, 0.08);
+  TriangleMesh mesh;
+  mesh.vertices = {{-3, -3, 0}, {3, -3, 0}, {3, 3, 0}, {-3, 3, 0}};
+  mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
+  const MeshSurface surface(mesh);
+  std::vector<Eigen::Vector3d> truth, all;
+  for (int i = 0; i < 3000; ++i) truth.push_back({xy(rng), xy(rng), 0});
+  CoverageTracker tracker(truth, 0.05);
+  std::size_t fresh = 0;
+  for (int pair = 0; pair < 5; ++pair) {
+    std::vector<Eigen::Vector3d> points;
+    for (int i = 0; i < 400; ++i) points.push_back({xy(rng), xy(rng), z(rng)});
+    all.insert(all.end(), points.begin(), points.end());
+    fresh += tracker.Cover(points);
+    EXPECT_DOUBLE_EQ(double(tracker.covered()) / truth.size(), ComputeMetrics(all, surface, truth).coverage);
+  }
+  EXPECT_EQ(fresh, tracker.covered());
+  EXPECT_GT(tracker.covered(), 100u);  // the case is not trivial
 }
 
 }  // namespace

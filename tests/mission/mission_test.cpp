@@ -4,6 +4,7 @@
 #include "mission/mission.h"
 
 #include <chrono>
+#include <cmath>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -176,7 +177,7 @@ TEST(MissionTest, TheSceneFollowsEveryChangeOfTheMap) {
   auto expect_fresh_costs = [&](const char* when) {
     const EmbreeDevice device;
     mission.SyncScene();
-    const MapScene fresh(device, mission.map());
+    const MapScene fresh(device, mission.map(), options.Scene());
     EXPECT_EQ(mission.Cost(views), NbvCostEvaluator(fresh, options.camera, options.Cost()).Evaluate(views)) << when;
   };
   // Half the walls, a sync (a cost query syncs), the other half and a move, then a sync.
@@ -234,6 +235,20 @@ TEST(MissionOptionsTest, CheckNamesTheFieldAndSeedsFollowTheRound) {
   EXPECT_EQ(o.Smc(2).seed, 5u + 34);
   EXPECT_EQ(o.Budget(100).time_budget, o.plan_seconds);
   EXPECT_EQ(o.Budget(1).max_iterations, o.plan_iterations);
+  // The unit of lambda and the collaboration's overlap reach the components that use them.
+  o.lambda_unit = 0.25;
+  o.min_covisible_share = 0.4;
+  EXPECT_EQ(o.Scene().lambda_unit, 0.25);
+  EXPECT_EQ(o.Collaboration(1, 1.0).min_covisible_share, 0.4);
+  EXPECT_EQ(o.Collaboration(1, 1.0).camera.width, o.camera.width);
+  for (double bad : {-1.0, double(NAN)}) {
+    o = MissionOptions{};
+    o.lambda_unit = bad;
+    EXPECT_THROW(o.Check(), std::invalid_argument);
+    o = MissionOptions{};
+    o.min_covisible_share = bad;
+    EXPECT_THROW(o.Check(), std::invalid_argument);
+  }
 }
 
 }  // namespace

@@ -96,5 +96,52 @@ TEST(CollaborationTest, PicksIndependentSfmWhenTheAgentsFaceOppositeWalls) {
   EXPECT_THROW(PlanJoint(map, {agents[0]}, Options()), std::invalid_argument);
 }
 
+// The good pair below, with a partition wall at y = 2 m from x = 3.2 m to the east wall, between
+// the two agents: their principal rays still meet at the east wall in front of both, at the
+// partition's end, so eq. 9 prices the pair as before, but each sees its own side of the
+// partition and of the room. Without the check the collaboration takes it; with it, the
+// predicted overlap rules it out and both explore.
+TEST(CollaborationTest, RefusesACollaborativePairWithNoPredictedOverlap) {
+  VoxelMap map = Room();
+  std::vector<Eigen::Vector3d> partition;
+  for (int i = 64; i < 119; ++i)
+    for (int k = 1; k < 39; ++k) partition.push_back(Cell(i, 40, k));
+  map.SetVoxelStates(partition, VoxelState::kOccupied);
+  const Eigen::Vector3d target(5.95, 2.0, 1.0);
+  std::vector<AgentPlanInput> agents = {
+      {LookAt({3.0, 1.5, 1.0}, target), LookAt({3.4, 1.4, 1.0}, target), LookingSampler({3.2, 1.45, 1.0}, target)},
+      {LookAt({3.0, 2.5, 1.0}, target), LookAt({3.4, 2.6, 1.0}, target), LookingSampler({3.2, 2.55, 1.0}, target)},
+  };
+  CollaborationOptions off = Options();
+  off.min_covisible_share = 0;
+  const CollaborationDecision unchecked = PlanJoint(map, agents, off);
+  EXPECT_EQ(unchecked.mode, CollaborationDecision::Mode::kCollaborativeStereo) << Costs(unchecked);
+  EXPECT_EQ(unchecked.formed_covisible[0][1], -1.0);  // not computed when off
+  const CollaborationDecision checked = PlanJoint(map, agents, Options());
+  EXPECT_EQ(checked.mode, CollaborationDecision::Mode::kIndependentSfm) << Costs(checked);
+  for (int i = 0; i < 2; ++i) {
+    const double share = checked.formed_covisible[std::size_t(i)][std::size_t(1 - i)];
+    RecordProperty("share" + std::to_string(i), std::to_string(share));
+    EXPECT_GE(share, 0.0);  // the paths were usable, so the pair was priced
+    EXPECT_LT(share, 0.3);
+  }
+  CollaborationOptions bad = Options();
+  bad.min_covisible_share = 1.5;
+  EXPECT_THROW(PlanJoint(map, agents, bad), std::invalid_argument);
+}
+
+// A good pair is predicted to overlap: the stereo case above passes the default check.
+TEST(CollaborationTest, TheGoodPairsPredictedOverlapPassesTheCheck) {
+  const VoxelMap map = Room();
+  const Eigen::Vector3d target(5.95, 2.0, 1.0);
+  std::vector<AgentPlanInput> agents = {
+      {LookAt({3.0, 1.5, 1.0}, target), LookAt({3.4, 1.4, 1.0}, target), LookingSampler({3.2, 1.45, 1.0}, target)},
+      {LookAt({3.0, 2.5, 1.0}, target), LookAt({3.4, 2.6, 1.0}, target), LookingSampler({3.2, 2.55, 1.0}, target)},
+  };
+  const CollaborationDecision decision = PlanJoint(map, agents, Options());
+  ASSERT_EQ(decision.mode, CollaborationDecision::Mode::kCollaborativeStereo);
+  EXPECT_GE(decision.formed_covisible[std::size_t(decision.mover)][std::size_t(decision.partner)], 0.3);
+}
+
 }  // namespace
 }  // namespace scenic

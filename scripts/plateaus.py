@@ -1,0 +1,158 @@
+#!/usr/bin/python3
+"""The flat stretches of the active runs and what caused them, from pairs.csv and iterations.csv.
+
+A flat stretch is a run of >= MIN_PAIRS consecutive pairs that together cover less than
+MAX_NEW of the visible ground truth for the first time (pairs.csv's new_coverage). Each agent's
+iterations inside it are put down to the first cause that holds, in this order:
+
+  unmatchable pair    its move made a pair that kept < 100 points with < 5 % of its pixels co-visible:
+                      a pair was chosen that cannot be matched (stereo: the collaboration's choice)
+  failed pair         it made such a pair although >= 5 % was co-visible: the matcher failed
+  partner             it held still as the collaborative partner (no pair of its own)
+  no better goal      its goal view sees < 5 % unobserved rays: the particles do not reach the unknown
+  not reached         its goal is > 2 Delta_q away and the move was not towards it by >= half a step
+                      (planner or known free space)
+  on its way          its goal is > 2 Delta_q away and it moved towards it
+  nothing new         it is near a goal that sees unobserved space, made a pair, and the pair covered
+                      < 0.1 % new: the cost's prediction is wrong (the view sees what the map holds)
+  sits                it did not move
+  other               none of these
+
+usage: plateaus.py DIR [DIR...]   (a run's --out, or a --seeds --out with seed<k>/ folders)
+Prints one table per planner: the stretches, their pairs, and the share of agent-iterations per
+cause; with --json, the same as JSON.
+"""
+import csv
+import glob
+import json
+import os
+import sys
+from collections import Counter, defaultdict
+
+MIN_PAIRS = 10
+MAX_NEW = 0.01
+STEP = 0.3
+CAUSES = ["unmatchable pair", "failed pair", "partner", "no better goal", "not reached", "on its way",
+          "nothing new", "sits", "other"]
+
+
+def read(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def flat_stretches(pairs, min_pairs=MIN_PAIRS, max_new=MAX_NEW):
+    """(first, last) pair numbers (1-based, inclusive) of the maximal flat stretches: the longest
+    windows of >= min_pairs pairs whose new coverage sums below max_new, merged where they overlap."""
+    new = [float(p["new_coverage"]) for p in pairs]
+    stretches = []
+    start = 0
+    total = 0.0
+    for end in range(len(new)):  # two pointers: the longest window ending at `end` under max_new
+        total += new[end]
+        while total >= max_new and start <= end:
+            total -= new[start]
+            start += 1
+        if end - start + 1 >= min_pairs:
+            if stretches and start <= stretches[-1][1]:
+                stretches[-1] = (stretches[-1][0], end + 1)
+            else:
+                stretches.append((start + 1, end + 1))
+    return stretches
+
+
+def pair_of_iteration(iterations, pairs):
+    """For each iteration row: the pairs.csv rows its agent's move made (in the loop's order)."""
+    made = {}
+    by_iteration = defaultdict(list)
+    for row in iterations:
+        by_iteration[int(row["iteration"])].append(row)
+    for it in sorted(by_iteration):
+        rows = sorted(by_iteration[it], key=lambda r: int(r["agent"]))
+        number = int(rows[0]["pairs_before"])
+        for row in rows:
+            k = int(row["new_pairs"])
+            made[(it, int(row["agent"]))] = pairs[number:number + k]
+            number += k
+    return made
+
+
+def cause(row, made):
+    for p in made:
+        if int(p["kept"]) < 100:
+            return "unmatchable pair" if float(p["covisible_fraction"]) < 0.05 else "failed pair"
+    if row["role"] == "partner":
+        return "partner"
+    if row["has_goal"] != "1" or float(row["goal_rays_unobserved"]) < 0.05:
+        return "no better goal"
+    distance = float(row["goal_distance_m"])
+    if distance > 2 * STEP:
+        return "on its way" if float(row["move_m"]) >= STEP / 2 else "not reached"
+    if made and sum(float(p["new_coverage"]) for p in made) < 0.001:
+        return "nothing new"
+    if float(row["move_m"]) < 1e-6:
+        return "sits"
+    return "other"
+
+
+def analyse_run(run_dir):
+    """planner -> list of stretches, each {first, last, causes: Counter} for one run folder."""
+    pairs_all = read(os.path.join(run_dir, "pairs.csv"))
+    iterations_all = read(os.path.join(run_dir, "iterations.csv"))
+    out = {}
+    for planner in sorted({r["planner"] for r in iterations_all}):
+        pairs = [p for p in pairs_all if p["planner"] == planner]
+        iterations = [r for r in iterations_all if r["planner"] == planner]
+        made = pair_of_iteration(iterations, pairs)
+        stretches = []
+        for first, last in flat_stretches(pairs):
+            causes = Counter()
+            for row in iterations:
+                before = int(row["pairs_before"])
+                if first - 1 <= before < last:
+                    causes[cause(row, made.get((int(row["iteration"]), int(row["agent"])), []))] += 1
+            stretches.append({"first": first, "last": last, "causes": causes})
+        out[planner] = stretches
+    return out
+
+
+def run_folders(paths):
+    folders = []
+    for path in paths:
+        seeds = sorted(glob.glob(os.path.join(path, "seed*")))
+        candidates = seeds if seeds else [path]
+        folders += [f for f in candidates if os.path.exists(os.path.join(f, "iterations.csv"))]
+    return folders
+
+
+def main():
+    args = [a for a in sys.argv[1:] if a != "--json"]
+    if not args:
+        sys.exit(__doc__)
+    summary = defaultdict(lambda: {"runs": 0, "stretches": [], "causes": Counter(), "flat_pairs": 0, "longest": 0})
+    for folder in run_folders(args):
+        for planner, stretches in analyse_run(folder).items():
+            s = summary[planner]
+            s["runs"] += 1
+            for st in stretches:
+                length = st["last"] - st["first"] + 1
+                s["stretches"].append((folder, st["first"], st["last"]))
+                s["flat_pairs"] += length
+                s["longest"] = max(s["longest"], length)
+                s["causes"].update(st["causes"])
+    if "--json" in sys.argv:
+        print(json.dumps({p: {**v, "causes": dict(v["causes"])} for p, v in summary.items()}, indent=1))
+        return
+    for planner, s in sorted(summary.items()):
+        total = sum(s["causes"].values())
+        print(f"{planner}: {s['runs']} runs, {len(s['stretches'])} flat stretches (>= {MIN_PAIRS} pairs, "
+              f"< {MAX_NEW:.0%} new coverage), {s['flat_pairs']} pairs in them, longest {s['longest']}")
+        for c in CAUSES:
+            if s["causes"][c]:
+                print(f"  {c:18s} {s['causes'][c]:5d} agent-iterations  {s['causes'][c] / total:6.1%}")
+        for folder, first, last in s["stretches"]:
+            print(f"    {os.path.basename(folder) or folder}: pairs {first}-{last}")
+
+
+if __name__ == "__main__":
+    main()
