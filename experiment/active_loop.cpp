@@ -250,6 +250,7 @@ void EndTraces(Run* run, std::vector<AgentIterationTrace>* traces, std::vector<s
       t.goal_turn_deg = t.goal.rotation.angularDistance(last->rotation) * 180 / M_PI;
     }
     if (t.has_goal) last = t.goal;
+    ++run->plan_statuses[t.plan];
     run->iteration_log << IterationCsvRow(run->label, run->gamma, t);
   }
 }

@@ -53,6 +53,9 @@ nlohmann::json RunJson(const Run& run, const ExperimentOptions& options) {
   result["short_baseline_pairs"] = run.short_pairs;
   result["short_baseline_fraction"] = run.pairs ? double(run.short_pairs) / run.pairs : 0.0;
   result["time_capped_plans"] = run.time_capped_plans;
+  // Per agent and iteration, the status of the path it followed (iterations.csv's plan column):
+  // how often a planner found no path, or only a partial one.
+  if (!batch) result["plans"] = run.plan_statuses;
   if (!run.snap_position.empty())
     result["snapping"] = SnapJson(SummariseSnapErrors(run.snap_position, run.snap_rotation), "moves");
   result["stopped"] = run.stop_reason;

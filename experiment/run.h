@@ -3,6 +3,7 @@
 #pragma once
 
 #include <deque>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -49,6 +50,7 @@ class Run {
   int target_pairs = 0;       // pairs this run makes (the batch baseline: its chosen pairs)
   int short_pairs = 0;        // pairs with a baseline under kShortBaseline
   int time_capped_plans = 0;  // planning calls stopped by plan_seconds (machine-dependent)
+  std::map<std::string, int> plan_statuses;  // per agent and iteration: its plan's status (the trace's plan)
   std::size_t footprint_cleared = 0;
   double path_length = 0;
   std::string mode = "-";

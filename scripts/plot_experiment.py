@@ -1,7 +1,10 @@
 #!/usr/bin/python3
 """Figures of `scenic experiment`: reads DIR/metrics.csv, writes DIR/figure5.png (coverage, mean
-error and outlier ratio against stereo pairs, every planner) and, when the run swept gamma,
-DIR/figure7_gamma.png (coverage against pairs per gamma). For a --seeds run (DIR/aggregate.csv)
+error and outlier ratio against stereo pairs, every planner), when the run swept gamma
+DIR/figure7_gamma.png (coverage against pairs per gamma), and from DIR/iterations.csv
+DIR/trace.png (per active planner against the iteration: the goal's cost and the particles',
+the share of the goal view's rays into unobserved space, the known and reachable free volume,
+and the coverage the pairs brought first). For a --seeds run (DIR/aggregate.csv)
 the same figures show the mean over seeds with its 95 % confidence band. Uses Debian's
 python3-matplotlib.
 
@@ -92,6 +95,47 @@ def figure7(runs, out):
     ax.legend()
     fig.tight_layout()
     save(fig, os.path.join(out, "figure7_gamma.png"))
+    return True
+
+
+TRACE_PANELS = [("cost of the goal (solid) and median particle (dotted)", ["goal_cost", "median_cost"]),
+                ("goal view's rays into unobserved space", ["goal_rays_unobserved"]),
+                ("free volume, m³: known (solid), reachable (dotted)", ["known_free_m3", "reachable_m3"]),
+                ("coverage first brought (cumulative)", ["new_coverage"])]
+
+
+def trace_figure(out):
+    """trace.png from iterations.csv, the mean over agents per iteration; False without the file."""
+    path = os.path.join(out, "iterations.csv")
+    if not os.path.isfile(path):
+        return False
+    series = defaultdict(lambda: defaultdict(list))  # label -> iteration -> rows
+    with open(path, newline="") as f:
+        for row in csv.DictReader(f):
+            series[f"{row['planner']}"][int(row["iteration"])].append(row)
+    if not series:
+        return False
+    fig, axes = plt.subplots(1, 4, figsize=(19, 4.3))
+    for ax, (label, columns) in zip(axes, TRACE_PANELS):
+        for planner, by_iteration in sorted(series.items()):
+            x = sorted(by_iteration)
+            colour = COLOURS.get(planner.split("_gamma")[0])
+            for column, style in zip(columns, ["-", ":"]):
+                if column == "new_coverage":  # a sum over agents, accumulated
+                    y, total = [], 0.0
+                    for i in x:
+                        total += sum(float(r[column]) for r in by_iteration[i])
+                        y.append(total)
+                else:
+                    y = [sum(float(r[column]) for r in by_iteration[i]) / len(by_iteration[i]) for i in x]
+                ax.plot(x, y, style, color=colour, label=planner if style == "-" else None)
+        ax.set_xlabel("iteration")
+        ax.set_title(label, fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    fig.suptitle("The active loop's trace (iterations.csv)")
+    fig.tight_layout()
+    save(fig, os.path.join(out, "trace.png"))
     return True
 
 
@@ -214,6 +258,7 @@ def main():
         sys.exit(f"plot_experiment: {path} has no rows")
     figure5(runs, out)
     written = ["figure5.png"] + (["figure7_gamma.png"] if figure7(runs, out) else [])
+    written += ["trace.png"] if trace_figure(out) else []
     print("plots: " + ", ".join(os.path.join(out, w) for w in written))
 
 

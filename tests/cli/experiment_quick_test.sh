@@ -64,6 +64,8 @@ s = json.load(open(os.path.join(run, "summary.json")))
 for p in ("scenic", "rrtstar", "prm", "batch"):
     r = s["planners"][p]
     assert 0 <= r["coverage"] <= 1 and 0 <= r["outlier_ratio"] <= 1 and r["pairs"] >= 1, (p, r)
+    if p != "batch":  # every agent-iteration's plan status, counted
+        assert sum(r["plans"].values()) == 2 * len({(row.split(",")[0], row.split(",")[2]) for row in open(os.path.join(run, "iterations.csv")) if row.startswith(p + ",")}), (p, r["plans"])
 assert s["parameters"]["preset"] == "paper" and "seed" in s and "version" in s
 assert s["parameters"]["feature_families"] == 2, s["parameters"]  # the sweep's default, recorded
 sizes = {"float": 4, "uchar": 1, "int": 4}
