@@ -197,7 +197,8 @@ nlohmann::json ConfigureJson(const SessionRequest& s) {
   return {{"session", s.name}, {"agents", s.agents.size()}, {"resolution", s.options.resolution},
           {"state_space", ToString(s.options.goal_space)}, {"plan_space", ToString(s.options.plan_space)},
           {"particles", s.options.particles}, {"plan_iterations", s.options.plan_iterations},
-          {"gain", ToString(s.options.gain)}};
+          {"gain", ToString(s.options.gain)}, {"lambda_unit", s.options.lambda_unit},
+          {"min_covisible_share", s.options.min_covisible_share}};
 }
 
 GrayImage DecodeImage(const std::vector<unsigned char>& bytes, const std::string& where) {
