@@ -19,8 +19,9 @@ iterations inside it are put down to the first cause that holds, in this order:
   other               none of these
 
 usage: plateaus.py DIR [DIR...]   (a run's --out, or a --seeds --out with seed<k>/ folders)
-Prints one table per planner: the stretches, their pairs, and the share of agent-iterations per
-cause; with --json, the same as JSON.
+Prints one table per planner: the stretches, their pairs (and the coverage where each began), the
+longest that began below 70 % coverage, and the share of agent-iterations per cause; with --json,
+the same as JSON.
 """
 import csv
 import glob
@@ -95,10 +96,18 @@ def cause(row, made):
     return "other"
 
 
+def coverage_at(metrics, pair):
+    """The coverage of the last metrics row at or before `pair` (0 before the first)."""
+    before = [float(r["coverage"]) for r in metrics if int(r["pairs"]) <= pair]
+    return before[-1] if before else 0.0
+
+
 def analyse_run(run_dir):
-    """planner -> list of stretches, each {first, last, causes: Counter} for one run folder."""
+    """planner -> list of stretches, each {first, last, coverage (at its first pair), causes:
+    Counter} for one run folder."""
     pairs_all = read(os.path.join(run_dir, "pairs.csv"))
     iterations_all = read(os.path.join(run_dir, "iterations.csv"))
+    metrics_all = read(os.path.join(run_dir, "metrics.csv"))
     out = {}
     for planner in sorted({r["planner"] for r in iterations_all}):
         pairs = [p for p in pairs_all if p["planner"] == planner]
@@ -111,7 +120,8 @@ def analyse_run(run_dir):
                 before = int(row["pairs_before"])
                 if first - 1 <= before < last:
                     causes[cause(row, made.get((int(row["iteration"]), int(row["agent"])), []))] += 1
-            stretches.append({"first": first, "last": last, "causes": causes})
+            metrics = [r for r in metrics_all if r["planner"] == planner.split("_gamma")[0]]
+            stretches.append({"first": first, "last": last, "causes": causes, "coverage": coverage_at(metrics, first)})
         out[planner] = stretches
     return out
 
@@ -129,16 +139,19 @@ def main():
     args = [a for a in sys.argv[1:] if a != "--json"]
     if not args:
         sys.exit(__doc__)
-    summary = defaultdict(lambda: {"runs": 0, "stretches": [], "causes": Counter(), "flat_pairs": 0, "longest": 0})
+    summary = defaultdict(lambda: {"runs": 0, "stretches": [], "causes": Counter(), "flat_pairs": 0, "longest": 0,
+                                   "longest_below_70": 0})
     for folder in run_folders(args):
         for planner, stretches in analyse_run(folder).items():
             s = summary[planner]
             s["runs"] += 1
             for st in stretches:
                 length = st["last"] - st["first"] + 1
-                s["stretches"].append((folder, st["first"], st["last"]))
+                s["stretches"].append((folder, st["first"], st["last"], st["coverage"]))
                 s["flat_pairs"] += length
                 s["longest"] = max(s["longest"], length)
+                if st["coverage"] < 0.7:
+                    s["longest_below_70"] = max(s["longest_below_70"], length)
                 s["causes"].update(st["causes"])
     if "--json" in sys.argv:
         print(json.dumps({p: {**v, "causes": dict(v["causes"])} for p, v in summary.items()}, indent=1))
@@ -146,12 +159,13 @@ def main():
     for planner, s in sorted(summary.items()):
         total = sum(s["causes"].values())
         print(f"{planner}: {s['runs']} runs, {len(s['stretches'])} flat stretches (>= {MIN_PAIRS} pairs, "
-              f"< {MAX_NEW:.0%} new coverage), {s['flat_pairs']} pairs in them, longest {s['longest']}")
+              f"< {MAX_NEW:.0%} new coverage), {s['flat_pairs']} pairs in them, longest {s['longest']}, "
+              f"longest beginning below 70 % coverage {s['longest_below_70']}")
         for c in CAUSES:
             if s["causes"][c]:
                 print(f"  {c:18s} {s['causes'][c]:5d} agent-iterations  {s['causes'][c] / total:6.1%}")
-        for folder, first, last in s["stretches"]:
-            print(f"    {os.path.basename(folder) or folder}: pairs {first}-{last}")
+        for folder, first, last, coverage in s["stretches"]:
+            print(f"    {os.path.basename(folder) or folder}: pairs {first}-{last} (coverage {coverage:.3f} at its start)")
 
 
 if __name__ == "__main__":
