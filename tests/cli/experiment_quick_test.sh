@@ -145,6 +145,7 @@ awk -v a="$first" -v b="$last" 'BEGIN { exit !(b > a) }' || fail "coverage did n
 # The figure: a PNG.
 "$py" "$plot" "$run" > /dev/null || fail "plot script failed"
 head -c 8 "$run/figure5.png" | od -An -tx1 | grep -q "89 50 4e 47 0d 0a 1a 0a" || fail "figure5.png is not a PNG"
+head -c 8 "$run/trace.png" | od -An -tx1 | grep -q "89 50 4e 47 0d 0a 1a 0a" || fail "trace.png (iterations.csv) is not a PNG"
 # Ground preset with a JSON config (a gamma sweep of two values, scenic only): figure 7 appears.
 cat > "$dir/config.json" <<'JSON'
 {"planners": ["scenic"], "gamma": [0.3, 1], "pairs": 4}
