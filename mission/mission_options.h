@@ -23,10 +23,10 @@ struct MissionOptions {
   PinholeCamera camera;         // every agent's camera (the cost's rays, the matcher's intrinsics)
   double gamma = 0.7;           // NBV cost of unobserved rays (eq. 4)
   // The unit of lambda in eq. 2, m^2 (MapSceneOptions::lambda_unit; 0: the squared voxel size).
-  // The paper gives none; it sets what a ray onto known geometry costs against gamma. 1 (Sigma_p
-  // in m^2, the literal reading) is the default measured best over eight seeds (README, "The unit
-  // of lambda"): with the voxel's square a point of 5 cm deviation costs as little as 0.37 < gamma
-  // and the goal keeps refining what is known instead of exploring (design.md).
+  // The paper gives none; it sets what a ray onto known geometry costs against gamma. The default
+  // 1 (Sigma_p in m^2) is the literal reading. With the voxel's square a point of 5 cm deviation
+  // costs as little as 0.37 < gamma and the goal keeps refining what is known (design.md). Over
+  // eight seeds (README, "The unit of lambda") m^2 doubles the coverage, at a higher outlier ratio.
   double lambda_unit = 1.0;
   // What the SMC goal scores views with: the paper's cost (eqs. 2-4) or an information gain
   // (raycast/exploration_gain.h) over rays to the camera's far range.
