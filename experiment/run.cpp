@@ -6,6 +6,7 @@
 #include <iomanip>
 #include <iostream>
 
+#include "experiment/trace.h"
 #include "geometry/file_io.h"
 #include "geometry/metrics.h"
 #include "planning/stereo_cost.h"
@@ -23,13 +24,6 @@ using Clock = std::chrono::steady_clock;
 constexpr double kShortBaseline = 0.06;
 
 double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
-
-// Free text as one CSV field: its commas, quotes and line breaks replaced (the field is never quoted).
-std::string CsvField(std::string text) {
-  for (char& c : text)
-    if (c == ',' || c == '\n' || c == '"') c = ';';
-  return text;
-}
 
 }  // namespace
 
@@ -78,7 +72,7 @@ std::shared_ptr<const RenderedImage> Run::View(const Pose& pose) {
 double Run::Reconstruct(const Pose& left, const Pose& right, const char* kind) {
   // The stereo cost (eq. 9) of the pair as formed, on the map before it: what the collaboration
   // priced (or would have priced) this pair at.
-  const StereoCostTerms stereo = StereoPairCost(left, right, mission.map(), mission.options().Planner(PlannerKind::kScenic, 0, 0).stereo);
+  const StereoCostTerms stereo = StereoPairCost(left, right, mission.map(), mission.options().Stereo());
   const Clock::time_point t0 = Clock::now();
   const std::shared_ptr<const RenderedImage> left_view = View(left), right_view = View(right);
   const RenderedImage& a = *left_view;

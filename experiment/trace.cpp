@@ -34,14 +34,13 @@ CostSummary SummariseCosts(std::span<const Particle> particles) {
   return summary;
 }
 
-namespace {
-
-// Free text as one CSV field (never quoted): its commas, quotes and line breaks replaced.
-std::string Field(std::string text) {
+std::string CsvField(std::string text) {
   for (char& c : text)
     if (c == ',' || c == '\n' || c == '"') c = ';';
   return text;
 }
+
+namespace {
 
 double YawDegrees(const Pose& pose) {
   const Eigen::Vector3d axis = pose.OpticalAxis();
@@ -60,14 +59,14 @@ std::string IterationCsvHeader() {
 std::string IterationCsvRow(const std::string& planner, double gamma, const AgentIterationTrace& t) {
   std::ostringstream row;
   row.precision(6);
-  row << planner << ',' << gamma << ',' << t.iteration << ',' << t.agent << ',' << t.pairs_before << ',' << Field(t.smc_status)
+  row << planner << ',' << gamma << ',' << t.iteration << ',' << t.agent << ',' << t.pairs_before << ',' << CsvField(t.smc_status)
       << ',' << t.pose.position.x() << ',' << t.pose.position.y() << ',' << t.pose.position.z() << ','
       << YawDegrees(t.pose) << ',' << t.has_goal << ',' << t.goal.position.x() << ',' << t.goal.position.y() << ','
       << t.goal.position.z() << ',' << YawDegrees(t.goal) << ',' << t.goal_cost << ',' << t.particles.best << ','
       << t.particles.median << ',' << t.particles.worst << ',' << t.from_kept << ',' << t.from_resampled << ','
       << t.from_uniform << ',' << t.known_free_m3 << ',' << t.reachable_m3 << ',' << t.goal_rays.unobserved << ','
       << t.goal_rays.occupied << ',' << t.goal_rays.none << ',' << t.goal_distance << ',' << t.goal_shift << ','
-      << t.goal_turn_deg << ',' << Field(t.mode) << ',' << Field(t.role) << ',' << Field(t.plan) << ',' << t.path_cost << ',' << t.predicted_covisible << ',' << t.move_m
+      << t.goal_turn_deg << ',' << CsvField(t.mode) << ',' << CsvField(t.role) << ',' << CsvField(t.plan) << ',' << t.path_cost << ',' << t.predicted_covisible << ',' << t.move_m
       << ',' << t.move_deg << ',' << t.new_pairs << ',' << t.new_coverage << '\n';
   return row.str();
 }

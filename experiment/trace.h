@@ -58,6 +58,10 @@ struct AgentIterationTrace {
   double new_coverage = 0;     // ground-truth share those pairs were the first to cover
 };
 
+// Free text as one CSV field of the experiment's files (never quoted): its commas, quotes and
+// line breaks replaced by ';'.
+std::string CsvField(std::string text);
+
 // iterations.csv: the header line and one row (both end in a newline), with the planner's label
 // and gamma in front.
 std::string IterationCsvHeader();

@@ -44,6 +44,15 @@ MapSceneOptions MissionOptions::Scene() const {
   return o;
 }
 
+StereoCostOptions MissionOptions::Stereo() const {
+  StereoCostOptions o;
+  o.alpha = alpha;
+  o.sigma_baseline = weight_baseline;
+  o.sigma_vergence = weight_vergence;
+  o.sigma_intersection = weight_intersection;
+  return o;
+}
+
 ExplorationGainOptions MissionOptions::Gain() const {
   ExplorationGainOptions o;
   o.gain = gain;
@@ -86,10 +95,7 @@ PlannerSettings MissionOptions::Planner(PlannerKind kind, int round, int agent) 
   s.navigability = Body();
   s.step = step;
   s.max_angle_step = max_angle_step;
-  s.stereo.alpha = alpha;
-  s.stereo.sigma_baseline = weight_baseline;
-  s.stereo.sigma_vergence = weight_vergence;
-  s.stereo.sigma_intersection = weight_intersection;
+  s.stereo = Stereo();
   s.camera = camera;
   s.seed = kind == PlannerKind::kScenic
                ? seed + std::uint64_t(round)

@@ -52,6 +52,7 @@ struct MissionOptions {
   VoxelMapOptions Map() const;
   NbvCostOptions Cost() const;
   MapSceneOptions Scene() const;
+  StereoCostOptions Stereo() const;  // eq. 5-9's alpha and sigmas
   ExplorationGainOptions Gain() const;  // gain != kPaper
   NavigabilityOptions Body() const;
   // Agent `agent`'s SMC estimator: seeded seed + 17 agent.

@@ -32,7 +32,7 @@ from collections import Counter, defaultdict
 
 MIN_PAIRS = 10
 MAX_NEW = 0.01
-STEP = 0.3
+STEP = 0.3  # Delta_q when the run's summary.json does not give its "step"
 CAUSES = ["unmatchable pair", "failed pair", "partner", "no better goal", "not reached", "on its way",
           "nothing new", "sits", "other"]
 
@@ -78,7 +78,16 @@ def pair_of_iteration(iterations, pairs):
     return made
 
 
-def cause(row, made):
+def run_step(run_dir):
+    """Delta_q of the run (summary.json's parameters.step), else STEP."""
+    try:
+        with open(os.path.join(run_dir, "summary.json")) as f:
+            return float(json.load(f)["parameters"]["step"])
+    except (OSError, KeyError, ValueError):
+        return STEP
+
+
+def cause(row, made, step=STEP):
     for p in made:
         if int(p["kept"]) < 100:
             return "unmatchable pair" if float(p["covisible_fraction"]) < 0.05 else "failed pair"
@@ -87,8 +96,8 @@ def cause(row, made):
     if row["has_goal"] != "1" or float(row["goal_rays_unobserved"]) < 0.05:
         return "no better goal"
     distance = float(row["goal_distance_m"])
-    if distance > 2 * STEP:
-        return "on its way" if float(row["move_m"]) >= STEP / 2 else "not reached"
+    if distance > 2 * step:
+        return "on its way" if float(row["move_m"]) >= step / 2 else "not reached"
     if made and sum(float(p["new_coverage"]) for p in made) < 0.001:
         return "nothing new"
     if float(row["move_m"]) < 1e-6:
@@ -108,6 +117,7 @@ def analyse_run(run_dir):
     pairs_all = read(os.path.join(run_dir, "pairs.csv"))
     iterations_all = read(os.path.join(run_dir, "iterations.csv"))
     metrics_all = read(os.path.join(run_dir, "metrics.csv"))
+    step = run_step(run_dir)
     out = {}
     for planner in sorted({r["planner"] for r in iterations_all}):
         pairs = [p for p in pairs_all if p["planner"] == planner]
@@ -119,7 +129,7 @@ def analyse_run(run_dir):
             for row in iterations:
                 before = int(row["pairs_before"])
                 if first - 1 <= before < last:
-                    causes[cause(row, made.get((int(row["iteration"]), int(row["agent"])), []))] += 1
+                    causes[cause(row, made.get((int(row["iteration"]), int(row["agent"])), []), step)] += 1
             metrics = [r for r in metrics_all if r["planner"] == planner.split("_gamma")[0]]
             stretches.append({"first": first, "last": last, "causes": causes, "coverage": coverage_at(metrics, first)})
         out[planner] = stretches
