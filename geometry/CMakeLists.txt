@@ -4,6 +4,7 @@ add_library(scenic_geometry
   types.cpp
   point_fusion.cpp
   voxel_map.cpp
+  voxel_map_update.cpp
   octree_update.cpp
   voxel_index.cpp
   navigability.cpp

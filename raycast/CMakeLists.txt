@@ -3,6 +3,7 @@
 add_library(scenic_raycast
   embree_device.cpp
   map_scene.cpp
+  map_scene_intersect.cpp
   nbv_cost.cpp
   mesh_scene.cpp
   renderer.cpp
