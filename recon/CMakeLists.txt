@@ -6,6 +6,9 @@ add_library(scenic_recon
   pair_matching.cpp
   rectified_stereo.cpp
   plane_sweep.cpp
+  plane_sweep_checks.cpp
+  plane_sweep_families.cpp
+  plane_sweep_window.cpp
   perspective_warp.cpp
   sweep_directions.cpp
   photometric.cpp
