@@ -109,6 +109,12 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
        number(&o->lambda_unit), show(&o->lambda_unit)},
       {"min-covisible", "S", "least share of a collaborative mover's view its partner must be predicted to see (0: no check)",
        number(&o->min_covisible_share), show(&o->min_covisible_share)},
+      {"never-sit", "on|off", "exclude a goal the agent has reached or sat at for more than 3 iterations, and estimate it again",
+       [o](const std::string& v) {
+         if (v != "on" && v != "off") throw std::invalid_argument("must be on or off");
+         o->never_sit = v == "on";
+       },
+       [o]() { return std::string(o->never_sit ? "on" : "off"); }},
       {"alpha", "A", "stereo baseline ratio of eq. 5", number(&o->alpha), show(&o->alpha)},
       {"weight-baseline", "W", "sigma_1 of eq. 9", number(&o->weight_baseline), show(&o->weight_baseline)},
       {"weight-vergence", "W", "sigma_2 of eq. 9", number(&o->weight_vergence), show(&o->weight_vergence)},

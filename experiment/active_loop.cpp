@@ -134,11 +134,14 @@ void TraceGoal(const Mission& mission, int agent, const GoalUpdate& update, doub
   trace->from_uniform = update.report.uniform;
   trace->known_free_m3 = known_free_m3;
   trace->reachable_m3 = double(update.report.reachable_voxels) * voxel;
+  trace->goals_excluded = mission.estimator(agent).excluded_views();
   if (!update.goal || update.report.status != SmcIterationReport::Status::kOk) return;
   trace->has_goal = true;
   trace->goal = update.goal->pose;
   trace->goal_cost = update.goal->cost;
-  trace->goal_rays = ShareOfRays(mission.CastView(trace->goal));
+  const std::vector<RayResult> rays = mission.CastView(trace->goal);
+  trace->goal_rays = ShareOfRays(rays);
+  trace->goal_unobserved_depth = MedianHitDistance(rays, HitKind::kFrontier, trace->goal.position, mission.options().resolution);
   trace->goal_distance = (trace->goal.position - trace->pose.position).norm();
 }
 

@@ -21,6 +21,16 @@ RayShares ShareOfRays(std::span<const RayResult> rays) {
   return shares;
 }
 
+double MedianHitDistance(std::span<const RayResult> rays, HitKind kind, const Eigen::Vector3d& origin, double resolution) {
+  std::vector<double> distances;
+  for (const RayResult& r : rays)
+    if (r.kind == kind) distances.push_back((CentreAtResolution(resolution, UnpackKey(r.key)) - origin).norm());
+  if (distances.empty()) return -1;
+  const auto middle = distances.begin() + std::ptrdiff_t((distances.size() - 1) / 2);
+  std::nth_element(distances.begin(), middle, distances.end());
+  return *middle;
+}
+
 CostSummary SummariseCosts(std::span<const Particle> particles) {
   CostSummary summary;
   if (particles.empty()) return summary;
@@ -52,7 +62,7 @@ double YawDegrees(const Pose& pose) {
 std::string IterationCsvHeader() {
   return "planner,gamma,iteration,agent,pairs_before,smc_status,x,y,z,yaw_deg,has_goal,goal_x,goal_y,goal_z,goal_yaw_deg,"
          "goal_cost,best_cost,median_cost,worst_cost,from_kept,from_resampled,from_uniform,known_free_m3,reachable_m3,"
-         "goal_rays_unobserved,goal_rays_occupied,goal_rays_none,goal_distance_m,goal_shift_m,goal_turn_deg,mode,role,"
+         "goal_rays_unobserved,goal_rays_occupied,goal_rays_none,goal_unobserved_depth_m,goal_distance_m,goal_shift_m,goal_turn_deg,goals_excluded,mode,role,"
          "plan,path_cost,predicted_covisible,move_m,move_deg,new_pairs,new_coverage\n";
 }
 
@@ -65,8 +75,8 @@ std::string IterationCsvRow(const std::string& planner, double gamma, const Agen
       << t.goal.position.z() << ',' << YawDegrees(t.goal) << ',' << t.goal_cost << ',' << t.particles.best << ','
       << t.particles.median << ',' << t.particles.worst << ',' << t.from_kept << ',' << t.from_resampled << ','
       << t.from_uniform << ',' << t.known_free_m3 << ',' << t.reachable_m3 << ',' << t.goal_rays.unobserved << ','
-      << t.goal_rays.occupied << ',' << t.goal_rays.none << ',' << t.goal_distance << ',' << t.goal_shift << ','
-      << t.goal_turn_deg << ',' << CsvField(t.mode) << ',' << CsvField(t.role) << ',' << CsvField(t.plan) << ',' << t.path_cost << ',' << t.predicted_covisible << ',' << t.move_m
+      << t.goal_rays.occupied << ',' << t.goal_rays.none << ',' << t.goal_unobserved_depth << ',' << t.goal_distance << ',' << t.goal_shift << ','
+      << t.goal_turn_deg << ',' << t.goals_excluded << ',' << CsvField(t.mode) << ',' << CsvField(t.role) << ',' << CsvField(t.plan) << ',' << t.path_cost << ',' << t.predicted_covisible << ',' << t.move_m
       << ',' << t.move_deg << ',' << t.new_pairs << ',' << t.new_coverage << '\n';
   return row.str();
 }

@@ -24,6 +24,13 @@ struct RayShares {
 };
 RayShares ShareOfRays(std::span<const RayResult> rays);
 
+// The median distance from `origin` to the centres of the voxels that the rays of `kind` meet first
+// (a map of voxel edge `resolution`; within half a voxel diagonal of the true hit distance), the
+// lower middle of an even count; -1 when no ray meets one. For the goal view's unobserved rays it
+// tells a view into unexplored space (metres away) from one whose rays leave the known free space
+// at once (a hole the carving left next to the camera).
+double MedianHitDistance(std::span<const RayResult> rays, HitKind kind, const Eigen::Vector3d& origin, double resolution);
+
 // The best (lowest), median and worst C_view of a particle set (all 0 when empty). The median of
 // an even count is the lower middle value: every number written is a cost some particle has.
 struct CostSummary {
@@ -45,9 +52,11 @@ struct AgentIterationTrace {
   double known_free_m3 = 0;    // the map's empty volume
   double reachable_m3 = 0;     // the part the agent's body can reach
   RayShares goal_rays;         // what the goal view's rays meet (the paper's ray grid)
+  double goal_unobserved_depth = -1;  // MedianHitDistance of its unobserved rays, m (-1: none)
   double goal_distance = 0;    // from the agent to its goal, m
   double goal_shift = 0;       // from the agent's previous goal, m (0 on its first)
   double goal_turn_deg = 0;    // rotation from the agent's previous goal
+  std::size_t goals_excluded = 0;  // views excluded from its goals so far (the never-sit rule)
   std::string mode;            // sfm or stereo (scenic), sfm otherwise
   std::string role;            // independent, mover or partner
   std::string plan;            // the planner's status for this agent's path (or why it holds still)

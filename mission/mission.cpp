@@ -27,6 +27,8 @@ struct Mission::Agent {
   std::uint64_t seen_version = 0;  // map version of its last iteration (0: never)
   PendingChanges pending;          // changes since then (everything: re-score every particle)
   std::optional<Particle> goal;
+  Pose still_at;                   // never-sit: where the agent has kept its position since
+  int still_iterations = -1;       // SMC iterations since then (-1: none yet)
   std::vector<Pose> rhnbv_branch;  // rhnbv: the last best branch after its first edge (the next tree's seed)
 };
 
@@ -181,19 +183,39 @@ void Mission::SyncScene() {
   scene_pending_.Clear();
 }
 
+// The never-sit rule (MissionOptions::never_sit): the agent at `pose` has reached its goal, or has
+// kept its position through more than 3 SMC iterations.
+bool Mission::GoalSpent(const Agent& agent, const Pose& pose) const {
+  if (!agent.goal) return false;
+  const ExecutionRule rule = options_.Execution();
+  const bool reached = (pose.position - agent.goal->pose.position).norm() <= rule.step / 2 &&
+                       pose.rotation.angularDistance(agent.goal->pose.rotation) <= rule.max_angle_step;
+  return reached || agent.still_iterations >= 3;
+}
+
 GoalUpdate Mission::Goal(int agent_index, bool force) {
   Agent& agent = At(agent_index);
   SyncScene();
   GoalUpdate update;
   const bool changed = agent.seen_version != version_;
-  if (changed || force || !agent.goal) {
+  const Pose pose = AgentPose(agent_index);
+  const bool spent = options_.never_sit && GoalSpent(agent, pose);
+  if (spent) {
+    const ExecutionRule rule = options_.Execution();
+    agent.smc->ExcludeFromGoal(agent.goal->pose, rule.step / 2, rule.max_angle_step);
+    agent.still_iterations = -1;  // the new goal gets its own three iterations
+  }
+  if (changed || force || spent || !agent.goal) {
+    const bool sat = agent.still_iterations >= 0 && (pose.position - agent.still_at.position).norm() <= options_.Execution().step / 2;
+    agent.still_iterations = sat ? agent.still_iterations + 1 : 0;
+    if (!sat) agent.still_at = pose;
     const bool first = agent.seen_version == 0;
     // The entropy gain reads log-odds that change without a state change (not in the change
     // report): it re-scores every particle.
     const bool exact_changes = options_.gain != ViewGain::kEntropy;
     const IntegrationReport* changes = first || !exact_changes ? nullptr : agent.pending.Exact();
     const ViewCostEvaluator& cost = gain_evaluator_ ? static_cast<const ViewCostEvaluator&>(*gain_evaluator_) : *evaluator_;
-    update.report = agent.smc->Iterate(map_, cost, AgentPose(agent_index).position, changed, changes, free_grid_.get());
+    update.report = agent.smc->Iterate(map_, cost, pose.position, changed, changes, free_grid_.get());
     update.iterated = true;
     ++agent.iterations;
     agent.seen_version = version_;

@@ -123,7 +123,9 @@ class Mission {
 
   // ---- queries -------------------------------------------------------------------------------
   // One SMC iteration for `agent` at its pose with the changes it has not seen, if the map changed
-  // since its last one or `force`; else the last goal.
+  // since its last one or `force`; else the last goal. With options().never_sit, a goal the agent
+  // has reached or sat at is first excluded and the goal estimated again (an iteration even on an
+  // unchanged map).
   GoalUpdate Goal(int agent, bool force);
   // A path from the query's start to its goal. nullopt when the agent has no goal (and the query
   // gives none) or, for the scenic planner, no particles to sample yet. Exploration planners
@@ -158,6 +160,7 @@ class Mission {
   Agent& At(int agent);
   const Agent& At(int agent) const;
   void AfterChange(const IntegrationReport& report);
+  bool GoalSpent(const Agent& agent, const Pose& pose) const;
 
   MissionOptions options_;
   VoxelMap map_;

@@ -36,6 +36,12 @@ struct MissionOptions {
   // The least share of the mover's view its static partner must be predicted to see for a
   // collaborative pair to compete (CollaborationOptions::min_covisible_share; 0: no check).
   double min_covisible_share = CollaborationOptions{}.min_covisible_share;
+  // An agent must never sit: a goal the agent has reached (within step / 2 and max_angle_step), or
+  // at which it kept its position within step / 2 for more than 3 SMC iterations, is excluded from
+  // its goals (SmcGoalEstimator::ExcludeFromGoal) and the goal is estimated again. The paper
+  // re-plans after every observation and never waits; without the rule an agent whose goal view
+  // brought no change keeps the same goal on the same map and sits there (README, "Never sit").
+  bool never_sit = true;
   StateSpace goal_space = StateSpace::kYaw;  // SMC particles
   StateSpace plan_space = StateSpace::kSe3;  // planners and the execution rule
   double se2_height = 1.0;      // SE(2): the fixed camera height (m)

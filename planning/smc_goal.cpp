@@ -72,12 +72,32 @@ void SmcGoalEstimator::Score(const ViewCostEvaluator& evaluator, const std::vect
   report->rays_cast += indices.size() * evaluator.rays_per_view();
 }
 
+bool SmcGoalEstimator::Excluded(const Pose& pose) const {
+  for (const ExcludedView& e : excluded_)
+    if ((pose.position - e.view.position).norm() <= e.position_tolerance &&
+        pose.rotation.angularDistance(e.view.rotation) <= e.angle_tolerance)
+      return true;
+  return false;
+}
+
+void SmcGoalEstimator::ExcludeFromGoal(const Pose& view, double position_tolerance, double angle_tolerance) {
+  if (!view.IsFinite() || !(position_tolerance >= 0) || !(angle_tolerance >= 0))
+    throw std::invalid_argument("ExcludeFromGoal: the view must be finite and the tolerances >= 0");
+  excluded_.push_back({view, position_tolerance, angle_tolerance});
+  if (!particles_.empty()) UpdateWeightsAndGoal();
+}
+
 void SmcGoalEstimator::UpdateWeightsAndGoal() {
   std::size_t best = 0;
+  std::optional<std::size_t> best_eligible;
   for (std::size_t i = 0; i < particles_.size(); ++i) {
     particles_[i].weight = ParticleWeight(particles_[i].cost);  // eq. 1
     if (particles_[i].weight > particles_[best].weight) best = i;
+    if (!excluded_.empty() && (!best_eligible || particles_[i].weight > particles_[*best_eligible].weight) &&
+        !Excluded(particles_[i].pose))
+      best_eligible = i;
   }
+  if (best_eligible) best = *best_eligible;
   goal_ = particles_.empty() ? std::nullopt : std::optional<Particle>(particles_[best]);
   // Report the goal at its voxel's centre: reachability certifies voxel centres (clearance from
   // every obstacle), while a particle anywhere inside its voxel may lie up to half a voxel diagonal

@@ -73,7 +73,8 @@ class SmcGoalEstimator {
   //     `changes` is given, only particles whose view frustum (to the far range) touches a changed
   //     voxel are re-scored (the others keep their cost, which is exactly what a full re-scoring
   //     would give); without `changes` and with map_changed, all are re-scored;
-  //  3. weights (eq. 1) and the goal: the particle of greatest weight. No extra local refinement:
+  //  3. weights (eq. 1) and the goal: the particle of greatest weight (not excluded by
+  //     ExcludeFromGoal; of equal weights the first in the set). No extra local refinement:
   //     I_q already places noisy copies around the best particles every iteration, so the set
   //     hill-climbs towards the peaks by itself and a refinement would only spend rays twice;
   //  4. resampling into I_p, I_q, I_u, and scoring of the new particles, so that the set is
@@ -91,6 +92,15 @@ class SmcGoalEstimator {
   // voxel (which reachability certifies collision-free, so planners accept it; the cost is the
   // particle's); nullopt before any successful one.
   std::optional<Particle> goal() const { return goal_; }
+  // Excludes `view` from the goal for the rest of the mission: a particle within
+  // `position_tolerance` (m) and `angle_tolerance` (rad) of it is never the goal again, and the
+  // goal is chosen again now among the others (the best of all when every particle is excluded).
+  // The particles, their costs and weights stay as eq. 1 gives them: the set still approximates
+  // the whole cost function for the planner. Used for a view an agent has taken or sat at (the
+  // mission's never-sit rule): its cost predicted a gain that taking it did not bring, and taking
+  // it again would make the same pair.
+  void ExcludeFromGoal(const Pose& view, double position_tolerance, double angle_tolerance);
+  std::size_t excluded_views() const { return excluded_.size(); }
   // A pose drawn by weight from the particle set with a small jitter (kept only if the jittered
   // pose stays in reachable space).
   Pose SampleForPlanner(std::mt19937_64* rng) const;
@@ -121,7 +131,13 @@ class SmcGoalEstimator {
   const std::vector<std::uint64_t>& SampleVoxels() const {
     return options_.state_space.space == StateSpace::kSe2 ? se2_layer_voxels_ : reachable_.voxels;
   }
+  struct ExcludedView {
+    Pose view;
+    double position_tolerance = 0, angle_tolerance = 0;
+  };
+  bool Excluded(const Pose& pose) const;
   double resolution_ = 0;
+  std::vector<ExcludedView> excluded_;
   std::vector<Particle> particles_;
   std::optional<Particle> goal_;
 };

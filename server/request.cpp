@@ -160,6 +160,7 @@ SessionRequest ParseConfigure(const nlohmann::json& r) {
   o.gamma = NumberOr(r, "gamma", o.gamma);
   o.lambda_unit = NumberOr(r, "lambda_unit", o.lambda_unit);
   o.min_covisible_share = NumberOr(r, "min_covisible_share", o.min_covisible_share);
+  o.never_sit = BoolOr(r, "never_sit", o.never_sit);
   if (Field(r, "gain")) {
     const std::string name = StringOr(r, "gain", "");
     const std::optional<ViewGain> gain = ParseViewGain(name);
@@ -198,7 +199,7 @@ nlohmann::json ConfigureJson(const SessionRequest& s) {
           {"state_space", ToString(s.options.goal_space)}, {"plan_space", ToString(s.options.plan_space)},
           {"particles", s.options.particles}, {"plan_iterations", s.options.plan_iterations},
           {"gain", ToString(s.options.gain)}, {"lambda_unit", s.options.lambda_unit},
-          {"min_covisible_share", s.options.min_covisible_share}};
+          {"min_covisible_share", s.options.min_covisible_share}, {"never_sit", s.options.never_sit}};
 }
 
 GrayImage DecodeImage(const std::vector<unsigned char>& bytes, const std::string& where) {

@@ -27,6 +27,25 @@ TEST(TraceTest, ShareOfRaysCountsEachKind) {
   EXPECT_EQ(empty.unobserved + empty.occupied + empty.none, 0.0);
 }
 
+// Hand-computed: voxels of 0.1 m whose centres lie 0.05, 1.05 and 2.05 m along x from an origin
+// at a voxel centre's x - 0.05 m; the median of the three frontier hits is the middle one, the
+// occupied ray is not counted, and a view without frontier hits gives -1.
+TEST(TraceTest, MedianHitDistanceOfTheFrontierRays) {
+  const double resolution = 0.1;
+  const VoxelKey base = *KeyAtResolution(resolution, Eigen::Vector3d(0.05, 0.05, 0.05));
+  const Eigen::Vector3d origin = CentreAtResolution(resolution, base) - Eigen::Vector3d(0.05, 0, 0);
+  auto hit = [&](HitKind kind, int dx) {
+    RayResult r = Ray(kind);
+    r.key = PackKey(VoxelKey(std::uint16_t(base[0] + dx), base[1], base[2]));
+    return r;
+  };
+  const std::vector<RayResult> rays = {hit(HitKind::kFrontier, 20), hit(HitKind::kOccupied, 5),
+                                       hit(HitKind::kFrontier, 0), hit(HitKind::kFrontier, 10)};
+  EXPECT_NEAR(MedianHitDistance(rays, HitKind::kFrontier, origin, resolution), 1.05, 1e-9);
+  EXPECT_NEAR(MedianHitDistance(rays, HitKind::kOccupied, origin, resolution), 0.55, 1e-9);
+  EXPECT_EQ(MedianHitDistance(std::span(rays).subspan(1, 1), HitKind::kFrontier, origin, resolution), -1);
+}
+
 // Best, lower-middle median and worst of an unsorted set; all 0 for none.
 TEST(TraceTest, SummariseCostsOfAnUnsortedSet) {
   std::vector<Particle> particles(4);

@@ -152,6 +152,38 @@ TEST(MissionTest, QueriesBeforeGoalsReturnNoResultAndRoundsCountSmcIterations) {
   EXPECT_TRUE(mission.Path(PathQuery{}).has_value());
 }
 
+// The never-sit rule: an agent put at its goal gets a new goal on the same map (the reached view
+// excluded), where without the rule the last goal stands; an agent that keeps its position through
+// four SMC iterations gets its goal excluded at the fifth.
+TEST(MissionTest, AnAgentNeverSits) {
+  const Room room;
+  for (bool never_sit : {true, false}) {
+    MissionOptions options = SmallMission();
+    options.never_sit = never_sit;
+    Mission mission(options, {TwoAgents()[0]});
+    mission.ObservePoints(room.points, room.covariances, room.origins);
+    const Particle first = *mission.Goal(0, false).goal;
+    mission.SetAgentPose(0, first.pose);
+    const GoalUpdate update = mission.Goal(0, false);
+    ASSERT_TRUE(update.goal.has_value());
+    const bool same = (update.goal->pose.position - first.pose.position).norm() <= options.step / 2 &&
+                      update.goal->pose.rotation.angularDistance(first.pose.rotation) <= options.max_angle_step;
+    EXPECT_EQ(update.iterated, never_sit);
+    EXPECT_EQ(same, !never_sit) << "never_sit " << never_sit;
+    EXPECT_EQ(mission.estimator(0).excluded_views(), never_sit ? 1u : 0u);
+  }
+  Mission sitting(SmallMission(), {TwoAgents()[0]});
+  sitting.ObservePoints(room.points, room.covariances, room.origins);
+  for (int call = 1; call <= 4; ++call) {
+    const GoalUpdate update = sitting.Goal(0, true);
+    ASSERT_GT((update.goal->pose.position - sitting.AgentPose(0).position).norm(), SmallMission().step / 2)
+        << "the goal must not be reached for this case";
+    EXPECT_EQ(sitting.estimator(0).excluded_views(), 0u) << "call " << call;
+  }
+  sitting.Goal(0, true);
+  EXPECT_EQ(sitting.estimator(0).excluded_views(), 1u);
+}
+
 TEST(MissionTest, MovingClearsTheSweptBody) {
   MissionOptions options = SmallMission();
   options.robot_radius = 0.1;

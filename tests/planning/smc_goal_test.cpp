@@ -188,6 +188,53 @@ TEST(SmcGoalTest, IncrementalRescoringEqualsFullRescoring) {
   }
 }
 
+// ExcludeFromGoal: the goal is chosen again at once, outside the excluded view's tolerances, as
+// the best of the rest (no eligible particle weighs more), while every particle keeps its eq. 1
+// weight; a view excluded with huge tolerances excludes everything and the goal is then the best
+// of all; bad input throws and excludes nothing.
+TEST(SmcGoalTest, AnExcludedViewIsNeverTheGoalAgain) {
+  const int nx = 60, ny = 60, nz = 40;
+  const VoxelMap map = MakeRoom(nx, ny, nz, [](int, int, int) { return Diagonal(0.02, 0.02, 0.05); },
+                                [](int i, int, int) { return i >= 30; });
+  Scene scene(map, 0.7);
+  SmcGoalEstimator smc(SmallOptions());
+  for (int iteration = 0; iteration < 3; ++iteration)
+    ASSERT_EQ(smc.Iterate(map, *scene.evaluator, Cell(15, 30, 20), iteration == 0).status, SmcIterationReport::Status::kOk);
+  const Particle first = *smc.goal();
+  double best_weight = 0;
+  for (const Particle& p : smc.particles()) best_weight = std::max(best_weight, p.weight);
+  EXPECT_EQ(first.weight, best_weight);
+  const double position_tolerance = 0.15, angle_tolerance = 0.5;
+  smc.ExcludeFromGoal(first.pose, position_tolerance, angle_tolerance);
+  EXPECT_EQ(smc.excluded_views(), 1u);
+  auto excluded = [&](const Pose& pose) {
+    return (pose.position - first.pose.position).norm() <= position_tolerance &&
+           pose.rotation.angularDistance(first.pose.rotation) <= angle_tolerance;
+  };
+  const Particle second = *smc.goal();
+  EXPECT_FALSE(excluded(second.pose));
+  for (const Particle& p : smc.particles()) {
+    ASSERT_NEAR(p.weight, 1.0 - p.cost, 1e-15);
+    if (!excluded(p.pose)) {
+      ASSERT_LE(p.weight, second.weight);
+    }
+  }
+  // It stays excluded through later iterations on the same map.
+  for (int iteration = 0; iteration < 3; ++iteration) {
+    ASSERT_EQ(smc.Iterate(map, *scene.evaluator, Cell(15, 30, 20), false).status, SmcIterationReport::Status::kOk);
+    EXPECT_FALSE(excluded(smc.goal()->pose)) << "iteration " << iteration;
+  }
+  smc.ExcludeFromGoal(first.pose, 100.0, 10.0);  // every particle
+  double weight_now = 0;
+  for (const Particle& p : smc.particles()) weight_now = std::max(weight_now, p.weight);
+  EXPECT_EQ(smc.goal()->weight, weight_now);
+  Pose nan = first.pose;
+  nan.position.x() = std::nan("");
+  EXPECT_THROW(smc.ExcludeFromGoal(nan, 0.1, 0.1), std::invalid_argument);
+  EXPECT_THROW(smc.ExcludeFromGoal(first.pose, -1, 0.1), std::invalid_argument);
+  EXPECT_EQ(smc.excluded_views(), 2u);
+}
+
 TEST(SmcGoalTest, StateSpacesAndBadInput) {
   const VoxelMap map = MakeRoom(40, 40, 40, [](int, int, int) { return Diagonal(0.01, 0.01, 0.02); },
                                 [](int, int, int) { return false; });
