@@ -109,6 +109,8 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
        number(&o->lambda_unit), show(&o->lambda_unit)},
       {"min-covisible", "S", "least share of a collaborative mover's view its partner must be predicted to see (0: no check)",
        number(&o->min_covisible_share), show(&o->min_covisible_share)},
+      {"look-through", "M", "depth (m) before which the NBV cost's rays look through unobserved space (0: the first non-empty voxel)",
+       number(&o->look_through), show(&o->look_through)},
       {"never-sit", "on|off", "exclude a goal the agent has reached or sat at for more than 3 iterations, and estimate it again",
        [o](const std::string& v) {
          if (v != "on" && v != "off") throw std::invalid_argument("must be on or off");

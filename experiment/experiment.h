@@ -42,6 +42,7 @@ struct ExperimentOptions {
   double alpha = 3.0;          // eq. 5
   double weight_baseline = 1.0, weight_vergence = 1.0, weight_intersection = 1.0;  // sigma_1..3 of eq. 9
   double min_covisible_share = MissionOptions{}.min_covisible_share;  // a collaborative pair's predicted overlap
+  double look_through = MissionOptions{}.look_through;  // m: the cost's rays look through unobserved space before it
   bool never_sit = MissionOptions{}.never_sit;  // a reached or sat-at goal is excluded and estimated again
   double inlier_threshold = 0.05;  // d_i
   double visibility_cell = 0.05;   // m: cell size of the visible surface that point errors look up

@@ -34,6 +34,7 @@ MissionOptions MissionFor(const ExperimentOptions& options, const PinholeCamera&
   m.lambda_unit = options.lambda_unit;
   m.min_covisible_share = options.min_covisible_share;
   m.never_sit = options.never_sit;
+  m.look_through = options.look_through;
   m.gain = options.gain;
   m.alpha = options.alpha;
   m.weight_baseline = options.weight_baseline;

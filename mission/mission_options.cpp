@@ -11,6 +11,7 @@ void MissionOptions::Check() const {
   if (!(resolution >= 0.005 && resolution <= 1.0)) fail("resolution", resolution, "must be in [0.005, 1] m");
   camera.Check();
   if (!(gamma >= 0 && gamma <= 1)) fail("gamma", gamma, "must be in [0, 1]");
+  if (!(look_through >= 0 && look_through <= 1e3)) fail("look_through", look_through, "must be in [0, 1000] m (0: the first non-empty voxel)");
   if (!(lambda_unit >= 0 && lambda_unit <= 1e6)) fail("lambda_unit", lambda_unit, "must be in [0, 1e6] m^2 (0: the squared voxel size)");
   if (!(alpha > 0.5 && alpha < 100)) fail("alpha", alpha, "must be in (0.5, 100)");
   for (double w : {weight_baseline, weight_vergence, weight_intersection})
@@ -35,6 +36,7 @@ VoxelMapOptions MissionOptions::Map() const {
 NbvCostOptions MissionOptions::Cost() const {
   NbvCostOptions o;
   o.gamma = gamma;
+  o.look_through = look_through;
   return o;
 }
 

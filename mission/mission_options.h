@@ -28,6 +28,9 @@ struct MissionOptions {
   // costs as little as 0.37 < gamma and the goal keeps refining what is known (design.md). Over
   // eight seeds (README, "The unit of lambda") m^2 doubles the coverage, at a higher outlier ratio.
   double lambda_unit = 1.0;
+  // Depth (m) before which the cost's rays look through unobserved space (NbvCostOptions::
+  // look_through; 0: the paper's first non-empty voxel).
+  double look_through = 0;
   // What the SMC goal scores views with: the paper's cost (eqs. 2-4) or an information gain
   // (raycast/exploration_gain.h) over rays to the camera's far range.
   ViewGain gain = ViewGain::kPaper;

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <bit>
 #include <cstring>
+#include <limits>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -62,6 +64,40 @@ inline float VoxelRayCostSoA(const MapScene::HitBox& hit, float rx, float ry, fl
   return sum / float(count);
 }
 
+// The depth at which a ray (origin, direction d with depth as its parameter) leaves the voxel of
+// packed key `key` (edge `resolution`): the nearest of the three far slabs, in double.
+double ExitDepth(double resolution, std::uint64_t key, const Eigen::Vector3f& origin, const Eigen::Vector3f& d) {
+  const Eigen::Vector3d centre = CentreAtResolution(resolution, UnpackKey(key));
+  double exit = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < 3; ++a) {
+    if (d[a] == 0) continue;
+    const double face = centre[a] + (d[a] > 0 ? 0.5 : -0.5) * resolution;
+    exit = std::min(exit, (face - double(origin[a])) / double(d[a]));
+  }
+  return exit;
+}
+
+// NbvCostOptions::look_through on the scene: casts again from just past every frontier box the ray
+// enters before `look_through`, until it meets an occupied box, a frontier box at or beyond it, or
+// nothing (nullopt). The scene holds exactly the occupied and frontier voxels, so this is the
+// reference's voxel walk restricted to the voxels that can stop it.
+std::optional<MapScene::HitBox> FirstHitLookingThrough(const MapScene& scene, MapIntersectContext* context,
+                                                       const Eigen::Vector3f& origin, const Eigen::Vector3f& d,
+                                                       float near, float far, float look_through) {
+  float from = near;
+  // A step past the exit face far below a voxel: the next cast starts inside the next voxel.
+  const double past = 1e-4 * scene.resolution();
+  while (from < far) {
+    const RTCRayHit rh = CastMapRay(scene, context, origin, d, from, far);
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+    const MapScene::HitBox hit = scene.Resolve(rh.hit);
+    if (hit.box->kind == std::uint8_t(HitKind::kOccupied) || rh.ray.tfar >= look_through) return hit;
+    const float next = float(ExitDepth(scene.resolution(), hit.box->key, origin, d) + past);
+    from = next > from ? next : std::nextafter(from, far);  // always forward
+  }
+  return std::nullopt;
+}
+
 void CheckPoses(std::span<const Pose> poses) {
   for (std::size_t i = 0; i < poses.size(); ++i) {
     if (!poses[i].IsFinite() || std::abs(poses[i].rotation.norm() - 1.0) > 1e-6) {
@@ -110,6 +146,7 @@ void NbvCostOptions::Check() const {
   if (!(gamma >= 0 && gamma <= 1)) fail("gamma", gamma, "must be in [0, 1]");
   if (threads < 0) fail("threads", threads, "must be >= 0 (0 = all)");
   if (grain < 1) fail("grain", grain, "must be >= 1");
+  if (!(look_through >= 0) || !std::isfinite(look_through)) fail("look_through", look_through, "must be finite and >= 0");
 }
 
 std::vector<Eigen::Vector3d> CameraRayGrid(const PinholeCamera& camera, int rays_x, int rays_y) {
@@ -134,7 +171,15 @@ NbvCostEvaluator::NbvCostEvaluator(const MapScene& scene, const PinholeCamera& c
   for (const auto& d : grid_) grid_inverse_norm_.push_back(float(1.0 / d.norm()));
 }
 
+// The look-through rule (NbvCostOptions::look_through): each ray's cost at once, in ray order.
+double NbvCostEvaluator::EvaluateOneLookingThrough(const Pose& pose) const {
+  double sum = 0;
+  for (const RayResult& r : CastView(pose)) sum += r.cost;
+  return sum / double(grid_.size());  // eq. 4
+}
+
 double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
+  if (LooksThrough()) return EvaluateOneLookingThrough(pose);
   const Eigen::Matrix3f rotation = pose.rotation.toRotationMatrix().cast<float>();
   const Eigen::Vector3f origin = pose.position.cast<float>();
   MapIntersectContext context;
@@ -231,11 +276,18 @@ std::vector<RayResult> NbvCostEvaluator::CastView(const Pose& pose) const {
   std::vector<RayResult> results;
   for (std::size_t i = 0; i < grid_.size(); ++i) {
     const Eigen::Vector3f d = rotation * grid_[i].cast<float>();
-    const RTCRayHit rh = CastMapRay(scene_, &context, origin, d, float(camera_.near), float(camera_.far));
+    std::optional<MapScene::HitBox> first;
+    if (LooksThrough()) {
+      first = FirstHitLookingThrough(scene_, &context, origin, d, float(camera_.near), float(camera_.far),
+                                     float(options_.look_through));
+    } else {
+      const RTCRayHit rh = CastMapRay(scene_, &context, origin, d, float(camera_.near), float(camera_.far));
+      if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) first = scene_.Resolve(rh.hit);
+    }
     RayResult r;
     r.cost = options_.gamma;
-    if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
-      const MapScene::HitBox hit = scene_.Resolve(rh.hit);
+    if (first) {
+      const MapScene::HitBox hit = *first;
       r.kind = HitKind(hit.box->kind);
       r.key = hit.box->key;
       if (r.kind == HitKind::kOccupied) {
@@ -265,6 +317,10 @@ std::vector<RayResult> ReferenceNbvCost::CastView(const Pose& pose) const {
   std::vector<Eigen::Vector3d> lambda_es;
   for (const Eigen::Vector3d& g : grid_) {
     const Eigen::Vector3d d = rotation * g;
+    if (options_.look_through > camera_.near) {
+      results.push_back(WalkLookingThrough(pose, d));
+      continue;
+    }
     const double length = d.norm();
     const Eigen::Vector3d unit = d / length;
     const Eigen::Vector3d start = pose.position + camera_.near * d;
@@ -289,6 +345,44 @@ std::vector<RayResult> ReferenceNbvCost::CastView(const Pose& pose) const {
     results.push_back(r);
   }
   return results;
+}
+
+RayResult ReferenceNbvCost::WalkLookingThrough(const Pose& pose, const Eigen::Vector3d& d) const {
+  const Eigen::Vector3d start = pose.position + camera_.near * d, end = pose.position + camera_.far * d;
+  octomap::KeyRay keys;
+  const octomap::OcTree& tree = map_.octree();
+  RayResult r;
+  r.cost = options_.gamma;
+  if (!tree.computeRayKeys(octomap::point3d(float(start.x()), float(start.y()), float(start.z())),
+                           octomap::point3d(float(end.x()), float(end.y()), float(end.z())), keys))
+    return r;  // out of the map's range
+  const double h = map_.resolution();
+  for (const VoxelKey& key : keys) {
+    const VoxelState state = map_.StateOf(key);
+    if (state == VoxelState::kEmpty) continue;
+    // The depth at which the ray enters this voxel: the farthest of the three near slabs.
+    const Eigen::Vector3d centre = map_.CentreOf(key);
+    double entry = camera_.near;
+    for (int a = 0; a < 3; ++a) {
+      if (d[a] == 0) continue;
+      const double face = centre[a] - (d[a] > 0 ? 0.5 : -0.5) * h;
+      entry = std::max(entry, (face - pose.position[a]) / d[a]);
+    }
+    if (state == VoxelState::kOccupied) {
+      r.kind = HitKind::kOccupied;
+      r.key = PackKey(key);
+      std::vector<Eigen::Vector3d> lambda_es;
+      for (const MapPoint& p : map_.PointsIn(key)) lambda_es.push_back(p.lambda_e.cast<double>() / lambda_unit_);
+      r.cost = VoxelRayCost(lambda_es, d.normalized());
+      return r;
+    }
+    if (entry >= options_.look_through && map_.IsFrontier(key)) {
+      r.kind = HitKind::kFrontier;
+      r.key = PackKey(key);
+      return r;
+    }
+  }
+  return r;
 }
 
 double ReferenceNbvCost::Evaluate(const Pose& pose) const {

@@ -38,6 +38,15 @@ struct NbvCostOptions {
   double gamma = 0.7;   // cost of a ray that sees unobserved space or nothing (exploration 0 .. refinement 1)
   int threads = 0;      // worker threads for batches; 0 = all available
   int grain = 8;        // poses per TBB task (chosen by bench_raycast: see README)
+  // Depth (m) before which a ray looks through unobserved space: its cost voxel is the first
+  // occupied voxel, or the first unobserved voxel bordering free space (a frontier voxel) that it
+  // enters at depth >= look_through. At or below the camera's near depth (the default 0) it is
+  // the paper's rule, the first voxel that is not empty. Section 3.2.2 prices what a view will
+  // observe; a sliver of unobserved space next to the camera (the free space a pair carves is a
+  // fan along its points' rays, and beside an agent's path only its body is cleared) hides
+  // nothing the camera would not see through, so pricing the whole ray gamma there predicts a
+  // gain the view does not bring (README, "Looking through unobserved space").
+  double look_through = 0;
   void Check() const;   // throws std::invalid_argument naming the field
 };
 
@@ -78,6 +87,8 @@ class NbvCostEvaluator : public ViewCostEvaluator {
 
  private:
   double EvaluateOne(const Pose& pose) const;
+  double EvaluateOneLookingThrough(const Pose& pose) const;
+  bool LooksThrough() const { return options_.look_through > camera_.near; }
 
   const MapScene& scene_;
   PinholeCamera camera_;
@@ -91,6 +102,9 @@ class NbvCostEvaluator : public ViewCostEvaluator {
 // The same cost computed the obvious way: for each ray, OctoMap's castRay from the point at
 // depth `near` along the ray, stopping at the first occupied or unobserved voxel
 // (ignoreUnknownCells = false) or at the remaining range; psi in double precision with std::exp.
+// With options.look_through beyond `near`: OctoMap's computeRayKeys over the ray's depth range,
+// each voxel's entry depth by the slab test in double, and the first voxel that is occupied or
+// a frontier voxel entered at depth >= look_through.
 // It is the oracle of the tests and the baseline of the benchmark. Thread safe (const).
 class ReferenceNbvCost {
  public:
@@ -102,6 +116,7 @@ class ReferenceNbvCost {
   std::vector<RayResult> CastView(const Pose& pose) const;
 
  private:
+  RayResult WalkLookingThrough(const Pose& pose, const Eigen::Vector3d& direction) const;
   const VoxelMap& map_;
   PinholeCamera camera_;
   NbvCostOptions options_;

@@ -161,6 +161,7 @@ SessionRequest ParseConfigure(const nlohmann::json& r) {
   o.lambda_unit = NumberOr(r, "lambda_unit", o.lambda_unit);
   o.min_covisible_share = NumberOr(r, "min_covisible_share", o.min_covisible_share);
   o.never_sit = BoolOr(r, "never_sit", o.never_sit);
+  o.look_through = NumberOr(r, "look_through", o.look_through);
   if (Field(r, "gain")) {
     const std::string name = StringOr(r, "gain", "");
     const std::optional<ViewGain> gain = ParseViewGain(name);
@@ -199,7 +200,7 @@ nlohmann::json ConfigureJson(const SessionRequest& s) {
           {"state_space", ToString(s.options.goal_space)}, {"plan_space", ToString(s.options.plan_space)},
           {"particles", s.options.particles}, {"plan_iterations", s.options.plan_iterations},
           {"gain", ToString(s.options.gain)}, {"lambda_unit", s.options.lambda_unit},
-          {"min_covisible_share", s.options.min_covisible_share}, {"never_sit", s.options.never_sit}};
+          {"min_covisible_share", s.options.min_covisible_share}, {"never_sit", s.options.never_sit}, {"look_through", s.options.look_through}};
 }
 
 GrayImage DecodeImage(const std::vector<unsigned char>& bytes, const std::string& where) {

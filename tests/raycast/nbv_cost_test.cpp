@@ -154,6 +154,118 @@ TEST(NbvCostTest, EmbreeEqualsOctoMapReferenceExceptGrazingRays) {
 
 // Evaluate computes each hit's psi one ray late (software pipelining, nbv_cost.cpp); CastView
 // computes it at once. Summed in ray order, both must give the same bits.
+// The look-through rule (NbvCostOptions::look_through), hand-built: a closed 2 x 1 x 1 m room of
+// known walls with points, and a sheet of unobserved space two voxels thick across the room at
+// x in [0.5, 0.6) m. A camera at x = 0.31 m looking along +x meets the sheet at depth 0.19 m: by the
+// paper's rule every ray that reaches it costs gamma; looking through it to 0.5 m, each of those
+// rays meets the far wall (or a side wall beyond the sheet) instead, and costs psi < gamma here.
+// A look-through depth before the sheet (0.15 m) changes nothing; the reference agrees ray by ray.
+TEST(NbvCostTest, LookingThroughASheetOfUnobservedSpaceNextToTheCamera) {
+  VoxelMap map(RandomMap::MakeOptions());
+  const double r = map.resolution();
+  std::vector<Eigen::Vector3d> empty, occupied, sheet, points;
+  std::vector<Eigen::Matrix3d> covariances;
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 20; ++j)
+      for (int k = 0; k < 20; ++k) {
+        const Eigen::Vector3d c(r * i + r / 2, r * j + r / 2, r * k + r / 2);
+        const bool wall = i == 0 || j == 0 || k == 0 || i == 39 || j == 19 || k == 19;
+        if (wall) {
+          occupied.push_back(c);
+          points.push_back(c);
+          covariances.push_back(Eigen::Vector3d(0.3 * 0.3, 0.01 * 0.01, 0.01 * 0.01).asDiagonal());  // lambda 0.09 along x
+        } else if (i == 10 || i == 11) {
+          sheet.push_back(c);
+        } else {
+          empty.push_back(c);
+        }
+      }
+  map.SetVoxelStates(empty, VoxelState::kEmpty);
+  map.SetVoxelStates(occupied, VoxelState::kOccupied);
+  map.Integrate(points, covariances, {});
+  ASSERT_GT(map.NumFrontier(), 0u);
+  const EmbreeDevice device;
+  const MapScene scene(device, map);
+  const Pose pose = Pose::FromPositionYawPitch({0.31, 0.52, 0.47}, 0.0, 0.0);  // off the voxel faces
+  PinholeCamera camera = SmallRangeCamera();
+  NbvCostOptions paper, near_sheet, through;
+  paper.rays_x = near_sheet.rays_x = through.rays_x = 16;
+  paper.rays_y = near_sheet.rays_y = through.rays_y = 12;
+  near_sheet.look_through = 0.15;
+  through.look_through = 0.5;
+  const std::vector<RayResult> a = NbvCostEvaluator(scene, camera, paper).CastView(pose);
+  const std::vector<RayResult> b = NbvCostEvaluator(scene, camera, near_sheet).CastView(pose);
+  const std::vector<RayResult> c = NbvCostEvaluator(scene, camera, through).CastView(pose);
+  const std::vector<RayResult> c_reference = ReferenceNbvCost(map, camera, through).CastView(pose);
+  std::size_t sheet_rays = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].kind, b[i].kind) << i;
+    EXPECT_EQ(a[i].key, b[i].key) << i;
+    EXPECT_EQ(c[i].kind, HitKind::kOccupied) << "ray " << i << " should see a wall through the sheet";
+    EXPECT_EQ(c[i].kind, c_reference[i].kind) << i;  // (the key may differ on a ray along two walls' shared edge)
+    EXPECT_NEAR(c[i].cost, c_reference[i].cost, 1e-6) << i;
+    if (a[i].kind != HitKind::kFrontier) continue;
+    ++sheet_rays;
+    EXPECT_EQ(a[i].cost, paper.gamma);
+    EXPECT_GE(CentreAtResolution(r, UnpackKey(c[i].key)).x(), 0.6) << "ray " << i << " stopped before the sheet's far side";
+    EXPECT_LT(c[i].cost, paper.gamma) << i;
+  }
+  EXPECT_GT(sheet_rays, a.size() / 2);
+  NbvCostOptions bad;
+  bad.look_through = -1;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
+// The look-through rule on the random maps, with sheets of unobserved space one to three voxels
+// thick added inside the room: the fast path equals the reference walk except on grazing rays,
+// and the rule changes the first hit of many rays (the comparison exercises it).
+TEST(NbvCostTest, LookingThroughEqualsTheReferenceWalkExceptGrazingRays) {
+  const EmbreeDevice device;
+  std::size_t rays = 0, disagreements = 0, changed = 0;
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    RandomMap random(seed);
+    std::vector<Eigen::Vector3d> sheets;
+    const double r = random.map.resolution();
+    for (int j = 2; j < 48; ++j)
+      for (int k = 2; k < 28; ++k) {
+        for (int i = 20; i < 20 + int(seed); ++i) sheets.emplace_back(r * i + r / 2, r * j + r / 2, r * k + r / 2);
+        sheets.emplace_back(r * (j + 5) + r / 2, r * 25 + r / 2, r * k + r / 2);  // across y too
+      }
+    std::vector<Eigen::Vector3d> empty_sheets;
+    for (const Eigen::Vector3d& p : sheets)
+      if (random.map.StateAt(p) == VoxelState::kEmpty) empty_sheets.push_back(p);
+    random.map.SetVoxelStates(empty_sheets, VoxelState::kUnobserved);
+    const MapScene scene(device, random.map);
+    NbvCostOptions through;
+    through.look_through = 0.6;
+    const NbvCostEvaluator fast(scene, SmallRangeCamera(), through), paper(scene, SmallRangeCamera());
+    const ReferenceNbvCost reference(random.map, SmallRangeCamera(), through);
+    const std::vector<double> costs = fast.Evaluate(random.poses);
+    for (std::size_t p = 0; p < random.poses.size(); ++p) {
+      if (random.map.StateAt(random.poses[p].position) != VoxelState::kEmpty) continue;
+      const auto a = fast.CastView(random.poses[p]);
+      const auto b = reference.CastView(random.poses[p]);
+      const auto before = paper.CastView(random.poses[p]);
+      double sum = 0;
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        ++rays;
+        sum += a[i].cost;
+        changed += a[i].key != before[i].key;
+        if (a[i].kind != b[i].kind || a[i].key != b[i].key) {
+          ++disagreements;
+          continue;
+        }
+        EXPECT_NEAR(a[i].cost, b[i].cost, 1e-6) << "pose " << p << " ray " << i;
+      }
+      EXPECT_EQ(costs[p], sum / double(a.size())) << "pose " << p;
+    }
+  }
+  const double fraction = double(disagreements) / double(rays);
+  RecordProperty("grazing_ray_fraction", std::to_string(fraction));
+  EXPECT_LT(fraction, 0.005) << disagreements << " of " << rays << " rays disagree";
+  EXPECT_GT(changed, rays / 20) << "the sheets should change many first hits";
+}
+
 TEST(NbvCostTest, PipelinedEvaluateIsTheMeanOfCastViewBitForBit) {
   const RandomMap random(5);
   const EmbreeDevice device;
