@@ -20,13 +20,15 @@ iterations inside it are put down to the first cause that holds, in this order:
 
 usage: plateaus.py DIR [DIR...]   (a run's --out, or a --seeds --out with seed<k>/ folders)
 Prints one table per planner: the stretches, their pairs (and the coverage where each began), the
-longest that began below 70 % coverage, and the share of agent-iterations per cause; with --json,
-the same as JSON.
+longest that began below 70 % coverage, the share of agent-iterations per cause, and (where
+iterations.csv has goal_unobserved_depth_m) the median depth at which the goal views of those
+iterations meet unobserved space; with --json, the same as JSON.
 """
 import csv
 import glob
 import json
 import os
+import statistics
 import sys
 from collections import Counter, defaultdict
 
@@ -126,12 +128,17 @@ def analyse_run(run_dir):
         stretches = []
         for first, last in flat_stretches(pairs):
             causes = Counter()
+            depths = []
             for row in iterations:
                 before = int(row["pairs_before"])
                 if first - 1 <= before < last:
                     causes[cause(row, made.get((int(row["iteration"]), int(row["agent"])), []), step)] += 1
+                    depth = float(row.get("goal_unobserved_depth_m", -1))
+                    if depth >= 0:
+                        depths.append(depth)
             metrics = [r for r in metrics_all if r["planner"] == planner.split("_gamma")[0]]
-            stretches.append({"first": first, "last": last, "causes": causes, "coverage": coverage_at(metrics, first)})
+            stretches.append({"first": first, "last": last, "causes": causes, "coverage": coverage_at(metrics, first),
+                              "depths": depths})
         out[planner] = stretches
     return out
 
@@ -150,7 +157,7 @@ def main():
     if not args:
         sys.exit(__doc__)
     summary = defaultdict(lambda: {"runs": 0, "stretches": [], "causes": Counter(), "flat_pairs": 0, "longest": 0,
-                                   "longest_below_70": 0})
+                                   "longest_below_70": 0, "depths": []})
     for folder in run_folders(args):
         for planner, stretches in analyse_run(folder).items():
             s = summary[planner]
@@ -163,6 +170,10 @@ def main():
                 if st["coverage"] < 0.7:
                     s["longest_below_70"] = max(s["longest_below_70"], length)
                 s["causes"].update(st["causes"])
+                s["depths"] += st["depths"]
+    for s in summary.values():
+        depths = s.pop("depths")
+        s["median_goal_unobserved_depth_m"] = statistics.median(depths) if depths else None
     if "--json" in sys.argv:
         print(json.dumps({p: {**v, "causes": dict(v["causes"])} for p, v in summary.items()}, indent=1))
         return
@@ -174,6 +185,8 @@ def main():
         for c in CAUSES:
             if s["causes"][c]:
                 print(f"  {c:18s} {s['causes'][c]:5d} agent-iterations  {s['causes'][c] / total:6.1%}")
+        if s["median_goal_unobserved_depth_m"] is not None:
+            print(f"  their goal views meet unobserved space at a median depth of {s['median_goal_unobserved_depth_m']:.2f} m")
         for folder, first, last, coverage in s["stretches"]:
             print(f"    {os.path.basename(folder) or folder}: pairs {first}-{last} (coverage {coverage:.3f} at its start)")
 

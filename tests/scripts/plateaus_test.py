@@ -10,7 +10,7 @@ import tempfile
 SCRIPT = sys.argv[1]
 PAIRS = "planner,gamma,pair,kept,covisible_fraction,new_coverage\n"
 ITERATIONS = ("planner,gamma,iteration,agent,pairs_before,has_goal,goal_rays_unobserved,goal_distance_m,role,"
-              "move_m,new_pairs\n")
+              "move_m,new_pairs,goal_unobserved_depth_m\n")
 
 
 def main():
@@ -28,8 +28,9 @@ def main():
             # unknown but bring nothing new.
             unobserved = 0.0 if it in (2, 3, 4) else 0.5
             distance = 2.0 if it in (6, 7, 8, 9) else 0.2
-            rows.append(f"scenic,0.7,{it},0,{before},1,{unobserved},{distance},mover,0.3,1")
-            rows.append(f"scenic,0.7,{it},1,{before},1,0.5,0.2,partner,0,0")
+            # The depth at which the goal view meets the unknown: agent 0 at 0.1 it m, agent 1 none (-1).
+            rows.append(f"scenic,0.7,{it},0,{before},1,{unobserved},{distance},mover,0.3,1,{0.1 * it}")
+            rows.append(f"scenic,0.7,{it},1,{before},1,0.5,0.2,partner,0,0,-1")
         with open(os.path.join(run, "pairs.csv"), "w") as f:
             f.write(PAIRS + "".join(p + "\n" for p in pairs))
         with open(os.path.join(run, "iterations.csv"), "w") as f:
@@ -45,6 +46,8 @@ def main():
         # Iterations with pairs_before in [2, 14): 2..13, both agents: 24 agent-iterations.
         expected = {"partner": 12, "no better goal": 3, "unmatchable pair": 1, "on its way": 4, "nothing new": 4}
         assert s["causes"] == expected, s["causes"]
+        # Agent 0's depths over iterations 2..13 (0.2..1.3 m; agent 1's -1 are not counted): median 0.75.
+        assert abs(s["median_goal_unobserved_depth_m"] - 0.75) < 1e-9, s["median_goal_unobserved_depth_m"]
     print("PASS")
 
 
