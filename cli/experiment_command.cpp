@@ -137,6 +137,8 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
        show(&o->robot_radius)},
       {"max-angle-step", "R", "largest rotation of one executed move, radians", number(&o->max_angle_step), show(&o->max_angle_step)},
       {"plan-iterations", "N", "work budget of each planning call (the same seed gives the same run)", integer(&o->plan_iterations), show(&o->plan_iterations)},
+      {"baseline-rounds", "N", "RRT* and PRM: rounds of --plan-iterations while no path reaches the goal", integer(&o->baseline_budget_rounds),
+       show(&o->baseline_budget_rounds)},
       {"plan-seconds", "T", "safety cap on each planning call (a capped call is machine-dependent)", number(&o->plan_seconds), show(&o->plan_seconds)},
       {"sensor", "images|synthetic", "render and match, or the synthetic sensor",
        [o](const std::string& v) {

@@ -54,6 +54,8 @@ void ExperimentOptions::Check() const {
     if (!(g >= 0 && g <= 1)) throw std::invalid_argument("ExperimentOptions.gammas: each gamma must be in [0, 1]");
   if (!(min_covisible_share >= 0 && min_covisible_share <= 1))
     throw std::invalid_argument("ExperimentOptions.min_covisible_share must be in [0, 1] (0: no check)");
+  if (baseline_budget_rounds < 1 || baseline_budget_rounds > 1000)
+    throw std::invalid_argument("ExperimentOptions.baseline_budget_rounds must be in [1, 1000]");
   if (!(look_through >= 0 && look_through <= 1e3))
     throw std::invalid_argument("ExperimentOptions.look_through must be in [0, 1000] m (0: the first non-empty voxel)");
   if (!(lambda_unit >= 0 && lambda_unit <= 1e6))

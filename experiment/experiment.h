@@ -52,6 +52,7 @@ struct ExperimentOptions {
   double step = 0.3;           // Delta_q of the planners and of the execution rule (m)
   double robot_radius = 0.2;   // the agents' bodies: navigability and the space cleared around them (m)
   double max_angle_step = 0.5; // the execution rule's largest rotation per move (rad)
+  int baseline_budget_rounds = MissionOptions{}.baseline_budget_rounds;  // RRT*, PRM: rounds of plan_iterations until a path
   int plan_iterations = 1500;  // work budget of each planning call (tree iterations; PRM: termination checks)
   double plan_seconds = 30;    // a safety cap only: a call that hits it makes the run machine-dependent (counted in summary.json)
   bool synthetic_sensor = false;   // skip rendering and matching (fast sweeps)

@@ -35,6 +35,7 @@ MissionOptions MissionFor(const ExperimentOptions& options, const PinholeCamera&
   m.min_covisible_share = options.min_covisible_share;
   m.never_sit = options.never_sit;
   m.look_through = options.look_through;
+  m.baseline_budget_rounds = options.baseline_budget_rounds;
   m.gain = options.gain;
   m.alpha = options.alpha;
   m.weight_baseline = options.weight_baseline;

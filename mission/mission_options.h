@@ -53,6 +53,9 @@ struct MissionOptions {
   double step = 0.3;            // Delta_q of the planners, their goal tolerance and the execution rule (m)
   double max_angle_step = 0.5;  // the execution rule's and the scenic planner's largest rotation (rad)
   int plan_iterations = 1500;   // work budget of each planning call (the same seed gives the same path)
+  // RRT* and PRM: rounds of that budget while no path reaches the goal (OmplPlannerOptions::
+  // budget_rounds). The goal is in the reachable set the SMC drew it from, so a path exists.
+  int baseline_budget_rounds = 1;
   double plan_seconds = 30;     // wall-time cap of each planning call (a capped call is machine-dependent)
   std::uint64_t seed = 1;
   void Check() const;           // std::invalid_argument "MissionOptions.<field> ..."

@@ -217,6 +217,7 @@ ob::RealVectorBounds BoundsOf(const AlignedBox& box, int dimensions) {
 
 void OmplPlannerOptions::Check() const {
   if (!(range > 0) || !std::isfinite(range)) throw std::invalid_argument("OmplPlannerOptions.range must be finite and positive");
+  if (budget_rounds < 1 || budget_rounds > 1000) throw std::invalid_argument("OmplPlannerOptions.budget_rounds must be in [1, 1000], got " + std::to_string(budget_rounds));
   if (!(rotation_weight >= 0) || !std::isfinite(rotation_weight))
     throw std::invalid_argument("OmplPlannerOptions.rotation_weight must be finite and >= 0");
   state_space.Check();
@@ -329,11 +330,16 @@ PlanResult OmplPlanner::Solve(const PlanRequest& request) {
   pdef->setOptimizationObjective(objective);
   m.planner->setProblemDefinition(pdef);
   if (!m.planner->isSetup()) m.planner->setup();
-  // A named object: its conversion to a PlannerTerminationCondition refers to it.
-  ob::IterationTerminationCondition iterations(unsigned(std::max(1, request.max_iterations)));
-  ob::PlannerTerminationCondition condition =
-      ob::plannerOrTerminationCondition(ob::timedPlannerTerminationCondition(request.time_budget), iterations);
-  const ob::PlannerStatus status = m.planner->solve(condition);
+  // One time budget over every round; each round a fresh count of max_iterations (a named object:
+  // its conversion to a PlannerTerminationCondition refers to it).
+  const ob::PlannerTerminationCondition timed = ob::timedPlannerTerminationCondition(request.time_budget);
+  ob::PlannerStatus status = ob::PlannerStatus::UNKNOWN;
+  for (int round = 0; round < m.options.budget_rounds && !timed(); ++round) {
+    ob::IterationTerminationCondition iterations(unsigned(std::max(1, request.max_iterations)));
+    status = m.planner->solve(ob::plannerOrTerminationCondition(timed, iterations));
+    result.rounds = round + 1;
+    if (status == ob::PlannerStatus::EXACT_SOLUTION && !pdef->hasApproximateSolution()) break;
+  }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   ob::PlannerData data(m.si);
   m.planner->getPlannerData(data);

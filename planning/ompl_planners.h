@@ -24,6 +24,11 @@ struct OmplPlannerOptions {
   // request only, not on what the process planned before. PRM grows its roadmap by a fixed amount
   // of work per query check in the calling thread (OMPL's own PRM::solve races a checking thread).
   std::uint64_t seed = 1;
+  // Rounds of the request's work budget (max_iterations) while no path reaches the goal: each
+  // further round goes on from the roadmap or tree of the last (OMPL keeps them across solve
+  // calls), so a goal in the known free space gets the work it needs, counted by work (the same
+  // seed gives the same path), within the request's one time budget. 1: a single round.
+  int budget_rounds = 1;
   void Check() const;
 };
 

@@ -30,6 +30,7 @@ struct PlanResult {
   double cost = 0;         // the planner's own path cost (eq. 10 sum for scenic, length for OMPL)
   double length = 0;       // sum of position distances along the path (metres)
   int iterations = 0;
+  int rounds = 1;          // OMPL planners: rounds of the work budget spent (OmplPlannerOptions::budget_rounds)
   double seconds = 0;
   bool Solved() const { return status == Status::kReachedGoal; }
 };

@@ -80,6 +80,7 @@ std::unique_ptr<Planner> MakePlanner(PlannerKind kind, const VoxelMap& map, cons
   o.range = settings.step;
   o.state_space = settings.state_space;
   o.navigability = settings.navigability;
+  o.budget_rounds = settings.budget_rounds;
   o.seed = settings.seed;
   return std::make_unique<OmplPlanner>(map, o);
 }

@@ -51,6 +51,7 @@ struct PlannerSettings {
   Pose other_agent;             // kCollaborative
   PinholeCamera camera;         // rhnbv's gain and frontier's viewpoints
   std::vector<Pose> seed_branch;  // rhnbv: the previous best branch after its executed first edge
+  int budget_rounds = 1;        // RRT* and PRM: OmplPlannerOptions::budget_rounds
   std::uint64_t seed = 1;
 };
 

@@ -184,6 +184,7 @@ SessionRequest ParseConfigure(const nlohmann::json& r) {
   o.step = NumberOr(r, "step", o.step);
   o.max_angle_step = NumberOr(r, "max_angle_step", o.max_angle_step);
   o.plan_iterations = IntOr(r, "plan_iterations", o.plan_iterations);
+  o.baseline_budget_rounds = IntOr(r, "baseline_budget_rounds", o.baseline_budget_rounds);
   const int seed = IntOr(r, "seed", 1);
   if (seed < 0) Invalid("seed must be >= 0");
   o.seed = std::uint64_t(seed);

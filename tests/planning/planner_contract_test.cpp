@@ -199,6 +199,47 @@ TEST(OmplDeterminismTest, SameSeedSamePathWhateverRanBefore) {
   }
 }
 
+// OmplPlannerOptions::budget_rounds: a budget too small for one round to reach the goal reaches
+// it in further rounds (each going on from the last round's roadmap or tree), the same path for
+// the same seed; a goal reached in the first round is reached by that round alone, with the path a
+// single round gives.
+TEST(OmplBudgetRoundsTest, FurtherRoundsReachAGoalOneRoundDoesNot) {
+  const VoxelMap map = PillarRoom();
+  for (const auto algorithm : {OmplPlannerOptions::Algorithm::kPrm, OmplPlannerOptions::Algorithm::kRrtStar}) {
+    OmplPlannerOptions one;
+    one.navigability.robot_radius = 0.15;
+    one.algorithm = algorithm;
+    one.seed = 42;
+    PlanRequest request = AcrossThePillar(0.3);
+    request.time_budget = 30;
+    int small = 0;
+    for (int budget : {5, 10, 20, 40, 80, 160}) {
+      request.max_iterations = budget;
+      if (OmplPlanner(map, one).Solve(request).status != PlanResult::Status::kReachedGoal) small = budget;
+    }
+    ASSERT_GT(small, 0) << "some budget must be too small for one round";
+    request.max_iterations = small;
+    OmplPlannerOptions rounds = one;
+    rounds.budget_rounds = 200;
+    const PlanResult a = OmplPlanner(map, rounds).Solve(request);
+    const PlanResult b = OmplPlanner(map, rounds).Solve(request);
+    EXPECT_EQ(a.status, PlanResult::Status::kReachedGoal) << "budget " << small;
+    EXPECT_GT(a.rounds, 1);
+    EXPECT_LE(a.rounds, rounds.budget_rounds);
+    ASSERT_EQ(a.path.size(), b.path.size());
+    for (std::size_t i = 0; i < a.path.size(); ++i) EXPECT_EQ(a.path[i].position, b.path[i].position);
+    request.max_iterations = 20000;
+    const PlanResult single = OmplPlanner(map, one).Solve(request), first = OmplPlanner(map, rounds).Solve(request);
+    ASSERT_EQ(single.status, PlanResult::Status::kReachedGoal);
+    EXPECT_EQ(first.rounds, 1);
+    ASSERT_EQ(first.path.size(), single.path.size());
+    for (std::size_t i = 0; i < first.path.size(); ++i) EXPECT_EQ(first.path[i].position, single.path[i].position);
+  }
+  OmplPlannerOptions bad;
+  bad.budget_rounds = 0;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
 INSTANTIATE_TEST_SUITE_P(AllPlanners, PlannerContractTest, ::testing::ValuesIn(Factories()),
                          [](const ::testing::TestParamInfo<PlannerFactory>& info) { return info.param.name; });
 
