@@ -201,7 +201,8 @@ nlohmann::json ConfigureJson(const SessionRequest& s) {
           {"state_space", ToString(s.options.goal_space)}, {"plan_space", ToString(s.options.plan_space)},
           {"particles", s.options.particles}, {"plan_iterations", s.options.plan_iterations},
           {"gain", ToString(s.options.gain)}, {"lambda_unit", s.options.lambda_unit},
-          {"min_covisible_share", s.options.min_covisible_share}, {"never_sit", s.options.never_sit}, {"look_through", s.options.look_through}};
+          {"min_covisible_share", s.options.min_covisible_share}, {"never_sit", s.options.never_sit}, {"look_through", s.options.look_through},
+          {"baseline_budget_rounds", s.options.baseline_budget_rounds}};
 }
 
 GrayImage DecodeImage(const std::vector<unsigned char>& bytes, const std::string& where) {

@@ -273,7 +273,17 @@ TEST(MissionOptionsTest, CheckNamesTheFieldAndSeedsFollowTheRound) {
   EXPECT_EQ(o.Scene().lambda_unit, 0.25);
   EXPECT_EQ(o.Collaboration(1, 1.0).min_covisible_share, 0.4);
   EXPECT_EQ(o.Collaboration(1, 1.0).camera.width, o.camera.width);
+  // So do the look-through depth and the baselines' budget rounds.
+  o.look_through = 0.5;
+  o.baseline_budget_rounds = 3;
+  EXPECT_EQ(o.Cost().look_through, 0.5);
+  EXPECT_EQ(o.Planner(PlannerKind::kPrm, 1, 0).budget_rounds, 3);
+  o.baseline_budget_rounds = 0;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
   for (double bad : {-1.0, double(NAN)}) {
+    o = MissionOptions{};
+    o.look_through = bad;
+    EXPECT_THROW(o.Check(), std::invalid_argument);
     o = MissionOptions{};
     o.lambda_unit = bad;
     EXPECT_THROW(o.Check(), std::invalid_argument);
