@@ -54,10 +54,6 @@ void ExperimentOptions::Check() const {
     if (!(g >= 0 && g <= 1)) throw std::invalid_argument("ExperimentOptions.gammas: each gamma must be in [0, 1]");
   if (!(min_covisible_share >= 0 && min_covisible_share <= 1))
     throw std::invalid_argument("ExperimentOptions.min_covisible_share must be in [0, 1] (0: no check)");
-  if (baseline_budget_rounds < 1 || baseline_budget_rounds > 1000)
-    throw std::invalid_argument("ExperimentOptions.baseline_budget_rounds must be in [1, 1000]");
-  if (!(look_through >= 0 && look_through <= 1e3))
-    throw std::invalid_argument("ExperimentOptions.look_through must be in [0, 1000] m (0: the first non-empty voxel)");
   if (!(lambda_unit >= 0 && lambda_unit <= 1e6))
     throw std::invalid_argument("ExperimentOptions.lambda_unit must be in [0, 1e6] m^2 (0: the squared voxel size)");
   if (!(alpha > 0.5 && std::isfinite(alpha))) throw std::invalid_argument("ExperimentOptions.alpha must be > 0.5");
@@ -71,6 +67,9 @@ void ExperimentOptions::Check() const {
   if (!(plan_seconds > 0 && plan_seconds <= 600)) throw std::invalid_argument("ExperimentOptions.plan_seconds must be in (0, 600]");
   if (metrics_every < 1) throw std::invalid_argument("ExperimentOptions.metrics_every must be >= 1");
   if (out.empty()) throw std::invalid_argument("ExperimentOptions.out is empty");
+  // The fields it passes to the mission unchanged (look_through, baseline_budget_rounds, ...):
+  // MissionOptions::Check, before the first run rather than at its mission.
+  for (double g : gammas) MissionFor(*this, PinholeCamera{}, g).Check();
 }
 
 void ApplyPreset(const std::string& name, ExperimentOptions* options) {

@@ -183,14 +183,11 @@ void Mission::SyncScene() {
   scene_pending_.Clear();
 }
 
-// The never-sit rule (MissionOptions::never_sit): the agent at `pose` has reached its goal, or has
-// kept its position through more than 3 SMC iterations.
-bool Mission::GoalSpent(const Agent& agent, const Pose& pose) const {
+// The never-sit rule (MissionOptions::never_sit): the agent at `pose` has reached its goal (within
+// half a step and one rotation step), or has kept its position through more than 3 SMC iterations.
+bool Mission::GoalSpent(const Agent& agent, const Pose& pose, const ExecutionRule& rule) const {
   if (!agent.goal) return false;
-  const ExecutionRule rule = options_.Execution();
-  const bool reached = (pose.position - agent.goal->pose.position).norm() <= rule.step / 2 &&
-                       pose.rotation.angularDistance(agent.goal->pose.rotation) <= rule.max_angle_step;
-  return reached || agent.still_iterations >= 3;
+  return WithinView(pose, agent.goal->pose, rule.step / 2, rule.max_angle_step) || agent.still_iterations >= 3;
 }
 
 GoalUpdate Mission::Goal(int agent_index, bool force) {
@@ -199,14 +196,14 @@ GoalUpdate Mission::Goal(int agent_index, bool force) {
   GoalUpdate update;
   const bool changed = agent.seen_version != version_;
   const Pose pose = AgentPose(agent_index);
-  const bool spent = options_.never_sit && GoalSpent(agent, pose);
+  const ExecutionRule rule = options_.Execution();
+  const bool spent = options_.never_sit && GoalSpent(agent, pose, rule);
   if (spent) {
-    const ExecutionRule rule = options_.Execution();
     agent.smc->ExcludeFromGoal(agent.goal->pose, rule.step / 2, rule.max_angle_step);
     agent.still_iterations = -1;  // the new goal gets its own three iterations
   }
   if (changed || force || spent || !agent.goal) {
-    const bool sat = agent.still_iterations >= 0 && (pose.position - agent.still_at.position).norm() <= options_.Execution().step / 2;
+    const bool sat = agent.still_iterations >= 0 && (pose.position - agent.still_at.position).norm() <= rule.step / 2;
     agent.still_iterations = sat ? agent.still_iterations + 1 : 0;
     if (!sat) agent.still_at = pose;
     const bool first = agent.seen_version == 0;

@@ -160,7 +160,7 @@ class Mission {
   Agent& At(int agent);
   const Agent& At(int agent) const;
   void AfterChange(const IntegrationReport& report);
-  bool GoalSpent(const Agent& agent, const Pose& pose) const;
+  bool GoalSpent(const Agent& agent, const Pose& pose, const ExecutionRule& rule) const;
 
   MissionOptions options_;
   VoxelMap map_;

@@ -1,8 +1,10 @@
 #include "mission/mission_options.h"
 
 #include <cmath>
+#include <string>
 
 #include "geometry/option_check.h"
+#include "planning/ompl_planners.h"
 
 namespace scenic {
 
@@ -11,9 +13,9 @@ void MissionOptions::Check() const {
   if (!(resolution >= 0.005 && resolution <= 1.0)) fail("resolution", resolution, "must be in [0.005, 1] m");
   camera.Check();
   if (!(gamma >= 0 && gamma <= 1)) fail("gamma", gamma, "must be in [0, 1]");
-  if (baseline_budget_rounds < 1 || baseline_budget_rounds > 1000)
-    fail("baseline_budget_rounds", baseline_budget_rounds, "must be in [1, 1000]");
-  if (!(look_through >= 0 && look_through <= 1e3)) fail("look_through", look_through, "must be in [0, 1000] m (0: the first non-empty voxel)");
+  if (baseline_budget_rounds < 1 || baseline_budget_rounds > OmplPlannerOptions::kMaxBudgetRounds)
+    fail("baseline_budget_rounds", baseline_budget_rounds, ("must be in [1, " + std::to_string(OmplPlannerOptions::kMaxBudgetRounds) + "]").c_str());
+  Cost().Check();  // look_through (and gamma) as the cost evaluator takes them
   if (!(lambda_unit >= 0 && lambda_unit <= 1e6)) fail("lambda_unit", lambda_unit, "must be in [0, 1e6] m^2 (0: the squared voxel size)");
   if (!(alpha > 0.5 && alpha < 100)) fail("alpha", alpha, "must be in (0.5, 100)");
   for (double w : {weight_baseline, weight_vergence, weight_intersection})

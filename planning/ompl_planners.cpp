@@ -217,7 +217,9 @@ ob::RealVectorBounds BoundsOf(const AlignedBox& box, int dimensions) {
 
 void OmplPlannerOptions::Check() const {
   if (!(range > 0) || !std::isfinite(range)) throw std::invalid_argument("OmplPlannerOptions.range must be finite and positive");
-  if (budget_rounds < 1 || budget_rounds > 1000) throw std::invalid_argument("OmplPlannerOptions.budget_rounds must be in [1, 1000], got " + std::to_string(budget_rounds));
+  if (budget_rounds < 1 || budget_rounds > kMaxBudgetRounds)
+    throw std::invalid_argument("OmplPlannerOptions.budget_rounds must be in [1, " + std::to_string(kMaxBudgetRounds) + "], got " +
+                                std::to_string(budget_rounds));
   if (!(rotation_weight >= 0) || !std::isfinite(rotation_weight))
     throw std::invalid_argument("OmplPlannerOptions.rotation_weight must be finite and >= 0");
   state_space.Check();
@@ -334,11 +336,11 @@ PlanResult OmplPlanner::Solve(const PlanRequest& request) {
   // its conversion to a PlannerTerminationCondition refers to it).
   const ob::PlannerTerminationCondition timed = ob::timedPlannerTerminationCondition(request.time_budget);
   ob::PlannerStatus status = ob::PlannerStatus::UNKNOWN;
-  for (int round = 0; round < m.options.budget_rounds && !timed(); ++round) {
+  const auto reached = [&] { return status == ob::PlannerStatus::EXACT_SOLUTION && !pdef->hasApproximateSolution(); };
+  for (int round = 0; round < m.options.budget_rounds && !timed() && !reached(); ++round) {
     ob::IterationTerminationCondition iterations(unsigned(std::max(1, request.max_iterations)));
     status = m.planner->solve(ob::plannerOrTerminationCondition(timed, iterations));
     result.rounds = round + 1;
-    if (status == ob::PlannerStatus::EXACT_SOLUTION && !pdef->hasApproximateSolution()) break;
   }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   ob::PlannerData data(m.si);
@@ -350,9 +352,7 @@ PlanResult OmplPlanner::Solve(const PlanRequest& request) {
   }
   const auto* path = pdef->getSolutionPath()->as<og::PathGeometric>();
   for (std::size_t i = 0; i < path->getStateCount(); ++i) result.path.push_back(m.conversions.ToPose(path->getState(i)));
-  result.status = status == ob::PlannerStatus::EXACT_SOLUTION && !pdef->hasApproximateSolution()
-                      ? PlanResult::Status::kReachedGoal
-                      : PlanResult::Status::kPartial;
+  result.status = reached() ? PlanResult::Status::kReachedGoal : PlanResult::Status::kPartial;
   result.length = PathLength(result.path);
   result.cost = path->length();
   return result;

@@ -29,6 +29,7 @@ struct OmplPlannerOptions {
   // calls), so a goal in the known free space gets the work it needs, counted by work (the same
   // seed gives the same path), within the request's one time budget. 1: a single round.
   int budget_rounds = 1;
+  static constexpr int kMaxBudgetRounds = 1000;
   void Check() const;
 };
 

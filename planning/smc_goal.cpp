@@ -73,11 +73,9 @@ void SmcGoalEstimator::Score(const ViewCostEvaluator& evaluator, const std::vect
 }
 
 bool SmcGoalEstimator::Excluded(const Pose& pose) const {
-  for (const ExcludedView& e : excluded_)
-    if ((pose.position - e.view.position).norm() <= e.position_tolerance &&
-        pose.rotation.angularDistance(e.view.rotation) <= e.angle_tolerance)
-      return true;
-  return false;
+  return std::any_of(excluded_.begin(), excluded_.end(), [&](const ExcludedView& e) {
+    return WithinView(pose, e.view, e.position_tolerance, e.angle_tolerance);
+  });
 }
 
 void SmcGoalEstimator::ExcludeFromGoal(const Pose& view, double position_tolerance, double angle_tolerance) {

@@ -40,6 +40,13 @@ struct Particle {
   double weight = 0;  // w = 1 - C_view (eq. 1)
 };
 
+// Whether `pose` is `view` within `position_tolerance` (m) and `angle_tolerance` (rad): the test of
+// ExcludeFromGoal, and the mission's test of a reached goal.
+inline bool WithinView(const Pose& pose, const Pose& view, double position_tolerance, double angle_tolerance) {
+  return (pose.position - view.position).norm() <= position_tolerance &&
+         pose.rotation.angularDistance(view.rotation) <= angle_tolerance;
+}
+
 // Eq. 1: the particle weight from its NBV cost.
 inline double ParticleWeight(double view_cost) { return 1.0 - view_cost; }
 

@@ -173,9 +173,36 @@ NbvCostEvaluator::NbvCostEvaluator(const MapScene& scene, const PinholeCamera& c
 
 // The look-through rule (NbvCostOptions::look_through): each ray's cost at once, in ray order.
 double NbvCostEvaluator::EvaluateOneLookingThrough(const Pose& pose) const {
+  const Eigen::Matrix3f rotation = pose.rotation.toRotationMatrix().cast<float>();
+  const Eigen::Vector3f origin = pose.position.cast<float>();
+  MapIntersectContext context;
+  InitMapIntersectContext(&context, scene_, /*prefetch_hit=*/false);
   double sum = 0;
-  for (const RayResult& r : CastView(pose)) sum += r.cost;
+  for (std::size_t i = 0; i < grid_.size(); ++i) sum += CastRay(&context, rotation, origin, i).cost;
   return sum / double(grid_.size());  // eq. 4
+}
+
+RayResult NbvCostEvaluator::CastRay(MapIntersectContext* context, const Eigen::Matrix3f& rotation,
+                                    const Eigen::Vector3f& origin, std::size_t i) const {
+  const Eigen::Vector3f d = rotation * grid_[i].cast<float>();
+  std::optional<MapScene::HitBox> first;
+  if (LooksThrough()) {
+    first = FirstHitLookingThrough(scene_, context, origin, d, float(camera_.near), float(camera_.far),
+                                   float(options_.look_through));
+  } else {
+    const RTCRayHit rh = CastMapRay(scene_, context, origin, d, float(camera_.near), float(camera_.far));
+    if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) first = scene_.Resolve(rh.hit);
+  }
+  RayResult r;
+  r.cost = options_.gamma;
+  if (!first) return r;
+  r.kind = HitKind(first->box->kind);
+  r.key = first->box->key;
+  if (r.kind == HitKind::kOccupied) {
+    const float s = grid_inverse_norm_[i];
+    r.cost = VoxelRayCostSoA(*first, d.x() * s, d.y() * s, d.z() * s);
+  }
+  return r;
 }
 
 double NbvCostEvaluator::EvaluateOne(const Pose& pose) const {
@@ -274,29 +301,8 @@ std::vector<RayResult> NbvCostEvaluator::CastView(const Pose& pose) const {
   MapIntersectContext context;
   InitMapIntersectContext(&context, scene_, /*prefetch_hit=*/false);  // the record is read right after each cast
   std::vector<RayResult> results;
-  for (std::size_t i = 0; i < grid_.size(); ++i) {
-    const Eigen::Vector3f d = rotation * grid_[i].cast<float>();
-    std::optional<MapScene::HitBox> first;
-    if (LooksThrough()) {
-      first = FirstHitLookingThrough(scene_, &context, origin, d, float(camera_.near), float(camera_.far),
-                                     float(options_.look_through));
-    } else {
-      const RTCRayHit rh = CastMapRay(scene_, &context, origin, d, float(camera_.near), float(camera_.far));
-      if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) first = scene_.Resolve(rh.hit);
-    }
-    RayResult r;
-    r.cost = options_.gamma;
-    if (first) {
-      const MapScene::HitBox hit = *first;
-      r.kind = HitKind(hit.box->kind);
-      r.key = hit.box->key;
-      if (r.kind == HitKind::kOccupied) {
-        const float s = grid_inverse_norm_[i];
-        r.cost = VoxelRayCostSoA(hit, d.x() * s, d.y() * s, d.z() * s);
-      }
-    }
-    results.push_back(r);
-  }
+  results.reserve(grid_.size());
+  for (std::size_t i = 0; i < grid_.size(); ++i) results.push_back(CastRay(&context, rotation, origin, i));
   return results;
 }
 
@@ -318,7 +324,7 @@ std::vector<RayResult> ReferenceNbvCost::CastView(const Pose& pose) const {
   for (const Eigen::Vector3d& g : grid_) {
     const Eigen::Vector3d d = rotation * g;
     if (options_.look_through > camera_.near) {
-      results.push_back(WalkLookingThrough(pose, d));
+      results.push_back(WalkLookingThrough(pose, d, &lambda_es));
       continue;
     }
     const double length = d.norm();
@@ -333,11 +339,7 @@ std::vector<RayResult> ReferenceNbvCost::CastView(const Pose& pose) const {
     r.cost = options_.gamma;
     const std::optional<VoxelKey> key = map_.KeyOf(Eigen::Vector3d(end.x(), end.y(), end.z()));
     if (occupied && key) {
-      r.kind = HitKind::kOccupied;
-      r.key = PackKey(*key);
-      lambda_es.clear();
-      for (const MapPoint& p : map_.PointsIn(*key)) lambda_es.push_back(p.lambda_e.cast<double>() / lambda_unit_);
-      r.cost = VoxelRayCost(lambda_es, unit);
+      r = OccupiedHit(*key, unit, &lambda_es);
     } else if (key && map_.StateOf(*key) == VoxelState::kUnobserved) {
       r.kind = HitKind::kFrontier;  // castRay stopped at an unobserved voxel
       r.key = PackKey(*key);
@@ -347,7 +349,19 @@ std::vector<RayResult> ReferenceNbvCost::CastView(const Pose& pose) const {
   return results;
 }
 
-RayResult ReferenceNbvCost::WalkLookingThrough(const Pose& pose, const Eigen::Vector3d& d) const {
+RayResult ReferenceNbvCost::OccupiedHit(const VoxelKey& key, const Eigen::Vector3d& unit_ray,
+                                        std::vector<Eigen::Vector3d>* lambda_es) const {
+  RayResult r;
+  r.kind = HitKind::kOccupied;
+  r.key = PackKey(key);
+  lambda_es->clear();  // the caller's buffer, reused across rays
+  for (const MapPoint& p : map_.PointsIn(key)) lambda_es->push_back(p.lambda_e.cast<double>() / lambda_unit_);
+  r.cost = VoxelRayCost(*lambda_es, unit_ray);  // eqs. 2-3
+  return r;
+}
+
+RayResult ReferenceNbvCost::WalkLookingThrough(const Pose& pose, const Eigen::Vector3d& d,
+                                               std::vector<Eigen::Vector3d>* lambda_es) const {
   const Eigen::Vector3d start = pose.position + camera_.near * d, end = pose.position + camera_.far * d;
   octomap::KeyRay keys;
   const octomap::OcTree& tree = map_.octree();
@@ -368,14 +382,7 @@ RayResult ReferenceNbvCost::WalkLookingThrough(const Pose& pose, const Eigen::Ve
       const double face = centre[a] - (d[a] > 0 ? 0.5 : -0.5) * h;
       entry = std::max(entry, (face - pose.position[a]) / d[a]);
     }
-    if (state == VoxelState::kOccupied) {
-      r.kind = HitKind::kOccupied;
-      r.key = PackKey(key);
-      std::vector<Eigen::Vector3d> lambda_es;
-      for (const MapPoint& p : map_.PointsIn(key)) lambda_es.push_back(p.lambda_e.cast<double>() / lambda_unit_);
-      r.cost = VoxelRayCost(lambda_es, d.normalized());
-      return r;
-    }
+    if (state == VoxelState::kOccupied) return OccupiedHit(key, d.normalized(), lambda_es);
     if (entry >= options_.look_through && map_.IsFrontier(key)) {
       r.kind = HitKind::kFrontier;
       r.key = PackKey(key);

@@ -88,6 +88,9 @@ class NbvCostEvaluator : public ViewCostEvaluator {
  private:
   double EvaluateOne(const Pose& pose) const;
   double EvaluateOneLookingThrough(const Pose& pose) const;
+  // Ray i of the grid from a camera at (rotation, origin): what it meets first, and its cost.
+  RayResult CastRay(MapIntersectContext* context, const Eigen::Matrix3f& rotation, const Eigen::Vector3f& origin,
+                    std::size_t i) const;
   bool LooksThrough() const { return options_.look_through > camera_.near; }
 
   const MapScene& scene_;
@@ -116,7 +119,9 @@ class ReferenceNbvCost {
   std::vector<RayResult> CastView(const Pose& pose) const;
 
  private:
-  RayResult WalkLookingThrough(const Pose& pose, const Eigen::Vector3d& direction) const;
+  // `lambda_es`: a scratch buffer the rays of one view share.
+  RayResult WalkLookingThrough(const Pose& pose, const Eigen::Vector3d& direction, std::vector<Eigen::Vector3d>* lambda_es) const;
+  RayResult OccupiedHit(const VoxelKey& key, const Eigen::Vector3d& unit_ray, std::vector<Eigen::Vector3d>* lambda_es) const;  // psi, eq. 3
   const VoxelMap& map_;
   PinholeCamera camera_;
   NbvCostOptions options_;

@@ -171,15 +171,28 @@ TEST(PlannerRegistryTest, NamesRoundTripAndUnknownNamesAreRefused) {
   EXPECT_NO_THROW(MakePlanner(PlannerKind::kPrm, map, PoseSampler{}, PlannerSettings{}));
 }
 
+// An OMPL planner of `algorithm` for the pillar room, seeded 42.
+OmplPlannerOptions PillarRoomOmpl(OmplPlannerOptions::Algorithm algorithm) {
+  OmplPlannerOptions options;
+  options.navigability.robot_radius = 0.15;
+  options.algorithm = algorithm;
+  options.seed = 42;
+  return options;
+}
+
+bool SamePath(const PlanResult& a, const PlanResult& b) {
+  if (a.path.size() != b.path.size()) return false;
+  for (std::size_t i = 0; i < a.path.size(); ++i)
+    if (a.path[i].position != b.path[i].position) return false;
+  return true;
+}
+
 // The same seed gives the same path whatever the process planned before (OMPL's samplers are
 // seeded per planner; PRM grows its roadmap by a fixed amount of work in the calling thread).
 TEST(OmplDeterminismTest, SameSeedSamePathWhateverRanBefore) {
   const VoxelMap map = PillarRoom();
   for (const auto algorithm : {OmplPlannerOptions::Algorithm::kPrm, OmplPlannerOptions::Algorithm::kRrtStar}) {
-    OmplPlannerOptions options;
-    options.navigability.robot_radius = 0.15;
-    options.algorithm = algorithm;
-    options.seed = 42;
+    const OmplPlannerOptions options = PillarRoomOmpl(algorithm);
     PlanRequest request = AcrossThePillar(0.3);
     request.max_iterations = 3000;
     request.time_budget = 30;
@@ -189,13 +202,9 @@ TEST(OmplDeterminismTest, SameSeedSamePathWhateverRanBefore) {
     OmplPlanner(map, other).Solve(request);  // draws from OMPL's process-wide generator
     const PlanResult second = OmplPlanner(map, options).Solve(request);
     ASSERT_EQ(first.status, PlanResult::Status::kReachedGoal);
-    ASSERT_EQ(first.path.size(), second.path.size());
-    for (std::size_t i = 0; i < first.path.size(); ++i) EXPECT_EQ(first.path[i].position, second.path[i].position);
+    EXPECT_TRUE(SamePath(first, second));
     // A different seed gives a different roadmap or tree.
-    const PlanResult third = OmplPlanner(map, other).Solve(request);
-    bool same = third.path.size() == first.path.size();
-    for (std::size_t i = 0; same && i < first.path.size(); ++i) same = third.path[i].position == first.path[i].position;
-    EXPECT_FALSE(same);
+    EXPECT_FALSE(SamePath(OmplPlanner(map, other).Solve(request), first));
   }
 }
 
@@ -206,10 +215,7 @@ TEST(OmplDeterminismTest, SameSeedSamePathWhateverRanBefore) {
 TEST(OmplBudgetRoundsTest, FurtherRoundsReachAGoalOneRoundDoesNot) {
   const VoxelMap map = PillarRoom();
   for (const auto algorithm : {OmplPlannerOptions::Algorithm::kPrm, OmplPlannerOptions::Algorithm::kRrtStar}) {
-    OmplPlannerOptions one;
-    one.navigability.robot_radius = 0.15;
-    one.algorithm = algorithm;
-    one.seed = 42;
+    const OmplPlannerOptions one = PillarRoomOmpl(algorithm);
     PlanRequest request = AcrossThePillar(0.3);
     request.time_budget = 30;
     int small = 0;
@@ -226,14 +232,12 @@ TEST(OmplBudgetRoundsTest, FurtherRoundsReachAGoalOneRoundDoesNot) {
     EXPECT_EQ(a.status, PlanResult::Status::kReachedGoal) << "budget " << small;
     EXPECT_GT(a.rounds, 1);
     EXPECT_LE(a.rounds, rounds.budget_rounds);
-    ASSERT_EQ(a.path.size(), b.path.size());
-    for (std::size_t i = 0; i < a.path.size(); ++i) EXPECT_EQ(a.path[i].position, b.path[i].position);
+    EXPECT_TRUE(SamePath(a, b));
     request.max_iterations = 20000;
     const PlanResult single = OmplPlanner(map, one).Solve(request), first = OmplPlanner(map, rounds).Solve(request);
     ASSERT_EQ(single.status, PlanResult::Status::kReachedGoal);
     EXPECT_EQ(first.rounds, 1);
-    ASSERT_EQ(first.path.size(), single.path.size());
-    for (std::size_t i = 0; i < first.path.size(); ++i) EXPECT_EQ(first.path[i].position, single.path[i].position);
+    EXPECT_TRUE(SamePath(first, single));
   }
   OmplPlannerOptions bad;
   bad.budget_rounds = 0;
