@@ -31,4 +31,12 @@ std::size_t ParseCount(const std::string& option, const std::string& text) {
   return std::size_t(value);
 }
 
+std::filesystem::path Executable() { return std::filesystem::read_symlink("/proc/self/exe"); }
+
+std::filesystem::path Installed(const std::string& name) {
+  const std::filesystem::path path = Executable().parent_path().parent_path() / "share" / "scenic" / name;
+  if (!std::filesystem::exists(path)) throw std::runtime_error("cannot find " + path.string() + " (is scenic built or installed?)");
+  return path;
+}
+
 }  // namespace scenic::cli

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstddef>
+#include <filesystem>
 #include <string>
 
 namespace scenic::cli {
@@ -14,5 +15,12 @@ int ParseInt(const std::string& option, const std::string& text);
 
 // A non-negative whole number below 2^53 (sizes and counts).
 std::size_t ParseCount(const std::string& option, const std::string& text);
+
+// This executable's own path.
+std::filesystem::path Executable();
+
+// Files installed beside the executable by the build: <bin>/../share/scenic/<name>. Throws
+// std::runtime_error naming the path when it is missing.
+std::filesystem::path Installed(const std::string& name);
 
 }  // namespace scenic::cli

@@ -15,6 +15,7 @@ int RunRecon(const std::vector<std::string>& args);
 int RunExperimentCommand(const std::vector<std::string>& args);
 int RunServe(const std::vector<std::string>& args);
 int RunSweep(const std::vector<std::string>& args);
+int RunView(const std::vector<std::string>& args);
 
 // Checks an experiment config (a JSON object, as `scenic experiment --config` reads it) without
 // running it: keys, values and the options' Check(). Throws std::invalid_argument naming `source`.

@@ -18,6 +18,7 @@ void PrintUsage(std::ostream& out) {
          "  serve     the goal and path query server for robot controllers (docs/protocol.md)\n"
          "  render    render what a simulated camera sees (PNG, optional float depth TIFF)\n"
          "  sweep     a study: a grid of experiments through Snakemake, locally or on Slurm, aggregated\n"
+         "  view      the browser viewer of an experiment's results (or --screenshot of it)\n"
          "  version   print the version\n"
          "  help      print this message\n\n"
          "Run `scenic <command> --help` for the options of a command.\n";
@@ -39,6 +40,7 @@ int main(int argc, char** argv) {
     if (command == "experiment") return scenic::cli::RunExperimentCommand(args);
     if (command == "serve") return scenic::cli::RunServe(args);
     if (command == "sweep") return scenic::cli::RunSweep(args);
+    if (command == "view") return scenic::cli::RunView(args);
     if (command == "version" || command == "--version") {
       std::cout << "scenic " << scenic::kVersion << "\n";
       return 0;

@@ -29,6 +29,8 @@ int RunServe(const std::vector<std::string>& args) {
                    "  --threads N           worker threads (default: hardware threads)\n"
                    "  --max-poses N         poses per cost request (default 200000)\n"
                    "  --compute-threads N   TBB threads for ray casting inside a request (default: TBB's)\n"
+                   "  --http-port N         also serve the live view at http://BIND:N/ and the protocol over\n"
+                   "                        WebSocket at /ws (0 picks a free port; default: off)\n"
                    "Protocol: docs/protocol.md\n";
       return 0;
     }
@@ -47,10 +49,14 @@ int RunServe(const std::vector<std::string>& args) {
     else if (a == "--threads") o.threads = ParseInt(a, v);
     else if (a == "--compute-threads") o.compute_threads = ParseInt(a, v);
     else if (a == "--max-poses") o.max_poses = ParseCount(a, v);
+    else if (a == "--http-port") o.http_port = ParseInt(a, v);
     else throw std::invalid_argument("unknown option " + a);
   }
-  return server::RunServer(o, [&o](int port) {
+  if (o.http_port >= 0) o.viewer_dir = Installed("viewer");
+  return server::RunServer(o, [&o](int port, int http_port) {
     std::cout << "scenic serve: listening on " << o.bind << ":" << port << std::endl;
+    if (http_port >= 0)
+      std::cout << "scenic serve: live view at http://" << o.bind << ":" << http_port << "/ (WebSocket at /ws)" << std::endl;
   });
 }
 

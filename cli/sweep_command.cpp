@@ -78,15 +78,6 @@ SweepArgs ParseSweepArgs(const std::vector<std::string>& args) {
   return a;
 }
 
-std::filesystem::path Executable() { return std::filesystem::read_symlink("/proc/self/exe"); }
-
-// Files installed beside the executable by the build: <bin>/../share/scenic/<name>.
-std::filesystem::path Installed(const std::string& name) {
-  const std::filesystem::path path = Executable().parent_path().parent_path() / "share" / "scenic" / name;
-  if (!std::filesystem::exists(path)) throw std::runtime_error("cannot find " + path.string() + " (is scenic built or installed?)");
-  return path;
-}
-
 // Writes `text` to `path` only when it differs: Snakemake decides by modification times what to
 // re-run, so an unchanged run's config must keep its time.
 void WriteIfChanged(const std::filesystem::path& path, const std::string& text) {

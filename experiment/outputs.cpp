@@ -88,6 +88,10 @@ ExperimentOutputs::ExperimentOutputs(const World& world, const ExperimentOptions
   summary_["dataset"] = {{"poses", world.dataset.size()}, {"random_snapping", SnapJson(world.random_snapping, "poses")}};
   summary_["seed"] = options.seed;
   summary_["parameters"] = ParametersJson(options);
+  // What a viewer needs to draw the frusta and the voxels.
+  const PinholeCamera& c = world.camera;
+  summary_["camera"] = {{"width", c.width}, {"height", c.height}, {"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}};
+  summary_["voxel_size"] = MissionFor(options, world.camera, options.gammas.front()).resolution;
 }
 
 void ExperimentOutputs::Add(const Run& run) {
@@ -112,7 +116,9 @@ void ExperimentOutputs::Write(const std::filesystem::path& out) const {
                       "rejected_small_angle,rejected_forward_backward,degenerate,short_baseline,matcher,covisible_fraction,"
                       "recall,rejected_low_texture,rejected_no_disparity,rejected_disagreement,rejected_photometric,"
                       "rejected_occlusion_edge,rejected_ambiguous,rejected_reprojection,map_depths,true_plane_windows,"
-                      "true_plane_passing_share,scale_change_median,matcher_reason,kind,new_coverage,stereo_cost,stereo_degenerate\n" +
+                      "true_plane_passing_share,scale_change_median,matcher_reason,kind,new_coverage,stereo_cost,stereo_degenerate,"
+                      "left_x,left_y,left_z,left_qw,left_qx,left_qy,left_qz,right_x,right_y,right_z,right_qw,right_qx,right_qy,"
+                      "right_qz\n" +
                           pair_rows_);
   WriteFileAtomically(out / "iterations.csv", IterationCsvHeader() + iteration_rows_);
 }

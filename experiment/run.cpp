@@ -5,6 +5,7 @@
 #include <cmath>
 #include <iomanip>
 #include <iostream>
+#include <tuple>
 
 #include "experiment/trace.h"
 #include "geometry/file_io.h"
@@ -129,10 +130,23 @@ double Run::Reconstruct(const Pose& left, const Pose& right, const char* kind) {
            << r.searched_known_depths << ',' << true_plane.windows << ','
            << (true_plane.windows ? true_plane.PassingShare() : NAN) << ','
            << true_plane.median_scale_change << ',' << CsvField(r.matcher_reason) << ',' << kind << ',' << new_coverage << ','
-           << stereo.total << ',' << stereo.degenerate << '\n';
+           << stereo.total << ',' << stereo.degenerate;
+  for (const Pose* p : {&left, &right})  // camera-to-world: the viewer's frusta
+    pair_log << ',' << p->position.x() << ',' << p->position.y() << ',' << p->position.z() << ',' << p->rotation.w() << ','
+             << p->rotation.x() << ',' << p->rotation.y() << ',' << p->rotation.z();
+  pair_log << '\n';
+  KeepPairSample(result.points);
   const int every = planner == "batch" ? std::max(options.metrics_every, options.batch_pairs / 20) : options.metrics_every;
   if (pairs % every == 0 || pairs == target_pairs || (planner == "batch" && pairs == options.pairs)) Measure();
   return new_coverage;
+}
+
+void Run::KeepPairSample(const std::vector<Eigen::Vector3d>& points) {
+  const std::size_t stride = std::max<std::size_t>(1, (points.size() + kPairSamplePoints - 1) / kPairSamplePoints);
+  for (std::size_t i = 0; i < points.size(); i += stride) {
+    pair_samples.push_back(points[i]);
+    pair_sample_ids.push_back(float(pairs));
+  }
 }
 
 void Run::Move(int agent, const Pose& to) {
@@ -192,6 +206,44 @@ void Run::WritePly() const {
     }
   paths.scalars.emplace_back("agent", std::move(agent_ids));
   SavePly(paths, options.out / (label + "_trajectories.ply"));
+  WritePairSamples();
+  WriteVoxels();
+}
+
+// The pairs' own points (a sample of each, before fusion), with the pair that made them: the
+// viewer's "state after pair k".
+void Run::WritePairSamples() const {
+  PlyPointSet samples;
+  samples.points = pair_samples;
+  const std::vector<double> distance = PointErrors(samples.points, world.surface, world.visibility);
+  std::vector<float> error(distance.size());
+  for (std::size_t i = 0; i < distance.size(); ++i) {
+    error[i] = std::isfinite(distance[i]) ? float(distance[i]) : -1.0f;
+    samples.colors.push_back(distance[i] > options.inlier_threshold ? std::array<std::uint8_t, 3>{128, 128, 128}
+                                                                    : RampColor(distance[i] / options.inlier_threshold));
+  }
+  samples.scalars.emplace_back("pair", pair_sample_ids);
+  samples.scalars.emplace_back("error", std::move(error));
+  SavePly(samples, options.out / (label + "_pairs.ply"));
+}
+
+// The map's occupied and frontier voxels at the end of the run, `state` 1 and 2.
+void Run::WriteVoxels() const {
+  const VoxelMap& map = mission.map();
+  PlyPointSet voxels;
+  std::vector<float> state;
+  std::vector<std::uint64_t> frontier(map.frontier().begin(), map.frontier().end());
+  std::sort(frontier.begin(), frontier.end());
+  for (const auto& [keys, value, color] :
+       {std::tuple{map.occupied_index().SortedKeys(), 1.0f, std::array<std::uint8_t, 3>{200, 200, 200}},
+        std::tuple{frontier, 2.0f, std::array<std::uint8_t, 3>{240, 160, 30}}})
+    for (const std::uint64_t key : keys) {
+      voxels.points.push_back(map.CentreOf(UnpackKey(key)));
+      voxels.colors.push_back(color);
+      state.push_back(value);
+    }
+  voxels.scalars.emplace_back("state", std::move(state));
+  SavePly(voxels, options.out / (label + "_voxels.ply"));
 }
 
 // The particle sets of all agents, coloured by weight (relative to the best).

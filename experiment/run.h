@@ -41,7 +41,9 @@ class Run {
   // Clears the bodies of every agent at its current pose.
   void ClearFootprints();
   void Measure();
-  // <label>_reconstruction.ply (points coloured by error) and <label>_trajectories.ply.
+  // <label>_reconstruction.ply (points coloured by error), <label>_trajectories.ply,
+  // <label>_pairs.ply (each pair's own points, a sample, with its pair number) and
+  // <label>_voxels.ply (the map's occupied and frontier voxels).
   void WritePly() const;
   // The particle sets of all agents as <label>_particles_iter<iteration>.ply.
   void WriteParticles(int iteration) const;
@@ -63,10 +65,16 @@ class Run {
   std::ostringstream pair_log;                       // pairs.csv rows
   std::ostringstream iteration_log;                  // iterations.csv rows (experiment/trace.h)
   CoverageTracker first_covered;                     // the samples some pair of this run has covered
+  static constexpr std::size_t kPairSamplePoints = 500;  // per pair, for the viewer
+  std::vector<Eigen::Vector3d> pair_samples;         // of every pair's points, at most kPairSamplePoints
+  std::vector<float> pair_sample_ids;                // the pair each sample came from
 
  private:
   std::shared_ptr<const RenderedImage> View(const Pose& pose);
   std::vector<Eigen::Vector3d> Points() const;
+  void KeepPairSample(const std::vector<Eigen::Vector3d>& points);
+  void WritePairSamples() const;
+  void WriteVoxels() const;
   void Count(const IntegrationReport& cleared) { footprint_cleared += cleared.state_changes.size(); }
 
   // The last views rendered, by pose. A pair's older view is usually the newer view of a pair

@@ -184,4 +184,12 @@ bool VoxelIndex::AnyWithinRadius(const Eigen::Vector3d& query, double radius) co
   return nearest && nearest->distance <= radius;
 }
 
+std::vector<std::uint64_t> VoxelIndex::SortedKeys() const {
+  std::vector<std::uint64_t> keys;
+  keys.reserve(centres_.size());
+  for (const auto& [key, centre] : centres_) keys.push_back(key);
+  std::sort(keys.begin(), keys.end());
+  return keys;
+}
+
 }  // namespace scenic

@@ -51,6 +51,8 @@ class VoxelIndex {
 
   std::size_t size() const { return centres_.size(); }
   bool Contains(std::uint64_t key) const { return centres_.count(key) != 0; }
+  // Every indexed key, sorted (a deterministic order for outputs).
+  std::vector<std::uint64_t> SortedKeys() const;
   // Number of full rebuilds of the large tree so far (for tests and benchmarks).
   std::size_t rebuild_count() const { return rebuild_count_; }
 

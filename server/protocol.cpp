@@ -17,6 +17,10 @@ void ServerOptions::Check() const {
   if (max_connections < 1) throw std::invalid_argument("--max-connections must be >= 1");
   if (threads < 0) throw std::invalid_argument("--threads must be >= 0");
   if (compute_threads < 0) throw std::invalid_argument("--compute-threads must be >= 0");
+  if (http_port < -1 || http_port > 65535) throw std::invalid_argument("--http-port must be in [0, 65535]");
+  if (http_port >= 0 && !std::filesystem::is_regular_file(viewer_dir / "index.html"))
+    throw std::invalid_argument("the viewer's page is missing (" + (viewer_dir / "index.html").string() +
+                                "): build with the viewer's packages (scripts/setup installs them)");
   if (!data_root.empty() && !std::filesystem::is_directory(data_root))
     throw std::invalid_argument("--data-root " + data_root.string() + " is not a directory");
 }
@@ -45,12 +49,17 @@ bool Protocol::SaveDefault(const std::filesystem::path& path) {
   return true;
 }
 
-std::shared_ptr<Session> Protocol::SessionOf(const nlohmann::json& request) const {
-  const std::string name = StringOr(request, "session", "default");
+std::shared_ptr<Session> Protocol::FindSession(const std::string& name) const {
   std::lock_guard lock(sessions_mutex_);
   const auto it = sessions_.find(name);
-  if (it == sessions_.end()) throw RequestError("not_configured", "session \"" + name + "\" does not exist: send configure first");
-  return it->second;
+  return it == sessions_.end() ? nullptr : it->second;
+}
+
+std::shared_ptr<Session> Protocol::SessionOf(const nlohmann::json& request) const {
+  const std::string name = StringOr(request, "session", "default");
+  std::shared_ptr<Session> session = FindSession(name);
+  if (!session) throw RequestError("not_configured", "session \"" + name + "\" does not exist: send configure first");
+  return session;
 }
 
 std::filesystem::path Protocol::ResolveDataPath(const nlohmann::json& request, bool must_exist) const {
@@ -140,13 +149,15 @@ const std::map<std::string, Protocol::Handler>& Protocol::Table() {
       {"map_stats", &Protocol::MapStatsOf},
       {"save_map", &Protocol::SaveMap},
       {"load_map", &Protocol::LoadMap},
+      {"snapshot", &Protocol::SnapshotOf},
+      {"watch", &Protocol::Watch},
   };
   return table;
 }
 
 std::vector<std::string> Protocol::Ops() {
   return {"auth", "health", "configure", "observe_points", "observe_images", "goal",
-          "path", "plan_joint", "cost", "map_stats", "save_map", "load_map"};
+          "path", "plan_joint", "cost", "map_stats", "save_map", "load_map", "snapshot", "watch"};
 }
 
 nlohmann::json Protocol::Handle(const std::string& op, const nlohmann::json& request, ConnectionState* connection,
@@ -296,6 +307,72 @@ nlohmann::json Protocol::LoadMap(const Call& call) {
   }
   const MapStats s = session->Stats();
   return {{"file", StringOr(call.request, "file", "")}, {"occupied", s.occupied}, {"points", s.points}, {"version", s.version}};
+}
+
+nlohmann::json Protocol::SnapshotOf(const Call& call) {
+  const nlohmann::json& r = call.request;
+  const std::shared_ptr<Session> session = SessionOf(r);
+  SnapshotOptions o;
+  auto count = [&r](const char* name, std::size_t fallback) {
+    const nlohmann::json* f = Field(r, name);
+    if (!f) return fallback;
+    if (!f->is_number_integer() || f->get<long long>() < 0) Invalid(std::string(name) + " must be a non-negative integer");
+    return std::size_t(f->get<long long>());
+  };
+  o.max_voxels = count("max_voxels", o.max_voxels);
+  o.max_points = count("max_points", o.max_points);
+  o.max_particles = count("max_particles", o.max_particles);
+  o.particles = BoolOr(r, "particles", o.particles);
+  return SnapshotJson(session->TakeSnapshot(o, call.deadline));
+}
+
+nlohmann::json Protocol::Watch(const Call& call) {
+  ConnectionState* c = call.connection;
+  if (!c->can_push)
+    throw RequestError("unsupported", "watch pushes events, which needs the WebSocket transport (scenic serve --http-port, /ws)");
+  if (!BoolOr(call.request, "enable", true)) {
+    c->watching = false;
+    return {{"watching", false}};
+  }
+  const std::string name = StringOr(call.request, "session", "default");
+  const std::shared_ptr<Session> session = SessionOf(call.request);
+  c->watching = true;
+  c->watched_session = name;
+  c->watched_identity = session;
+  c->seen_version = session->version();
+  c->seen_activity = session->activity();
+  return {{"watching", true}, {"session", name}, {"version", c->seen_version}, {"activity", c->seen_activity}};
+}
+
+std::vector<std::string> Protocol::WatchEvents(ConnectionState* c) {
+  std::vector<std::string> events;
+  if (!c->watching) return events;
+  auto event = [&](nlohmann::json e) {
+    e["session"] = c->watched_session;
+    events.push_back(e.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+  };
+  const std::shared_ptr<Session> session = FindSession(c->watched_session);
+  if (!session) {
+    event({{"event", "session_gone"}});
+    c->watching = false;
+    return events;
+  }
+  if (session != c->watched_identity) {  // configure made a new session under the same name
+    c->watched_identity = session;
+    c->seen_version = session->version();
+    c->seen_activity = session->activity();
+    event({{"event", "session_replaced"}, {"version", c->seen_version}});
+    return events;
+  }
+  if (const std::uint64_t v = session->version(); v != c->seen_version) {
+    c->seen_version = v;
+    event({{"event", "map_changed"}, {"version", v}});
+  }
+  if (const std::uint64_t a = session->activity(); a != c->seen_activity) {
+    c->seen_activity = a;
+    event({{"event", "agents_changed"}, {"activity", a}});
+  }
+  return events;
 }
 
 }  // namespace scenic::server

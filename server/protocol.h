@@ -33,12 +33,20 @@ struct ServerOptions {
   int compute_threads = 0;                  // TBB threads inside a query (ray casting); 0 = TBB's default
   std::size_t max_poses = 200000;           // per cost request
   std::filesystem::path autosave;           // on SIGINT/SIGTERM, save the default session's map here
+  int http_port = -1;                       // >= 0: the live view and WebSocket transport (0: any free port)
+  std::filesystem::path viewer_dir;         // the viewer's page, served with http_port
   void Check() const;
 };
 
 // Per-connection protocol state.
 struct ConnectionState {
   bool authenticated = false;
+  bool can_push = false;  // the transport can push event messages (WebSocket): `watch` is allowed
+  // `watch`: the session watched and what its last events said.
+  bool watching = false;
+  std::string watched_session;
+  std::shared_ptr<const void> watched_identity;  // the session object watched (a new configure is a new one)
+  std::uint64_t seen_version = 0, seen_activity = 0;
 };
 
 class Protocol {
@@ -58,6 +66,14 @@ class Protocol {
   // PreconditionError, std::invalid_argument ("invalid_field").
   nlohmann::json Handle(const std::string& op, const nlohmann::json& request, ConnectionState* connection,
                         Deadline deadline);
+
+  // The events a watching connection is owed since its last call (none if it does not watch):
+  // {"event": "map_changed", "session", "version"} when the map version moved, {"event":
+  // "agents_changed", "session", "activity"} when a pose, goal or path did, {"event":
+  // "session_replaced"} or {"event": "session_gone"} when configure replaced the session or it is
+  // gone. The transport calls it at most every HttpOptions::watch_interval (the rate limit).
+  // Never throws.
+  std::vector<std::string> WatchEvents(ConnectionState* connection);
 
   std::size_t sessions() const;
   // Saves the default session's map (autosave); false if there is none.
@@ -83,8 +99,11 @@ class Protocol {
   nlohmann::json MapStatsOf(const Call& call);
   nlohmann::json SaveMap(const Call& call);
   nlohmann::json LoadMap(const Call& call);
+  nlohmann::json SnapshotOf(const Call& call);
+  nlohmann::json Watch(const Call& call);
 
   std::shared_ptr<Session> SessionOf(const nlohmann::json& request) const;
+  std::shared_ptr<Session> FindSession(const std::string& name) const;  // nullptr if none
   std::filesystem::path ResolveDataPath(const nlohmann::json& request, bool must_exist) const;
 
   ServerOptions options_;

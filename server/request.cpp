@@ -292,4 +292,55 @@ nlohmann::json StatsJson(const MapStats& s) {
           {"resolution", s.resolution}, {"version", s.version}, {"agents", s.agents}};
 }
 
+namespace {
+
+double Millimetres(double metres) { return std::round(metres * 1000.0) / 1000.0; }
+
+nlohmann::json Flat(const std::vector<Eigen::Vector3d>& positions) {
+  nlohmann::json flat = nlohmann::json::array();
+  flat.get_ref<nlohmann::json::array_t&>().reserve(3 * positions.size());
+  for (const Eigen::Vector3d& p : positions)
+    for (int i = 0; i < 3; ++i) flat.push_back(Millimetres(p[i]));
+  return flat;
+}
+
+}  // namespace
+
+nlohmann::json SnapshotJson(const Snapshot& s) {
+  nlohmann::json agents = nlohmann::json::array(), goals = nlohmann::json::array(), particles = nlohmann::json::array(),
+                 paths = nlohmann::json::array();
+  for (const Pose& p : s.agents) agents.push_back(PoseToJson(p));
+  for (const auto& g : s.goals)
+    goals.push_back(g ? nlohmann::json{{"pose", PoseToJson(g->pose)}, {"cost", g->cost}} : nlohmann::json(nullptr));
+  for (const auto& set : s.particles) {
+    // [x, y, z, weight] per particle, the weights relative to the set's best.
+    double best = 0;
+    for (const Particle& p : set) best = std::max(best, p.weight);
+    nlohmann::json flat = nlohmann::json::array();
+    for (const Particle& p : set) {
+      for (int i = 0; i < 3; ++i) flat.push_back(Millimetres(p.pose.position[i]));
+      flat.push_back(best > 0 ? std::round(p.weight / best * 1000.0) / 1000.0 : 0.0);
+    }
+    particles.push_back(flat);
+  }
+  for (const auto& path : s.paths) {
+    nlohmann::json poses = nlohmann::json::array();
+    for (const Pose& p : path) poses.push_back(PoseToJson(p));
+    paths.push_back(poses);
+  }
+  return {{"version", s.version},
+          {"resolution", s.resolution},
+          {"cell", s.cell},
+          {"level", s.level},
+          {"occupied", Flat(s.occupied)},
+          {"frontier", Flat(s.frontier)},
+          {"points", Flat(s.points)},
+          {"totals", {{"occupied", s.occupied_total}, {"frontier", s.frontier_total}, {"points", s.points_total}}},
+          {"point_stride", s.point_stride},
+          {"agents", agents},
+          {"goals", goals},
+          {"particles", particles},
+          {"paths", paths}};
+}
+
 }  // namespace scenic::server

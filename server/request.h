@@ -60,5 +60,8 @@ nlohmann::json ReportJson(const ObservationResult& o);
 nlohmann::json GoalJson(const GoalResult& g);
 nlohmann::json DecisionJson(const CollaborationDecision& d);
 nlohmann::json StatsJson(const MapStats& s);
+// Positions as flat [x0, y0, z0, x1, ...] arrays rounded to the millimetre (a viewer's precision,
+// a third of the digits).
+nlohmann::json SnapshotJson(const Snapshot& s);
 
 }  // namespace scenic::server

@@ -26,8 +26,26 @@ std::string NoGoalReason(int agent, SmcIterationReport::Status status) {
 
 }  // namespace
 
-Session::Session(const MissionOptions& options, const std::vector<Pose>& agents) : mission_(options, agents) {
+Session::Session(const MissionOptions& options, const std::vector<Pose>& agents)
+    : mission_(options, agents), last_paths_(agents.size()) {
   for (std::size_t i = 0; i < agents.size(); ++i) agent_mutexes_.push_back(std::make_unique<std::mutex>());
+}
+
+void SnapshotOptions::Check() const {
+  auto in_range = [](std::size_t value, std::size_t cap, const char* name) {
+    if (value < 1 || value > cap)
+      throw std::invalid_argument(std::string("snapshot: ") + name + " must be in [1, " + std::to_string(cap) + "], not " +
+                                  std::to_string(value));
+  };
+  in_range(max_voxels, kMaxVoxels, "max_voxels");
+  in_range(max_points, kMaxPoints, "max_points");
+  in_range(max_particles, kMaxParticles, "max_particles");
+}
+
+void Session::RememberPath(int agent, const std::vector<Pose>& path) {
+  std::lock_guard lock(paths_mutex_);
+  last_paths_[std::size_t(agent)] = path;
+  ++activity_;
 }
 
 std::unique_lock<std::mutex> Session::LockAgent(int agent) {
@@ -35,7 +53,10 @@ std::unique_lock<std::mutex> Session::LockAgent(int agent) {
   return std::unique_lock<std::mutex>(*agent_mutexes_[std::size_t(agent)]);
 }
 
-void Session::SetAgentPose(int agent, const Pose& pose) { mission_.SetAgentPose(agent, pose); }
+void Session::SetAgentPose(int agent, const Pose& pose) {
+  mission_.SetAgentPose(agent, pose);
+  ++activity_;
+}
 Pose Session::AgentPose(int agent) const { return mission_.AgentPose(agent); }
 
 void Session::Changed() {
@@ -97,6 +118,7 @@ GoalResult Session::Goal(int agent, bool force, Deadline deadline) {
   const std::unique_lock agent_lock = LockAgent(agent);
   const GoalUpdate update = mission_.Goal(agent, force);
   if (!update.goal) throw PreconditionError(NoGoalReason(agent, update.report.status));
+  if (update.iterated) ++activity_;
   GoalResult result;
   result.goal = *update.goal;
   result.report = update.report;
@@ -123,7 +145,9 @@ PlanResult Session::Path(PathQuery query, Deadline deadline) {
   if (query.planner == PlannerKind::kScenic && mission_.estimator(query.agent).particles().empty())
     throw PreconditionError("path: the scenic planner samples the agent's particles: ask for a goal first");
   query.seconds = std::max(1e-3, SecondsLeft(deadline));
-  return *mission_.Path(query);
+  PlanResult result = *mission_.Path(query);
+  RememberPath(query.agent, result.path);
+  return result;
 }
 
 CollaborationDecision Session::PlanJoint(Deadline deadline) {
@@ -136,7 +160,9 @@ CollaborationDecision Session::PlanJoint(Deadline deadline) {
     if (!mission_.goal(int(i)) || mission_.estimator(int(i)).particles().empty())
       throw PreconditionError("plan_joint: agent " + std::to_string(i) + " has no goal yet (ask for one with goal)");
   const double trees = double(agents() * agents());
-  return *mission_.PlanJoint(std::max(1e-3, SecondsLeft(deadline) / trees));
+  CollaborationDecision decision = *mission_.PlanJoint(std::max(1e-3, SecondsLeft(deadline) / trees));
+  for (std::size_t i = 0; i < decision.paths.size() && i < agents(); ++i) RememberPath(int(i), decision.paths[i].path);
+  return decision;
 }
 
 std::vector<double> Session::Cost(const std::vector<Pose>& poses, Deadline deadline) const {
@@ -166,6 +192,89 @@ MapStats Session::Stats() const {
   s.resolution = map.resolution();
   s.version = version_;
   s.agents = agents();
+  return s;
+}
+
+namespace {
+
+// The packed keys of the cells of 2^level voxels that hold any of `keys`, sorted.
+std::vector<std::uint64_t> Coarsen(const std::vector<std::uint64_t>& keys, int level) {
+  std::vector<std::uint64_t> cells;
+  cells.reserve(keys.size());
+  for (const std::uint64_t packed : keys) {
+    const VoxelKey k = UnpackKey(packed);
+    cells.push_back(PackKey(VoxelKey(std::uint16_t(k[0] >> level), std::uint16_t(k[1] >> level), std::uint16_t(k[2] >> level))));
+  }
+  std::sort(cells.begin(), cells.end());
+  cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
+  return cells;
+}
+
+// The centre of a cell of 2^level voxels: halfway between its first and its last voxel's centres.
+Eigen::Vector3d CellCentre(const VoxelMap& map, std::uint64_t cell, int level) {
+  const VoxelKey c = UnpackKey(cell);
+  const int last = (1 << level) - 1;
+  const VoxelKey first(std::uint16_t(c[0] << level), std::uint16_t(c[1] << level), std::uint16_t(c[2] << level));
+  const VoxelKey end(std::uint16_t((c[0] << level) + last), std::uint16_t((c[1] << level) + last),
+                     std::uint16_t((c[2] << level) + last));
+  return 0.5 * (map.CentreOf(first) + map.CentreOf(end));
+}
+
+template <class T>
+std::vector<T> EveryNth(const std::vector<T>& items, std::size_t limit, std::size_t* stride) {
+  *stride = std::max<std::size_t>(1, (items.size() + limit - 1) / limit);
+  std::vector<T> kept;
+  for (std::size_t i = 0; i < items.size(); i += *stride) kept.push_back(items[i]);
+  return kept;
+}
+
+}  // namespace
+
+Snapshot Session::TakeSnapshot(const SnapshotOptions& options, Deadline deadline) {
+  options.Check();
+  RequireTime(deadline, "snapshot");
+  std::shared_lock map_lock(map_mutex_);
+  std::vector<std::unique_lock<std::mutex>> agent_locks;  // the particles; in index order
+  for (std::size_t i = 0; i < agents(); ++i) agent_locks.push_back(LockAgent(int(i)));
+  const VoxelMap& map = mission_.map();
+  Snapshot s;
+  s.version = version_;
+  s.resolution = map.resolution();
+  const std::vector<std::uint64_t> occupied = map.occupied_index().SortedKeys();
+  std::vector<std::uint64_t> frontier(map.frontier().begin(), map.frontier().end());
+  std::sort(frontier.begin(), frontier.end());
+  s.occupied_total = occupied.size();
+  s.frontier_total = frontier.size();
+  // The level of detail: the finest cells that fit the limit (a cell holding an occupied voxel is
+  // occupied, else frontier if it holds a frontier voxel).
+  std::vector<std::uint64_t> occupied_cells, frontier_cells;
+  for (s.level = 0;; ++s.level) {
+    occupied_cells = Coarsen(occupied, s.level);
+    frontier_cells.clear();
+    for (const std::uint64_t cell : Coarsen(frontier, s.level))
+      if (!std::binary_search(occupied_cells.begin(), occupied_cells.end(), cell)) frontier_cells.push_back(cell);
+    if (occupied_cells.size() + frontier_cells.size() <= options.max_voxels || s.level == 15) break;
+  }
+  s.cell = map.resolution() * double(1 << s.level);
+  for (const std::uint64_t c : occupied_cells) s.occupied.push_back(CellCentre(map, c, s.level));
+  for (const std::uint64_t c : frontier_cells) s.frontier.push_back(CellCentre(map, c, s.level));
+  std::vector<Eigen::Vector3d> points;
+  std::vector<std::uint64_t> stored;  // the point store in key order: the same snapshot for the same map
+  for (const auto& [key, list] : map.point_store()) stored.push_back(key);
+  std::sort(stored.begin(), stored.end());
+  for (const std::uint64_t key : stored)
+    for (const MapPoint& p : map.point_store().at(key)) points.push_back(p.mean);
+  s.points_total = points.size();
+  s.points = EveryNth(points, options.max_points, &s.point_stride);
+  for (std::size_t i = 0; i < agents(); ++i) {
+    s.agents.push_back(mission_.AgentPose(int(i)));
+    s.goals.push_back(mission_.goal(int(i)));
+    std::size_t stride = 1;
+    s.particles.push_back(options.particles ? EveryNth(mission_.estimator(int(i)).particles(), options.max_particles, &stride)
+                                            : std::vector<Particle>{});
+  }
+  std::lock_guard lock(paths_mutex_);
+  s.paths = last_paths_;
   return s;
 }
 

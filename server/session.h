@@ -8,6 +8,7 @@
 // (in index order), since an estimator is single-threaded.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <filesystem>
@@ -50,6 +51,31 @@ struct GoalResult {
   Eigen::Vector3d particle_mean = Eigen::Vector3d::Zero();
 };
 
+// What `snapshot` returns: the map's state for a viewer, at one map version, within size limits.
+struct SnapshotOptions {
+  std::size_t max_voxels = 200000;  // occupied + frontier cells; past it, cells of 2^k voxels (level of detail)
+  std::size_t max_points = 100000;  // map points; past it, every n-th point
+  bool particles = true;            // each agent's particle set
+  std::size_t max_particles = 5000; // per agent; past it, every n-th particle
+  void Check() const;               // std::invalid_argument for a zero limit or one above the hard caps
+  static constexpr std::size_t kMaxVoxels = 2000000, kMaxPoints = 2000000, kMaxParticles = 100000;
+};
+
+struct Snapshot {
+  std::uint64_t version = 0;
+  double resolution = 0;
+  double cell = 0;                                    // edge of the cells below: resolution * 2^level
+  int level = 0;
+  std::size_t occupied_total = 0, frontier_total = 0, points_total = 0;
+  std::vector<Eigen::Vector3d> occupied, frontier;    // cell centres (a cell is occupied if any voxel in it is)
+  std::vector<Eigen::Vector3d> points;                // map points (every point_stride-th)
+  std::size_t point_stride = 1;
+  std::vector<Pose> agents;
+  std::vector<std::optional<Particle>> goals;         // per agent, its last goal
+  std::vector<std::vector<Particle>> particles;       // per agent (empty if not asked for)
+  std::vector<std::vector<Pose>> paths;               // per agent, the last path planned for it
+};
+
 struct MapStats {
   std::size_t occupied = 0, empty = 0, frontier = 0, points = 0;
   double resolution = 0;
@@ -87,17 +113,27 @@ class Session {
   CollaborationDecision PlanJoint(Deadline deadline);
   std::vector<double> Cost(const std::vector<Pose>& poses, Deadline deadline) const;
   MapStats Stats() const;
+  // The map, the agents, their goals, particles and last paths, at one map version.
+  Snapshot TakeSnapshot(const SnapshotOptions& options, Deadline deadline);
+  // For watchers, readable without a lock: the map version, and a count of agent, goal and path
+  // changes (a new pose, goal or planned path).
+  std::uint64_t version() const { return version_.load(); }
+  std::uint64_t activity() const { return activity_.load(); }
   void Save(const std::filesystem::path& path) const;
   void Load(const std::filesystem::path& path);  // the map's resolution must match the session's
 
  private:
   std::unique_lock<std::mutex> LockAgent(int agent);
   void Changed();  // under the exclusive lock: the scene follows, the version counts the request
+  void RememberPath(int agent, const std::vector<Pose>& path);
 
   mutable WriterFirstSharedMutex map_mutex_;  // observations are not starved by overlapping queries
   Mission mission_;
   std::vector<std::unique_ptr<std::mutex>> agent_mutexes_;
-  std::uint64_t version_ = 1;  // one per accepted observation or load (the protocol's map_version)
+  std::atomic<std::uint64_t> version_{1};  // one per accepted observation or load (the protocol's map_version)
+  std::atomic<std::uint64_t> activity_{0};
+  mutable std::mutex paths_mutex_;
+  std::vector<std::vector<Pose>> last_paths_;  // per agent
 };
 
 }  // namespace scenic::server

@@ -9,7 +9,10 @@
 #include <thread>
 
 #include <asio.hpp>
+#include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
+
+#include "server/http_server.h"
 
 namespace scenic::server {
 namespace {
@@ -47,7 +50,7 @@ class Server {
       : options_(options), protocol_(options), acceptor_(io_), signals_(io_, SIGINT, SIGTERM),
         workers_(options.threads > 0 ? std::size_t(options.threads) : std::max(2u, std::thread::hardware_concurrency())) {}
 
-  int Run(const std::function<void(int)>& on_listening) {
+  int Run(const std::function<void(int, int)>& on_listening) {
     const tcp::endpoint endpoint(asio::ip::make_address(options_.bind), static_cast<unsigned short>(options_.port));
     acceptor_.open(endpoint.protocol());
     acceptor_.set_option(tcp::acceptor::reuse_address(true));
@@ -57,10 +60,35 @@ class Server {
       if (!error) Stop();
     });
     Accept();
-    on_listening(acceptor_.local_endpoint().port());
+    int http_port = -1;
+    std::thread http_thread;
+    if (options_.http_port >= 0) {
+      http_.emplace(LiveViewOptions());
+      http_port = http_->Listen();
+      http_thread = std::thread([this] { http_->Run(); });
+    }
+    on_listening(acceptor_.local_endpoint().port(), http_port);
     io_.run();
+    if (http_) {
+      http_->Stop();
+      http_thread.join();
+    }
     workers_.join();
     return exit_status_;
+  }
+
+  // The live view: the viewer's page at / and the protocol over WebSocket at /ws.
+  HttpOptions LiveViewOptions() {
+    HttpOptions o;
+    o.bind = options_.bind;
+    o.port = options_.http_port;
+    o.routes = {ViewerRoute(options_.viewer_dir)};
+    const bool token = !options_.token.empty();
+    o.manifest = [token] { return nlohmann::json{{"mode", "live"}, {"token_required", token}}; };
+    o.protocol = &protocol_;
+    o.protocol_options = &options_;
+    o.threads = int(std::max<std::size_t>(2, options_.threads > 0 ? std::size_t(options_.threads) : 2));
+    return o;
   }
 
   Protocol& protocol() { return protocol_; }
@@ -129,6 +157,7 @@ class Server {
 
   ServerOptions options_;
   Protocol protocol_;
+  std::optional<HttpServer> http_;
   asio::io_context io_;
   tcp::acceptor acceptor_;
   asio::signal_set signals_;
@@ -206,7 +235,7 @@ void Connection::Write(std::string reply, bool close_after) {
 
 }  // namespace
 
-int RunServer(const ServerOptions& options, const std::function<void(int)>& on_listening) {
+int RunServer(const ServerOptions& options, const std::function<void(int, int)>& on_listening) {
   options.Check();
   std::optional<tbb::global_control> compute;  // e.g. 1 under ThreadSanitizer: TBB's own scheduler is not instrumented
   if (options.compute_threads > 0) compute.emplace(tbb::global_control::max_allowed_parallelism, std::size_t(options.compute_threads));

@@ -9,8 +9,11 @@
 
 namespace scenic::server {
 
-// Runs until SIGINT or SIGTERM. `on_listening(port)` is called once the socket listens. Returns
-// the process exit status (0 after a graceful stop). Throws std::runtime_error if it cannot bind.
-int RunServer(const ServerOptions& options, const std::function<void(int port)>& on_listening);
+// Runs until SIGINT or SIGTERM. `on_listening(port, http_port)` is called once the sockets listen
+// (http_port -1 without ServerOptions::http_port). With an HTTP port, the viewer's page is served
+// at / and the protocol's WebSocket transport at /ws (server/http_server.h), on the same sessions.
+// Returns the process exit status (0 after a graceful stop). Throws std::runtime_error if it
+// cannot bind.
+int RunServer(const ServerOptions& options, const std::function<void(int port, int http_port)>& on_listening);
 
 }  // namespace scenic::server
