@@ -121,7 +121,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
 
   void Start(http::request<http::string_body> request) {
     ++server_.websockets;
-    ws_.read_message_max(server_.options.protocol_options->max_line_bytes);
+    ws_.read_message_max(0);  // no limit of Beast's own: OnPiece applies max_line_bytes
     ws_.async_accept(request, [self = shared_from_this()](beast::error_code error) {
       if (error) return self->Close();
       self->Read();
@@ -130,31 +130,29 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   }
 
  private:
+  // A message is read in pieces so that one longer than max_line_bytes gets the protocol's error
+  // reply (as on TCP) before the connection closes, rather than a bare close frame.
   void Read() {
     if (closed_) return;
     ArmIdle();
-    ws_.async_read(buffer_, [self = shared_from_this()](beast::error_code error, std::size_t) { self->OnMessage(error); });
-  }
-
-  // The idle timeout between messages, as on TCP; a watching connection may stay silent.
-  void ArmIdle() {
-    idle_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-        std::chrono::duration<double>(server_.options.protocol_options->idle_timeout)));
-    idle_.async_wait([self = shared_from_this()](beast::error_code error) {
-      if (error || self->closed_) return;
-      if (self->state_.watching) self->ArmIdle();
-      else self->Close();
+    ws_.async_read_some(buffer_, 64 * 1024, [self = shared_from_this()](beast::error_code error, std::size_t) {
+      self->OnPiece(error);
     });
   }
 
-  void OnMessage(beast::error_code error) {
-    idle_.cancel();
-    if (error == websocket::error::message_too_big) {
-      Send(Protocol::ErrorReply(nullptr, "line_too_long",
-                                "message longer than " + std::to_string(server_.options.protocol_options->max_line_bytes) + " bytes"));
-      return Close();
-    }
+  void OnPiece(beast::error_code error) {
     if (error) return Close();
+    const std::size_t limit = server_.options.protocol_options->max_line_bytes;
+    if (buffer_.size() > limit) {
+      idle_.cancel();
+      close_after_send_ = true;
+      return Send(Protocol::ErrorReply(nullptr, "line_too_long", "message longer than " + std::to_string(limit) + " bytes"));
+    }
+    if (!ws_.is_message_done()) {
+      ws_.async_read_some(buffer_, 64 * 1024, [self = shared_from_this()](beast::error_code e, std::size_t) { self->OnPiece(e); });
+      return;
+    }
+    idle_.cancel();
     std::string line = beast::buffers_to_string(buffer_.data());
     buffer_.consume(buffer_.size());
     busy_ = true;
@@ -166,6 +164,17 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
         self->Send(std::move(reply));
         self->Read();
       });
+    });
+  }
+
+  // The idle timeout between messages, as on TCP; a watching connection may stay silent.
+  void ArmIdle() {
+    idle_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(server_.options.protocol_options->idle_timeout)));
+    idle_.async_wait([self = shared_from_this()](beast::error_code error) {
+      if (error || self->closed_) return;
+      if (self->state_.watching) self->ArmIdle();
+      else self->Close();
     });
   }
 
@@ -194,6 +203,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
       self->outbox_.pop_front();
       if (error) return self->Close();
       if (!self->outbox_.empty()) self->Write();
+      else if (self->close_after_send_) self->Close();
     });
   }
 
@@ -214,7 +224,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession> {
   beast::flat_buffer buffer_;
   std::deque<std::string> outbox_;
   ConnectionState state_;
-  bool busy_ = false, closed_ = false;
+  bool busy_ = false, closed_ = false, close_after_send_ = false;
 };
 
 http::response<http::string_body> TextResponse(const http::request<http::string_body>& request, http::status status,

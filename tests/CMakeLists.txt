@@ -57,9 +57,20 @@ set_tests_properties(cli/sweep_test PROPERTIES TIMEOUT 1200 SKIP_RETURN_CODE 77)
 
 scenic_test(server protocol_test scenic_server)
 scenic_test(server writer_first_mutex_test scenic_server)
+scenic_test(server http_server_test scenic_server)
 # server/: the real `scenic serve` process driven by the Python client (a separate process).
 add_test(NAME server/server_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/server/server_test.py $<TARGET_FILE:scenic>)
 set_tests_properties(server/server_test PROPERTIES TIMEOUT 300)
+# The live view: the protocol over WebSocket, watch and snapshot, and the page in a real headless
+# Chromium following a session while a controller observes.
+add_test(NAME server/live_view_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/server/live_view_test.py $<TARGET_FILE:scenic>)
+set_tests_properties(server/live_view_test PROPERTIES TIMEOUT 300)
+
+# viewer/: the page's data layer under node's test runner, and `scenic view` end to end (a quick
+# experiment, the server's routes, pictures from a headless Chromium).
+add_test(NAME viewer/data_test COMMAND node --test ${PROJECT_SOURCE_DIR}/viewer/test/)
+add_test(NAME cli/view_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/view_test.py $<TARGET_FILE:scenic>)
+set_tests_properties(cli/view_test PROPERTIES TIMEOUT 600)
 
 # scripts/: the study tools on hand-built runs whose answer is known.
 add_test(NAME scripts/compare_seeds_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/compare_seeds_test.py

@@ -3,7 +3,9 @@
 // give their error codes and change nothing.
 #include "server/protocol.h"
 
+#include <array>
 #include <chrono>
+#include <cmath>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -54,7 +56,7 @@ TEST(ProtocolTest, EveryListedOpHasAHandlerAndNoOtherOpIsAnswered) {
   ConnectionState connection;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   const std::vector<std::string> ops = Protocol::Ops();
-  EXPECT_EQ(std::set<std::string>(ops.begin(), ops.end()).size(), 12u);
+  EXPECT_EQ(std::set<std::string>(ops.begin(), ops.end()).size(), 14u);
   for (const std::string& op : ops) {
     try {
       protocol.Handle(op, Json::object(), &connection, deadline);
@@ -123,6 +125,104 @@ TEST(ProtocolTest, BadRequestsGiveTheirCodesAndChangeNothing) {
   EXPECT_EQ(stats["result"]["version"], 1);
   EXPECT_EQ(ErrorCode(&protocol, {{"op", "goal"}, {"agent", 5}}), "invalid_field");
   EXPECT_EQ(ErrorCode(&protocol, {{"op", "save_map"}, {"file", "x.scmap"}}), "forbidden_path");  // no data root
+}
+
+// A line through HandleLine on a connection that lasts.
+Json ReplyOn(Protocol* protocol, ConnectionState* connection, const Json& request) {
+  return Json::parse(protocol->HandleLine(request.dump(), connection, std::chrono::steady_clock::now()));
+}
+
+TEST(ProtocolTest, SnapshotHoldsTheMapAgentsGoalsAndPathsAtItsVersion) {
+  Protocol protocol{ServerOptions{}};
+  ASSERT_TRUE(Reply(&protocol, {{"op", "configure"}, {"agents", Agents()}, {"particles", 200}})["ok"].get<bool>());
+  const Json empty = Reply(&protocol, {{"op", "snapshot"}});
+  ASSERT_TRUE(empty["ok"].get<bool>()) << empty.dump();
+  EXPECT_EQ(empty["result"]["version"], 1);
+  EXPECT_EQ(empty["result"]["occupied"].size(), 0u);
+  EXPECT_TRUE(empty["result"]["goals"][0].is_null());  // no goal asked for yet
+  ASSERT_TRUE(Reply(&protocol, RoomObservation())["ok"].get<bool>());
+  ASSERT_TRUE(Reply(&protocol, {{"op", "goal"}, {"agent", 0}})["ok"].get<bool>());
+  ASSERT_TRUE(Reply(&protocol, {{"op", "path"}, {"agent", 0}, {"planner", "rrtstar"}, {"time_budget", 20}})["ok"].get<bool>());
+  const Json stats = Reply(&protocol, {{"op", "map_stats"}})["result"];
+  const Json s = Reply(&protocol, {{"op", "snapshot"}})["result"];
+  EXPECT_EQ(s["version"], 2);
+  EXPECT_EQ(s["level"], 0);  // under the default limit: every voxel
+  EXPECT_DOUBLE_EQ(s["cell"].get<double>(), 0.05);
+  EXPECT_EQ(s["totals"]["occupied"], stats["occupied"]);
+  EXPECT_EQ(s["occupied"].size(), 3 * stats["occupied"].get<std::size_t>());
+  EXPECT_EQ(s["frontier"].size(), 3 * stats["frontier"].get<std::size_t>());
+  EXPECT_EQ(s["points"].size(), 3 * stats["points"].get<std::size_t>());
+  EXPECT_EQ(s["agents"].size(), 2u);
+  EXPECT_FALSE(s["goals"][0].is_null());
+  EXPECT_TRUE(s["goals"][1].is_null());
+  EXPECT_GE(s["paths"][0].size(), 1u);
+  EXPECT_EQ(s["paths"][1].size(), 0u);
+  EXPECT_EQ(s["particles"][0].size(), 4u * 200);  // x, y, z, weight
+  // Every coordinate is rounded to the millimetre.
+  for (const Json& v : s["occupied"]) EXPECT_NEAR(v.get<double>() * 1000, std::round(v.get<double>() * 1000), 1e-6);
+}
+
+TEST(ProtocolTest, SnapshotCoarsensPastItsLimitsAndRefusesImpossibleOnes) {
+  Protocol protocol{ServerOptions{}};
+  ASSERT_TRUE(Reply(&protocol, {{"op", "configure"}, {"agents", Agents()}, {"particles", 200}})["ok"].get<bool>());
+  ASSERT_TRUE(Reply(&protocol, RoomObservation())["ok"].get<bool>());
+  const Json full = Reply(&protocol, {{"op", "snapshot"}})["result"];
+  const Json s = Reply(&protocol, {{"op", "snapshot"}, {"max_voxels", 300}, {"max_points", 10}, {"particles", false}})["result"];
+  const int level = s["level"].get<int>();
+  EXPECT_GE(level, 1);
+  EXPECT_DOUBLE_EQ(s["cell"].get<double>(), 0.05 * double(1 << level));
+  EXPECT_LE(s["occupied"].size() / 3 + s["frontier"].size() / 3, 300u);
+  EXPECT_GT(s["occupied"].size(), 0u);
+  EXPECT_EQ(s["totals"], full["totals"]);  // the totals are the map's, not the coarse cells'
+  const std::size_t points = full["totals"]["points"].get<std::size_t>();
+  EXPECT_EQ(s["point_stride"].get<std::size_t>(), (points + 9) / 10);
+  EXPECT_LE(s["points"].size(), 30u);
+  EXPECT_EQ(s["particles"][0].size(), 0u);
+  // A coarse cell holds its voxels: every occupied voxel centre lies in some occupied cell.
+  const double cell = s["cell"].get<double>();
+  std::set<std::array<long, 3>> cells;
+  for (std::size_t i = 0; i < s["occupied"].size(); i += 3)
+    cells.insert({std::lround(std::floor(s["occupied"][i].get<double>() / cell)), std::lround(std::floor(s["occupied"][i + 1].get<double>() / cell)),
+                  std::lround(std::floor(s["occupied"][i + 2].get<double>() / cell))});
+  for (std::size_t i = 0; i < full["occupied"].size(); i += 3)
+    EXPECT_TRUE(cells.count({std::lround(std::floor(full["occupied"][i].get<double>() / cell)),
+                             std::lround(std::floor(full["occupied"][i + 1].get<double>() / cell)),
+                             std::lround(std::floor(full["occupied"][i + 2].get<double>() / cell))}));
+  EXPECT_EQ(ErrorCode(&protocol, {{"op", "snapshot"}, {"max_voxels", 0}}), "invalid_field");
+  EXPECT_EQ(ErrorCode(&protocol, {{"op", "snapshot"}, {"max_points", 1e9}}), "invalid_field");
+  EXPECT_EQ(ErrorCode(&protocol, {{"op", "snapshot"}, {"max_particles", -3}}), "invalid_field");
+  EXPECT_EQ(ErrorCode(&protocol, {{"op", "snapshot"}, {"session", "other"}}), "not_configured");
+}
+
+TEST(ProtocolTest, WatchNeedsAPushTransportAndReportsEachKindOfChange) {
+  Protocol protocol{ServerOptions{}};
+  ASSERT_TRUE(Reply(&protocol, {{"op", "configure"}, {"agents", Agents()}, {"particles", 200}})["ok"].get<bool>());
+  ConnectionState tcp;
+  EXPECT_EQ(ReplyOn(&protocol, &tcp, {{"op", "watch"}})["error"]["code"], "unsupported");
+  ConnectionState ws;
+  ws.can_push = true;
+  const Json watching = ReplyOn(&protocol, &ws, {{"op", "watch"}});
+  ASSERT_TRUE(watching["ok"].get<bool>()) << watching.dump();
+  EXPECT_EQ(watching["result"]["version"], 1);
+  EXPECT_TRUE(protocol.WatchEvents(&ws).empty());  // nothing changed yet
+  EXPECT_TRUE(protocol.WatchEvents(&tcp).empty());  // not watching
+  ASSERT_TRUE(Reply(&protocol, RoomObservation())["ok"].get<bool>());
+  std::vector<std::string> events = protocol.WatchEvents(&ws);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(Json::parse(events[0]), Json({{"event", "map_changed"}, {"version", 2}, {"session", "default"}}));
+  EXPECT_TRUE(protocol.WatchEvents(&ws).empty());  // each change is told once
+  ASSERT_TRUE(Reply(&protocol, {{"op", "goal"}, {"agent", 1}})["ok"].get<bool>());
+  events = protocol.WatchEvents(&ws);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(Json::parse(events[0])["event"], "agents_changed");
+  ASSERT_TRUE(Reply(&protocol, {{"op", "configure"}, {"agents", Agents()}})["ok"].get<bool>());
+  events = protocol.WatchEvents(&ws);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(Json::parse(events[0])["event"], "session_replaced");
+  EXPECT_EQ(ReplyOn(&protocol, &ws, {{"op", "watch"}, {"enable", false}})["result"]["watching"], false);
+  ASSERT_TRUE(Reply(&protocol, RoomObservation())["ok"].get<bool>());
+  EXPECT_TRUE(protocol.WatchEvents(&ws).empty());
+  EXPECT_EQ(ReplyOn(&protocol, &ws, {{"op", "watch"}, {"session", "nope"}})["error"]["code"], "not_configured");
 }
 
 }  // namespace
