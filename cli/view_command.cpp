@@ -95,8 +95,11 @@ ViewArgs ParseViewArgs(const std::vector<std::string>& args) {
     }
   }
   if (a.results.empty()) throw std::invalid_argument("give the results folder (scenic view RESULTS_DIR)");
-  if (!std::filesystem::is_regular_file(a.results / "summary.json"))
-    throw std::invalid_argument(a.results.string() + " is not an experiment's results folder (no summary.json)");
+  if (!std::filesystem::is_regular_file(a.results / "summary.json")) {
+    const bool seeds = std::filesystem::is_regular_file(a.results / "seed1" / "summary.json");
+    throw std::invalid_argument(a.results.string() + " is not an experiment's results folder (no summary.json)" +
+                                (seeds ? ": it holds --seeds runs, view one of them, e.g. " + (a.results / "seed1").string() : ""));
+  }
   if (a.port < 0 || a.port > 65535) throw std::invalid_argument("--port must be in [0, 65535]");
   if (a.width < 64 || a.width > 8192 || a.height < 64 || a.height > 8192)
     throw std::invalid_argument("--size must be between 64x64 and 8192x8192");

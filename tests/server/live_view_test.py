@@ -251,6 +251,19 @@ def test_page(tcp_port, http_port):
               f"the page's occupied count is not the map's: {later}")
         drawn = browser.evaluate("window.scenicView.layers.get('occupied').object.count")
         check(drawn == int(later["data"]["occupied"]), f"the page drew {drawn} occupied boxes, not {later['data']['occupied']}")
+        # The example controller (a new session under the same name, rendered pairs, goals, joint
+        # plans): the page follows it to its last version, with both agents' goals and paths.
+        example = subprocess.run([sys.executable, os.path.join(HERE, "..", "..", "clients", "python", "example_two_agents.py"),
+                                  "--port", str(tcp_port), "--token", TOKEN, "--scenic", SCENIC, "--iterations", "3"],
+                                 capture_output=True, text=True, timeout=240)
+        check(example.returncode == 0, f"the example client failed: {example.stderr[-500:]}")
+        final = controller.call("map_stats")["version"]
+        shown = browser.wait_status(lambda s: s["data"].get("version") == str(final), 30)
+        check(shown["data"].get("version") == str(final), f"the page did not follow the example to version {final}: {shown}")
+        goals = browser.evaluate("window.scenicView.layers.get('goals').object.children.length")
+        check(goals == 2, f"the page shows {goals} goals, not both agents'")
+        path_vertices = browser.evaluate("window.scenicView.layers.get('paths').object.geometry.attributes.position.count")
+        check(path_vertices and path_vertices >= 2, f"the page shows no planned path ({path_vertices} vertices)")
     finally:
         browser.close()
     wrong = Browser(f"http://127.0.0.1:{http_port}/#token=nope")
