@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <fstream>
 #include <iostream>
@@ -43,6 +44,7 @@ struct ViewArgs {
   double timeout = 120;              // seconds the picture may take
   std::string browser;               // empty: chromium on PATH (or $SCENIC_BROWSER)
   std::string layers;                // empty: the page's defaults
+  std::optional<double> cut;         // hide everything above this height (m)
 };
 
 const char* kUsage =
@@ -60,6 +62,7 @@ const char* kUsage =
     "  --layers LIST     the layers shown, comma-separated, of truth, reconstruction, pairs (the\n"
     "                    points of pairs <= K), occupied, frontier, trajectories, cameras, current,\n"
     "                    goals, particles (default: truth,pairs,trajectories,cameras,current,goals,particles)\n"
+    "  --cut Z           hide everything above height Z (m): a closed room's ceiling hides the rest\n"
     "  --timeout S       seconds the picture may take (default 120)\n"
     "  --browser PATH    the Chromium to use (default: $SCENIC_BROWSER, else chromium on PATH)\n";
 
@@ -85,6 +88,7 @@ ViewArgs ParseViewArgs(const std::vector<std::string>& args) {
     else if (o == "--timeout") a.timeout = ParseNumber(o, v);
     else if (o == "--browser") a.browser = v;
     else if (o == "--layers") a.layers = v;
+    else if (o == "--cut") a.cut = ParseNumber(o, v);
     else if (o == "--size") {
       const std::size_t x = v.find('x');
       if (x == std::string::npos) throw std::invalid_argument("--size must be WxH, e.g. 1280x800");
@@ -108,7 +112,8 @@ ViewArgs ParseViewArgs(const std::vector<std::string>& args) {
   if (!a.layers.empty() && !std::regex_match(a.layers, std::regex("[a-z]+(,[a-z]+)*")))
     throw std::invalid_argument("--layers: layer names, comma-separated (truth, reconstruction, pairs, occupied, frontier, "
                                 "trajectories, cameras, current, goals, particles)");
-  if (a.screenshot.empty() && (!a.planner.empty() || a.pair != -1 || !a.layers.empty()))
+  if (a.cut && !std::isfinite(*a.cut)) throw std::invalid_argument("--cut must be a finite height");
+  if (a.screenshot.empty() && (!a.planner.empty() || a.pair != -1 || !a.layers.empty() || a.cut))
     throw std::invalid_argument("--planner and --pair choose a --screenshot's view (the page has a selector and a slider)");
   return a;
 }
@@ -237,7 +242,8 @@ int Screenshot(const ViewArgs& a, server::HttpOptions options) {
   std::filesystem::create_directories(profile);
   const std::string url = "http://127.0.0.1:" + std::to_string(port) + "/?capture=1&planner=" + planner +
                           "&size=" + std::to_string(a.width) + "x" + std::to_string(a.height) +
-                          (a.pair >= 0 ? "&pair=" + std::to_string(a.pair) : "") + (a.layers.empty() ? "" : "&layers=" + a.layers);
+                          (a.pair >= 0 ? "&pair=" + std::to_string(a.pair) : "") + (a.layers.empty() ? "" : "&layers=" + a.layers) +
+                          (a.cut ? "&cut=" + std::to_string(*a.cut) : "");
   std::optional<std::string> failure;
   {
     Child chromium({browser, "--headless=new", "--no-sandbox", "--no-first-run", "--disable-extensions",

@@ -1,7 +1,8 @@
 // The experiment's files: ground_truth.ply and dataset.ply for the world; metrics.csv (one row
 // per measurement), pairs.csv (one row per pair), iterations.csv (one row per agent and iteration
-// of the active runs, experiment/trace.h) and summary.json (the world, the parameters
-// and one record per run) for the runs. Every file is written atomically.
+// of the active runs, experiment/trace.h) and summary.json (the world, the parameters, the camera
+// and voxel size a viewer needs, and one record per run) for the runs. Every file is written
+// atomically. (Each run's PLY files are Run::WritePly's.)
 #pragma once
 
 #include <filesystem>

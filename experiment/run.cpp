@@ -179,21 +179,26 @@ void Run::Measure() {
             << double(pairs) / std::max(1e-9, Seconds(start_)) << " pairs/s\n";
 }
 
-// The outputs a viewer opens: points coloured by their distance to the surface (blue 0 to red
-// d_i, grey beyond: outliers), and the agents' trajectories as edges.
-void Run::WritePly() const {
-  PlyPointSet cloud;
-  cloud.points = Points();
-  // The error against the visible surface; -1 where the closest surface is unseen (an outlier).
-  const std::vector<double> distance = PointErrors(cloud.points, world.surface, world.visibility);
+// Points with their error against the visible surface (the scalar "error"; -1 where the closest
+// surface is unseen: an outlier), coloured blue (0) to red (d_i), grey beyond.
+PlyPointSet Run::WithErrors(std::vector<Eigen::Vector3d> points) const {
+  PlyPointSet set;
+  set.points = std::move(points);
+  const std::vector<double> distance = PointErrors(set.points, world.surface, world.visibility);
   std::vector<float> error(distance.size());
   for (std::size_t i = 0; i < distance.size(); ++i) {
     error[i] = std::isfinite(distance[i]) ? float(distance[i]) : -1.0f;
-    cloud.colors.push_back(distance[i] > options.inlier_threshold ? std::array<std::uint8_t, 3>{128, 128, 128}
-                                                                  : RampColor(distance[i] / options.inlier_threshold));
+    set.colors.push_back(distance[i] > options.inlier_threshold ? std::array<std::uint8_t, 3>{128, 128, 128}
+                                                                : RampColor(distance[i] / options.inlier_threshold));
   }
-  cloud.scalars.emplace_back("error", std::move(error));
-  SavePly(cloud, options.out / (label + "_reconstruction.ply"));
+  set.scalars.emplace_back("error", std::move(error));
+  return set;
+}
+
+// The outputs a viewer opens: points coloured by their distance to the surface (blue 0 to red
+// d_i, grey beyond: outliers), and the agents' trajectories as edges.
+void Run::WritePly() const {
+  SavePly(WithErrors(Points()), options.out / (label + "_reconstruction.ply"));
   PlyPointSet paths;
   static const std::array<std::uint8_t, 3> agent_colors[] = {{230, 60, 40}, {40, 90, 230}, {40, 180, 60}, {200, 160, 0}};
   std::vector<float> agent_ids;
@@ -213,17 +218,8 @@ void Run::WritePly() const {
 // The pairs' own points (a sample of each, before fusion), with the pair that made them: the
 // viewer's "state after pair k".
 void Run::WritePairSamples() const {
-  PlyPointSet samples;
-  samples.points = pair_samples;
-  const std::vector<double> distance = PointErrors(samples.points, world.surface, world.visibility);
-  std::vector<float> error(distance.size());
-  for (std::size_t i = 0; i < distance.size(); ++i) {
-    error[i] = std::isfinite(distance[i]) ? float(distance[i]) : -1.0f;
-    samples.colors.push_back(distance[i] > options.inlier_threshold ? std::array<std::uint8_t, 3>{128, 128, 128}
-                                                                    : RampColor(distance[i] / options.inlier_threshold));
-  }
-  samples.scalars.emplace_back("pair", pair_sample_ids);
-  samples.scalars.emplace_back("error", std::move(error));
+  PlyPointSet samples = WithErrors(pair_samples);
+  samples.scalars.insert(samples.scalars.begin(), {"pair", pair_sample_ids});
   SavePly(samples, options.out / (label + "_pairs.ply"));
 }
 

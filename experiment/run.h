@@ -12,6 +12,7 @@
 
 #include "experiment/experiment.h"
 #include "experiment/world.h"
+#include "geometry/file_io.h"
 #include "geometry/metrics.h"
 #include "mission/mission.h"
 #include "raycast/renderer.h"
@@ -73,6 +74,7 @@ class Run {
   std::shared_ptr<const RenderedImage> View(const Pose& pose);
   std::vector<Eigen::Vector3d> Points() const;
   void KeepPairSample(const std::vector<Eigen::Vector3d>& points);
+  PlyPointSet WithErrors(std::vector<Eigen::Vector3d> points) const;
   void WritePairSamples() const;
   void WriteVoxels() const;
   void Count(const IntegrationReport& cleared) { footprint_cleared += cleared.state_changes.size(); }

@@ -5,7 +5,7 @@
 import { points, boxes, segments, frustumLines, octahedron, AGENT_COLORS, THREE } from './scene.js';
 import { flatPositions, ramp } from './data.js';
 
-export function startLive(view, manifest, setStatus) {
+export function startLive(view, manifest, setStatus, onFirstMap = () => {}) {
   const hash = new URLSearchParams(location.hash.slice(1));
   const session = hash.get('session') ?? 'default';
   const ws = new WebSocket(`ws://${location.host}/ws`);
@@ -24,7 +24,11 @@ export function startLive(view, manifest, setStatus) {
     try {
       const s = await request('snapshot', { max_voxels: 150000, max_points: 100000, max_particles: 3000 });
       draw(view, s);
-      if (!fitted && s.occupied.length) { view.fit(boundsOf(s)); fitted = true; }
+      if (!fitted && s.occupied.length) {
+        view.fit(boundsOf(s));
+        onFirstMap(boundsOf(s));
+        fitted = true;
+      }
       view.render();
       setStatus(`live: session ${session}, map version ${s.version}: ${s.totals.occupied} occupied, ${s.totals.frontier} frontier, ` +
                 `${s.totals.points} points (cells of ${s.cell} m), ${s.agents.length} agents`, 'ready',

@@ -38,6 +38,12 @@ export class View {
 
   render() { this.renderer.render(this.scene, this.camera); }
 
+  // Hides everything above height z (a closed room's ceiling hides the rest); null: no cut.
+  setCut(z) {
+    this.renderer.clippingPlanes = z === null ? [] : [new THREE.Plane(new THREE.Vector3(0, 0, -1), z)];
+    this.render();
+  }
+
   // Replaces layer `name`'s object (null: empties it); a checkbox per layer (LAYERS gives its
   // label), `visible` its first state.
   setLayer(name, object, visible = true) {

@@ -237,6 +237,24 @@ class ResultsPage {
   }
 }
 
+// The "cut above z" slider over the scene's height range (its top: no cut); the URL's cut=Z.
+function cutSlider(view, box) {
+  if (!box || box.isEmpty()) return;
+  const slider = $('cut');
+  const top = box.max.z + 0.05;
+  slider.min = String(Math.floor(box.min.z * 20) / 20);
+  slider.max = String(Math.ceil(top * 20) / 20);
+  const apply = () => {
+    const z = Number(slider.value);
+    const none = z >= Number(slider.max);
+    $('cut-label').textContent = none ? 'no cut' : `${z.toFixed(2)} m`;
+    view.setCut(none ? null : z);
+  };
+  slider.value = params.has('cut') ? params.get('cut') : slider.max;
+  slider.addEventListener('input', apply);
+  apply();
+}
+
 function fail(error) {
   console.error(error);
   setStatus(`error: ${error.message ?? error}`, 'error');
@@ -255,10 +273,11 @@ async function main() {
     $('plots').hidden = true;
     screenshotButton(view, () => 'scenic_live.png');
     $('reset').addEventListener('click', () => view.fit(null));
-    return startLive(view, manifest, setStatus);
+    return startLive(view, manifest, setStatus, (box) => cutSlider(view, box));
   }
   const page = new ResultsPage(view, manifest);
   await page.load();
+  cutSlider(view, page.truthBox);
   if (params.has('layers')) view.showOnly(params.get('layers').split(','));
   view.render();
   await report(null);

@@ -142,8 +142,15 @@ def test_screenshots(out, tmp):
     png = os.path.join(tmp, "voxels.png")
     r = screenshot(out, png, "--layers", "occupied,frontier")
     check(r.returncode == 0 and drawn_share(png)[0] > 0.05, f"the voxels' picture is (nearly) empty: {r.stderr[-300:]}")
+    cut = os.path.join(tmp, "voxels_cut.png")
+    r = screenshot(out, cut, "--layers", "occupied,frontier", "--cut", "1.0")
+    if r.returncode == 0 and os.path.exists(png):
+        check(not np.array_equal(mpimg.imread(png), mpimg.imread(cut)), "--cut 1.0 did not change the voxels' picture")
+    else:
+        check(False, f"--cut 1.0: {r.stderr[-300:]}")
     for args, phrase in [(["--planner", "nope"], "the results hold"), (["--pair", "999"], "has pairs 0 to"),
-                         (["--layers", "a;b"], "--layers"), (["--size", "10x10"], "--size")]:
+                         (["--layers", "a;b"], "--layers"), (["--size", "10x10"], "--size"),
+                         (["--cut", "high"], "--cut")]:
         bad = os.path.join(tmp, "bad.png")
         r = screenshot(out, bad, *args)
         check(r.returncode != 0 and phrase in r.stderr, f"{args}: exit {r.returncode}, {r.stderr[-300:]!r}")
