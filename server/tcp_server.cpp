@@ -8,7 +8,7 @@
 #include <set>
 #include <thread>
 
-#include <asio.hpp>
+#include <boost/asio.hpp>
 #include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
 
@@ -17,6 +17,7 @@
 namespace scenic::server {
 namespace {
 
+namespace asio = boost::asio;  // one networking stack with the HTTP server's Beast
 using asio::ip::tcp;
 using Clock = std::chrono::steady_clock;
 
@@ -32,7 +33,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
 
  private:
   void Read();
-  void OnLine(const asio::error_code& error, std::size_t bytes);
+  void OnLine(const boost::system::error_code& error, std::size_t bytes);
   void Write(std::string reply, bool close_after);
 
   Server& server_;
@@ -56,7 +57,7 @@ class Server {
     acceptor_.set_option(tcp::acceptor::reuse_address(true));
     acceptor_.bind(endpoint);
     acceptor_.listen();
-    signals_.async_wait([this](const asio::error_code& error, int) {
+    signals_.async_wait([this](const boost::system::error_code& error, int) {
       if (!error) Stop();
     });
     Accept();
@@ -104,7 +105,7 @@ class Server {
 
  private:
   void Accept() {
-    acceptor_.async_accept([this](const asio::error_code& error, tcp::socket socket) {
+    acceptor_.async_accept([this](const boost::system::error_code& error, tcp::socket socket) {
       if (error) {
         if (!stopping_) Accept();
         return;
@@ -113,8 +114,8 @@ class Server {
         auto s = std::make_shared<tcp::socket>(std::move(socket));
         auto reply = std::make_shared<std::string>(
             Protocol::ErrorReply(nullptr, "busy", "connection limit reached (" + std::to_string(options_.max_connections) + ")") + "\n");
-        asio::async_write(*s, asio::buffer(*reply), [s, reply](const asio::error_code&, std::size_t) {
-          asio::error_code ignored;
+        asio::async_write(*s, asio::buffer(*reply), [s, reply](const boost::system::error_code&, std::size_t) {
+          boost::system::error_code ignored;
           s->shutdown(tcp::socket::shutdown_both, ignored);
           s->close(ignored);
         });
@@ -131,7 +132,7 @@ class Server {
     if (stopping_) return;
     stopping_ = true;
     std::cerr << "[serve] stopping: finishing in-flight requests\n";
-    asio::error_code ignored;
+    boost::system::error_code ignored;
     acceptor_.close(ignored);
     std::vector<std::shared_ptr<Connection>> idle;
     for (auto& [raw, weak] : connections_)
@@ -170,7 +171,7 @@ class Server {
 void Connection::Close() {
   if (closed_) return;
   closed_ = true;
-  asio::error_code ignored;
+  boost::system::error_code ignored;
   timer_.cancel();
   socket_.shutdown(tcp::socket::shutdown_both, ignored);
   socket_.close(ignored);
@@ -185,15 +186,15 @@ void Connection::Read() {
   }
   // The idle timeout: a client that sends half a line and stalls is disconnected.
   timer_.expires_after(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(server_.options().idle_timeout)));
-  timer_.async_wait([self = shared_from_this()](const asio::error_code& error) {
+  timer_.async_wait([self = shared_from_this()](const boost::system::error_code& error) {
     if (!error) self->Close();
   });
-  asio::async_read_until(socket_, buffer_, '\n', [self = shared_from_this()](const asio::error_code& error, std::size_t bytes) {
+  asio::async_read_until(socket_, buffer_, '\n', [self = shared_from_this()](const boost::system::error_code& error, std::size_t bytes) {
     self->OnLine(error, bytes);
   });
 }
 
-void Connection::OnLine(const asio::error_code& error, std::size_t bytes) {
+void Connection::OnLine(const boost::system::error_code& error, std::size_t bytes) {
   timer_.cancel();
   if (closed_) return;
   if (error == asio::error::not_found) {  // the buffer filled up without a newline
@@ -226,7 +227,7 @@ void Connection::Write(std::string reply, bool close_after) {
   auto text = std::make_shared<std::string>(std::move(reply));
   text->push_back('\n');
   busy_ = true;
-  asio::async_write(socket_, asio::buffer(*text), [self = shared_from_this(), text, close_after](const asio::error_code& error, std::size_t) {
+  asio::async_write(socket_, asio::buffer(*text), [self = shared_from_this(), text, close_after](const boost::system::error_code& error, std::size_t) {
     self->busy_ = false;
     if (error || close_after) self->Close();
     else self->Read();
