@@ -30,3 +30,8 @@ if(EXISTS ${SCENIC_THREE}/build/three.module.js)
 else()
   message(WARNING "viewer/node_modules/three is missing (run scripts/setup): the viewer will not work")
 endif()
+
+# `cmake --install build --prefix P`: P/bin/scenic and P/share/scenic/ (the sweep's workflow and
+# figure scripts, the viewer), the layout `Installed()` (cli/args.h) looks for.
+install(TARGETS scenic RUNTIME DESTINATION bin)
+install(DIRECTORY ${CMAKE_BINARY_DIR}/share/scenic DESTINATION share)

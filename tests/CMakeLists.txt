@@ -70,6 +70,7 @@ set_tests_properties(server/live_view_test PROPERTIES TIMEOUT 300)
 # experiment, the server's routes, pictures from a headless Chromium).
 add_test(NAME viewer/data_test COMMAND node --test ${PROJECT_SOURCE_DIR}/viewer/test/)
 add_test(NAME cli/view_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/view_test.py $<TARGET_FILE:scenic>)
+add_test(NAME cli/install_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/install_test.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(cli/view_test PROPERTIES TIMEOUT 600)
 
 # scripts/: the study tools on hand-built runs whose answer is known.
