@@ -4,7 +4,11 @@
 per op as JSON (stdout, and --out FILE).
 
 usage: server_load.py SCENIC_BINARY [--clients 8,32] [--seconds 12] [--out FILE] [--server-args "--threads 8"]
+                      [--live-page]
 Starts its own server on a free loopback port; at most 30 s of load in total by default.
+--live-page: the server also serves the live view (--http-port), and a headless Chromium keeps the
+viewer's page open on it during each load run (the page watches the session and takes a snapshot
+after each change): what a person watching costs the controllers.
 """
 import argparse
 import json
@@ -102,6 +106,16 @@ def run_load(port, clients, seconds):
     return result
 
 
+def open_page(url):
+    """A headless Chromium on the live view: the page runs by itself (watch, then snapshots)."""
+    browser = next((b for b in ["/usr/bin/chromium-headless-shell", "/usr/bin/chromium"] if os.path.exists(b)), None)
+    if browser is None:
+        raise RuntimeError("--live-page needs Chromium (apt-get install chromium-headless-shell)")
+    profile = f"/tmp/scenic-load-page-{os.getpid()}"
+    return subprocess.Popen([browser, "--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+                             f"--user-data-dir={profile}", url], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("scenic")
@@ -109,21 +123,32 @@ def main():
     parser.add_argument("--seconds", type=float, default=12.0)
     parser.add_argument("--out")
     parser.add_argument("--server-args", default="", help="more arguments for scenic serve, e.g. \"--threads 8\"")
+    parser.add_argument("--live-page", action="store_true", help="keep the live view open in a headless Chromium")
     args = parser.parse_args()
-    server = subprocess.Popen([args.scenic, "serve", "--port", "0", "--max-connections", "128"] + args.server_args.split(),
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    live = ["--http-port", "0"] if args.live_page else []
+    server = subprocess.Popen([args.scenic, "serve", "--port", "0", "--max-connections", "128"] + live + args.server_args.split(),
+                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:
         line = server.stdout.readline()
         port = int(line.strip().rsplit(":", 1)[1])
+        page_url = server.stdout.readline().split(" at ")[1].split()[0] if args.live_page else None
         results = []
         for n in [int(x) for x in args.clients.split(",")]:
-            r = run_load(port, n, args.seconds)
+            page = open_page(page_url) if page_url else None
+            try:
+                r = run_load(port, n, args.seconds)
+            finally:
+                if page:
+                    page.kill()
+                    page.wait(30)
+            r["live_page"] = bool(page_url)
             results.append(r)
             print(f"{n} clients: goal p50 {r['goal']['p50_ms']} ms p99 {r['goal']['p99_ms']} ms "
                   f"({r['goal']['per_second']}/s); cost p50 {r['cost']['p50_ms']} ms p99 {r['cost']['p99_ms']} ms "
                   f"({r['cost']['per_second']}/s); observe_points p99 {r['observe_points']['p99_ms']} ms; "
                   f"goals that ran an SMC iteration {r['goal_iterated_fraction']:.0%}; errors {r['errors']}", file=sys.stderr)
-        summary = {"benchmark": "server_load", "cpus": os.cpu_count(), "server_args": args.server_args, "results": results}
+        summary = {"benchmark": "server_load", "cpus": os.cpu_count(), "server_args": args.server_args,
+                   "live_page": args.live_page, "results": results}
         text = json.dumps(summary, indent=2)
         print(text)
         if args.out:

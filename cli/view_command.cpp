@@ -64,7 +64,8 @@ const char* kUsage =
     "                    goals, particles (default: truth,pairs,trajectories,cameras,current,goals,particles)\n"
     "  --cut Z           hide everything above height Z (m): a closed room's ceiling hides the rest\n"
     "  --timeout S       seconds the picture may take (default 120)\n"
-    "  --browser PATH    the Chromium to use (default: $SCENIC_BROWSER, else chromium on PATH)\n";
+    "  --browser PATH    the Chromium to use (default: $SCENIC_BROWSER, else chromium-headless-shell or\n"
+    "                    chromium on PATH)\n";
 
 ViewArgs ParseViewArgs(const std::vector<std::string>& args) {
   ViewArgs a;
@@ -145,13 +146,14 @@ std::vector<std::string> Planners(const std::filesystem::path& results) {
 std::string FindBrowser(const std::string& given) {
   if (!given.empty()) return given;
   if (const char* env = std::getenv("SCENIC_BROWSER"); env && *env) return env;
-  for (const char* name : {"chromium", "chromium-browser", "google-chrome"}) {
+  for (const char* name : {"chromium-headless-shell", "chromium", "chromium-browser", "google-chrome"}) {
     const char* path = std::getenv("PATH");
     std::stringstream dirs(path ? path : "/usr/bin:/bin");
     for (std::string dir; std::getline(dirs, dir, ':');)
       if (access((std::filesystem::path(dir) / name).c_str(), X_OK) == 0) return (std::filesystem::path(dir) / name).string();
   }
-  throw std::runtime_error("--screenshot needs Chromium: none on PATH (apt-get install chromium, or --browser PATH)");
+  throw std::runtime_error(
+      "--screenshot needs Chromium: none on PATH (apt-get install chromium-headless-shell, or --browser PATH)");
 }
 
 // A child process with its output in `log`; killed with its process group when the object goes.

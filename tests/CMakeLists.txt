@@ -61,14 +61,17 @@ scenic_test(server http_server_test scenic_server)
 # server/: the real `scenic serve` process driven by the Python client (a separate process).
 add_test(NAME server/server_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/server/server_test.py $<TARGET_FILE:scenic>)
 set_tests_properties(server/server_test PROPERTIES TIMEOUT 300)
-# The live view: the protocol over WebSocket, watch and snapshot, and the page in a real headless
-# Chromium following a session while a controller observes.
+# The live view's transport: the protocol over WebSocket, watch and snapshot (its page is
+# viewer/browser_test's).
 add_test(NAME server/live_view_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/server/live_view_test.py $<TARGET_FILE:scenic>)
 set_tests_properties(server/live_view_test PROPERTIES TIMEOUT 300)
 
-# viewer/: the page's data layer under node's test runner, and `scenic view` end to end (a quick
-# experiment, the server's routes, pictures from a headless Chromium).
-add_test(NAME viewer/data_test COMMAND node --test ${PROJECT_SOURCE_DIR}/viewer/test/)
+# viewer/: the page's data layer under node's test runner; the page in a real headless Chromium
+# (puppeteer-core) on a quick experiment's results and on a live server with the example client;
+# and `scenic view` end to end (its routes and refusals, --screenshot).
+add_test(NAME viewer/data_test COMMAND node --test ${PROJECT_SOURCE_DIR}/viewer/test/data_test.js)
+add_test(NAME viewer/browser_test COMMAND node --test ${PROJECT_SOURCE_DIR}/viewer/test/browser_test.js)
+set_tests_properties(viewer/browser_test PROPERTIES TIMEOUT 900 ENVIRONMENT "SCENIC=$<TARGET_FILE:scenic>")
 add_test(NAME cli/view_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/view_test.py $<TARGET_FILE:scenic>)
 add_test(NAME cli/install_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/install_test.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(cli/view_test PROPERTIES TIMEOUT 600)

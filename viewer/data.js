@@ -8,9 +8,12 @@ const PLY_TYPES = {
   float: [4, 'getFloat32'], float32: [4, 'getFloat32'], double: [8, 'getFloat64'], float64: [8, 'getFloat64'],
 };
 
-// A binary little-endian PLY (what scenic writes) as {elements: {name: {count, properties: {name:
-// Float64Array}}}}. Lists are not supported (scenic writes none). Throws Error naming what is wrong.
-export function parsePly(buffer) {
+// A binary little-endian PLY (what scenic writes) as {elements: {name: {count, total, stride,
+// properties: {name: typed array}}}}. Level of detail: an element of more than `maxVertices` rows
+// keeps every stride-th row only (count of `total`), so a reconstruction of millions of points is
+// read and drawn within the page's means. Lists are not supported (scenic writes none). Throws
+// Error naming what is wrong.
+export function parsePly(buffer, { maxVertices = Infinity } = {}) {
   const bytes = new Uint8Array(buffer);
   const headerEnd = findHeaderEnd(bytes);
   const header = new TextDecoder('ascii').decode(bytes.subarray(0, headerEnd)).split(/\r?\n/);
@@ -31,18 +34,22 @@ export function parsePly(buffer) {
   let offset = headerEnd;
   const result = { elements: {} };
   for (const e of elements) {
+    const rowBytes = e.properties.reduce((sum, p) => sum + PLY_TYPES[p.type][0], 0);
+    if (offset + rowBytes * e.count > buffer.byteLength) throw new Error(`PLY element ${e.name} is truncated`);
+    const stride = e.name === 'vertex' ? Math.max(1, Math.ceil(e.count / maxVertices)) : 1;
+    const kept = Math.ceil(e.count / stride);
     const columns = {};
-    for (const p of e.properties) columns[p.name] = new Float64Array(e.count);
-    const stride = e.properties.reduce((sum, p) => sum + PLY_TYPES[p.type][0], 0);
-    if (offset + stride * e.count > buffer.byteLength) throw new Error(`PLY element ${e.name} is truncated`);
-    for (let i = 0; i < e.count; ++i) {
-      for (const p of e.properties) {
-        const [size, getter] = PLY_TYPES[p.type];
-        columns[p.name][i] = view[getter](offset, true);
-        offset += size;
+    for (const p of e.properties) columns[p.name] = PLY_TYPES[p.type][0] >= 4 && !/float/.test(p.type) ? new Float64Array(kept) : new Float32Array(kept);
+    const readers = e.properties.map((p) => [columns[p.name], PLY_TYPES[p.type]]);
+    for (let i = 0, row = offset; i < kept; ++i, row += stride * rowBytes) {
+      let at = row;
+      for (const [column, [size, getter]] of readers) {
+        column[i] = view[getter](at, true);
+        at += size;
       }
     }
-    result.elements[e.name] = { count: e.count, properties: columns };
+    offset += rowBytes * e.count;
+    result.elements[e.name] = { count: kept, total: e.count, stride, properties: columns };
   }
   return result;
 }
@@ -84,7 +91,7 @@ export function vertices(ply) {
     }
   }
   const edges = ply.elements.edge ? { from: ply.elements.edge.properties.vertex1, to: ply.elements.edge.properties.vertex2 } : null;
-  return { count: n, positions, colors, scalars: p, edges };
+  return { count: n, total: v.total ?? n, stride: v.stride ?? 1, positions, colors, scalars: p, edges };
 }
 
 // CSV with a header row (RFC 4180 quoting) as an array of objects of strings.

@@ -23,7 +23,12 @@ async function fetchOk(url) {
 }
 const fetchJson = async (url) => (await fetchOk(url)).json();
 const fetchText = async (url) => (await fetchOk(url)).text();
-const fetchPly = async (url) => data.vertices(data.parsePly(await (await fetchOk(url)).arrayBuffer()));
+// Points beyond this many are drawn by level of detail (every n-th), so that a reconstruction of
+// millions of points neither exhausts the page nor slows every frame.
+const MAX_DRAWN = 1500000;
+const INTERACTIVE_POINTS = 250000;
+const fetchPly = async (url, maxVertices = MAX_DRAWN) =>
+  data.vertices(data.parsePly(await (await fetchOk(url)).arrayBuffer(), { maxVertices }));
 
 // In capture mode the page reports to `scenic view --screenshot`: the picture, or why not.
 async function report(error) {
@@ -32,18 +37,22 @@ async function report(error) {
     await fetch('api/screenshot', { method: 'POST', body: String(error.message ?? error) });
     return;
   }
-  const view = window.scenicView;
-  view.render();
-  const blob = await new Promise((resolve) => view.renderer.domElement.toBlob(resolve, 'image/png'));
+  const blob = await (await fetch(screenshot(window.scenicView))).blob();
   await fetch('api/screenshot', { method: 'POST', body: blob });
 }
 
+// The picture the screenshot button saves (and `scenic view --screenshot` writes): the 3D canvas.
+function screenshot(view) {
+  view.render();
+  return view.renderer.domElement.toDataURL('image/png');
+}
+
 function screenshotButton(view, name) {
+  window.scenicScreenshot = () => screenshot(view);  // for tests: the button's picture
   $('screenshot').addEventListener('click', () => {
-    view.render();
     const link = document.createElement('a');
     link.download = name();
-    link.href = view.renderer.domElement.toDataURL('image/png');
+    link.href = screenshot(view);
     link.click();
   });
 }
@@ -108,6 +117,9 @@ class ResultsPage {
     this.iterationsOfRun = data.rowsOf(this.iterationRows, label);
     this.metricsOfRun = data.rowsOf(this.metrics, label);
     this.drawRun(reconstruction, samples, voxels, trajectories);
+    this.detail = [['reconstruction', reconstruction], ['voxels', voxels]]
+      .filter(([, ply]) => ply && ply.stride > 1)
+      .map(([name, ply]) => `${name}: every ${ply.stride}th of ${ply.total.toLocaleString('en')} drawn`).join('; ');
     const last = this.pairsOfRun.length ? Number(this.pairsOfRun[this.pairsOfRun.length - 1].pair) : 0;
     if (pair !== null && (!Number.isInteger(pair) || pair < 0 || pair > last))
       throw new Error(`pair ${pair}: the run ${label} has pairs 0 to ${last}`);
@@ -175,8 +187,26 @@ class ResultsPage {
     await this.drawParticles(state);
     this.pairInfo(state);
     this.drawPlots();
+    this.interactiveDetail();
     v.render();
-    setStatus(`${this.label}: pair ${k}, iteration ${state.iteration}`, 'ready', { planner: this.label, pair: k });
+    setStatus(`${this.label}: pair ${k}, iteration ${state.iteration}${this.detail ? ` (${this.detail})` : ''}`, 'ready',
+              { planner: this.label, pair: k });
+  }
+
+  // While the slider moves, the large point layers draw a prefix of INTERACTIVE_POINTS (their rows
+  // are in no spatial order, so a prefix is a thinner sample of the whole); 400 ms after the last
+  // move they are drawn in full again.
+  interactiveDetail() {
+    if (capture) return;  // a picture is drawn in full
+    const large = ['reconstruction', 'truth'].map((id) => this.view.layers.get(id)?.object)
+      .filter((o) => o && o.geometry.attributes.position.count > INTERACTIVE_POINTS);
+    if (!large.length) return;
+    for (const o of large) o.geometry.setDrawRange(0, INTERACTIVE_POINTS);
+    clearTimeout(this.fullDetail);
+    this.fullDetail = setTimeout(() => {
+      for (const o of large) o.geometry.setDrawRange(0, Infinity);
+      this.view.render();
+    }, 400);
   }
 
   drawCurrentPair(state) {

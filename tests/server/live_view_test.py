@@ -1,23 +1,18 @@
 #!/usr/bin/python3
-"""The live view of `scenic serve --http-port`: the JSON-lines protocol over the WebSocket at /ws
-(the same sessions, authentication, limits and error codes as TCP), `watch` events and `snapshot`,
-and the viewer's page at / in a real headless Chromium showing the session's map while a
-controller observes.
+"""The WebSocket transport of `scenic serve --http-port`: the JSON-lines protocol at /ws (the same
+sessions, authentication, limits and error codes as TCP), `watch` events and `snapshot`. The page
+at / is tested in a real browser by viewer/test/browser_test.js.
 
 usage: live_view_test.py SCENIC_BINARY
 """
 import json
 import os
 import re
-import shutil
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
-import threading
 import time
-import urllib.request
 
 import websocket  # Debian's python3-websocket
 
@@ -169,118 +164,11 @@ def test_limits(http_port):
     check(closed, "the connection stayed open after an oversized message")
 
 
-class Browser:
-    """A real headless Chromium on `url`, read through its DevTools protocol (a WebSocket)."""
-
-    def __init__(self, url):
-        self.profile = tempfile.mkdtemp(prefix="scenic-chromium-")
-        self.process = subprocess.Popen(
-            [shutil.which("chromium") or "chromium", "--headless=new", "--no-sandbox", "--no-first-run",
-             "--use-angle=swiftshader", "--enable-unsafe-swiftshader", f"--user-data-dir={self.profile}",
-             "--remote-debugging-port=0", "--remote-allow-origins=*", url],
-            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        port = None
-        deadline = time.time() + 60
-        while port is None and time.time() < deadline:
-            line = self.process.stderr.readline()
-            if not line:
-                break
-            m = re.search(r"DevTools listening on ws://127\.0\.0\.1:(\d+)/", line)
-            port = int(m.group(1)) if m else None
-        if port is None:
-            raise RuntimeError("Chromium did not start its DevTools endpoint")
-        threading.Thread(target=lambda: [None for _ in self.process.stderr], daemon=True).start()  # drain
-        target = None
-        while target is None and time.time() < deadline:
-            with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=10) as r:
-                pages = [t for t in json.load(r) if t.get("type") == "page"]
-            target = pages[0]["webSocketDebuggerUrl"] if pages else None
-            time.sleep(0.1)
-        self.ws = websocket.create_connection(target, timeout=30, suppress_origin=True)
-        self.next_id = 0
-
-    def evaluate(self, expression):
-        self.next_id += 1
-        self.ws.send(json.dumps({"id": self.next_id, "method": "Runtime.evaluate",
-                                 "params": {"expression": expression, "returnByValue": True}}))
-        while True:
-            reply = json.loads(self.ws.recv())
-            if reply.get("id") == self.next_id:
-                return reply.get("result", {}).get("result", {}).get("value")
-
-    def status(self):
-        """The page's status line: its data attributes and its text."""
-        return self.evaluate("(() => { const s = document.getElementById('status');"
-                             " return s ? {data: {...s.dataset}, text: s.textContent} : null; })()") or {"data": {}, "text": ""}
-
-    def wait_status(self, predicate, seconds=60):
-        deadline = time.time() + seconds
-        status = self.status()
-        while not predicate(status) and time.time() < deadline:
-            time.sleep(0.2)
-            status = self.status()
-        return status
-
-    def close(self):
-        try:
-            self.ws.close()
-        finally:
-            self.process.kill()
-            self.process.wait(30)
-            shutil.rmtree(self.profile, ignore_errors=True)
-
-
-def test_page(tcp_port, http_port):
-    print("the live page in headless Chromium: the session's map while a controller observes")
-    controller = ScenicClient("127.0.0.1", tcp_port, token=TOKEN)
-    browser = Browser(f"http://127.0.0.1:{http_port}/#token={TOKEN}")
-    try:
-        first = browser.wait_status(lambda s: s["data"].get("state") == "ready")
-        check(first["data"].get("state") == "ready", f"the live page is not ready: {first}")
-        stats = controller.call("map_stats")
-        check(int(first["data"].get("version", 0)) == stats["version"], f"the page shows {first}, the map is at {stats['version']}")
-        check(int(first["data"].get("occupied", 0)) == stats["occupied"], f"the page shows {first}, the map has {stats['occupied']}")
-        # The controller goes on observing: the page follows, without being reloaded.
-        for i in range(5):
-            version = controller.call("observe_points", **{k: v for k, v in observe(room_points(0.1 + 0.05 * i, 0.2)).items()
-                                                           if k != "op"})["map_version"]
-            time.sleep(0.1)
-        later = browser.wait_status(lambda s: s["data"].get("version") == str(version), 30)
-        check(later["data"].get("version") == str(version), f"the page did not follow to version {version}: {later}")
-        check(int(later["data"].get("occupied", 0)) == controller.call("map_stats")["occupied"],
-              f"the page's occupied count is not the map's: {later}")
-        drawn = browser.evaluate("window.scenicView.layers.get('occupied').object.count")
-        check(drawn == int(later["data"]["occupied"]), f"the page drew {drawn} occupied boxes, not {later['data']['occupied']}")
-        # The example controller (a new session under the same name, rendered pairs, goals, joint
-        # plans): the page follows it to its last version, with both agents' goals and paths.
-        example = subprocess.run([sys.executable, os.path.join(HERE, "..", "..", "clients", "python", "example_two_agents.py"),
-                                  "--port", str(tcp_port), "--token", TOKEN, "--scenic", SCENIC, "--iterations", "3"],
-                                 capture_output=True, text=True, timeout=240)
-        check(example.returncode == 0, f"the example client failed: {example.stderr[-500:]}")
-        final = controller.call("map_stats")["version"]
-        shown = browser.wait_status(lambda s: s["data"].get("version") == str(final), 30)
-        check(shown["data"].get("version") == str(final), f"the page did not follow the example to version {final}: {shown}")
-        goals = browser.evaluate("window.scenicView.layers.get('goals').object.children.length")
-        check(goals == 2, f"the page shows {goals} goals, not both agents'")
-        path_vertices = browser.evaluate("window.scenicView.layers.get('paths').object.geometry.attributes.position.count")
-        check(path_vertices and path_vertices >= 2, f"the page shows no planned path ({path_vertices} vertices)")
-    finally:
-        browser.close()
-    wrong = Browser(f"http://127.0.0.1:{http_port}/#token=nope")
-    try:
-        status = wrong.wait_status(lambda s: s["data"].get("state") == "error", 30)
-        check(status["data"].get("state") == "error" and "unauthorized" in status["text"], f"a wrong token on the page: {status}")
-    finally:
-        wrong.close()
-    controller.close()
-
-
 def main():
     process, tcp_port, http_port = start_server("--max-line-bytes", "1000000")
     try:
         test_protocol_over_websocket(tcp_port, http_port)
         test_limits(http_port)
-        test_page(tcp_port, http_port)
     finally:
         process.send_signal(signal.SIGTERM)
         code = process.wait(60)

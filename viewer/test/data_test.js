@@ -38,6 +38,20 @@ test('a binary PLY reads back its positions, colours, scalars and edges', () => 
   assert.deepEqual([v.edges.from[0], v.edges.to[0]], [0, 1]);
 });
 
+test('past maxVertices a PLY keeps every stride-th vertex (level of detail), and its edges whole', () => {
+  const vertices = Array.from({ length: 10 }, (_, i) => ({ p: [i, 0, 0], c: [i, 0, 0], s: [i / 10] }));
+  const ply = data.parsePly(ply10(vertices), { maxVertices: 4 });
+  const v = data.vertices(ply);
+  assert.equal(v.stride, 3);
+  assert.equal(v.total, 10);
+  assert.deepEqual([...v.scalars.x], [0, 3, 6, 9]);
+  assert.deepEqual([...v.scalars.error].map((x) => Math.round(x * 10)), [0, 3, 6, 9]);
+  assert.equal(ply.elements.edge.count, 2);
+  assert.equal(data.parsePly(ply10(vertices)).elements.vertex.count, 10);  // no limit: every vertex
+});
+
+function ply10(vertices) { return ply(vertices, ['error'], [[0, 1], [8, 9]]); }
+
 test('a broken PLY is refused with a reason', () => {
   assert.throws(() => data.parsePly(new TextEncoder().encode('hello').buffer), /end_header/);
   assert.throws(() => data.parsePly(new TextEncoder().encode('ply\nformat ascii 1.0\nend_header\n').buffer), /ascii/);
