@@ -8,7 +8,10 @@ usage: server_load.py SCENIC_BINARY [--clients 8,32] [--seconds 12] [--out FILE]
 Starts its own server on a free loopback port; at most 30 s of load in total by default.
 --live-page: the server also serves the live view (--http-port), and a headless Chromium keeps the
 viewer's page open on it during each load run (the page watches the session and takes a snapshot
-after each change): what a person watching costs the controllers.
+after each change, at most one a second): what a person watching costs the controllers, the
+browser's own drawing included when it runs on the server's machine.
+--watcher: the same without a browser: a WebSocket client that does what the page does (watch,
+then a snapshot after each event, at most one a second): the server's side of a viewer elsewhere.
 """
 import argparse
 import json
@@ -106,6 +109,47 @@ def run_load(port, clients, seconds):
     return result
 
 
+class Watcher(threading.Thread):
+    """What the live page does, without a browser: watch, then a snapshot after each event, at most
+    one a second (viewer/live.js)."""
+
+    def __init__(self, url):
+        super().__init__(daemon=True)
+        self.url = url.replace("http://", "ws://") + "ws"
+        self.done = threading.Event()
+        self.snapshots = 0
+        self.start()
+
+    def run(self):
+        import websocket  # Debian's python3-websocket
+        ws = websocket.create_connection(self.url, timeout=5)
+        while not self.done.is_set():  # the session is configured by the load run: retry until then
+            ws.send(json.dumps({"op": "watch"}))
+            if json.loads(ws.recv()).get("ok"):
+                break
+            time.sleep(1)
+        last = 0.0
+        while not self.done.is_set():
+            try:
+                message = json.loads(ws.recv())
+            except websocket.WebSocketTimeoutException:
+                continue
+            if "event" not in message:
+                continue
+            time.sleep(max(0.0, last + 1.0 - time.time()))
+            last = time.time()
+            ws.send(json.dumps({"op": "snapshot", "max_voxels": 150000, "max_points": 100000, "max_particles": 3000}))
+            while "event" in json.loads(ws.recv()):
+                pass
+            self.snapshots += 1
+        ws.close()
+
+    def stop(self):
+        self.done.set()
+        self.join(10)
+        return self.snapshots
+
+
 def open_page(url):
     """A headless Chromium on the live view: the page runs by itself (watch, then snapshots)."""
     browser = next((b for b in ["/usr/bin/chromium-headless-shell", "/usr/bin/chromium"] if os.path.exists(b)), None)
@@ -124,31 +168,40 @@ def main():
     parser.add_argument("--out")
     parser.add_argument("--server-args", default="", help="more arguments for scenic serve, e.g. \"--threads 8\"")
     parser.add_argument("--live-page", action="store_true", help="keep the live view open in a headless Chromium")
+    parser.add_argument("--watcher", action="store_true", help="a WebSocket client that watches and snapshots as the page does")
+    parser.add_argument("--live-page-session", default="default",
+                        help="the session the page watches (one that does not exist: the browser's own cost alone)")
     args = parser.parse_args()
-    live = ["--http-port", "0"] if args.live_page else []
+    live = ["--http-port", "0"] if args.live_page or args.watcher else []
     server = subprocess.Popen([args.scenic, "serve", "--port", "0", "--max-connections", "128"] + live + args.server_args.split(),
                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:
         line = server.stdout.readline()
         port = int(line.strip().rsplit(":", 1)[1])
-        page_url = server.stdout.readline().split(" at ")[1].split()[0] if args.live_page else None
+        page_url = server.stdout.readline().split(" at ")[1].split()[0] if live else None
         results = []
         for n in [int(x) for x in args.clients.split(",")]:
-            page = open_page(page_url) if page_url else None
+            page = open_page(f"{page_url}#session={args.live_page_session}") if args.live_page else None
+            watcher = Watcher(page_url) if args.watcher else None
             try:
                 r = run_load(port, n, args.seconds)
             finally:
                 if page:
                     page.kill()
                     page.wait(30)
-            r["live_page"] = bool(page_url)
+                if watcher:
+                    r_snapshots = watcher.stop()
+            r["live_page"] = args.live_page
+            if watcher:
+                r["watcher_snapshots"] = r_snapshots
             results.append(r)
             print(f"{n} clients: goal p50 {r['goal']['p50_ms']} ms p99 {r['goal']['p99_ms']} ms "
                   f"({r['goal']['per_second']}/s); cost p50 {r['cost']['p50_ms']} ms p99 {r['cost']['p99_ms']} ms "
                   f"({r['cost']['per_second']}/s); observe_points p99 {r['observe_points']['p99_ms']} ms; "
                   f"goals that ran an SMC iteration {r['goal_iterated_fraction']:.0%}; errors {r['errors']}", file=sys.stderr)
         summary = {"benchmark": "server_load", "cpus": os.cpu_count(), "server_args": args.server_args,
-                   "live_page": args.live_page, "results": results}
+                   "live_page": args.live_page, "watcher": args.watcher, "live_page_session": args.live_page_session if args.live_page else None,
+                   "results": results}
         text = json.dumps(summary, indent=2)
         print(text)
         if args.out:

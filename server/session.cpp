@@ -234,8 +234,6 @@ Snapshot Session::TakeSnapshot(const SnapshotOptions& options, Deadline deadline
   options.Check();
   RequireTime(deadline, "snapshot");
   std::shared_lock map_lock(map_mutex_);
-  std::vector<std::unique_lock<std::mutex>> agent_locks;  // the particles; in index order
-  for (std::size_t i = 0; i < agents(); ++i) agent_locks.push_back(LockAgent(int(i)));
   const VoxelMap& map = mission_.map();
   Snapshot s;
   s.version = version_;
@@ -266,7 +264,10 @@ Snapshot Session::TakeSnapshot(const SnapshotOptions& options, Deadline deadline
     for (const MapPoint& p : map.point_store().at(key)) points.push_back(p.mean);
   s.points_total = points.size();
   s.points = EveryNth(points, options.max_points, &s.point_stride);
+  // Each agent's state under its own lock, one at a time and only for the copy: a snapshot does
+  // not hold up the agents' goals while it reads the map.
   for (std::size_t i = 0; i < agents(); ++i) {
+    const std::unique_lock agent_lock = LockAgent(int(i));
     s.agents.push_back(mission_.AgentPose(int(i)));
     s.goals.push_back(mission_.goal(int(i)));
     std::size_t stride = 1;

@@ -5,7 +5,8 @@
 // concurrently; observations and Load hold it exclusively and bring the ray-casting scene in step
 // before they release it, so no query ever sees a half-applied observation or rebuilds anything.
 // Goal, Path and PlanJoint additionally hold the locks of the agents whose particles they read
-// (in index order), since an estimator is single-threaded.
+// (in index order), since an estimator is single-threaded; TakeSnapshot takes each agent's lock
+// only while it copies that agent's state.
 #pragma once
 
 #include <atomic>

@@ -1,16 +1,19 @@
 // The live view of a `scenic serve` session: the JSON-lines protocol over the WebSocket at /ws
 // (docs/protocol.md), `watch` for change events and `snapshot` for the state, one snapshot in
-// flight at a time (events that arrive meanwhile ask for one more). The session is "default" or
+// flight at a time and at most one a second (events that arrive meanwhile ask for one more): a
+// person watching should cost the controllers little. The session is "default" or
 // the page's #session=NAME; a server with --token reads it from #token=SECRET.
 import { points, boxes, segments, frustumLines, octahedron, AGENT_COLORS, THREE } from './scene.js';
 import { flatPositions, ramp } from './data.js';
+
+const MIN_INTERVAL_MS = 1000;
 
 export function startLive(view, manifest, setStatus, onFirstMap = () => {}) {
   const hash = new URLSearchParams(location.hash.slice(1));
   const session = hash.get('session') ?? 'default';
   const ws = new WebSocket(`ws://${location.host}/ws`);
   const pending = new Map();
-  let nextId = 1, inFlight = false, again = false, fitted = false;
+  let nextId = 1, inFlight = false, again = false, fitted = false, last = 0;
 
   const request = (op, fields = {}) => new Promise((resolve, reject) => {
     const id = nextId++;
@@ -21,6 +24,9 @@ export function startLive(view, manifest, setStatus, onFirstMap = () => {}) {
   async function refresh() {
     if (inFlight) { again = true; return; }
     inFlight = true;
+    const wait = last + MIN_INTERVAL_MS - Date.now();
+    if (wait > 0) await new Promise((resolve) => setTimeout(resolve, wait));
+    last = Date.now();
     try {
       const s = await request('snapshot', { max_voxels: 150000, max_points: 100000, max_particles: 3000 });
       draw(view, s);

@@ -26,7 +26,7 @@ const fetchText = async (url) => (await fetchOk(url)).text();
 // Points beyond this many are drawn by level of detail (every n-th), so that a reconstruction of
 // millions of points neither exhausts the page nor slows every frame.
 const MAX_DRAWN = 1500000;
-const INTERACTIVE_POINTS = 250000;
+const INTERACTIVE_POINTS = 100000;
 const fetchPly = async (url, maxVertices = MAX_DRAWN) =>
   data.vertices(data.parsePly(await (await fetchOk(url)).arrayBuffer(), { maxVertices }));
 
@@ -194,8 +194,8 @@ class ResultsPage {
   }
 
   // While the slider moves, the large point layers draw a prefix of INTERACTIVE_POINTS (their rows
-  // are in no spatial order, so a prefix is a thinner sample of the whole); 400 ms after the last
-  // move they are drawn in full again.
+  // are in no spatial order, so a prefix is a thinner sample of the whole); a second after the
+  // last move they are drawn in full again.
   interactiveDetail() {
     if (capture) return;  // a picture is drawn in full
     const large = ['reconstruction', 'truth'].map((id) => this.view.layers.get(id)?.object)
@@ -206,7 +206,7 @@ class ResultsPage {
     this.fullDetail = setTimeout(() => {
       for (const o of large) o.geometry.setDrawRange(0, Infinity);
       this.view.render();
-    }, 400);
+    }, 1000);
   }
 
   drawCurrentPair(state) {

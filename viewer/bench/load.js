@@ -4,20 +4,21 @@
 //   page to its status "ready" (every file fetched and parsed, the scene drawn), median of 3;
 // - large: the same run with a synthetic 5,000,000-point reconstruction (the run's own points,
 //   repeated with 2 cm of jitter), its layer on: seconds to ready, what is drawn (level of
-//   detail), the time per step with the pair slider moving (input to the frame after it is drawn,
-//   at the interactive level of detail: median, p95, max over 60 steps) and one frame in full;
+//   detail), and the time per step with the pair slider moving (input to the frame after it is
+//   drawn, at the interactive level of detail: median, p95, max over 60 steps), with the
+//   reconstruction's layer on and off;
 // - live: `scenic demo`'s room map loaded into a `scenic serve --http-port` session: the live
 //   page's seconds to ready, and the `snapshot` reply's bytes and latency (in the page's own
 //   WebSocket) per max_voxels.
 //
 // usage: node viewer/bench/load.js SCENIC_BINARY RESULTS_DIR   (run `npm ci` in viewer/ first)
-import { spawn, execFileSync } from 'node:child_process';
+import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
-import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
 import puppeteer from 'puppeteer-core';
 import * as data from '../data.js';
+import { start as startProcess, tcpCall } from '../test/support.js';
 
 const [SCENIC, RESULTS] = process.argv.slice(2);
 if (!SCENIC || !RESULTS) throw new Error('usage: node viewer/bench/load.js SCENIC_BINARY RESULTS_DIR');
@@ -27,19 +28,7 @@ const median = (v) => [...v].sort((a, b) => a - b)[Math.floor(v.length / 2)];
 const quantile = (v, q) => [...v].sort((a, b) => a - b)[Math.min(v.length - 1, Math.round(q * (v.length - 1)))];
 const round = (x, d = 3) => Math.round(x * 10 ** d) / 10 ** d;
 
-function start(args, pattern) {
-  return new Promise((resolve, reject) => {
-    const child = spawn(SCENIC, args, { stdio: ['ignore', 'pipe', 'ignore'] });
-    children.push(child);
-    let out = '';
-    child.stdout.on('data', (d) => {
-      out += d;
-      const m = pattern.exec(out);
-      if (m) resolve(m);
-    });
-    child.on('exit', (code) => reject(new Error(`scenic ${args[0]} exited ${code}: ${out}`)));
-  });
-}
+const start = async (args, pattern) => (await startProcess(SCENIC, args, pattern, children)).match;
 
 async function timeToReady(browser, url, extra = async () => null) {
   const page = await browser.newPage();
@@ -101,42 +90,28 @@ async function largeLoad(browser, tmp) {
       const slider = document.getElementById('pair');
       const max = Number(slider.max);
       const frame = () => new Promise((resolve) => requestAnimationFrame(() => resolve()));
-      const steps = [];
-      for (let i = 0; i < 60; ++i) {
-        const k = 1 + ((i * 7) % max);
-        const t0 = performance.now();
-        slider.value = String(k);
-        slider.dispatchEvent(new Event('input'));
-        while (document.getElementById('status').dataset.pair !== String(k)) await frame();
-        await frame();
-        steps.push(performance.now() - t0);
-      }
+      const steps = async () => {
+        const times = [];
+        for (let i = 0; i < 60; ++i) {
+          const k = 1 + ((i * 7) % max);
+          const t0 = performance.now();
+          slider.value = String(k);
+          slider.dispatchEvent(new Event('input'));
+          while (document.getElementById('status').dataset.pair !== String(k)) await frame();
+          await frame();
+          times.push(performance.now() - t0);
+        }
+        return times;
+      };
+      const withReconstruction = await steps();
       const drawn = window.scenicView.layers.get('reconstruction').object.geometry.attributes.position.count;
-      await new Promise((resolve) => setTimeout(resolve, 800));  // back to full detail
-      const t0 = performance.now();
-      window.scenicView.render();
-      await frame();
-      return { steps, drawn, full: performance.now() - t0 };
+      window.scenicView.showOnly(['truth', 'pairs', 'cameras', 'current', 'goals', 'particles']);
+      const without = await steps();
+      return { steps: withReconstruction, without, drawn };
     }));
+  const ms = (v) => ({ median: round(median(v), 1), p95: round(quantile(v, 0.95), 1), max: round(Math.max(...v), 1) });
   return { points: 5000000, drawn: r.more.drawn, seconds_to_ready: round(r.seconds), status: r.status.text,
-           slider_step_ms: { median: round(median(r.more.steps), 1), p95: round(quantile(r.more.steps, 0.95), 1),
-                             max: round(Math.max(...r.more.steps), 1) },
-           full_detail_frame_ms: round(r.more.full, 1) };
-}
-
-function tcpCall(port, requests) {
-  return new Promise((resolve, reject) => {
-    const socket = net.connect(port, '127.0.0.1');
-    let buffer = '';
-    const replies = [];
-    socket.on('data', (d) => {
-      buffer += d;
-      for (let i; (i = buffer.indexOf('\n')) >= 0; buffer = buffer.slice(i + 1)) replies.push(JSON.parse(buffer.slice(0, i)));
-      if (replies.length === requests.length) { socket.end(); resolve(replies); }
-    });
-    socket.on('error', reject);
-    socket.write(requests.map((r) => JSON.stringify(r)).join('\n') + '\n');
-  });
+           slider_step_ms: ms(r.more.steps), slider_step_ms_reconstruction_off: ms(r.more.without) };
 }
 
 async function liveLoad(browser, tmp) {

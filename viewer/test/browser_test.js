@@ -8,12 +8,12 @@ import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawn, execFileSync } from 'node:child_process';
 import fs from 'node:fs';
-import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import puppeteer from 'puppeteer-core';
 import * as data from '../data.js';
+import { start as startProcess, tcpCall } from './support.js';
 
 const HERE = path.dirname(fileURLToPath(import.meta.url));
 const SCENIC = process.env.SCENIC;
@@ -25,21 +25,7 @@ const BACKGROUND = [0x15, 0x17, 0x1a];  // the page's background (scene.js)
 let tmp, results, browser;
 const processes = [];
 
-// Starts `command`, resolves with its first stdout match of `pattern` once it prints it.
-function start(command, args, pattern) {
-  return new Promise((resolve, reject) => {
-    const child = spawn(command, args, { stdio: ['ignore', 'pipe', 'pipe'] });
-    processes.push(child);
-    let out = '', err = '';
-    child.stderr.on('data', (d) => { err += d; });
-    child.stdout.on('data', (d) => {
-      out += d;
-      const m = pattern.exec(out);
-      if (m) resolve({ child, match: m });
-    });
-    child.on('exit', (code) => reject(new Error(`${command} exited ${code}: ${out}${err}`)));
-  });
-}
+const start = (command, args, pattern) => startProcess(command, args, pattern, processes);
 
 async function open(url) {
   const page = await browser.newPage();
@@ -176,26 +162,6 @@ test('results: the screenshot has the background where nothing is and not where 
   assert.ok(drawn > 0.8 * pixels.onPoints.length, `only ${drawn} of ${pixels.onPoints.length} points' pixels are drawn`);
   await page.close();
 });
-
-// One request on the server's TCP port (JSON lines), for the map's state as the server has it.
-function tcpCall(port, requests) {
-  return new Promise((resolve, reject) => {
-    const socket = net.connect(port, '127.0.0.1');
-    let buffer = '';
-    const replies = [];
-    socket.on('data', (d) => {
-      buffer += d;
-      let i;
-      while ((i = buffer.indexOf('\n')) >= 0) {
-        replies.push(JSON.parse(buffer.slice(0, i)));
-        buffer = buffer.slice(i + 1);
-        if (replies.length === requests.length) { socket.end(); resolve(replies); }
-      }
-    });
-    socket.on('error', reject);
-    socket.write(requests.map((r) => JSON.stringify(r)).join('\n') + '\n');
-  });
-}
 
 async function liveServer() {
   const { match } = await start(SCENIC, ['serve', '--port', '0', '--http-port', '0', '--token', TOKEN],
