@@ -326,15 +326,21 @@ void RunActive(Run* run) {
   run->WriteParticles(iteration);
 }
 
-void RunBatch(Run* run) {
-  const std::vector<Pose>& d = run->world.dataset;
+std::vector<std::pair<std::size_t, std::size_t>> BatchPairs(const World& world, int batch_pairs) {
+  const std::vector<Pose>& d = world.dataset;
   std::vector<std::pair<std::size_t, std::size_t>> chosen;
-  const double stride = double(d.size() - 1) / run->options.batch_pairs;
-  for (int k = 0; k < run->options.batch_pairs; ++k) {
+  const double stride = double(d.size() - 1) / batch_pairs;
+  for (int k = 0; k < batch_pairs; ++k) {
     const std::size_t i = std::size_t(std::lround(k * stride));
     if (const auto j = PairPartner(d, i, 0.25)) chosen.emplace_back(i, *j);
   }
   if (chosen.empty()) throw std::runtime_error("batch: the dataset has no pair 0.25 m apart");
+  return chosen;
+}
+
+void RunBatch(Run* run) {
+  const std::vector<Pose>& d = run->world.dataset;
+  const std::vector<std::pair<std::size_t, std::size_t>> chosen = BatchPairs(run->world, run->options.batch_pairs);
   run->target_pairs = int(chosen.size());
   run->mission.SetAgentPose(0, d[chosen[0].first]);
   run->trajectories.assign(1, {d[chosen[0].first]});

@@ -100,14 +100,19 @@ std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const Experimen
   std::filesystem::create_directories(options.out);
   const World world(scene, options);
   WriteWorldFiles(world, options.out);
+  // Every check the runs could fail is made here, before the first planner spends its time.
+  if (world.truth.empty())
+    throw std::runtime_error("the visible ground truth is empty: no dataset camera sees the scene's surface");
+  const std::vector<Pose> start = InitialPoses(world, options.agents);
+  const bool has_batch = std::find(options.planners.begin(), options.planners.end(), "batch") != options.planners.end();
+  if (has_batch) BatchPairs(world, options.batch_pairs);
   ExperimentOutputs outputs(world, options);
   bool batch_done = false;
   for (double gamma : options.gammas) {
     for (const std::string& planner : options.planners) {
       if (planner == "batch" && batch_done) continue;  // batch does not depend on gamma
       const bool batch = planner == "batch";
-      Run run(world, options, planner, gamma,
-              batch ? std::vector<Pose>{world.dataset.front()} : InitialPoses(world, options.agents));
+      Run run(world, options, planner, gamma, batch ? std::vector<Pose>{world.dataset.front()} : start);
       if (batch) {
         RunBatch(&run);
         batch_done = true;
@@ -116,9 +121,9 @@ std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const Experimen
       }
       run.WritePly();
       outputs.Add(run);
+      outputs.Write(options.out);  // each run's results as soon as it ends: a later failure loses none of them
     }
   }
-  outputs.Write(options.out);
   return outputs.rows();
 }
 

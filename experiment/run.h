@@ -91,6 +91,9 @@ class Run {
 void RunActive(Run* run);
 // The batch baseline: pairs evenly spaced along the dataset route.
 void RunBatch(Run* run);
+// Its pairs (dataset indices, left and right): batch_pairs starts evenly spaced along the route,
+// each with the first pose after it at least 0.25 m away. Throws std::runtime_error if there is none.
+std::vector<std::pair<std::size_t, std::size_t>> BatchPairs(const World& world, int batch_pairs);
 // The initial pair: the dataset pose nearest the middle of the scene and the first one after it
 // along the route that is at least 0.25 m away.
 std::vector<Pose> InitialPoses(const World& world, int agents);

@@ -192,4 +192,11 @@ for args in "--config $dir/bad.json" "--config $dir/broken.json" "--pairs 3x" "-
   [ -s "$dir/err" ] || fail "no message for: $args"
   [ ! -e "$dir/refused" ] || fail "wrote output for: $args"
 done
+# A run that would fail (a dataset too sparse for the batch's pairs) fails before the first
+# planner spends its time: no planner's results, and the reason named.
+if "$scenic" experiment --quick --planners scenic,batch --dataset-poses 10 --out "$dir/sparse" > /dev/null 2> "$dir/err"; then
+  fail "a dataset without a batch pair was accepted"
+fi
+grep -q "batch: the dataset has no pair 0.25 m apart" "$dir/err" || fail "the batch check's message: $(tail -2 "$dir/err")"
+[ ! -e "$dir/sparse/scenic_reconstruction.ply" ] && [ ! -e "$dir/sparse/metrics.csv" ] || fail "scenic ran before the batch's check"
 echo PASS
