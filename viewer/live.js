@@ -84,8 +84,9 @@ function boundsOf(s) {
 }
 
 function draw(view, s) {
-  view.setLayer('occupied', boxes(flatPositions(s.occupied), s.cell * 0.9, 0xb8bcc4), true);
-  view.setLayer('frontier', boxes(flatPositions(s.frontier), s.cell * 0.9, 0xf0a020, 0.3), true);
+  const old = (id) => view.layers.get(id)?.object ?? null;
+  view.setLayer('occupied', boxes(flatPositions(s.occupied), s.cell * 0.9, 0xb8bcc4, 1, old('occupied')), true);
+  view.setLayer('frontier', boxes(flatPositions(s.frontier), s.cell * 0.9, 0xf0a020, 0.3, old('frontier')), true);
   view.setLayer('points', points(flatPositions(s.points), null, 0.015, 0x80c0ff), false);
   const cams = s.agents.flatMap((a) => frustumLines(a.position, quaternionOf(a), 0.58, 0.43, 0.35));
   view.setLayer('agents', segments(new Float32Array(cams), null, 0xffe040), true);

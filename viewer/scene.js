@@ -63,6 +63,7 @@ export class View {
       layer = { object: null, box };
       this.layers.set(name, layer);
     }
+    if (layer.object === object) return;  // refilled in place
     if (layer.object) {
       this.scene.remove(layer.object);
       dispose(layer.object);
@@ -114,11 +115,17 @@ export function points(positions, colors, size, color = 0xffffff) {
   return new THREE.Points(geometry, material);
 }
 
-// One box of edge `size` at each centre ([x, y, z, ...]): the map's voxels.
-export function boxes(centres, size, color, opacity = 1) {
+// One box of edge `size` at each centre ([x, y, z, ...]): the map's voxels. `reuse`: a mesh of
+// earlier boxes of the same size with room enough, refilled in place (the live view's refresh, so
+// that a snapshot a second does not build a new mesh each time).
+export function boxes(centres, size, color, opacity = 1, reuse = null) {
   const n = centres.length / 3;
-  const material = new THREE.MeshLambertMaterial({ color, transparent: opacity < 1, opacity, depthWrite: opacity >= 1 });
-  const mesh = new THREE.InstancedMesh(new THREE.BoxGeometry(size, size, size), material, Math.max(1, n));
+  let mesh = reuse;
+  if (!mesh || !mesh.isInstancedMesh || mesh.userData.size !== size || mesh.instanceMatrix.count < n) {
+    const material = new THREE.MeshLambertMaterial({ color, transparent: opacity < 1, opacity, depthWrite: opacity >= 1 });
+    mesh = new THREE.InstancedMesh(new THREE.BoxGeometry(size, size, size), material, Math.max(1, reuse ? 2 * n : n));
+    mesh.userData.size = size;
+  }
   const m = new THREE.Matrix4();
   for (let i = 0; i < n; ++i) {
     m.makeTranslation(centres[3 * i], centres[3 * i + 1], centres[3 * i + 2]);
@@ -126,6 +133,7 @@ export function boxes(centres, size, color, opacity = 1) {
   }
   mesh.count = n;
   mesh.instanceMatrix.needsUpdate = true;
+  mesh.computeBoundingSphere();
   return mesh;
 }
 
