@@ -17,8 +17,10 @@ import argparse
 import json
 import os
 import random
+import shutil
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -155,9 +157,17 @@ def open_page(url):
     browser = next((b for b in ["/usr/bin/chromium-headless-shell", "/usr/bin/chromium"] if os.path.exists(b)), None)
     if browser is None:
         raise RuntimeError("--live-page needs Chromium (apt-get install chromium-headless-shell)")
-    profile = f"/tmp/scenic-load-page-{os.getpid()}"
-    return subprocess.Popen([browser, "--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+    profile = tempfile.mkdtemp(prefix="scenic-load-page-")
+    page = subprocess.Popen([browser, "--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
                              f"--user-data-dir={profile}", url], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    page.profile = profile  # removed with the page (close_page)
+    return page
+
+
+def close_page(page):
+    page.kill()
+    page.wait(30)
+    shutil.rmtree(page.profile, ignore_errors=True)
 
 
 def main():
@@ -187,13 +197,11 @@ def main():
                 r = run_load(port, n, args.seconds)
             finally:
                 if page:
-                    page.kill()
-                    page.wait(30)
-                if watcher:
-                    r_snapshots = watcher.stop()
+                    close_page(page)
+                snapshots = watcher.stop() if watcher else None
             r["live_page"] = args.live_page
             if watcher:
-                r["watcher_snapshots"] = r_snapshots
+                r["watcher_snapshots"] = snapshots
             results.append(r)
             print(f"{n} clients: goal p50 {r['goal']['p50_ms']} ms p99 {r['goal']['p99_ms']} ms "
                   f"({r['goal']['per_second']}/s); cost p50 {r['cost']['p50_ms']} ms p99 {r['cost']['p99_ms']} ms "

@@ -2,10 +2,7 @@
 // the Snakemake workflow (workflow/Snakefile), on this machine or on a Slurm cluster, then
 // aggregated per cell. This file checks the study, writes the run folders and hands the rest to
 // Snakemake, whose bookkeeping decides what still has to run.
-#include <fcntl.h>
 #include <pwd.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <fstream>
@@ -21,6 +18,7 @@
 #include "experiment/study.h"
 #include "cli/args.h"
 #include "cli/commands.h"
+#include "cli/process.h"
 #include "geometry/file_io.h"
 #include "io/json_io.h"
 
@@ -111,29 +109,6 @@ void WriteRunFolders(const Study& study, const std::filesystem::path& out) {
   WriteIfChanged(out / "study.json", StudyManifest(study).dump(2) + "\n");
 }
 
-bool OnPath(const std::string& program) {
-  const char* path = getenv("PATH");
-  std::stringstream dirs(path ? path : "");
-  for (std::string dir; std::getline(dirs, dir, ':');)
-    if (!dir.empty() && access((std::filesystem::path(dir) / program).c_str(), X_OK) == 0) return true;
-  return false;
-}
-
-// Runs a program found on PATH with this process's standard streams; returns its exit status.
-int RunProgram(const std::vector<std::string>& argv) {
-  std::vector<std::string> copy = argv;
-  std::vector<char*> raw;
-  for (std::string& a : copy) raw.push_back(a.data());
-  raw.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawnp(&pid, raw[0], nullptr, nullptr, raw.data(), environ) != 0)
-    throw std::runtime_error("cannot start " + argv[0] + " (is it installed? scripts/setup installs it)");
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0)
-    if (errno != EINTR) throw std::runtime_error("waitpid failed");
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
 std::vector<std::string> SnakemakeCommand(const SweepArgs& a, const std::filesystem::path& snakefile) {
   std::vector<std::string> argv = {"snakemake", "--snakefile", snakefile.string(), "--directory", a.out.string(),
                                    "--keep-going", "--rerun-incomplete",
@@ -202,7 +177,7 @@ int RunSweep(const std::vector<std::string>& args) {
   const Study study = ReadStudy(a.config);
   const std::filesystem::path snakefile = a.snakefile.empty() ? Installed("Snakefile") : a.snakefile;
   Installed("plot_sweep.py");
-  if (!OnPath("snakemake")) throw std::runtime_error("snakemake is not on PATH (scripts/setup installs Debian's snakemake)");
+  if (!FindOnPath("snakemake")) throw std::runtime_error("snakemake is not on PATH (scripts/setup installs Debian's snakemake)");
   std::cerr << "[sweep] study " << study.name << ": " << study.runs.size() << " runs"
             << (a.slurm ? " on Slurm" : " on " + std::to_string(a.cores) + " cores") << " into " << a.out.string() << "\n";
   std::filesystem::create_directories(a.out);

@@ -1,9 +1,7 @@
 // `scenic view`: the browser viewer of an experiment's results folder, served read-only on
 // 127.0.0.1 (server/http_server.h), or one picture of it written by a headless Chromium.
-#include <fcntl.h>
+
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -25,10 +23,9 @@
 
 #include "cli/args.h"
 #include "cli/commands.h"
+#include "cli/process.h"
 #include "geometry/file_io.h"
 #include "server/http_server.h"
-
-extern char** environ;
 
 namespace scenic::cli {
 namespace {
@@ -115,7 +112,8 @@ ViewArgs ParseViewArgs(const std::vector<std::string>& args) {
                                 "trajectories, cameras, current, goals, particles)");
   if (a.cut && !std::isfinite(*a.cut)) throw std::invalid_argument("--cut must be a finite height");
   if (a.screenshot.empty() && (!a.planner.empty() || a.pair != -1 || !a.layers.empty() || a.cut))
-    throw std::invalid_argument("--planner and --pair choose a --screenshot's view (the page has a selector and a slider)");
+    throw std::invalid_argument(
+        "--planner, --pair, --layers and --cut choose a --screenshot's view (the page has a control for each)");
   return a;
 }
 
@@ -146,53 +144,11 @@ std::vector<std::string> Planners(const std::filesystem::path& results) {
 std::string FindBrowser(const std::string& given) {
   if (!given.empty()) return given;
   if (const char* env = std::getenv("SCENIC_BROWSER"); env && *env) return env;
-  for (const char* name : {"chromium-headless-shell", "chromium", "chromium-browser", "google-chrome"}) {
-    const char* path = std::getenv("PATH");
-    std::stringstream dirs(path ? path : "/usr/bin:/bin");
-    for (std::string dir; std::getline(dirs, dir, ':');)
-      if (access((std::filesystem::path(dir) / name).c_str(), X_OK) == 0) return (std::filesystem::path(dir) / name).string();
-  }
+  for (const char* name : {"chromium-headless-shell", "chromium", "chromium-browser", "google-chrome"})
+    if (const auto path = FindOnPath(name)) return path->string();
   throw std::runtime_error(
       "--screenshot needs Chromium: none on PATH (apt-get install chromium-headless-shell, or --browser PATH)");
 }
-
-// A child process with its output in `log`; killed with its process group when the object goes.
-class Child {
- public:
-  Child(const std::vector<std::string>& argv, const std::filesystem::path& log) {
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&actions, 1, 2);
-    posix_spawnattr_t attributes;
-    posix_spawnattr_init(&attributes);
-    posix_spawnattr_setflags(&attributes, POSIX_SPAWN_SETPGROUP);
-    posix_spawnattr_setpgroup(&attributes, 0);
-    std::vector<std::string> copy = argv;
-    std::vector<char*> raw;
-    for (std::string& a : copy) raw.push_back(a.data());
-    raw.push_back(nullptr);
-    const int error = posix_spawnp(&pid_, raw[0], &actions, &attributes, raw.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    posix_spawnattr_destroy(&attributes);
-    if (error != 0) throw std::runtime_error("cannot start " + argv[0]);
-  }
-  ~Child() {
-    if (pid_ <= 0) return;
-    kill(-pid_, SIGKILL);
-    int status = 0;
-    while (waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
-    }
-  }
-  bool Exited() {
-    int status = 0;
-    if (pid_ > 0 && waitpid(pid_, &status, WNOHANG) == pid_) pid_ = -1;
-    return pid_ <= 0;
-  }
-
- private:
-  pid_t pid_ = -1;
-};
 
 std::string Tail(const std::filesystem::path& log, std::size_t lines) {
   std::ifstream in(log);
@@ -248,7 +204,7 @@ int Screenshot(const ViewArgs& a, server::HttpOptions options) {
                           (a.cut ? "&cut=" + std::to_string(*a.cut) : "");
   std::optional<std::string> failure;
   {
-    Child chromium({browser, "--headless=new", "--no-sandbox", "--no-first-run", "--disable-extensions",
+    ChildProcess chromium({browser, "--headless=new", "--no-sandbox", "--no-first-run", "--disable-extensions",
                     "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--hide-scrollbars",
                     "--window-size=" + std::to_string(a.width) + "," + std::to_string(a.height),
                     "--user-data-dir=" + (profile / "profile").string(), url},
@@ -288,14 +244,15 @@ int RunView(const std::vector<std::string>& args) {
     return 0;
   }
   const ViewArgs a = ParseViewArgs(args);
+  const std::filesystem::path viewer = Installed("viewer");
+  if (!std::filesystem::is_regular_file(viewer / "vendor" / "three.module.js"))
+    throw std::runtime_error("the viewer's three.js is missing (" + (viewer / "vendor").string() +
+                             "): run scripts/setup, then build again");
+  const server::FileRoute results = ResultsRoute(a.results);
   server::HttpOptions options;
   options.bind = "127.0.0.1";  // read-only files: never beyond this machine
   options.port = a.port;
-  options.routes = {server::ViewerRoute(Installed("viewer")), ResultsRoute(a.results)};
-  if (!std::filesystem::is_regular_file(Installed("viewer") / "vendor" / "three.module.js"))
-    throw std::runtime_error("the viewer's three.js is missing (" + (Installed("viewer") / "vendor").string() +
-                             "): run scripts/setup, then build again");
-  const server::FileRoute results = ResultsRoute(a.results);
+  options.routes = {server::ViewerRoute(viewer), results};
   const std::string folder = std::filesystem::absolute(a.results).lexically_normal().filename().string();
   options.manifest = [results, folder] {
     return nlohmann::json{{"mode", "results"}, {"folder", folder}, {"files", server::ListRoute(results)}};

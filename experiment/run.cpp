@@ -228,11 +228,9 @@ void Run::WriteVoxels() const {
   const VoxelMap& map = mission.map();
   PlyPointSet voxels;
   std::vector<float> state;
-  std::vector<std::uint64_t> frontier(map.frontier().begin(), map.frontier().end());
-  std::sort(frontier.begin(), frontier.end());
   for (const auto& [keys, value, color] :
        {std::tuple{map.occupied_index().SortedKeys(), 1.0f, std::array<std::uint8_t, 3>{200, 200, 200}},
-        std::tuple{frontier, 2.0f, std::array<std::uint8_t, 3>{240, 160, 30}}})
+        std::tuple{map.SortedFrontierKeys(), 2.0f, std::array<std::uint8_t, 3>{240, 160, 30}}})
     for (const std::uint64_t key : keys) {
       voxels.points.push_back(map.CentreOf(UnpackKey(key)));
       voxels.colors.push_back(color);

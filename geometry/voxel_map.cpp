@@ -129,6 +129,12 @@ std::span<const MapPoint> VoxelMap::PointsIn(const VoxelKey& key) const {
   return it->second;
 }
 
+std::vector<std::uint64_t> VoxelMap::SortedFrontierKeys() const {
+  std::vector<std::uint64_t> keys(frontier_.begin(), frontier_.end());
+  std::sort(keys.begin(), keys.end());
+  return keys;
+}
+
 std::size_t VoxelMap::NumEmpty() const {
   std::size_t count = 0;
   if (tree_->getRoot() == nullptr) return 0;

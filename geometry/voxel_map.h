@@ -151,6 +151,8 @@ class VoxelMap {
 
   // Unobserved voxels with at least one empty 6-neighbour, as packed keys.
   const std::unordered_set<std::uint64_t>& frontier() const { return frontier_; }
+  // The same keys sorted: a deterministic order for outputs and for walks over the frontier.
+  std::vector<std::uint64_t> SortedFrontierKeys() const;
   bool IsFrontier(const VoxelKey& key) const { return frontier_.count(PackKey(key)) != 0; }
 
   // Spatial indices (CGAL) over occupied and frontier voxel centres; kept up to date by every

@@ -29,8 +29,7 @@ std::array<std::uint64_t, 26> Neighbours(std::uint64_t packed) {
 }  // namespace
 
 std::vector<FrontierCluster> ClusterFrontier(const VoxelMap& map, int min_size) {
-  std::vector<std::uint64_t> keys(map.frontier().begin(), map.frontier().end());
-  std::sort(keys.begin(), keys.end());
+  const std::vector<std::uint64_t> keys = map.SortedFrontierKeys();
   std::unordered_set<std::uint64_t> unvisited(keys.begin(), keys.end());
   std::vector<FrontierCluster> clusters;
   for (std::uint64_t seed : keys) {

@@ -1,6 +1,7 @@
 #include "server/session.h"
 
 #include <algorithm>
+#include <iterator>
 #include <sstream>
 #include <string>
 
@@ -197,17 +198,18 @@ MapStats Session::Stats() const {
 
 namespace {
 
-// The packed keys of the cells of 2^level voxels that hold any of `keys`, sorted.
-std::vector<std::uint64_t> Coarsen(const std::vector<std::uint64_t>& keys, int level) {
-  std::vector<std::uint64_t> cells;
-  cells.reserve(keys.size());
-  for (const std::uint64_t packed : keys) {
+// The packed keys of the cells twice as large (each key's coordinates halved) that hold any of
+// `cells`, sorted: one level of detail coarser.
+std::vector<std::uint64_t> Coarser(const std::vector<std::uint64_t>& cells) {
+  std::vector<std::uint64_t> coarser;
+  coarser.reserve(cells.size());
+  for (const std::uint64_t packed : cells) {
     const VoxelKey k = UnpackKey(packed);
-    cells.push_back(PackKey(VoxelKey(std::uint16_t(k[0] >> level), std::uint16_t(k[1] >> level), std::uint16_t(k[2] >> level))));
+    coarser.push_back(PackKey(VoxelKey(std::uint16_t(k[0] >> 1), std::uint16_t(k[1] >> 1), std::uint16_t(k[2] >> 1))));
   }
-  std::sort(cells.begin(), cells.end());
-  cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
-  return cells;
+  std::sort(coarser.begin(), coarser.end());
+  coarser.erase(std::unique(coarser.begin(), coarser.end()), coarser.end());
+  return coarser;
 }
 
 // The centre of a cell of 2^level voxels: halfway between its first and its last voxel's centres.
@@ -220,11 +222,14 @@ Eigen::Vector3d CellCentre(const VoxelMap& map, std::uint64_t cell, int level) {
   return 0.5 * (map.CentreOf(first) + map.CentreOf(end));
 }
 
+// The stride that keeps at most `limit` of `count` items.
+std::size_t StrideFor(std::size_t count, std::size_t limit) { return std::max<std::size_t>(1, (count + limit - 1) / limit); }
+
 template <class T>
-std::vector<T> EveryNth(const std::vector<T>& items, std::size_t limit, std::size_t* stride) {
-  *stride = std::max<std::size_t>(1, (items.size() + limit - 1) / limit);
+std::vector<T> EveryNth(const std::vector<T>& items, std::size_t limit) {
+  const std::size_t stride = StrideFor(items.size(), limit);
   std::vector<T> kept;
-  for (std::size_t i = 0; i < items.size(); i += *stride) kept.push_back(items[i]);
+  for (std::size_t i = 0; i < items.size(); i += stride) kept.push_back(items[i]);
   return kept;
 }
 
@@ -238,40 +243,44 @@ Snapshot Session::TakeSnapshot(const SnapshotOptions& options, Deadline deadline
   Snapshot s;
   s.version = version_;
   s.resolution = map.resolution();
-  const std::vector<std::uint64_t> occupied = map.occupied_index().SortedKeys();
-  std::vector<std::uint64_t> frontier(map.frontier().begin(), map.frontier().end());
-  std::sort(frontier.begin(), frontier.end());
-  s.occupied_total = occupied.size();
-  s.frontier_total = frontier.size();
-  // The level of detail: the finest cells that fit the limit (a cell holding an occupied voxel is
-  // occupied, else frontier if it holds a frontier voxel).
-  std::vector<std::uint64_t> occupied_cells, frontier_cells;
+  // The level of detail: the finest cells that fit the limit, each level made from the one below
+  // (a cell holding an occupied voxel is occupied, else frontier if it holds a frontier voxel).
+  std::vector<std::uint64_t> occupied_cells = map.occupied_index().SortedKeys();
+  std::vector<std::uint64_t> any_frontier_cells = map.SortedFrontierKeys();  // before removing occupied cells
+  s.occupied_total = occupied_cells.size();
+  s.frontier_total = any_frontier_cells.size();
+  std::vector<std::uint64_t> frontier_cells;
   for (s.level = 0;; ++s.level) {
-    occupied_cells = Coarsen(occupied, s.level);
+    if (s.level > 0) {
+      occupied_cells = Coarser(occupied_cells);
+      any_frontier_cells = Coarser(any_frontier_cells);
+    }
     frontier_cells.clear();
-    for (const std::uint64_t cell : Coarsen(frontier, s.level))
-      if (!std::binary_search(occupied_cells.begin(), occupied_cells.end(), cell)) frontier_cells.push_back(cell);
+    std::set_difference(any_frontier_cells.begin(), any_frontier_cells.end(), occupied_cells.begin(), occupied_cells.end(),
+                        std::back_inserter(frontier_cells));
     if (occupied_cells.size() + frontier_cells.size() <= options.max_voxels || s.level == 15) break;
   }
   s.cell = map.resolution() * double(1 << s.level);
   for (const std::uint64_t c : occupied_cells) s.occupied.push_back(CellCentre(map, c, s.level));
   for (const std::uint64_t c : frontier_cells) s.frontier.push_back(CellCentre(map, c, s.level));
-  std::vector<Eigen::Vector3d> points;
-  std::vector<std::uint64_t> stored;  // the point store in key order: the same snapshot for the same map
+  // Every point_stride-th point of the point store in key order (the same snapshot for the same
+  // map), picked while walking it: the store is not copied.
+  s.points_total = map.NumPoints();
+  s.point_stride = StrideFor(s.points_total, options.max_points);
+  std::vector<std::uint64_t> stored;
   for (const auto& [key, list] : map.point_store()) stored.push_back(key);
   std::sort(stored.begin(), stored.end());
+  std::size_t index = 0;
   for (const std::uint64_t key : stored)
-    for (const MapPoint& p : map.point_store().at(key)) points.push_back(p.mean);
-  s.points_total = points.size();
-  s.points = EveryNth(points, options.max_points, &s.point_stride);
+    for (const MapPoint& p : map.point_store().at(key))
+      if (index++ % s.point_stride == 0) s.points.push_back(p.mean);
   // Each agent's state under its own lock, one at a time and only for the copy: a snapshot does
   // not hold up the agents' goals while it reads the map.
   for (std::size_t i = 0; i < agents(); ++i) {
     const std::unique_lock agent_lock = LockAgent(int(i));
     s.agents.push_back(mission_.AgentPose(int(i)));
     s.goals.push_back(mission_.goal(int(i)));
-    std::size_t stride = 1;
-    s.particles.push_back(options.particles ? EveryNth(mission_.estimator(int(i)).particles(), options.max_particles, &stride)
+    s.particles.push_back(options.particles ? EveryNth(mission_.estimator(int(i)).particles(), options.max_particles)
                                             : std::vector<Particle>{});
   }
   std::lock_guard lock(paths_mutex_);

@@ -88,7 +88,7 @@ class Server {
     o.manifest = [token] { return nlohmann::json{{"mode", "live"}, {"token_required", token}}; };
     o.protocol = &protocol_;
     o.protocol_options = &options_;
-    o.threads = int(std::max<std::size_t>(2, options_.threads > 0 ? std::size_t(options_.threads) : 2));
+    o.threads = std::max(2, options_.threads);  // 0 (the hardware's) counts as 2 here: WebSocket requests are few
     return o;
   }
 

@@ -31,8 +31,9 @@ export function startLive(view, manifest, setStatus, onFirstMap = () => {}) {
       const s = await request('snapshot', { max_voxels: 150000, max_points: 100000, max_particles: 3000 });
       draw(view, s);
       if (!fitted && s.occupied.length) {
-        view.fit(boundsOf(s));
-        onFirstMap(boundsOf(s));
+        const box = boundsOf(s);
+        view.fit(box);
+        onFirstMap(box);
         fitted = true;
       }
       view.render();
