@@ -424,18 +424,18 @@ int main(int argc, char** argv) {
       else throw std::invalid_argument("unknown option " + flag);
     }
     for (const std::string& scene : scenes)
-      if (scene != "room" && scene != "gallery") throw std::invalid_argument("--scenes: room, gallery or both");
+      if (!scenic::IsBuiltInScene(scene)) throw std::invalid_argument("--scenes: both or a built-in scene (" + scenic::BuiltInSceneList() + ")");
     if (grid.pairs_per_cell < 1) throw std::invalid_argument("--pairs must be >= 1");
     if (grid.geometry != "side" && grid.geometry != "along") throw std::invalid_argument("--geometry: side or along");
     grid.reconstruction.Check();
   } catch (const std::exception& e) {
     std::cerr << "stereo_grid: " << e.what() << "\nusage: stereo_grid [--out DIR] [--pairs N] [--seed S] "
-                 "[--scenes room|gallery|both] [--geometry side|along] [--matchers dis,sgbm,both,sweep,auto] [--min-zncc X] [--zncc-radius R] [--occlusion-radius R] [--unique-match on|off] [--min-rectified-share X] [--slant-radius CELLS] [--edge-at-invalid on|off] [--sweep-normals none|X,Y,Z[;X,Y,Z...]] [--feature-families N] [--estimated-families N]\n";
+                 "[--scenes both|NAME] [--geometry side|along] [--matchers dis,sgbm,both,sweep,auto] [--min-zncc X] [--zncc-radius R] [--occlusion-radius R] [--unique-match on|off] [--min-rectified-share X] [--slant-radius CELLS] [--edge-at-invalid on|off] [--sweep-normals none|X,Y,Z[;X,Y,Z...]] [--feature-families N] [--estimated-families N]\n";
     return 2;
   }
   std::vector<scenic::Row> rows;
   for (const std::string& scene : scenes)
-    scenic::RunScene(scene, scene == "room" ? scenic::MakeDefaultRoom() : scenic::MakeGalleryScene(), grid, &rows);
+    scenic::RunScene(scene, scenic::MakeBuiltInScene(scene), grid, &rows);
   std::filesystem::create_directories(out_dir);
   scenic::WriteCsv(rows, std::filesystem::path(out_dir) / "stereo_grid.csv");
   std::ofstream json(out_dir + "/stereo_grid.json.tmp");

@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -42,7 +43,7 @@ std::vector<std::string> Split(const std::string& list) {
 }
 
 struct SceneChoice {
-  std::string name = "room";  // room, gallery or a mesh file
+  std::string name = "room";  // a built-in scene (geometry/scenes.h) or a mesh file
   MeshLoadOptions mesh;
 };
 
@@ -65,6 +66,42 @@ std::string JoinText(const std::vector<std::string>& items) {
     joined.append(item);
   }
   return joined;
+}
+
+// Numbers separated by commas or semicolons, `count` of them or a multiple when `multiple`.
+std::vector<double> ParseNumbers(const std::string& text, std::size_t count, bool multiple, const char* what) {
+  std::vector<double> numbers;
+  std::string item;
+  std::stringstream in(text);
+  while (std::getline(in, item, ';'))
+    for (const std::string& n : Split(item)) numbers.push_back(ParseNumber(what, n));
+  if (numbers.empty() || (multiple ? numbers.size() % count != 0 : numbers.size() != count))
+    throw std::invalid_argument(std::string("must be ") + what + ", got '" + text + "'");
+  for (double v : numbers)
+    if (!std::isfinite(v)) throw std::invalid_argument(std::string("must be finite numbers, got '") + text + "'");
+  return numbers;
+}
+
+AlignedBox ParseBounds(const std::string& text) {
+  const std::vector<double> v = ParseNumbers(text, 6, false, "xmin,ymin,zmin,xmax,ymax,zmax");
+  AlignedBox box{{v[0], v[1], v[2]}, {v[3], v[4], v[5]}};
+  if (!(box.min.array() < box.max.array()).all())
+    throw std::invalid_argument("must have each min below its max, got '" + text + "'");
+  return box;
+}
+
+std::vector<Pose> ParseStartPoses(const std::string& text) {
+  const std::vector<double> v = ParseNumbers(text, 4, true, "x,y,z,yaw_deg[;x,y,z,yaw_deg...]");
+  std::vector<Pose> poses;
+  for (std::size_t i = 0; i < v.size(); i += 4)
+    poses.push_back(Pose::FromPositionYawPitch({v[i], v[i + 1], v[i + 2]}, v[i + 3] * M_PI / 180, 0));
+  return poses;
+}
+
+std::string ShowNumbers(const std::vector<double>& v, std::size_t group) {
+  std::ostringstream s;
+  for (std::size_t i = 0; i < v.size(); ++i) s << (i == 0 ? "" : i % group == 0 ? ";" : ",") << v[i];
+  return s.str();
 }
 
 std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* threads) {
@@ -90,6 +127,30 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
       {"batch-pairs", "N", "pairs of the batch baseline", integer(&o->batch_pairs), show(&o->batch_pairs)},
       {"dataset-poses", "N", "poses of the dense dataset (evenly spaced along its route)", integer(&o->dataset.poses), show(&o->dataset.poses)},
       {"dataset-sweeps", "N", "passes of the dataset route over the whole scene", integer(&o->dataset.sweeps), show(&o->dataset.sweeps)},
+      {"dataset-scaling", "on|off", "grow the dataset until random poses snap within 0.12 m / 20 deg (median)",
+       [o](const std::string& v) {
+         if (v != "on" && v != "off") throw std::invalid_argument("must be on or off");
+         o->dataset_scaling = v == "on";
+       },
+       [o]() { return std::string(o->dataset_scaling ? "on" : "off"); }},
+      {"bounds", "X0,Y0,Z0,X1,Y1,Z1", "the region to reconstruct and explore, metres in the scene's frame after --up (default: the mesh's box)",
+       [o](const std::string& v) { o->bounds = ParseBounds(v); },
+       [o]() {
+         if (!o->bounds) return std::string("mesh");
+         const AlignedBox& b = *o->bounds;
+         return ShowNumbers({b.min.x(), b.min.y(), b.min.z(), b.max.x(), b.max.y(), b.max.z()}, 6);
+       }},
+      {"start", "X,Y,Z,YAW[;...]", "each agent's start pose, metres and degrees (default: the dataset pose nearest the centre)",
+       [o](const std::string& v) { o->start = ParseStartPoses(v); },
+       [o]() {
+         if (o->start.empty()) return std::string("auto");
+         std::vector<double> v;
+         for (const Pose& p : o->start) {
+           const Eigen::Vector3d f = p.rotation * Eigen::Vector3d::UnitZ();
+           v.insert(v.end(), {p.position.x(), p.position.y(), p.position.z(), std::atan2(f.y(), f.x()) * 180 / M_PI});
+         }
+         return ShowNumbers(v, 4);
+       }},
       {"snap-rotation-weight", "W", "metres per radian of the snap metric", number(&o->snap_rotation_weight), show(&o->snap_rotation_weight)},
       {"visibility-cell", "M", "cell size of the visible surface (metres)", number(&o->visibility_cell), show(&o->visibility_cell)},
       {"poses", "dataset|free", "snap planned poses to the dataset, or not",
@@ -165,7 +226,7 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
          for (int k : o->particle_snapshots) items.push_back(std::to_string(k));
          return JoinText(items);
        }},
-      {"scene", "room|gallery|MESH", "built-in scene or an OBJ/PLY/OFF file (metres)",
+      {"scene", "NAME|MESH", "built-in scene (room, gallery, house, house:SEED) or an OBJ/PLY/OFF file (metres)",
        [scene](const std::string& v) { scene->name = v; }, [scene]() { return scene->name; }},
       {"scale", "S", "scale of a --scene mesh", number(&scene->mesh.scale), show(&scene->mesh.scale)},
       {"up", "y|z", "up axis of a --scene mesh",
@@ -367,8 +428,9 @@ void CheckExperimentConfig(const nlohmann::json& config, const std::string& sour
     throw std::invalid_argument(source + ": " + e.what());
   }
   // A mistyped built-in name would otherwise be read as a mesh path and fail only when run.
-  if (scene.name != "room" && scene.name != "gallery" && !std::filesystem::is_regular_file(scene.name))
-    throw std::invalid_argument(source + ": scene '" + scene.name + "' is neither room, gallery nor a mesh file");
+  if (!IsBuiltInScene(scene.name) && !std::filesystem::is_regular_file(scene.name))
+    throw std::invalid_argument(source + ": scene '" + scene.name + "' is neither a built-in scene (" + BuiltInSceneList() +
+                                ") nor a mesh file");
 }
 
 int RunExperimentCommand(const std::vector<std::string>& args) {
@@ -459,9 +521,7 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
     if (seed_on_command_line) throw std::invalid_argument("--seed and --seeds exclude each other");
     return RunSeeds(child_args, ParseSeeds(seeds_text), jobs, options.out, aggregate_only);
   }
-  const TriangleMesh mesh = scene.name == "room"      ? MakeDefaultRoom()
-                            : scene.name == "gallery" ? MakeGalleryScene()
-                                                      : LoadMesh(scene.name, scene.mesh);
+  const TriangleMesh mesh = IsBuiltInScene(scene.name) ? MakeBuiltInScene(scene.name) : LoadMesh(scene.name, scene.mesh);
   std::optional<tbb::global_control> thread_limit;
   if (threads > 0) {  // TBB (ray casting, metrics) and OpenCV (image matching) alike
     thread_limit.emplace(tbb::global_control::max_allowed_parallelism, std::size_t(threads));

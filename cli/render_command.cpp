@@ -1,6 +1,7 @@
 // `scenic render --scene MESH --camera CAMERA.json --pose POSE.json --out IMAGE.png
 //                [--depth DEPTH.tiff] [--scale S] [--up y|z] [--seed N]`
-// Renders what a simulated camera sees. Without --scene, the built-in room. Files are written
+// Renders what a simulated camera sees: a built-in scene (geometry/scenes.h) or a mesh file;
+// without --scene, the built-in room. Files are written
 // to a temporary name and renamed, so a failure leaves nothing behind.
 #include <filesystem>
 #include <iostream>
@@ -64,7 +65,7 @@ int RunRender(const std::vector<std::string>& args) {
     }
     else if (args[i] == "--seed") render_options.texture_seed = ParseCount(option, value());
     else if (args[i] == "--help") {
-      std::cout << "usage: scenic render [--scene MESH] --camera CAMERA.json --pose POSE.json --out IMAGE.png\n"
+      std::cout << "usage: scenic render [--scene NAME|MESH] --camera CAMERA.json --pose POSE.json --out IMAGE.png\n"
                    "                     [--depth DEPTH.tiff] [--scale S] [--up y|z] [--seed N]\n";
       return 0;
     } else {
@@ -77,7 +78,9 @@ int RunRender(const std::vector<std::string>& args) {
   // Everything is read and checked before anything is written.
   const PinholeCamera camera = CameraFromJson(ReadJsonFile(camera_path), camera_path);
   const Pose pose = PoseFromJson(ReadJsonFile(pose_path), pose_path);
-  const TriangleMesh mesh = scene_path.empty() ? MakeDefaultRoom() : LoadMesh(scene_path, mesh_options);
+  const TriangleMesh mesh = scene_path.empty()            ? MakeDefaultRoom()
+                            : IsBuiltInScene(scene_path) ? MakeBuiltInScene(scene_path)
+                                                         : LoadMesh(scene_path, mesh_options);
   const EmbreeDevice device;
   const MeshScene scene(device, mesh);
   const RenderedImage image = Render(scene, pose, camera, render_options);

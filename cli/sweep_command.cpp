@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "experiment/study.h"
+#include "geometry/scenes.h"
 #include "cli/args.h"
 #include "cli/commands.h"
 #include "cli/process.h"
@@ -94,8 +95,9 @@ Study ReadStudy(const std::filesystem::path& path) {
   for (const StudyRun& run : study.runs) {
     // Runs execute in DIR, not here: a relative mesh path would name another file there.
     const std::string scene = run.config.value("scene", std::string("room"));
-    if (scene != "room" && scene != "gallery" && std::filesystem::path(scene).is_relative())
-      throw std::invalid_argument("study run " + run.name + ": scene '" + scene + "' is neither room, gallery nor an absolute mesh path (runs execute in the study's folder)");
+    if (!IsBuiltInScene(scene) && std::filesystem::path(scene).is_relative())
+      throw std::invalid_argument("study run " + run.name + ": scene '" + scene + "' is neither a built-in scene (" +
+                                  BuiltInSceneList() + ") nor an absolute mesh path (runs execute in the study's folder)");
     CheckExperimentConfig(run.config, "study run " + run.name);
   }
   return study;

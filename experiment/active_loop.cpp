@@ -280,7 +280,7 @@ std::optional<std::size_t> PairPartner(const std::vector<Pose>& dataset, std::si
 }  // namespace
 
 std::vector<Pose> InitialPoses(const World& world, int agents) {
-  const std::size_t first = CentralPose(world.mesh, world.dataset);
+  const std::size_t first = CentralPose(world.region, world.dataset);
   std::vector<Pose> poses = {world.dataset[first]};
   for (std::size_t i = first + 1; int(poses.size()) < agents; ++i) {
     const Pose& candidate = world.dataset[i % world.dataset.size()];

@@ -66,11 +66,23 @@ void DatasetOptions::Check() const {
   positive(pitch_period, "pitch_period");
   if (!(max_pitch >= 0 && max_pitch < M_PI / 2)) throw std::invalid_argument("DatasetOptions.max_pitch must be in [0, pi/2)");
   if (!std::isfinite(height)) throw std::invalid_argument("DatasetOptions.height must be finite");
+  if (region && !(region->min.allFinite() && region->max.allFinite() && (region->min.array() < region->max.array()).all()))
+    throw std::invalid_argument("DatasetOptions.region must be finite with min < max on every axis");
+}
+
+AlignedBox SceneRegion(const TriangleMesh& scene, const std::optional<AlignedBox>& region) {
+  AlignedBox box = scene.Bounds();
+  if (!region) return box;
+  box.min = box.min.cwiseMax(region->min);
+  box.max = box.max.cwiseMin(region->max);
+  if (!(box.min.array() < box.max.array()).all())
+    throw std::invalid_argument("the region does not overlap the scene's bounding box");
+  return box;
 }
 
 std::vector<Pose> MakeDataset(const TriangleMesh& scene, const MeshSurface& surface, const DatasetOptions& o) {
   o.Check();
-  const AlignedBox bounds = scene.Bounds();
+  const AlignedBox bounds = SceneRegion(scene, o.region);
   // Lanes stay inside the bounds less the clearance and a 10 cm allowance for walls and floor slabs.
   AlignedBox box{bounds.min + Eigen::Vector3d(o.clearance + 0.1, o.clearance + 0.1, o.clearance + 0.1),
                  bounds.max - Eigen::Vector3d(o.clearance + 0.1, o.clearance + 0.1, o.clearance + 0.1)};
@@ -110,9 +122,9 @@ std::vector<Pose> MakeDataset(const TriangleMesh& scene, const MeshSurface& surf
 }
 
 ReachableSpace FindReachableSpace(const TriangleMesh& scene, const MeshSurface& surface, const Eigen::Vector3d& start,
-                                  double clearance, double spacing) {
+                                  double clearance, double spacing, const std::optional<AlignedBox>& region) {
   if (!(spacing > 0) || !(clearance >= 0)) throw std::invalid_argument("FindReachableSpace: spacing > 0, clearance >= 0");
-  const AlignedBox bounds = scene.Bounds();
+  const AlignedBox bounds = SceneRegion(scene, region);
   Eigen::Vector3i n;
   for (int a = 0; a < 3; ++a) n(a) = std::max(1, int(std::floor((bounds.max(a) - bounds.min(a)) / spacing)) + 1);
   const std::size_t total = std::size_t(n.x()) * std::size_t(n.y()) * std::size_t(n.z());
@@ -146,6 +158,9 @@ ReachableSpace FindReachableSpace(const TriangleMesh& scene, const MeshSurface& 
               z = int(i / (std::size_t(n.x()) * std::size_t(n.y())));
     const int coords[3] = {x, y, z};
     const long long strides[3] = {sx, sy, sz};
+    if (!space.open_at)
+      for (int a = 0; a < 3; ++a)
+        if (coords[a] == 0 || coords[a] == n(a) - 1) space.open_at = position(i);
     for (int a = 0; a < 3; ++a)
       for (int d : {-1, 1}) {
         if (coords[a] + d < 0 || coords[a] + d >= n(a)) continue;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "geometry/mesh.h"
@@ -24,6 +25,7 @@ struct DatasetOptions {
   bool fixed_height = false;    // ground robots: every pose at `height`, pitch 0
   double height = 0.5;          // m, with fixed_height
   std::uint64_t seed = 1;       // lane heights' phases; the dataset is the same for every run seed
+  std::optional<AlignedBox> region;  // fly only inside it (with the scene's bounds); default: the scene's bounds
   void Check() const;           // throws std::invalid_argument naming the field
 };
 
@@ -37,14 +39,22 @@ struct DatasetOptions {
 // Throws std::runtime_error if the scene has no free space for it.
 std::vector<Pose> MakeDataset(const TriangleMesh& scene, const MeshSurface& surface, const DatasetOptions& options);
 
+// The scene's bounding box cut to `region` when one is given. Throws std::invalid_argument when
+// they do not overlap.
+AlignedBox SceneRegion(const TriangleMesh& scene, const std::optional<AlignedBox>& region);
+
 // The free space an agent can reach: nodes of a regular grid (spacing `spacing`) inside the
-// scene's bounds at least `clearance` from the mesh, 6-connected to the node nearest `start`.
+// scene's bounds (cut to `region`) at least `clearance` from the mesh, 6-connected to the node
+// nearest `start`.
 struct ReachableSpace {
   std::vector<Eigen::Vector3d> nodes;
   double spacing = 0.1;
+  // A reachable node lies on the grid's outer layer: the free space is not closed by the mesh
+  // inside the box (an open mesh, or a region cut through free space). The first such node.
+  std::optional<Eigen::Vector3d> open_at;
 };
 ReachableSpace FindReachableSpace(const TriangleMesh& scene, const MeshSurface& surface, const Eigen::Vector3d& start,
-                                  double clearance, double spacing);
+                                  double clearance, double spacing, const std::optional<AlignedBox>& region = {});
 
 // The dataset pose nearest to `pose` by position distance + rotation_weight x rotation angle
 // (metres per radian), other than `*exclude` when given (a planned move snaps to the nearest pose

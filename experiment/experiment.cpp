@@ -67,6 +67,14 @@ void ExperimentOptions::Check() const {
   if (!(plan_seconds > 0 && plan_seconds <= 600)) throw std::invalid_argument("ExperimentOptions.plan_seconds must be in (0, 600]");
   if (metrics_every < 1) throw std::invalid_argument("ExperimentOptions.metrics_every must be >= 1");
   if (out.empty()) throw std::invalid_argument("ExperimentOptions.out is empty");
+  if (bounds && !(bounds->min.allFinite() && bounds->max.allFinite() && (bounds->min.array() < bounds->max.array()).all()))
+    throw std::invalid_argument("ExperimentOptions.bounds must be finite with min < max on every axis");
+  if (!start.empty() && int(start.size()) != agents)
+    throw std::invalid_argument("ExperimentOptions.start must give one pose per agent: " + std::to_string(agents) +
+                                " agents, " + std::to_string(start.size()) + " poses");
+  for (const Pose& p : start)
+    if (!p.position.allFinite() || !p.rotation.coeffs().allFinite())
+      throw std::invalid_argument("ExperimentOptions.start: every pose must be finite");
   // The fields it passes to the mission unchanged (look_through, baseline_budget_rounds, ...):
   // MissionOptions::Check, before the first run rather than at its mission.
   for (double g : gammas) MissionFor(*this, PinholeCamera{}, g).Check();
@@ -103,7 +111,7 @@ std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const Experimen
   // Every check the runs could fail is made here, before the first planner spends its time.
   if (world.truth.empty())
     throw std::runtime_error("the visible ground truth is empty: no dataset camera sees the scene's surface");
-  const std::vector<Pose> start = InitialPoses(world, options.agents);
+  const std::vector<Pose> start = options.start.empty() ? InitialPoses(world, options.agents) : options.start;
   const bool has_batch = std::find(options.planners.begin(), options.planners.end(), "batch") != options.planners.end();
   if (has_batch) BatchPairs(world, options.batch_pairs);
   ExperimentOutputs outputs(world, options);

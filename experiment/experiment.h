@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,17 @@ struct ExperimentOptions {
   int agents = 2;
   int pairs = 150;             // stereo pairs per active run (the initial pair included)
   DatasetOptions dataset;      // the pose-dense dataset (section 4.1.1); fixed across run seeds
+  // Grow the dataset (dataset.poses is where it starts) until snapping random reachable poses
+  // meets kSnapPositionTarget and kSnapRotationTarget (experiment/world.h) at the median, up to
+  // kMaxDatasetPoses; summary.json says whether it did.
+  bool dataset_scaling = true;
+  // The region to reconstruct and explore (--bounds), in the scene's frame after --up: the dataset,
+  // the ground truth, the agents (their navigability, so particles and paths) and the metrics stay
+  // inside it. Default: the mesh's bounding box, which must then close the free space.
+  std::optional<AlignedBox> bounds;
+  // The agents' start poses (--start, one per agent; pitch 0): the initial pair is start[0],
+  // start[1]. Default: the dataset pose nearest the region's centre and the next ones 0.25 m on.
+  std::vector<Pose> start;
   bool snap_to_dataset = true; // --poses dataset (snap planned poses) or free
   // Metres per radian in the snap metric. 0.2 keeps both snapping errors within the targets on the
   // room and the gallery (see the README's measurement over weights).

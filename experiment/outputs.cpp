@@ -30,7 +30,18 @@ nlohmann::json ParametersJson(const ExperimentOptions& o) {
           {"plan_seconds", o.plan_seconds},
           {"sensor", o.synthetic_sensor ? "synthetic" : "images"}, {"map_depths", o.map_depths},
           {"feature_families", o.feature_families},
-          {"poses", o.snap_to_dataset ? "dataset" : "free"}};
+          {"poses", o.snap_to_dataset ? "dataset" : "free"}, {"dataset_scaling", o.dataset_scaling}};
+}
+
+// The agents' start poses as given (--start): x, y, z, yaw in degrees; null when chosen by default.
+nlohmann::json StartJson(const ExperimentOptions& o) {
+  if (o.start.empty()) return nullptr;
+  nlohmann::json poses = nlohmann::json::array();
+  for (const Pose& p : o.start) {
+    const Eigen::Vector3d forward = p.rotation * Eigen::Vector3d::UnitZ();
+    poses.push_back({p.position.x(), p.position.y(), p.position.z(), std::atan2(forward.y(), forward.x()) * 180 / M_PI});
+  }
+  return poses;
 }
 
 // The pairs at which the run first reached `level` of its final coverage (-1: never).
@@ -85,9 +96,20 @@ ExperimentOutputs::ExperimentOutputs(const World& world, const ExperimentOptions
   summary_["ground_truth"] = {{"mesh_samples", world.mesh_samples}, {"visible_samples", world.truth.size()},
                               {"visible_fraction", world.mesh_samples ? double(world.truth.size()) / world.mesh_samples : 0.0},
                               {"seconds", world.seconds}};
-  summary_["dataset"] = {{"poses", world.dataset.size()}, {"random_snapping", SnapJson(world.random_snapping, "poses")}};
+  summary_["dataset"] = {{"poses", world.dataset.size()},
+                         {"random_snapping", SnapJson(world.random_snapping, "poses")},
+                         {"scaled_from_poses", options.dataset.poses},
+                         {"meets_snap_targets", MeetsSnapTargets(world.random_snapping)},
+                         {"snap_targets", {{"position_median_m", kSnapPositionTarget},
+                                           {"rotation_median_deg", kSnapRotationTarget * 180 / M_PI}}}};
+  auto xyz = [](const Eigen::Vector3d& p) { return nlohmann::json::array({p.x(), p.y(), p.z()}); };
+  summary_["region"] = {{"min", xyz(world.region.min)}, {"max", xyz(world.region.max)}, {"given", options.bounds.has_value()}};
+  // Meshes are read without their texture coordinates: every scene, built-in or loaded, is
+  // rendered with the renderer's procedural solid texture (raycast/renderer.h).
+  summary_["texture"] = "procedural";
   summary_["seed"] = options.seed;
   summary_["parameters"] = ParametersJson(options);
+  summary_["parameters"]["start"] = StartJson(options);
   // What a viewer needs to draw the frusta and the voxels.
   const PinholeCamera& c = world.camera;
   summary_["camera"] = {{"width", c.width}, {"height", c.height}, {"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}};

@@ -52,6 +52,7 @@ MissionOptions MissionFor(const ExperimentOptions& options, const PinholeCamera&
   m.plan_iterations = options.plan_iterations;
   m.plan_seconds = options.plan_seconds;
   m.seed = options.seed;
+  m.region = options.bounds;
   return m;
 }
 
@@ -168,7 +169,10 @@ std::vector<Eigen::Vector3d> Run::Points() const {
 }
 
 void Run::Measure() {
-  const std::vector<Eigen::Vector3d> points = Points();
+  std::vector<Eigen::Vector3d> points = Points();
+  if (options.bounds)  // the metrics judge the region only (the map and its PLY keep every point)
+    points.erase(std::remove_if(points.begin(), points.end(), [this](const Eigen::Vector3d& p) { return !world.InRegion(p); }),
+                 points.end());
   MetricsOptions metrics_options;
   metrics_options.inlier_threshold = options.inlier_threshold;
   const ReconstructionMetrics m = ComputeMetrics(points, world.surface, world.truth, metrics_options, world.visibility);

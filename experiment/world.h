@@ -3,6 +3,7 @@
 // and its samples). Built once per experiment and shared, read-only, by every run.
 #pragma once
 
+#include <cmath>
 #include <vector>
 
 #include "experiment/dataset.h"
@@ -16,8 +17,18 @@
 
 namespace scenic {
 
+// What snapping a random reachable pose to the dataset should cost at the median, on every scene
+// (the built-in room and gallery meet both at 40,000 poses); ExperimentOptions::dataset_scaling
+// grows a dataset that does not, up to kMaxDatasetPoses.
+constexpr double kSnapPositionTarget = 0.12;               // m
+constexpr double kSnapRotationTarget = 20.0 * M_PI / 180;  // rad
+constexpr int kMaxDatasetPoses = 600000;
+
+bool MeetsSnapTargets(const SnapErrors& snapping);
+
 struct World {
   const TriangleMesh& mesh;
+  AlignedBox region;                    // the mesh's bounds cut to ExperimentOptions::bounds
   EmbreeDevice device;
   MeshScene render_scene;
   MeshSurface surface;
@@ -28,19 +39,22 @@ struct World {
   std::vector<Eigen::Vector3d> truth;   // the visible ground-truth samples
   std::size_t mesh_samples = 0;         // samples of the whole mesh (truth keeps the visible ones)
   SnapErrors random_snapping;           // snapping 10,000 random reachable poses
+  DatasetOptions dataset_options;       // what the dataset was made with (poses after scaling)
   double seconds = 0;                   // to build all this
 
+  // Every check a scene can fail is made here, before the expensive ground truth, with a message
+  // naming what is wrong (std::invalid_argument): a region outside the mesh, a start pose outside
+  // the region, against or inside geometry, or not reachable from the first agent's; no free
+  // space; free space that the mesh does not close (without ExperimentOptions::bounds).
   World(const TriangleMesh& mesh, const ExperimentOptions& options);
-
- private:
-  World(const TriangleMesh& mesh, const ExperimentOptions& options, const DatasetOptions& dataset_options);
+  bool InRegion(const Eigen::Vector3d& point) const;  // inside `region` (boundary included)
 };
 
 // The dataset for the options: a ground robot's (SE(2)) at the camera height, else a flight.
 DatasetOptions DatasetFor(const ExperimentOptions& options);
 
-// The dataset pose nearest the middle of the scene: where the initial pair starts.
-std::size_t CentralPose(const TriangleMesh& mesh, const std::vector<Pose>& dataset);
+// The dataset pose nearest the middle of the region: where the initial pair starts.
+std::size_t CentralPose(const AlignedBox& region, const std::vector<Pose>& dataset);
 
 // The viewpoints that define the visible surface: every dataset camera, and with --poses free
 // also omnidirectional viewpoints every 0.3 m of the reachable free space (agents may then stand

@@ -13,6 +13,7 @@ add_library(scenic_geometry
   mesh.cpp
   metrics.cpp
   scenes.cpp
+  house_scene.cpp
   surface_cells.cpp
 )
 scenic_stage(scenic_geometry geometry)

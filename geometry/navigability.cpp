@@ -17,6 +17,8 @@ void NavigabilityOptions::Check() const {
     message << "NavigabilityOptions.robot_radius must be finite and >= 0, got " << robot_radius;
     throw std::invalid_argument(message.str());
   }
+  if (region && !(region->min.allFinite() && region->max.allFinite() && (region->min.array() < region->max.array()).all()))
+    throw std::invalid_argument("NavigabilityOptions.region must be finite with min < max on every axis");
 }
 
 Navigability::Navigability(const VoxelMap& map, const NavigabilityOptions& options)
@@ -26,6 +28,7 @@ Navigability::Navigability(const VoxelMap& map, const NavigabilityOptions& optio
 }
 
 bool Navigability::IsFreeWithClearance(const Eigen::Vector3d& position, double clearance) const {
+  if (!options_.InRegion(position)) return false;
   const std::optional<VoxelKey> key = map_.KeyOf(position);
   if (!key) return false;
   const VoxelState state = map_.StateOf(*key);
@@ -248,6 +251,16 @@ Navigability::FreeGrid Navigability::ComputeFreeGrid() const {
   const float threshold = float(clearance_cells * clearance_cells);
   // Free iff no obstacle centre within the clearance (inclusive), as IsPositionFree.
   for (std::size_t i = 0; i < n; ++i) navigable[i] = navigable[i] && distance[i] > threshold;
+  if (options_.region) {  // and inside the region, as IsPositionFree: the voxel centre
+    const double h = map_.resolution();
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!navigable[i]) continue;
+      const std::size_t x = i % std::size_t(dims[0]), y = i / std::size_t(dims[0]) % std::size_t(dims[1]),
+                        z = i / (std::size_t(dims[0]) * std::size_t(dims[1]));
+      const VoxelKey key(std::uint16_t(lo[0] + int(x)), std::uint16_t(lo[1] + int(y)), std::uint16_t(lo[2] + int(z)));
+      navigable[i] = options_.InRegion(CentreAtResolution(h, key));
+    }
+  }
   grid.valid = true;
   return grid;
 }
@@ -257,8 +270,12 @@ Navigability::Reachable Navigability::ReachableFrom(const Eigen::Vector3d& start
 }
 
 Navigability::Reachable Navigability::ReachableFrom(const FreeGrid& grid, const Eigen::Vector3d& start) const {
+  auto same_region = [](const std::optional<AlignedBox>& a, const std::optional<AlignedBox>& b) {
+    return a.has_value() == b.has_value() && (!a || (a->min == b->min && a->max == b->max));
+  };
   if (grid.options.robot_radius != options_.robot_radius ||
-      grid.options.unobserved_is_obstacle != options_.unobserved_is_obstacle || grid.resolution != map_.resolution())
+      grid.options.unobserved_is_obstacle != options_.unobserved_is_obstacle ||
+      !same_region(grid.options.region, options_.region) || grid.resolution != map_.resolution())
     throw std::invalid_argument("Navigability::ReachableFrom: the free grid was computed with other options or resolution");
   Reachable result;
   const std::optional<VoxelKey> start_key = map_.KeyOf(start);

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <mutex>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -18,15 +19,22 @@ struct NavigabilityOptions {
   // Treat unobserved space as an obstacle. Unobserved space is seen from free space through its
   // frontier, so the frontier voxels become obstacles and unobserved voxels are never free.
   bool unobserved_is_obstacle = false;
+  // The region the robot may be in (the experiment's --bounds): a position outside it is never
+  // free, so no planner, tree or particle set leaves it. Default: anywhere in the map.
+  std::optional<AlignedBox> region;
 
   void Check() const;  // throws std::invalid_argument naming the field
+  bool InRegion(const Eigen::Vector3d& position) const {
+    return !region || ((position.array() >= region->min.array()).all() && (position.array() <= region->max.array()).all());
+  }
 };
 
 // Collision model. A voxel counts as its circumscribed ball (radius h = resolution * sqrt(3) / 2)
 // so that every test is conservative: position p is free iff
 //   (1) p's voxel is not occupied (and, with unobserved_is_obstacle, not unobserved), and
 //   (2) no obstacle voxel centre lies within clearance = robot_radius + h of p,
-// where obstacle voxels are the occupied ones (plus the frontier, if unobserved_is_obstacle).
+// where obstacle voxels are the occupied ones (plus the frontier, if unobserved_is_obstacle), and
+//   (3) p lies in the region, when one is given.
 // A straight motion is free iff positions sampled every resolution / 2 along it are free with
 // the clearance inflated by half the step, which guarantees every point in between is free.
 //

@@ -25,6 +25,7 @@ void MissionOptions::Check() const {
   if (!std::isfinite(se2_height)) fail("se2_height", se2_height, "must be finite");
   if (particles < 10 || particles > 100000) fail("particles", particles, "must be in [10, 100000]");
   if (!(robot_radius >= 0 && robot_radius <= 5)) fail("robot_radius", robot_radius, "must be in [0, 5] m");
+  Body().Check();  // the region
   if (!(step > 0.01 && step <= 5)) fail("step", step, "must be in (0.01, 5] m");
   if (!(max_angle_step > 0 && max_angle_step <= M_PI)) fail("max_angle_step", max_angle_step, "must be in (0, pi]");
   if (plan_iterations < 1) fail("plan_iterations", plan_iterations, "must be >= 1");
@@ -69,6 +70,7 @@ ExplorationGainOptions MissionOptions::Gain() const {
 NavigabilityOptions MissionOptions::Body() const {
   NavigabilityOptions o;
   o.robot_radius = robot_radius;
+  o.region = region;
   return o;
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 
 #include "geometry/navigability.h"
 #include "geometry/types.h"
@@ -50,6 +51,9 @@ struct MissionOptions {
   double se2_height = 1.0;      // SE(2): the fixed camera height (m)
   int particles = 1000;         // SMC particles per agent
   double robot_radius = 0.2;    // navigability, and the body cleared around each agent (m)
+  // The region the agents stay in (NavigabilityOptions::region: particles, trees and paths).
+  // Default: anywhere in the map.
+  std::optional<AlignedBox> region;
   double step = 0.3;            // Delta_q of the planners, their goal tolerance and the execution rule (m)
   double max_angle_step = 0.5;  // the execution rule's and the scenic planner's largest rotation (rad)
   int plan_iterations = 1500;   // work budget of each planning call (the same seed gives the same path)
