@@ -105,8 +105,8 @@ void ApplyPreset(const std::string& name, ExperimentOptions* options) {
 
 std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const ExperimentOptions& options) {
   options.Check();
+  const World world(scene, options);  // the scene's checks first: a refused scene writes nothing
   std::filesystem::create_directories(options.out);
-  const World world(scene, options);
   WriteWorldFiles(world, options.out);
   // Every check the runs could fail is made here, before the first planner spends its time.
   if (world.truth.empty())

@@ -187,16 +187,40 @@ cmp -s "$dir/seeds/aggregate.csv" "$dir/aggregate.first.csv" || fail "--aggregat
 # Refusals: nothing written.
 echo '{"pairz": 3}' > "$dir/bad.json"
 echo '{"pairs": ' > "$dir/broken.json"
-for args in "--config $dir/bad.json" "--config $dir/broken.json" "--pairs 3x" "--gamma 2" "--preset moon" "--planners scenic,astar" "--alpha nan" "--seeds 5-2" "--seeds 1,1" "--seeds 1-3 --seed 2" "--jobs 0 --seeds 1-2" "--dataset-poses 5" "--snap-rotation-weight -1" "--aggregate-only"; do
+for args in "--config $dir/bad.json" "--config $dir/broken.json" "--pairs 3x" "--gamma 2" "--preset moon" "--planners scenic,astar" "--alpha nan" "--seeds 5-2" "--seeds 1,1" "--seeds 1-3 --seed 2" "--jobs 0 --seeds 1-2" "--dataset-poses 5" "--snap-rotation-weight -1" "--aggregate-only" \
+    "--bounds 1,2,3" "--bounds 0,0,0,-1,1,1" "--bounds 10,10,0,12,12,2" "--start 1,2,3" "--start 1,1,1,0" \
+    "--start 4.5,2.4,1,0;3,3,1,0" "--scene house:0" "--dataset-scaling maybe"; do
   if "$scenic" experiment --quick $args --out "$dir/refused" > /dev/null 2> "$dir/err"; then fail "accepted: $args"; fi
   [ -s "$dir/err" ] || fail "no message for: $args"
   [ ! -e "$dir/refused" ] || fail "wrote output for: $args"
 done
 # A run that would fail (a dataset too sparse for the batch's pairs) fails before the first
 # planner spends its time: no planner's results, and the reason named.
-if "$scenic" experiment --quick --planners scenic,batch --dataset-poses 10 --out "$dir/sparse" > /dev/null 2> "$dir/err"; then
+if "$scenic" experiment --quick --planners scenic,batch --dataset-poses 10 --dataset-scaling off --out "$dir/sparse" > /dev/null 2> "$dir/err"; then
   fail "a dataset without a batch pair was accepted"
 fi
 grep -q "batch: the dataset has no pair 0.25 m apart" "$dir/err" || fail "the batch check's message: $(tail -2 "$dir/err")"
 [ ! -e "$dir/sparse/scenic_reconstruction.ply" ] && [ ! -e "$dir/sparse/metrics.csv" ] || fail "scenic ran before the batch's check"
+# A region and start poses: the initial pair is the start, the summary records both, the ground
+# truth stays in the region.
+"$scenic" experiment --quick --planners scenic --bounds -1,-1,-1,3.5,5.5,3.5 --start "1.5,1.5,1.2,0;1.5,2,1.2,90" \
+  --out "$dir/bounded" > /dev/null 2> "$dir/bounded.err" || { tail -3 "$dir/bounded.err"; fail "--bounds/--start run failed"; }
+$py - "$dir/bounded" <<'PY' || fail "the bounded run's summary, first pair or ground truth"
+import csv, json, sys
+d = sys.argv[1]
+s = json.load(open(d + "/summary.json"))
+assert s["region"]["given"] and abs(s["region"]["max"][0] - 3.5) < 1e-9, s["region"]
+assert [round(v, 6) for v in s["parameters"]["start"][1]] == [1.5, 2.0, 1.2, 90.0], s["parameters"]["start"]
+assert s["texture"] == "procedural" and s["dataset"]["meets_snap_targets"] in (True, False)
+first = next(csv.DictReader(open(d + "/pairs.csv")))
+assert abs(float(first["left_x"]) - 1.5) < 1e-9 and abs(float(first["right_y"]) - 2.0) < 1e-9, first
+import numpy as np
+with open(d + "/ground_truth.ply", "rb") as f:
+    header = b""
+    while not header.endswith(b"end_header\n"):
+        header += f.readline()
+    assert b"property uchar" not in header  # three floats per vertex
+    xyz = np.frombuffer(f.read(), dtype="<f4").reshape(-1, 3)
+assert len(xyz) > 1000 and xyz[:, 0].max() <= 3.5 + 1e-5 and xyz[:, 1].max() <= 5.1, xyz.max(axis=0)
+PY
 echo PASS

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 
 #include <gtest/gtest.h>
@@ -68,6 +69,16 @@ TEST_F(MeshTest, BrokenAndEmptyFilesGiveClearErrors) {
   expect_error(Write("degenerate.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 0 1\n"), "no triangles");
   expect_error(Write("bad_index.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n"), "");
   expect_error(Write("garbage.ply", "this is not a ply file\n"), "cannot parse");
+  // Text formats with "nan" fail to parse; a binary PLY carries the NaN to the vertex check.
+  std::string nan_ply =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const float vertices[9] = {std::numeric_limits<float>::quiet_NaN(), 0, 0, 1, 0, 0, 0, 1, 0};
+  nan_ply.append(reinterpret_cast<const char*>(vertices), sizeof vertices);
+  nan_ply.push_back(char(3));
+  const std::int32_t face[3] = {0, 1, 2};
+  nan_ply.append(reinterpret_cast<const char*>(face), sizeof face);
+  expect_error(Write("nan.ply", nan_ply), "non-finite vertex");
   expect_error(Write("a.stl", "solid x\n"), "unsupported mesh format");
   EXPECT_THROW(LoadMesh(Write("c.obj", "v 0 0 0\n"), MeshLoadOptions{-1.0, 'z'}), std::invalid_argument);
 }

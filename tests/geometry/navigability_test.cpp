@@ -131,6 +131,36 @@ TEST(NavigabilityTest, ReachabilityAcrossAWallWithADoor) {
   EXPECT_THROW(navigability.ReachableFrom(shared.Get(), Cell(10, 10, 6)), std::invalid_argument);  // radius 0.1 vs 0.2
 }
 
+// A region (the experiment's --bounds): positions and motions outside it are never free, the
+// reachable set stays in it and equals the point query's free voxels inside it, and a free grid
+// of another region is refused.
+TEST(NavigabilityTest, RegionKeepsTheRobotInside) {
+  const VoxelMap map = MakeCorridor();
+  NavigabilityOptions options;
+  options.robot_radius = 0.1;
+  options.region = AlignedBox{{0, 0, 0}, {1.0, 0.45, 0.45}};  // the corridor's first metre
+  const Navigability navigability(map, options);
+  EXPECT_TRUE(navigability.IsPositionFree(Cell(10, 4, 4)));
+  EXPECT_FALSE(navigability.IsPositionFree(Cell(30, 4, 4)));  // free in the map, outside the region
+  EXPECT_TRUE(navigability.IsMotionFree(Cell(5, 4, 4), Cell(15, 4, 4)));
+  EXPECT_FALSE(navigability.IsMotionFree(Cell(5, 4, 4), Cell(30, 4, 4)));
+  const auto reachable = navigability.ReachableFrom(Cell(10, 4, 4));
+  ASSERT_EQ(reachable.status, Navigability::ReachStatus::kOk);
+  std::size_t free_inside = 0;
+  map.ForEachVoxel(VoxelState::kEmpty, [&](const VoxelKey& key) {
+    if (navigability.IsPositionFree(map.CentreOf(key))) ++free_inside;
+  });
+  EXPECT_GT(free_inside, 0u);
+  EXPECT_EQ(reachable.voxels.size(), free_inside);
+  for (std::uint64_t packed : reachable.voxels) ASSERT_TRUE(options.InRegion(map.CentreOf(UnpackKey(packed))));
+  EXPECT_EQ(navigability.ReachableFrom(Cell(30, 4, 4)).status, Navigability::ReachStatus::kStartBlocked);
+  NavigabilityOptions other = options;
+  other.region->max.x() = 2.0;
+  EXPECT_THROW(navigability.ReachableFrom(Navigability(map, other).ComputeFreeGrid(), Cell(10, 4, 4)), std::invalid_argument);
+  other.region->max.x() = -1;  // min > max
+  EXPECT_THROW(Navigability(map, other), std::invalid_argument);
+}
+
 // Two sizes: one whose passes fit in one task, one split over many (the lines run in parallel).
 TEST(NavigabilityTest, DistanceTransformMatchesBruteForce) {
   for (const Eigen::Vector3i& dims : {Eigen::Vector3i(13, 9, 7), Eigen::Vector3i(47, 31, 23)}) {
