@@ -160,6 +160,7 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
        },
        [o]() { return std::string(o->snap_to_dataset ? "dataset" : "free"); }},
       {"particles", "N", "SMC particles per agent", integer(&o->particles), show(&o->particles)},
+      {"voxel-size", "M", "the map's voxel edge, metres", number(&o->resolution), show(&o->resolution)},
       {"gamma", "G[,G...]", "NBV cost of unobserved rays; a list runs the figure-7 sweep",
        [o](const std::string& v) {
          o->gammas.clear();

@@ -299,6 +299,7 @@ void RunActive(Run* run) {
   std::vector<std::optional<Pose>> last_goals(run->mission.agents());
   while (run->pairs < options.pairs && stalls < 5) {
     ++iteration;
+    const Clock::time_point iteration_start = Clock::now();
     std::vector<AgentIterationTrace> traces = BeginTraces(*run, iteration);
     Clock::time_point t0 = Clock::now();
     const std::vector<Pose> goals = Goals(run, &traces);
@@ -316,6 +317,7 @@ void RunActive(Run* run) {
     TakePairs(run, proposal, next, &traces);
     EndTraces(run, &traces, &last_goals);
     run->ClearFootprints();  // after the new pairs' outliers
+    LogTiming(run, iteration, Seconds(iteration_start));
     stalls = run->pairs == before ? stalls + 1 : 0;
   }
   if (stalls >= 5) {

@@ -47,6 +47,7 @@ struct ExperimentOptions {
   // room and the gallery (see the README's measurement over weights).
   double snap_rotation_weight = 0.2;
   int batch_pairs = 1000;      // the batch baseline: consecutive dataset pairs, subsampled
+  double resolution = MissionOptions{}.resolution;  // the map's voxel edge (m)
   int particles = 1000;        // SMC particles per agent
   ViewGain gain = ViewGain::kPaper;  // the SMC goal's view cost (--gain paper|unobserved|entropy|rear-side)
   std::vector<double> gammas = {0.7};  // NBV cost of unobserved rays; several values = the figure-7 sweep

@@ -30,7 +30,8 @@ nlohmann::json ParametersJson(const ExperimentOptions& o) {
           {"plan_seconds", o.plan_seconds},
           {"sensor", o.synthetic_sensor ? "synthetic" : "images"}, {"map_depths", o.map_depths},
           {"feature_families", o.feature_families},
-          {"poses", o.snap_to_dataset ? "dataset" : "free"}, {"dataset_scaling", o.dataset_scaling}};
+          {"poses", o.snap_to_dataset ? "dataset" : "free"}, {"dataset_scaling", o.dataset_scaling},
+          {"voxel_size", o.resolution}};
 }
 
 // The agents' start poses as given (--start): x, y, z, yaw in degrees; null when chosen by default.
@@ -95,6 +96,7 @@ ExperimentOutputs::ExperimentOutputs(const World& world, const ExperimentOptions
   summary_["version"] = kVersion;
   summary_["ground_truth"] = {{"mesh_samples", world.mesh_samples}, {"visible_samples", world.truth.size()},
                               {"visible_fraction", world.mesh_samples ? double(world.truth.size()) / world.mesh_samples : 0.0},
+                              {"viewpoints", world.truth_viewpoints},
                               {"seconds", world.seconds}};
   summary_["dataset"] = {{"poses", world.dataset.size()},
                          {"random_snapping", SnapJson(world.random_snapping, "poses")},
@@ -121,6 +123,7 @@ void ExperimentOutputs::Add(const Run& run) {
   rows_.insert(rows_.end(), run.rows.begin(), run.rows.end());
   pair_rows_ += run.pair_log.str();
   iteration_rows_ += run.iteration_log.str();
+  timing_rows_ += run.timing_log.str();
 }
 
 void ExperimentOutputs::Write(const std::filesystem::path& out) const {
@@ -143,6 +146,7 @@ void ExperimentOutputs::Write(const std::filesystem::path& out) const {
                       "right_qz\n" +
                           pair_rows_);
   WriteFileAtomically(out / "iterations.csv", IterationCsvHeader() + iteration_rows_);
+  WriteFileAtomically(out / "timing.csv", TimingCsvHeader() + timing_rows_);
 }
 
 }  // namespace scenic

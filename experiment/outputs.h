@@ -33,6 +33,7 @@ class ExperimentOutputs {
   std::vector<MetricsRow> rows_;
   std::string pair_rows_;
   std::string iteration_rows_;
+  std::string timing_rows_;
 };
 
 }  // namespace scenic

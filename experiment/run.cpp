@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <tuple>
@@ -53,6 +54,7 @@ MissionOptions MissionFor(const ExperimentOptions& options, const PinholeCamera&
   m.plan_seconds = options.plan_seconds;
   m.seed = options.seed;
   m.region = options.bounds;
+  m.resolution = options.resolution;
   return m;
 }
 
@@ -261,6 +263,38 @@ void Run::WriteParticles(int iteration) const {
   set.scalars.emplace_back("weight", std::move(weights));
   set.scalars.emplace_back("agent", std::move(agents));
   SavePly(set, options.out / (label + "_particles_iter" + std::to_string(iteration) + ".ply"));
+}
+
+}  // namespace scenic
+
+namespace scenic {
+
+double ResidentMegabytes(bool peak) {
+  std::ifstream status("/proc/self/status");
+  const std::string key = peak ? "VmHWM:" : "VmRSS:";
+  for (std::string line; std::getline(status, line);)
+    if (line.rfind(key, 0) == 0) return std::stod(line.substr(key.size())) / 1024.0;  // kB
+  return 0;
+}
+
+std::string TimingCsvHeader() {
+  return "planner,gamma,iteration,pairs,iteration_seconds,smc_seconds,plan_seconds,sensor_seconds,scene_seconds,"
+         "particles,occupied_voxels,empty_voxels,frontier_voxels,scene_boxes,scene_primitives,rss_mb,peak_rss_mb\n";
+}
+
+void LogTiming(Run* run, int iteration, double iteration_seconds) {
+  const Mission& m = run->mission;
+  const double scene = m.scene_seconds();
+  run->timing_log << run->planner << ',' << run->gamma << ',' << iteration << ',' << run->pairs << ',' << iteration_seconds
+                  << ',' << run->smc_seconds - run->smc_logged << ',' << run->plan_seconds - run->plan_logged << ','
+                  << run->sensor_seconds - run->sensor_logged << ',' << scene - run->scene_seconds_logged << ','
+                  << m.options().particles << ',' << m.map().NumOccupied() << ',' << m.map().NumEmpty() << ','
+                  << m.map().NumFrontier() << ',' << m.scene_boxes() << ',' << m.scene_primitives() << ','
+                  << ResidentMegabytes(false) << ',' << ResidentMegabytes(true) << '\n';
+  run->smc_logged = run->smc_seconds;
+  run->plan_logged = run->plan_seconds;
+  run->sensor_logged = run->sensor_seconds;
+  run->scene_seconds_logged = scene;
 }
 
 }  // namespace scenic

@@ -65,6 +65,8 @@ class Run {
   std::vector<MetricsRow> rows;
   std::ostringstream pair_log;                       // pairs.csv rows
   std::ostringstream iteration_log;                  // iterations.csv rows (experiment/trace.h)
+  std::ostringstream timing_log;                     // timing.csv rows (LogTiming): machine-dependent
+  double scene_seconds_logged = 0, smc_logged = 0, plan_logged = 0, sensor_logged = 0;
   CoverageTracker first_covered;                     // the samples some pair of this run has covered
   static constexpr std::size_t kPairSamplePoints = 500;  // per pair, for the viewer
   std::vector<Eigen::Vector3d> pair_samples;         // of every pair's points, at most kPairSamplePoints
@@ -85,6 +87,16 @@ class Run {
   std::deque<std::pair<Pose, std::shared_ptr<const RenderedImage>>> rendered_;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
+
+// The process's resident memory in MiB: now, or its peak so far (Linux /proc/self/status; 0 where
+// it cannot be read).
+double ResidentMegabytes(bool peak);
+
+// timing.csv's header and one row for iteration `iteration` of `run`: what each stage of that
+// iteration cost, the map's and the scene's size after it, and the memory. Kept out of
+// iterations.csv, whose every byte is the same on any machine.
+std::string TimingCsvHeader();
+void LogTiming(Run* run, int iteration, double iteration_seconds);
 
 // The active loop (SMC goals, a planner, the execution rule, snapping, a pair) until the run
 // has its pairs or no agent moved in 5 iterations.

@@ -33,9 +33,10 @@ bool MeetsSnapTargets(const SnapErrors& snapping) {
 }
 
 std::vector<Viewpoint> GroundTruthViewpoints(const std::vector<Pose>& dataset, const ReachableSpace& space,
-                                             bool free_poses) {
+                                             bool free_poses, std::size_t max_cameras) {
   std::vector<Viewpoint> views;
-  for (const Pose& p : dataset) views.push_back({p, false});
+  const std::size_t every = std::max<std::size_t>(1, (dataset.size() + max_cameras - 1) / std::max<std::size_t>(1, max_cameras));
+  for (std::size_t i = 0; i < dataset.size(); i += every) views.push_back({dataset[i], false});
   if (free_poses)
     for (const Eigen::Vector3d& node : space.nodes) {
       const Eigen::Vector3d cell = node / space.spacing;
@@ -143,6 +144,7 @@ World::World(const TriangleMesh& m, const ExperimentOptions& options)
     std::cerr << "[experiment] warning: the dataset's snapping misses its targets (" << kSnapPositionTarget << " m, "
               << kSnapRotationTarget * 180 / M_PI << " deg); summary.json says so\n";
   const std::vector<Viewpoint> views = GroundTruthViewpoints(dataset, reachable, !options.snap_to_dataset);
+  truth_viewpoints = views.size();
   VisibilityOptions visibility_options;
   visibility_options.cell_size = options.visibility_cell;
   visibility_options.camera = camera;

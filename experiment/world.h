@@ -38,6 +38,7 @@ struct World {
   SurfaceVisibility visibility;         // the visible surface: point errors look their cells up
   std::vector<Eigen::Vector3d> truth;   // the visible ground-truth samples
   std::size_t mesh_samples = 0;         // samples of the whole mesh (truth keeps the visible ones)
+  std::size_t truth_viewpoints = 0;     // the viewpoints they were seen from (GroundTruthViewpoints)
   SnapErrors random_snapping;           // snapping 10,000 random reachable poses
   DatasetOptions dataset_options;       // what the dataset was made with (poses after scaling)
   double seconds = 0;                   // to build all this
@@ -56,10 +57,17 @@ DatasetOptions DatasetFor(const ExperimentOptions& options);
 // The dataset pose nearest the middle of the region: where the initial pair starts.
 std::size_t CentralPose(const AlignedBox& region, const std::vector<Pose>& dataset);
 
-// The viewpoints that define the visible surface: every dataset camera, and with --poses free
-// also omnidirectional viewpoints every 0.3 m of the reachable free space (agents may then stand
-// anywhere there and look anywhere).
+// The most dataset cameras the visible surface is computed from. A surface sample no camera sees
+// is tested against every camera on its front side, so the ground truth's cost grows with
+// samples x cameras: on the house (900 k samples, 360 k poses after scaling) that is hours. A
+// scaled dataset's cameras are taken every k-th along the route (the built-in room and gallery,
+// at 40,000 poses, keep them all); README, "Scale", measures what the subsample changes.
+constexpr std::size_t kMaxTruthCameras = 40000;
+
+// The viewpoints that define the visible surface: the dataset's cameras (every k-th of a dataset
+// over kMaxTruthCameras), and with --poses free also omnidirectional viewpoints every 0.3 m of the
+// reachable free space (agents may then stand anywhere there and look anywhere).
 std::vector<Viewpoint> GroundTruthViewpoints(const std::vector<Pose>& dataset, const ReachableSpace& space,
-                                             bool free_poses);
+                                             bool free_poses, std::size_t max_cameras = kMaxTruthCameras);
 
 }  // namespace scenic

@@ -1,6 +1,7 @@
 #include "mission/mission.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -170,8 +171,12 @@ void Mission::ReplaceMap(VoxelMap map) {
   for (auto& agent : agents_) agent->pending.Everything();
 }
 
+std::size_t Mission::scene_boxes() const { return scene_->num_boxes(); }
+std::size_t Mission::scene_primitives() const { return scene_->num_runs(); }
+
 void Mission::SyncScene() {
   if (scene_version_ == version_) return;
+  const auto t0 = std::chrono::steady_clock::now();
   // Strong guarantee: a throw leaves the old scene, version and pending changes.
   if (const IntegrationReport* changes = scene_pending_.Exact())
     scene_->Update(map_, *changes);  // only the chunks the changes touch
@@ -181,6 +186,7 @@ void Mission::SyncScene() {
   free_grid_ = std::make_unique<SharedFreeGrid>(map_, options_.Body());  // computed on first use
   scene_version_ = version_;
   scene_pending_.Clear();
+  scene_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 // The never-sit rule (MissionOptions::never_sit): the agent at `pose` has reached its goal (within

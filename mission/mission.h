@@ -120,6 +120,11 @@ class Mission {
   // but behind the map: the next Goal retries the rebuild, so such a caller must then call it
   // again under its exclusive lock before queries run concurrently.
   void SyncScene();
+  // What SyncScene has cost so far (s), and the scene's size now: its boxes (voxels) and the runs
+  // Embree indexes (MapScene::num_boxes, num_runs). For the scale measurements.
+  double scene_seconds() const { return scene_seconds_; }
+  std::size_t scene_boxes() const;
+  std::size_t scene_primitives() const;
 
   // ---- queries -------------------------------------------------------------------------------
   // One SMC iteration for `agent` at its pose with the changes it has not seen, if the map changed
@@ -166,6 +171,7 @@ class Mission {
   VoxelMap map_;
   EmbreeDevice device_;
   std::unique_ptr<MapScene> scene_;
+  double scene_seconds_ = 0;
   std::unique_ptr<NbvCostEvaluator> evaluator_;
   std::unique_ptr<ExplorationGainCost> gain_evaluator_;  // options.gain != kPaper
   std::uint64_t version_ = 1, scene_version_ = 1;
