@@ -528,6 +528,7 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
     thread_limit.emplace(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
     cv::setNumThreads(threads);
   }
+  options.scene_name = scene.name;
   const std::vector<MetricsRow> rows = RunExperiment(mesh, options);
   std::cout << std::left << std::setw(18) << "planner" << std::right << std::setw(7) << "pairs" << std::setw(10)
             << "coverage" << std::setw(12) << "mean_err_mm" << std::setw(10) << "outliers" << std::setw(9) << "points"

@@ -78,6 +78,7 @@ struct ExperimentOptions {
   int metrics_every = 10;          // pairs between metric rows of the active runs
   std::vector<int> particle_snapshots = {1, 10, 50};  // iterations whose particle sets are written
   std::uint64_t seed = 1;
+  std::string scene_name;      // what summary.json calls the scene (the CLI's --scene); informational
   std::filesystem::path out = "results";
   void Check() const;  // throws std::invalid_argument naming the field
 };

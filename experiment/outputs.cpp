@@ -110,6 +110,7 @@ ExperimentOutputs::ExperimentOutputs(const World& world, const ExperimentOptions
   // rendered with the renderer's procedural solid texture (raycast/renderer.h).
   summary_["texture"] = "procedural";
   summary_["seed"] = options.seed;
+  summary_["scene"] = options.scene_name;
   summary_["parameters"] = ParametersJson(options);
   summary_["parameters"]["start"] = StartJson(options);
   // What a viewer needs to draw the frusta and the voxels.

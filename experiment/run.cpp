@@ -219,6 +219,8 @@ void Run::WritePly() const {
   SavePly(paths, options.out / (label + "_trajectories.ply"));
   WritePairSamples();
   WriteVoxels();
+  // The final map in the server's format: `scenic serve --data-root` loads it (load_map).
+  mission.map().Save(options.out / (label + "_map.scmap"));
 }
 
 // The pairs' own points (a sample of each, before fusion), with the pair that made them: the

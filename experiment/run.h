@@ -44,7 +44,8 @@ class Run {
   void Measure();
   // <label>_reconstruction.ply (points coloured by error), <label>_trajectories.ply,
   // <label>_pairs.ply (each pair's own points, a sample, with its pair number) and
-  // <label>_voxels.ply (the map's occupied and frontier voxels).
+  // <label>_voxels.ply (the map's occupied and frontier voxels) and <label>_map.scmap (the
+  // final map, as the server's save_map writes it).
   void WritePly() const;
   // The particle sets of all agents as <label>_particles_iter<iteration>.ply.
   void WriteParticles(int iteration) const;
