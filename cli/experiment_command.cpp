@@ -29,6 +29,7 @@
 #include "cli/args.h"
 #include "cli/commands.h"
 #include "io/json_io.h"
+#include "geometry/file_io.h"
 #include "geometry/scenes.h"
 
 namespace scenic::cli {
@@ -530,6 +531,8 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
   }
   options.scene_name = scene.name;
   const std::vector<MetricsRow> rows = RunExperiment(mesh, options);
+  if (const std::optional<std::uint64_t> house = HouseSceneSeed(scene.name))  // which room is where
+    WriteFileAtomically(options.out / "house_plan.json", HousePlanToJson(MakeHousePlan(*house)).dump(1) + "\n");
   std::cout << std::left << std::setw(18) << "planner" << std::right << std::setw(7) << "pairs" << std::setw(10)
             << "coverage" << std::setw(12) << "mean_err_mm" << std::setw(10) << "outliers" << std::setw(9) << "points"
             << std::setw(9) << "path_m" << std::setw(9) << "seconds" << "\n";

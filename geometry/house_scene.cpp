@@ -214,9 +214,7 @@ const std::vector<std::string>& BuiltInSceneNames() {
   return names;
 }
 
-namespace {
-// The seed of "house" (1) or "house:SEED"; nullopt for any other name.
-std::optional<std::uint64_t> HouseSeed(const std::string& name) {
+std::optional<std::uint64_t> HouseSceneSeed(const std::string& name) {
   if (name == "house") return 1;
   if (name.rfind("house:", 0) != 0 || name.size() == 6 || name.size() > 6 + 18) return std::nullopt;
   std::uint64_t seed = 0;
@@ -227,7 +225,6 @@ std::optional<std::uint64_t> HouseSeed(const std::string& name) {
   if (seed == 0) return std::nullopt;
   return seed;
 }
-}  // namespace
 
 std::string BuiltInSceneList() {
   std::string list;
@@ -235,12 +232,12 @@ std::string BuiltInSceneList() {
   return list + "house:SEED";
 }
 
-bool IsBuiltInScene(const std::string& name) { return name == "room" || name == "gallery" || HouseSeed(name).has_value(); }
+bool IsBuiltInScene(const std::string& name) { return name == "room" || name == "gallery" || HouseSceneSeed(name).has_value(); }
 
 TriangleMesh MakeBuiltInScene(const std::string& name) {
   if (name == "room") return MakeDefaultRoom();
   if (name == "gallery") return MakeGalleryScene();
-  if (const std::optional<std::uint64_t> seed = HouseSeed(name)) return MakeHouseScene(*seed);
+  if (const std::optional<std::uint64_t> seed = HouseSceneSeed(name)) return MakeHouseScene(*seed);
   throw std::invalid_argument("unknown built-in scene '" + name + "' (" + BuiltInSceneList() + " with SEED >= 1)");
 }
 

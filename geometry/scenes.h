@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -77,6 +78,8 @@ const std::vector<std::string>& BuiltInSceneNames();
 bool IsBuiltInScene(const std::string& name);
 // The choices as a user reads them: "room, gallery, house, house:SEED".
 std::string BuiltInSceneList();
+// The house's seed of a built-in name: 1 for "house", SEED for "house:SEED"; nullopt otherwise.
+std::optional<std::uint64_t> HouseSceneSeed(const std::string& name);
 // The built-in scene of that name. Throws std::invalid_argument naming the choices otherwise.
 TriangleMesh MakeBuiltInScene(const std::string& name);
 

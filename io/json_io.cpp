@@ -82,4 +82,15 @@ nlohmann::json PoseToJson(const Pose& pose) {
   return {{"position", {pose.position.x(), pose.position.y(), pose.position.z()}}, {"quaternion", {q.w(), q.x(), q.y(), q.z()}}};
 }
 
+nlohmann::json HousePlanToJson(const HousePlan& plan) {
+  auto box = [](const AlignedBox& b) {
+    return nlohmann::json::array({b.min.x(), b.min.y(), b.min.z(), b.max.x(), b.max.y(), b.max.z()});
+  };
+  nlohmann::json rooms = nlohmann::json::array(), doors = nlohmann::json::array(), furniture = nlohmann::json::array();
+  for (const AlignedBox& r : plan.rooms) rooms.push_back(box(r));
+  for (const HouseDoor& d : plan.doors) doors.push_back({{"opening", box(d.opening)}, {"from", d.from}, {"to", d.to}});
+  for (const HouseFurniture& f : plan.furniture) furniture.push_back({{"kind", f.kind}, {"box", box(f.box)}});
+  return {{"corridor", box(plan.corridor)}, {"rooms", rooms}, {"doors", doors}, {"furniture", furniture}};
+}
+
 }  // namespace scenic

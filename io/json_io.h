@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "geometry/scenes.h"
 #include "geometry/types.h"
 
 namespace scenic {
@@ -19,5 +20,10 @@ PinholeCamera CameraFromJson(const nlohmann::json& json, const std::string& wher
 Pose PoseFromJson(const nlohmann::json& json, const std::string& where);
 // The same form back: {"position": [...], "quaternion": [w, x, y, z]}.
 nlohmann::json PoseToJson(const Pose& pose);
+
+// The house's floor plan: {"corridor": [x0, y0, z0, x1, y1, z1], "rooms": [[...], ...],
+// "doors": [{"opening": [...], "from": i, "to": j (-1: the corridor)}], "furniture": [{"kind",
+// "box"}]}: what scripts/rooms_visited.py reads to say which room each agent was in.
+nlohmann::json HousePlanToJson(const HousePlan& plan);
 
 }  // namespace scenic

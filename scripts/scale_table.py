@@ -5,7 +5,7 @@ usage: scale_table.py RUN_DIR [RUN_DIR ...] [--at 150,500,1500] [--out DIR]
 
 Each RUN_DIR is a `scenic experiment` output folder (summary.json, timing.csv). For each run and
 each planner in it, at each pair count of --at that the run reached: the mean of each stage's time
-per iteration over the iterations whose pairs lie within 10 % below that count (SMC goals, scene
+per iteration over the iterations whose pairs lie within 10 % (at least 50 pairs) below that count (SMC goals, scene
 update, planning, sensing, and the loop: their sum), the map's voxels (occupied + empty + frontier)
 and the Embree scene's boxes and primitives there, and the process's peak RSS. Then, per run, the
 growth exponent of the SMC time in the map's voxel count (the slope of log time against log voxels
@@ -36,8 +36,8 @@ def read_timing(run_dir):
 
 
 def window(rows, pairs):
-    """The iterations whose pairs lie within 10 % below `pairs` (at least the last 10 pairs)."""
-    low = pairs - max(10, 0.1 * pairs)
+    """The iterations whose pairs lie within 10 % below `pairs` (at least the last 50 pairs)."""
+    low = pairs - max(50, 0.1 * pairs)
     chosen = [r for r in rows if low < r["pairs"] <= pairs]
     return chosen if chosen and max(r["pairs"] for r in rows) >= pairs else []
 
@@ -132,7 +132,7 @@ def main():
         a.plot([r["pairs"] for r in rows], [r["loop_seconds"] for r in rows], ".", ms=2, label=name)
         b.loglog([r["voxels"] for r in rows], [r["smc_seconds"] for r in rows], ".", ms=2, label=name)
     a.set_xlabel("pairs")
-    a.set_ylabel("loop time per iteration (s): SMC + planning + sensing")
+    a.set_ylabel("loop s / iteration (SMC + plan + sensing)")
     b.set_xlabel("map voxels (occupied + empty + frontier)")
     b.set_ylabel("SMC time per iteration (s)")
     for ax in (a, b):
