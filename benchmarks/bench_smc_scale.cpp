@@ -8,6 +8,7 @@
 // Counters: the map's voxels (occupied + empty + frontier), the reachable voxels, rays cast.
 #include <algorithm>
 #include <cstring>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -121,7 +122,9 @@ int main(int argc, char** argv) {
   try {
     for (const std::string& path : maps) {
       auto m = std::make_unique<LoadedMap>();
-      m->name = path.substr(path.find_last_of('/') + 1);
+      // The folder and the file (runs write <label>_map.scmap, the same name in every folder).
+      const std::filesystem::path file(path);
+      m->name = (file.parent_path().filename() / file.filename()).string();
       m->map.Load(path);
       m->voxels = m->map.NumOccupied() + m->map.NumEmpty() + m->map.NumFrontier();
       // The mission's defaults (the experiment's camera reaches 8 m): what a run's iteration costs.
