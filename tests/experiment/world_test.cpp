@@ -99,6 +99,12 @@ TEST(WorldTest, RefusesAnOpenMeshUnlessARegionIsGiven) {
   const std::string error = WorldError(open, o);
   EXPECT_NE(error.find("the scene is not closed"), std::string::npos) << error;
   EXPECT_NE(error.find("--bounds"), std::string::npos) << error;
+  // With a region the box closes it: the world builds, and everything it holds is inside.
+  o.bounds = AlignedBox{{0, 0, -0.2}, {6, 5, 2.5}};
+  const World world(open, o);
+  ASSERT_FALSE(world.truth.empty());
+  for (const Eigen::Vector3d& p : world.truth) ASSERT_TRUE(Inside(*o.bounds, p)) << p.transpose();
+  for (const Pose& p : world.dataset) ASSERT_TRUE(Inside(*o.bounds, p.position)) << p.position.transpose();
 }
 
 TEST(WorldTest, RefusesAMeshWithNoFreeSpace) {
