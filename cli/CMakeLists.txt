@@ -1,6 +1,6 @@
 # The user's entry point: `scenic <command>`.
 add_executable(scenic scenic_main.cpp demo_command.cpp render_command.cpp recon_command.cpp experiment_command.cpp
-               sweep_command.cpp serve_command.cpp view_command.cpp args.cpp process.cpp)
+               experiment_options.cpp sweep_command.cpp serve_command.cpp view_command.cpp args.cpp process.cpp)
 scenic_stage_options(scenic)
 target_link_libraries(scenic PRIVATE scenic_geometry scenic_raycast scenic_recon scenic_experiment scenic_server scenic_json_io
                       nlohmann_json::nlohmann_json TBB::tbb ${OpenCV_LIBS})

@@ -38,10 +38,7 @@ nlohmann::json ParametersJson(const ExperimentOptions& o) {
 nlohmann::json StartJson(const ExperimentOptions& o) {
   if (o.start.empty()) return nullptr;
   nlohmann::json poses = nlohmann::json::array();
-  for (const Pose& p : o.start) {
-    const Eigen::Vector3d forward = p.rotation * Eigen::Vector3d::UnitZ();
-    poses.push_back({p.position.x(), p.position.y(), p.position.z(), std::atan2(forward.y(), forward.x()) * 180 / M_PI});
-  }
+  for (const Pose& p : o.start) poses.push_back({p.position.x(), p.position.y(), p.position.z(), p.Yaw() * 180 / M_PI});
   return poses;
 }
 

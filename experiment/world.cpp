@@ -62,7 +62,7 @@ void CheckStartPoses(const ExperimentOptions& options, const MeshSurface& surfac
   for (std::size_t k = 0; k < options.start.size(); ++k) {
     const Eigen::Vector3d& p = options.start[k].position;
     const std::string name = "start pose " + std::to_string(k + 1) + " " + Where(p);
-    if (!((p.array() >= region.min.array()).all() && (p.array() <= region.max.array()).all()))
+    if (!Contains(region, p))
       throw std::invalid_argument(name + " lies outside the region " + Where(region.min) + " - " + Where(region.max));
     const double distance = surface.Distance(p);
     if (distance < d.clearance) {
@@ -163,8 +163,6 @@ World::World(const TriangleMesh& m, const ExperimentOptions& options)
             << random_snapping.rotation_median * 180 / M_PI << " deg (median); " << seconds << " s\n";
 }
 
-bool World::InRegion(const Eigen::Vector3d& p) const {
-  return (p.array() >= region.min.array()).all() && (p.array() <= region.max.array()).all();
-}
+bool World::InRegion(const Eigen::Vector3d& p) const { return Contains(region, p); }
 
 }  // namespace scenic

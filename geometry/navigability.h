@@ -25,7 +25,7 @@ struct NavigabilityOptions {
 
   void Check() const;  // throws std::invalid_argument naming the field
   bool InRegion(const Eigen::Vector3d& position) const {
-    return !region || ((position.array() >= region->min.array()).all() && (position.array() <= region->max.array()).all());
+    return !region || Contains(*region, position);
   }
 };
 

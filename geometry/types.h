@@ -76,4 +76,9 @@ struct AlignedBox {
   Eigen::Vector3d max = Eigen::Vector3d::Zero();
 };
 
+// Whether `p` lies in the box, its faces included.
+inline bool Contains(const AlignedBox& box, const Eigen::Vector3d& p) {
+  return (p.array() >= box.min.array()).all() && (p.array() <= box.max.array()).all();
+}
+
 }  // namespace scenic

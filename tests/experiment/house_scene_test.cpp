@@ -15,10 +15,6 @@ namespace {
 
 constexpr double kClearance = 0.25;  // the dataset's (DatasetOptions::clearance): a 0.2 m robot plus margin
 
-bool Inside(const AlignedBox& box, const Eigen::Vector3d& p) {
-  return (p.array() >= box.min.array()).all() && (p.array() <= box.max.array()).all();
-}
-
 TEST(HouseSceneTest, PlanHasTheRoomsDoorsAndFurnitureItPromises) {
   for (std::uint64_t seed : {1, 2, 3, 4, 5, 6, 7, 8}) {
     SCOPED_TRACE("seed " + std::to_string(seed));
@@ -38,7 +34,7 @@ TEST(HouseSceneTest, PlanHasTheRoomsDoorsAndFurnitureItPromises) {
     for (std::size_t r = 0; r < plan.rooms.size(); ++r) {
       int pieces = 0;
       for (const HouseFurniture& f : plan.furniture)
-        if (Inside(plan.rooms[r], f.box.min) && Inside(plan.rooms[r], f.box.max)) ++pieces;
+        if (Contains(plan.rooms[r], f.box.min) && Contains(plan.rooms[r], f.box.max)) ++pieces;
       EXPECT_GE(pieces, 2) << "room " << r;
       EXPECT_LE(pieces, 4) << "room " << r;
     }
@@ -59,7 +55,7 @@ TEST(HouseSceneTest, SameSeedSameMeshOtherSeedOtherPlan) {
   EXPECT_EQ(a.triangles, b.triangles);
   const HousePlan p3 = MakeHousePlan(3), p4 = MakeHousePlan(4);
   EXPECT_TRUE(p3.rooms.size() != p4.rooms.size() || p3.corridor.min.y() != p4.corridor.min.y());
-  EXPECT_NE(a.vertices.size() == c.vertices.size() && a.vertices == c.vertices, true);
+  EXPECT_FALSE(a.vertices == c.vertices);
   EXPECT_THROW(MakeHousePlan(0), std::invalid_argument);
 }
 
@@ -86,7 +82,7 @@ TEST(HouseSceneTest, FreeSpaceIsOneComponentThroughTheDoors) {
     EXPECT_NEAR(double(reachable.nodes.size()), double(free), 0.0005 * double(free));  // lattice rounding at the edges only
     for (std::size_t r = 0; r < plan.rooms.size(); ++r) {
       std::size_t in_room = 0;
-      for (const Eigen::Vector3d& node : reachable.nodes) in_room += Inside(plan.rooms[r], node);
+      for (const Eigen::Vector3d& node : reachable.nodes) in_room += Contains(plan.rooms[r], node);
       EXPECT_GT(in_room, 1000u) << "room " << r;
     }
   }
