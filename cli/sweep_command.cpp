@@ -114,6 +114,11 @@ void WriteRunFolders(const Study& study, const std::filesystem::path& out) {
 std::vector<std::string> SnakemakeCommand(const SweepArgs& a, const std::filesystem::path& snakefile) {
   std::vector<std::string> argv = {"snakemake", "--snakefile", snakefile.string(), "--directory", a.out.string(),
                                    "--keep-going", "--rerun-incomplete",
+                                   // A run is done when its metrics.csv is newer than its config
+                                   // (the Snakefile's rule). Snakemake 7's other triggers would re-run
+                                   // every finished run, deleting its results, when only the scenic
+                                   // path or the Snakefile's text changed (a reinstall, an upgrade).
+                                   "--rerun-triggers", "mtime",
                                    "--config", "scenic=" + Executable().string(),
                                    "plot=" + Installed("plot_sweep.py").string(), "python=/usr/bin/python3"};
   if (a.slurm) {

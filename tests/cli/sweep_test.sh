@@ -2,8 +2,9 @@
 # `scenic sweep` end to end: a small study (2 scenes x 2 seeds x 2 planners, --quick runs) through
 # Snakemake's local executor and through a real single-node Slurm cluster started here
 # (slurm_cluster.sh), checked against each other byte for byte, with the CI arithmetic checked
-# against the runs' own metrics, Snakemake's bookkeeping (a deleted run is the only one re-run),
-# a failed run that does not poison the aggregate, and refused studies that leave nothing behind.
+# against the runs' own metrics, Snakemake's bookkeeping (a deleted run is the only one re-run;
+# another scenic binary re-runs nothing), a failed run that does not poison the aggregate, and
+# refused studies that leave nothing behind.
 # usage: sweep_test.sh SCENIC_BINARY
 set -euo pipefail
 SCENIC="$1"
@@ -101,6 +102,14 @@ before="$(stamp)"
 "$SCENIC" sweep --config "$WORK/small.json" --out "$WORK/local" --cores 2 > "$WORK/again.log" 2>&1 || fail "second sweep failed"
 [[ "$(stamp)" == "$before" ]] || fail "a sweep with nothing missing re-ran runs"
 grep -q "Nothing to be done" "$WORK/again.log" || { cat "$WORK/again.log"; fail "Snakemake found work to do"; }
+# The same study through another copy of scenic (a reinstall elsewhere): finished runs stay done.
+mkdir -p "$WORK/reinstall/bin"
+cp "$SCENIC" "$WORK/reinstall/bin/scenic"
+ln -s "$(cd "$(dirname "$SCENIC")/../share" && pwd)" "$WORK/reinstall/share"
+"$WORK/reinstall/bin/scenic" sweep --config "$WORK/small.json" --out "$WORK/local" --cores 2 > "$WORK/reinstall.log" 2>&1 ||
+  { cat "$WORK/reinstall.log"; fail "the sweep through another scenic failed"; }
+[[ "$(stamp)" == "$before" ]] || { cat "$WORK/reinstall.log"; fail "another scenic binary re-ran finished runs"; }
+grep -q "Nothing to be done" "$WORK/reinstall.log" || { cat "$WORK/reinstall.log"; fail "another scenic binary found work to do"; }
 before_others="$(stamp | grep -v scene-gallery_seed-2)"
 rm -rf "$WORK/local/runs/scene-gallery_seed-2"
 "$SCENIC" sweep --config "$WORK/small.json" --out "$WORK/local" --cores 2 > "$WORK/rerun.log" 2>&1 || fail "re-run failed"
