@@ -58,7 +58,7 @@ find_package(ompl REQUIRED)
 
 # ---------------------------------------------------------------------------
 # Stages. Each folder is one library (alias scenic::<stage>) that links only the stages before it
-# in the data flow (README, "Architecture"):
+# in the data flow (README.md and docs/architecture.md, "Architecture"):
 #   geometry -> io
 #   geometry -> raycast -> planning ;  geometry -> recon
 #   planning + recon -> mission -> experiment ;  mission + io -> server ;  cli on top

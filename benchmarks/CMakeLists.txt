@@ -16,5 +16,5 @@ add_executable(stereo_grid stereo_grid.cpp)
 scenic_stage_options(stereo_grid)
 target_link_libraries(stereo_grid PRIVATE scenic_experiment scenic_recon scenic_raycast nlohmann_json::nlohmann_json)
 # The SMC goal's iteration on maps the experiment wrote (<label>_map.scmap): growth with the map
-# and the particles (README, "Scale").
+# and the particles (docs/performance.md, "Scale").
 scenic_benchmark(bench_smc_scale scenic_mission)

@@ -38,7 +38,7 @@ struct SweepArgs {
 void PrintHelp() {
   std::cout << "usage: scenic sweep --config STUDY.json --out DIR [--cores N] [--slurm [--jobs N]] [--dry-run | --unlock]\n"
                "       scenic sweep --aggregate-only --out DIR\n"
-               "Runs every experiment of a study (a grid of runs, see the README's \"Studies\") through the\n"
+               "Runs every experiment of a study (a grid of runs, see docs/experiment.md, \"Studies\") through the\n"
                "Snakemake workflow, each into DIR/runs/<name>/ with its log, then writes DIR/aggregate.csv,\n"
                "aggregate.json, claims.md and the figures. Re-running runs only what is missing or failed.\n"
                "  --config FILE      the study: {\"base\": {...}, \"grid\": {\"scene\": [...], \"seed\": [...]}, ...}\n"

@@ -44,7 +44,7 @@ struct ExperimentOptions {
   std::vector<Pose> start;
   bool snap_to_dataset = true; // --poses dataset (snap planned poses) or free
   // Metres per radian in the snap metric. 0.2 keeps both snapping errors within the targets on the
-  // room and the gallery (see the README's measurement over weights).
+  // room and the gallery (see docs/results.md, the gains study).
   double snap_rotation_weight = 0.2;
   int batch_pairs = 1000;      // the batch baseline: consecutive dataset pairs, subsampled
   double resolution = MissionOptions{}.resolution;  // the map's voxel edge (m)

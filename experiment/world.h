@@ -61,7 +61,7 @@ std::size_t CentralPose(const AlignedBox& region, const std::vector<Pose>& datas
 // is tested against every camera on its front side, so the ground truth's cost grows with
 // samples x cameras: on the house (900 k samples, 360 k poses after scaling) that is hours. A
 // scaled dataset's cameras are taken every k-th along the route (the built-in room and gallery,
-// at 40,000 poses, keep them all); README, "Scale", measures what the subsample changes.
+// at 40,000 poses, keep them all); docs/performance.md, "Scale", measures what the subsample changes.
 constexpr std::size_t kMaxTruthCameras = 40000;
 
 // The viewpoints that define the visible surface: the dataset's cameras (every k-th of a dataset

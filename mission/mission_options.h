@@ -27,7 +27,7 @@ struct MissionOptions {
   // The paper gives none; it sets what a ray onto known geometry costs against gamma. The default
   // 1 (Sigma_p in m^2) is the literal reading. With the voxel's square a point of 5 cm deviation
   // costs as little as 0.37 < gamma and the goal keeps refining what is known (design.md). Over
-  // eight seeds (README, "The unit of lambda") m^2 doubles the coverage, at a higher outlier ratio.
+  // eight seeds (docs/exploration.md, "The unit of lambda") m^2 doubles the coverage, at a higher outlier ratio.
   double lambda_unit = 1.0;
   // Depth (m) before which the cost's rays look through unobserved space (NbvCostOptions::
   // look_through; 0: the paper's first non-empty voxel).
@@ -44,7 +44,7 @@ struct MissionOptions {
   // at which it kept its position within step / 2 for more than 3 SMC iterations, is excluded from
   // its goals (SmcGoalEstimator::ExcludeFromGoal) and the goal is estimated again. The paper
   // re-plans after every observation and never waits; without the rule an agent whose goal view
-  // brought no change keeps the same goal on the same map and sits there (README, "Never sit").
+  // brought no change keeps the same goal on the same map and sits there (docs/exploration.md, "Never sit").
   bool never_sit = true;
   StateSpace goal_space = StateSpace::kYaw;  // SMC particles
   StateSpace plan_space = StateSpace::kSe3;  // planners and the execution rule

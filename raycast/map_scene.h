@@ -41,7 +41,7 @@ struct MapSceneOptions {
   // size: a point as uncertain as one voxel has lambda = 1.
   double lambda_unit = 0.0;
   // Edge of a chunk in voxels: a power of two in [2, 1024], or 0 for one scene of every box.
-  // 8, 16 and 32 measured within noise of each other in bench_raycast (README, "Incremental
+  // 8, 16 and 32 measured within noise of each other in bench_raycast (docs/performance.md, "Incremental
   // scene"); 16 (0.8 m at 5 cm) keeps the chunk count in the hundreds for a room.
   int chunk_voxels = 16;
   void Check() const;  // throws std::invalid_argument naming the field

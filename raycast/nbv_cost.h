@@ -37,7 +37,7 @@ struct NbvCostOptions {
   int rays_y = 24;      // rays down the image
   double gamma = 0.7;   // cost of a ray that sees unobserved space or nothing (exploration 0 .. refinement 1)
   int threads = 0;      // worker threads for batches; 0 = all available
-  int grain = 8;        // poses per TBB task (chosen by bench_raycast: see README)
+  int grain = 8;        // poses per TBB task (chosen by bench_raycast: see docs/performance.md)
   // Depth (m) before which a ray looks through unobserved space: its cost voxel is the first
   // occupied voxel, or the first unobserved voxel bordering free space (a frontier voxel) that it
   // enters at depth >= look_through. At or below the camera's near depth (the default 0) it is
@@ -45,7 +45,7 @@ struct NbvCostOptions {
   // observe; a sliver of unobserved space next to the camera (the free space a pair carves is a
   // fan along its points' rays, and beside an agent's path only its body is cleared) hides
   // nothing the camera would not see through, so pricing the whole ray gamma there predicts a
-  // gain the view does not bring (README, "Looking through unobserved space").
+  // gain the view does not bring (docs/exploration.md, "Looking through unobserved space").
   double look_through = 0;
   void Check() const;   // throws std::invalid_argument naming the field
 };

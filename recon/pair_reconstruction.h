@@ -61,7 +61,7 @@ struct ReconstructionOptions {
   double auto_retry_share = 1.0;  // kAuto: the share of point_budget under which the sweep is tried too
   // Matching: OpenCV DIS optical flow in both directions, from preset 0 = ultrafast, 1 = fast or
   // 2 = medium, then these overrides. Measured on a rendered 640 x 480 plane pair at 2 m with a
-  // 0.3 m baseline (83 px disparity; README): medium with 8-px patches kept 37 % of the textured
+  // 0.3 m baseline (83 px disparity; docs/architecture.md): medium with 8-px patches kept 37 % of the textured
   // pixels through the forward-backward check, 12-px patches 74 % in 20 ms for both flows
   // (16-px patches lose the large displacement); finest scale 1 keeps 87 % but takes 72 ms;
   // variational refinement made the flow worse on this texture. The fast preset fails outright.
@@ -70,7 +70,7 @@ struct ReconstructionOptions {
   int dis_finest_scale = 2;
   int dis_variational_iterations = 0;
   // Pre-warp of the right image before matching, so that DIS only has to follow a small residual
-  // (it does not follow large displacements; README). Matches are mapped back through the warp.
+  // (it does not follow large displacements; docs/architecture.md). Matches are mapped back through the warp.
   //  kNone: match the images as they are.
   //  kRotation: the infinite homography K R K^-1 (the right view turned into the left camera's
   //    orientation): removes rotation, leaves the baseline's full parallax.
@@ -86,7 +86,7 @@ struct ReconstructionOptions {
   // Photometric check of every match (photometric.h): the ZNCC of the (2 r + 1)^2 patches around
   // it, in the images as matched (DIS: the pre-warped right image; rectified path: the rectified
   // pair), must reach min_zncc; flat patches fail. -1 turns it off. Chosen on the room's stereo
-  // grid (seed 1, one pair per cell; README), the rectified path's points beyond 4 sigma of their
+  // grid (seed 1, one pair per cell; docs/stereo.md), the rectified path's points beyond 4 sigma of their
   // covariance / its median points per pair. With the first coarse range (percentiles): 7 x 7 at
   // 0.5: 4.6 % / 18.7 k, at 0.7: 3.3 % / 18.4 k, at 0.85: 1.7 % / 18.0 k; 11 x 11 at 0.85: 0.83 % /
   // 17.1 k. With the coarse window of rectified_stereo.cpp: 11 x 11 at 0.85: 0.49 % / 17.7 k, at
@@ -174,7 +174,7 @@ ReconstructionOptions::Matcher ParseMatcher(const std::string& name);  // throws
 
 // The matcher for a pair by its geometry, and why: both when the pair can be rectified, the plane
 // sweep when it cannot (an epipole in or near an image: motion along the view). Decided on the
-// stereo grid (README, 360 pairs of room and gallery): "both" kept at least as many points as the
+// stereo grid (docs/stereo.md, 360 pairs of room and gallery): "both" kept at least as many points as the
 // better of DIS and the rectified path alone in 161 of 180 cells and never under 90 % of it, with
 // as few beyond 4 sigma as the rectified path alone (0.06 %, seed 2); a vergence threshold
 // (rectified alone above 25 degrees, the first rule tried) kept fewer (median 13.6 k against 16.6 k

@@ -21,7 +21,7 @@
 //    its own photometric check refused the pixel, PlaneSweep::best_depth),
 //  - the families agree on it (MergeFamily).
 // Wide depth ranges go coarse to fine
-// (PlaneSweepOptions). Measured: the stereo grid, real photographs (README).
+// (PlaneSweepOptions). Measured: the stereo grid, real photographs (docs/stereo.md).
 //
 // Deterministic: every plane's scores are computed alone and each pixel's curve is read in plane
 // order, whatever the number of threads.

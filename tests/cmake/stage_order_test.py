@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""An include against the stage order fails to compile (README, "Architecture").
+"""An include against the stage order fails to compile (docs/architecture.md).
 
 For each stage, the compile command of one of its sources (from compile_commands.json) is run on
 a small file that includes a header of a stage it may see (must compile) and, separately, one of

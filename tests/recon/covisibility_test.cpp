@@ -114,7 +114,7 @@ TEST(TruePlaneWindowsTest, SidewaysPairOverAPlaneScoresItsWindowsNearOne) {
 // and 1.5 pixels per wavelength (RenderOptions): the 7.5 mm octave is 3.5 px in the left view (full
 // weight) and 1.7 px in the right (0.15), so even on the true plane the left windows hold detail the
 // right ones lack, and they correlate far less than the sideways pair's (measured: median 0.77,
-// 8 % of the windows reach 0.9). This is what the stereo grid's wide cells meet (README).
+// 8 % of the windows reach 0.9). This is what the stereo grid's wide cells meet (docs/stereo.md).
 TEST(TruePlaneWindowsTest, AViewTwiceAsFarHasScaleChangeTwoAndLowerScores) {
   const TruePlaneWindows t = MeasureOver(GroundPlane(), LookingDown(0, 0, 1.2), LookingDown(0.1, 0, 2.4));
   ASSERT_GT(t.windows, 1000u);

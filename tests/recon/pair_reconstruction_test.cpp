@@ -347,7 +347,7 @@ TEST_F(PlanePairTest, SyntheticSensorCovariancesAreCalibrated) {
 // each left pixel's ray. Measured here: the mean squared Mahalanobis error is about 0.2, not 3 —
 // DIS on clean renders is far more accurate than the modelled 0.5 px per coordinate (and the
 // left pixel is exact), so the default covariances are conservative by about 4x in standard
-// deviation. The "near 3" does not hold with the default sigma; README says so. The test
+// deviation. The specification's "near 3" does not hold with the default sigma; docs/architecture.md says so. The test
 // asserts what does hold and matters to the map: the covariances never under-state the error on
 // average (mean < 3), and they are not vacuous (mean > 0.02).
 TEST_F(PlanePairTest, RenderedPairCovarianceCalibrationIsMeasured) {

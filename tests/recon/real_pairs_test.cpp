@@ -190,7 +190,7 @@ TEST(RealPairsTest, TheChessboardRigCalibrates) {
 // plane sweep (which auto runs only where a pair cannot be rectified; these can be): median
 // relative depth error under 2 %, gross errors beyond 4 sigma under 0.2 % of the points scored, and
 // enough points that the bounds say something. DIS alone is measured and printed, not held to
-// them: on the board its coarse-to-fine flow locks onto the wrong period (README).
+// them: on the board its coarse-to-fine flow locks onto the wrong period (docs/stereo.md).
 void ExpectTrustworthy(const Score& s, ReconstructionOptions::Matcher matcher, std::size_t min_scored) {
   if (matcher == ReconstructionOptions::Matcher::kDis) return;
   EXPECT_GE(s.scored, min_scored) << ToString(matcher);
