@@ -1,6 +1,7 @@
 #include "cli/args.h"
 
 #include <cmath>
+#include <cstdlib>
 #include <stdexcept>
 
 namespace scenic::cli {
@@ -37,6 +38,14 @@ std::filesystem::path Installed(const std::string& name) {
   const std::filesystem::path path = Executable().parent_path().parent_path() / "share" / "scenic" / name;
   if (!std::filesystem::exists(path)) throw std::runtime_error("cannot find " + path.string() + " (is scenic built or installed?)");
   return path;
+}
+
+std::filesystem::path DefaultWorldCache() {
+  const char* xdg = std::getenv("XDG_CACHE_HOME");
+  if (xdg && *xdg) return std::filesystem::path(xdg) / "scenic";
+  const char* home = std::getenv("HOME");
+  if (home && *home) return std::filesystem::path(home) / ".cache" / "scenic";
+  return {};
 }
 
 }  // namespace scenic::cli

@@ -23,4 +23,8 @@ std::filesystem::path Executable();
 // std::runtime_error naming the path when it is missing.
 std::filesystem::path Installed(const std::string& name);
 
+// The default folder of the world cache: $XDG_CACHE_HOME/scenic, else $HOME/.cache/scenic; empty
+// (no cache) when neither variable is set.
+std::filesystem::path DefaultWorldCache();
+
 }  // namespace scenic::cli

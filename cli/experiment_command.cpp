@@ -206,6 +206,7 @@ void CheckExperimentConfig(const nlohmann::json& config, const std::string& sour
 
 int RunExperimentCommand(const std::vector<std::string>& args) {
   ExperimentOptions options;
+  options.world_cache = DefaultWorldCache();
   SceneChoice scene;
   int threads = 0;
   std::vector<Option> table = MakeOptions(&options, &scene, &threads);

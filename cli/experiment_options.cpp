@@ -207,6 +207,12 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
        show(threads)},
       {"seed", "S", "random seed", [o](const std::string& v) { o->seed = std::uint64_t(ParseInt("seed", v)); }, show(&o->seed)},
       {"out", "DIR", "output directory", [o](const std::string& v) { o->out = v; }, [o]() { return o->out.string(); }},
+      {"cache", "DIR|off", "the world cache: dataset and ground truth kept per scene and options, reused by later runs",
+       [o](const std::string& v) {
+         if (v.empty()) throw std::invalid_argument("must be a folder or off");
+         o->world_cache = v == "off" ? std::filesystem::path() : std::filesystem::path(v);
+       },
+       [o]() { return o->world_cache.empty() ? std::string("off") : o->world_cache.string(); }},
   };
 }
 

@@ -33,6 +33,7 @@ struct SweepArgs {
   int jobs = 100;  // Slurm: jobs queued at a time
   bool slurm = false, dry_run = false, aggregate_only = false, unlock = false;
   std::filesystem::path snakefile;  // empty: the one installed beside the executable
+  std::string cache;                // the runs' world cache: a folder, "off", or empty for DIR/world_cache
 };
 
 void PrintHelp() {
@@ -50,6 +51,8 @@ void PrintHelp() {
                "  --dry-run          show what would run, run nothing\n"
                "  --aggregate-only   aggregate the runs already in DIR (the workflow's last step)\n"
                "  --unlock           release DIR after an interrupted sweep (Snakemake's lock), run nothing\n"
+               "  --cache DIR|off    the world cache the runs share: each scene's dataset and ground truth\n"
+               "                     computed once (default: DIR/world_cache, on Slurm a shared filesystem)\n"
                "  --snakefile FILE   another workflow (default: the one installed with scenic)\n";
 }
 
@@ -68,12 +71,15 @@ SweepArgs ParseSweepArgs(const std::vector<std::string>& args) {
     else if (name == "--cores") a.cores = ParseInt("--cores", value);
     else if (name == "--jobs") a.jobs = ParseInt("--jobs", value);
     else if (name == "--snakefile") a.snakefile = value;
+    else if (name == "--cache") a.cache = value;
     else throw std::invalid_argument("unknown option " + name + " (see scenic sweep --help)");
   }
   if (a.out.empty()) throw std::invalid_argument("--out DIR is required");
   if (a.config.empty() && !a.aggregate_only) throw std::invalid_argument("--config STUDY.json is required");
   if (a.cores < 1 || a.cores > 4096) throw std::invalid_argument("--cores must be in [1, 4096]");
   if (a.jobs < 1 || a.jobs > 100000) throw std::invalid_argument("--jobs must be in [1, 100000]");
+  if (a.cache.empty()) a.cache = (std::filesystem::absolute(a.out) / "world_cache").string();
+  else if (a.cache != "off") a.cache = std::filesystem::absolute(a.cache).string();
   return a;
 }
 
@@ -120,7 +126,8 @@ std::vector<std::string> SnakemakeCommand(const SweepArgs& a, const std::filesys
                                    // path or the Snakefile's text changed (a reinstall, an upgrade).
                                    "--rerun-triggers", "mtime",
                                    "--config", "scenic=" + Executable().string(),
-                                   "plot=" + Installed("plot_sweep.py").string(), "python=/usr/bin/python3"};
+                                   "plot=" + Installed("plot_sweep.py").string(), "python=/usr/bin/python3",
+                                   "cache=" + a.cache};
   if (a.slurm) {
     // Snakemake submits each run with sbatch and follows it with sacct or scontrol; the aggregate
     // (a local rule) runs here.

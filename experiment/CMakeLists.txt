@@ -4,6 +4,7 @@
 add_library(scenic_experiment STATIC
   dataset.cpp
   world.cpp
+  world_cache.cpp
   run.cpp
   active_loop.cpp
   trace.cpp

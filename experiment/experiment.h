@@ -80,6 +80,10 @@ struct ExperimentOptions {
   std::uint64_t seed = 1;
   std::string scene_name;      // what summary.json calls the scene (the CLI's --scene); informational
   std::filesystem::path out = "results";
+  // The folder of the world cache (experiment/world_cache.h; the CLI's --cache, by default
+  // $XDG_CACHE_HOME/scenic or ~/.cache/scenic); empty: every run computes its world. Not a
+  // parameter of the results: summary.json says only whether the world came from it.
+  std::filesystem::path world_cache;
   void Check() const;  // throws std::invalid_argument naming the field
 };
 

@@ -94,7 +94,8 @@ ExperimentOutputs::ExperimentOutputs(const World& world, const ExperimentOptions
   summary_["ground_truth"] = {{"mesh_samples", world.mesh_samples}, {"visible_samples", world.truth.size()},
                               {"visible_fraction", world.mesh_samples ? double(world.truth.size()) / world.mesh_samples : 0.0},
                               {"viewpoints", world.truth_viewpoints},
-                              {"seconds", world.seconds}};
+                              {"seconds", world.seconds},
+                              {"cache", world.cache}};
   summary_["dataset"] = {{"poses", world.dataset.size()},
                          {"random_snapping", SnapJson(world.random_snapping, "poses")},
                          {"scaled_from_poses", options.dataset.poses},

@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "experiment/world_cache.h"
+
 namespace scenic {
 
 DatasetOptions DatasetFor(const ExperimentOptions& options) {
@@ -130,16 +132,11 @@ World::World(const TriangleMesh& m, const ExperimentOptions& options)
   d.region = options.bounds;
   camera.far = 8.0;
   CheckStartPoses(options, surface, region, d);
-  if (!options.start.empty()) {  // the start's free space first: a wrong scene fails before the dataset
-    reachable = FindReachableSpace(m, surface, options.start.front().position, d.clearance, 0.1, options.bounds);
-    CheckReachable(options, reachable, d.clearance);
-  }
-  dataset = MakeDataset(m, surface, d);
-  if (options.start.empty()) {
-    reachable = FindReachableSpace(m, surface, dataset[CentralPose(region, dataset)].position, d.clearance, 0.1, options.bounds);
-    CheckReachable(options, reachable, d.clearance);
-  }
-  ScaleDataset(m, surface, options, reachable, &d, &dataset, &random_snapping);
+  const std::string key = options.world_cache.empty() ? std::string() : WorldCacheKey(m, options);
+  const std::filesystem::path cache_file = key.empty() ? std::filesystem::path() : WorldCacheFile(options.world_cache, key);
+  const bool hit = !key.empty() && Restore(cache_file, key);
+  if (hit) CheckReachable(options, reachable, d.clearance);
+  else BuildDataset(options);
   if (!MeetsSnapTargets(random_snapping))
     std::cerr << "[experiment] warning: the dataset's snapping misses its targets (" << kSnapPositionTarget << " m, "
               << kSnapRotationTarget * 180 / M_PI << " deg); summary.json says so\n";
@@ -149,18 +146,65 @@ World::World(const TriangleMesh& m, const ExperimentOptions& options)
   visibility_options.cell_size = options.visibility_cell;
   visibility_options.camera = camera;
   visibility = ComputeSurfaceVisibility(render_scene, views, visibility_options);
-  // The samples depend on the dataset seed, not the run seed: every seed scores against one truth.
-  std::vector<Eigen::Vector3d> samples = SampleSurface(m, 400.0, d.seed);
-  if (options.bounds)
-    samples.erase(std::remove_if(samples.begin(), samples.end(), [this](const Eigen::Vector3d& p) { return !InRegion(p); }),
-                  samples.end());
-  mesh_samples = samples.size();
-  truth = VisibleSamples(render_scene, surface, views, samples, visibility_options);
+  if (!hit) {
+    // The samples depend on the dataset seed, not the run seed: every seed scores against one truth.
+    std::vector<Eigen::Vector3d> samples = SampleSurface(m, 400.0, d.seed);
+    if (options.bounds)
+      samples.erase(std::remove_if(samples.begin(), samples.end(), [this](const Eigen::Vector3d& p) { return !InRegion(p); }),
+                    samples.end());
+    mesh_samples = samples.size();
+    truth = VisibleSamples(render_scene, surface, views, samples, visibility_options);
+    cache = key.empty() ? "off" : "built";
+    if (!key.empty()) Store(cache_file, key);
+  }
   seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::cerr << "[experiment] ground truth: " << truth.size() << " of " << mesh_samples << " mesh samples visible from "
             << views.size() << " viewpoints; dataset of " << dataset.size() << " poses, random poses snap within "
             << std::setprecision(3) << random_snapping.position_median << " m / "
-            << random_snapping.rotation_median * 180 / M_PI << " deg (median); " << seconds << " s\n";
+            << random_snapping.rotation_median * 180 / M_PI << " deg (median); " << seconds << " s"
+            << (hit ? " (from the world cache)" : "") << "\n";
+}
+
+// The dataset, the reachable space (the checks on it before anything expensive) and the scaling.
+void World::BuildDataset(const ExperimentOptions& options) {
+  DatasetOptions& d = dataset_options;
+  if (!options.start.empty()) {  // the start's free space first: a wrong scene fails before the dataset
+    reachable = FindReachableSpace(mesh, surface, options.start.front().position, d.clearance, 0.1, options.bounds);
+    CheckReachable(options, reachable, d.clearance);
+  }
+  dataset = MakeDataset(mesh, surface, d);
+  if (options.start.empty()) {
+    reachable = FindReachableSpace(mesh, surface, dataset[CentralPose(region, dataset)].position, d.clearance, 0.1, options.bounds);
+    CheckReachable(options, reachable, d.clearance);
+  }
+  ScaleDataset(mesh, surface, options, reachable, &d, &dataset, &random_snapping);
+}
+
+bool World::Restore(const std::filesystem::path& file, const std::string& key) {
+  std::string why_not;
+  std::optional<WorldCacheEntry> entry = LoadWorldCache(file, key, &why_not);
+  if (!entry) {
+    if (std::filesystem::exists(file))
+      std::cerr << "[experiment] world cache: " << file.string() << " not used: " << why_not << "; computing the world again\n";
+    return false;
+  }
+  dataset = std::move(entry->dataset);
+  dataset_options.poses = entry->dataset_poses;
+  reachable = std::move(entry->reachable);
+  random_snapping = entry->random_snapping;
+  truth = std::move(entry->truth);
+  mesh_samples = entry->mesh_samples;
+  cache = "hit";
+  return true;
+}
+
+void World::Store(const std::filesystem::path& file, const std::string& key) const {
+  WorldCacheEntry entry{dataset, dataset_options.poses, reachable, random_snapping, truth, mesh_samples, truth_viewpoints};
+  try {
+    SaveWorldCache(file, key, entry);
+  } catch (const std::exception& e) {  // the cache only saves time: the run goes on without it
+    std::cerr << "[experiment] warning: the world cache was not written: " << e.what() << "\n";
+  }
 }
 
 bool World::InRegion(const Eigen::Vector3d& p) const { return Contains(region, p); }

@@ -4,6 +4,8 @@
 #pragma once
 
 #include <cmath>
+#include <filesystem>
+#include <string>
 #include <vector>
 
 #include "experiment/dataset.h"
@@ -42,6 +44,9 @@ struct World {
   SnapErrors random_snapping;           // snapping 10,000 random reachable poses
   DatasetOptions dataset_options;       // what the dataset was made with (poses after scaling)
   double seconds = 0;                   // to build all this
+  // Where the dataset and the ground truth came from (experiment/world_cache.h): "hit" (loaded
+  // from ExperimentOptions::world_cache), "built" (computed and stored there) or "off".
+  std::string cache = "off";
 
   // Every check a scene can fail is made here, before the expensive ground truth, with a message
   // naming what is wrong (std::invalid_argument): a region outside the mesh, a start pose outside
@@ -49,6 +54,11 @@ struct World {
   // space; free space that the mesh does not close (without ExperimentOptions::bounds).
   World(const TriangleMesh& mesh, const ExperimentOptions& options);
   bool InRegion(const Eigen::Vector3d& point) const;  // inside `region` (boundary included)
+
+ private:
+  void BuildDataset(const ExperimentOptions& options);
+  bool Restore(const std::filesystem::path& file, const std::string& key);  // false: not cached
+  void Store(const std::filesystem::path& file, const std::string& key) const;
 };
 
 // The dataset for the options: a ground robot's (SE(2)) at the camera height, else a flight.

@@ -52,6 +52,7 @@ scenic_test(experiment aggregate_test scenic_experiment)
 scenic_test(experiment study_test scenic_experiment)
 scenic_test(experiment house_scene_test scenic_experiment)
 scenic_test(experiment world_test scenic_experiment)
+scenic_test(experiment world_cache_test scenic_experiment)
 add_test(NAME cli/experiment_quick_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/experiment_quick_test.sh $<TARGET_FILE:scenic> ${PROJECT_SOURCE_DIR}/scripts/plot_experiment.py)
 # `scenic sweep` through Snakemake locally and on a real single-node Slurm cluster the test starts.
 add_test(NAME cli/sweep_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep_test.sh $<TARGET_FILE:scenic>)
@@ -88,3 +89,7 @@ add_test(NAME scripts/plateaus_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOU
 
 # The build itself: an include against the stage order fails to compile.
 add_test(NAME cmake/stage_order_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cmake/stage_order_test.py ${CMAKE_BINARY_DIR})
+
+# Every test's default world cache (experiment/world_cache.h) is the build's own, not the user's.
+get_property(scenic_all_tests DIRECTORY PROPERTY TESTS)
+set_property(TEST ${scenic_all_tests} APPEND PROPERTY ENVIRONMENT "XDG_CACHE_HOME=${CMAKE_BINARY_DIR}/test_cache")

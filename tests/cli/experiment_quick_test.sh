@@ -2,12 +2,14 @@
 # End-to-end test of `scenic experiment --quick`: it exits 0, writes metrics.csv with the fixed
 # leading columns and a row per planner, a summary.json naming every planner, well-formed PLY
 # files, the figure; coverage grows over the run for the scenic planner; the ground preset and a
-# JSON config run; bad options and bad configs are refused before anything is written.
+# JSON config run; bad options and bad configs are refused before anything is written; the world
+# cache gives the same results as a computed world, and a corrupt cache file is rebuilt.
 set -u
 scenic="$1"
 plot="$2"
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
+export XDG_CACHE_HOME="$dir/xdg"  # the default world cache, this test's own
 fail() { echo "FAIL: $*"; exit 1; }
 py=/usr/bin/python3
 "$scenic" experiment --quick --out "$dir/run" > "$dir/stdout" 2> "$dir/stderr" || { cat "$dir/stderr"; fail "experiment failed"; }
@@ -138,6 +140,24 @@ untimed() { cut -d, -f1-7,9 "$1" | grep "^$2,"; }
 [ "$(untimed "$dir/prm_alone/metrics.csv" prm)" = "$(untimed "$dir/prm_again/metrics.csv" prm)" ] || fail "PRM metrics differ between two runs"
 [ "$(untimed "$dir/prm_alone/metrics.csv" prm)" = "$(untimed "$run/metrics.csv" prm)" ] || fail "PRM metrics depend on the planners run before it"
 [ "$(grep '^prm,' "$dir/prm_alone/pairs.csv")" = "$(grep '^prm,' "$run/pairs.csv")" ] || fail "PRM pairs depend on the planners run before it"
+# The world cache: the first run computed the room's world and stored it, the runs after it load
+# it, and a loaded world gives the results of a computed one.
+grep -q '"cache": "built"' "$run/summary.json" || fail "the first run did not store its world"
+ls "$XDG_CACHE_HOME/scenic"/world-*.bin > /dev/null 2>&1 || fail "no world cache file in $XDG_CACHE_HOME/scenic"
+grep -q '"cache": "hit"' "$dir/prm_alone/summary.json" || fail "a later run of the same world did not load it"
+"$scenic" experiment --quick --planners scenic --cache off --out "$dir/uncached" > /dev/null 2>&1 || fail "--cache off failed"
+grep -q '"cache": "off"' "$dir/uncached/summary.json" || fail "--cache off: the summary does not say off"
+"$scenic" experiment --quick --planners scenic --out "$dir/cached" > /dev/null 2>&1 || fail "the cached run failed"
+grep -q '"cache": "hit"' "$dir/cached/summary.json" || fail "the cached run did not load the world"
+for f in pairs.csv iterations.csv ground_truth.ply dataset.ply scenic_reconstruction.ply; do
+  cmp -s "$dir/uncached/$f" "$dir/cached/$f" || fail "$f differs between a computed and a loaded world"
+done
+[ "$(untimed "$dir/uncached/metrics.csv" scenic)" = "$(untimed "$dir/cached/metrics.csv" scenic)" ] || fail "metrics differ with the cache"
+for f in "$XDG_CACHE_HOME/scenic"/world-*.bin; do printf 'not a world' > "$f"; done
+"$scenic" experiment --quick --planners scenic --out "$dir/recached" > /dev/null 2> "$dir/recached.err" || fail "run on a corrupt cache failed"
+grep -q "world cache: .* not used: corrupt" "$dir/recached.err" || fail "a corrupt cache file was not reported: $(grep cache "$dir/recached.err")"
+grep -q '"cache": "built"' "$dir/recached/summary.json" || fail "a corrupt cache file was not rebuilt"
+cmp -s "$dir/uncached/pairs.csv" "$dir/recached/pairs.csv" || fail "pairs differ after rebuilding a corrupt cache"
 # Coverage of the scenic planner: last row greater than the first.
 first=$(grep '^scenic,' "$run/metrics.csv" | head -1 | cut -d, -f3)
 last=$(grep '^scenic,' "$run/metrics.csv" | tail -1 | cut -d, -f3)

@@ -115,6 +115,9 @@ rm -rf "$WORK/local/runs/scene-gallery_seed-2"
 "$SCENIC" sweep --config "$WORK/small.json" --out "$WORK/local" --cores 2 > "$WORK/rerun.log" 2>&1 || fail "re-run failed"
 [[ "$(stamp | grep -v scene-gallery_seed-2)" == "$before_others" ]] || fail "the re-run touched other runs"
 [[ -s "$WORK/local/runs/scene-gallery_seed-2/metrics.csv" ]] || fail "the deleted run was not re-run"
+grep -q "(from the world cache)" "$WORK/local/runs/scene-gallery_seed-2/log.txt" ||
+  fail "the re-run computed its world again instead of loading the study's world cache"
+[[ "$(ls "$WORK/local/world_cache"/world-*.bin | wc -l)" == 2 ]] || fail "the study's world cache does not hold one world per scene"
 n_jobs=$(grep -cE "^rule experiment:|^localrule experiment:" "$WORK/rerun.log" || true)
 [[ "$n_jobs" == 1 ]] || { cat "$WORK/rerun.log"; fail "the re-run ran $n_jobs experiment jobs, not 1"; }
 cmp "$WORK/aggregate_before.csv" "$WORK/local/aggregate.csv" || fail "the re-run changed the aggregate (not reproducible)"
