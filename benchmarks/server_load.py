@@ -18,6 +18,7 @@ import json
 import os
 import random
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -159,13 +160,13 @@ def open_page(url):
         raise RuntimeError("--live-page needs Chromium (apt-get install chromium-headless-shell)")
     profile = tempfile.mkdtemp(prefix="scenic-load-page-")
     page = subprocess.Popen([browser, "--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-                             f"--user-data-dir={profile}", url], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                             f"--user-data-dir={profile}", url], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     page.profile = profile  # removed with the page (close_page)
     return page
 
 
 def close_page(page):
-    page.kill()
+    os.killpg(page.pid, signal.SIGKILL)  # the whole group: its GPU and renderer processes outlive a killed parent
     page.wait(30)
     shutil.rmtree(page.profile, ignore_errors=True)
 

@@ -3,13 +3,28 @@
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/OrbitControls.js';
 
+// Whether WebGL draws on the CPU (SwiftShader, llvmpipe: a headless browser, a VM, a remote
+// desktop). There, 4x multisampling is most of a frame's cost, paid on the cores a server beside
+// the browser needs (docs/viewer.md measures it).
+export function softwareWebGl() {
+  const gl = document.createElement('canvas').getContext('webgl2') ?? document.createElement('canvas').getContext('webgl');
+  if (!gl) return false;
+  const info = gl.getExtension('WEBGL_debug_renderer_info');
+  const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+  gl.getExtension('WEBGL_lose_context')?.loseContext();
+  return /swiftshader|llvmpipe|softpipe|software/i.test(name);
+}
+
 export class View {
   // `fixedSize` [w, h]: a picture of exactly that size (capture mode), whatever the window.
-  constructor(container, layersPanel, fixedSize = null) {
+  // `antialias` 'on', 'off' or 'auto' (the page's #antialias=): auto draws without multisampling
+  // on software WebGL, except for a picture (capture mode), which is drawn once.
+  constructor(container, layersPanel, fixedSize = null, antialias = 'auto') {
     this.fixedSize = fixedSize;
     this.container = container;
     this.layersPanel = layersPanel;
-    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    this.antialias = antialias === 'auto' ? fixedSize !== null || !softwareWebGl() : antialias !== 'off';
+    this.renderer = new THREE.WebGLRenderer({ antialias: this.antialias, preserveDrawingBuffer: true });
     this.renderer.setPixelRatio(1);
     container.appendChild(this.renderer.domElement);
     this.scene = new THREE.Scene();

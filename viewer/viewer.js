@@ -294,7 +294,8 @@ function fail(error) {
 async function main() {
   if (capture) document.body.classList.add('capture');
   const size = capture && params.has('size') ? params.get('size').split('x').map(Number) : null;
-  const view = new View($('view'), $('layers'), size);
+  const antialias = new URLSearchParams(location.hash.slice(1)).get('antialias') ?? 'auto';
+  const view = new View($('view'), $('layers'), size, antialias);
   window.scenicView = view;
   const manifest = await fetchJson('api/manifest');
   $('mode').textContent = manifest.mode === 'live' ? 'live' : manifest.folder ?? '';

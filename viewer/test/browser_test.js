@@ -191,8 +191,14 @@ test("live: the page's map version rises as the example client observes and plan
   assert.ok(seen.length >= 3, `the page showed versions ${seen}: it did not follow the observations`);
   for (let i = 1; i < seen.length; ++i) assert.ok(seen[i] > seen[i - 1], `versions ${seen} do not rise`);
   assert.equal(Number(last.occupied), stats.result.occupied);
+  // SwiftShader draws on the server's cores: the live view goes without multisampling there, and
+  // #antialias=on brings it back.
+  assert.equal(await page.evaluate(() => window.scenicView.antialias), false);
   assert.deepEqual(errors, []);
   await page.close();
+  const { page: sharp } = await open(`${server.url}#token=${TOKEN}&antialias=on`);
+  assert.equal(await sharp.evaluate(() => window.scenicView.antialias), true);
+  await sharp.close();
 });
 
 test('live: a malformed WebSocket message gets the protocol error and the session goes on; a wrong token is refused', async () => {
