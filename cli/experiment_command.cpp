@@ -313,7 +313,7 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
     const MetricsRow& r = rows[i];
     std::ostringstream name;
     name << r.planner;
-    if (options.gammas.size() > 1 && r.planner != "batch") name << " g=" << r.gamma;
+    if (options.gammas.size() > 1 && !IsBatch(r.planner)) name << " g=" << r.gamma;
     std::cout << std::left << std::setw(18) << name.str() << std::right << std::setw(7) << r.pairs << std::fixed
               << std::setprecision(3) << std::setw(10) << r.coverage << std::setprecision(2) << std::setw(12)
               << r.mean_error * 1000 << std::setprecision(3) << std::setw(10) << r.outlier_ratio << std::setw(9) << r.points

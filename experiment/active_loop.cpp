@@ -350,7 +350,7 @@ void RunBatch(Run* run) {
   for (const auto& [i, j] : chosen) {
     if (i != chosen[0].first) run->Move(0, d[i]);
     run->Move(0, d[j]);
-    run->Reconstruct(d[i], d[j], "batch");
+    run->Reconstruct(d[i], d[j], kBatchPlanner);
   }
   if (run->rows.empty() || run->rows.back().pairs != run->pairs) run->Measure();
 }

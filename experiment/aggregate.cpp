@@ -96,7 +96,7 @@ class SeedTable {
     std::set<double> gammas;
     for (const SeedRun& run : runs)
       for (const MetricsRow& row : run.rows)
-        if (row.planner != "batch") gammas.insert(row.gamma);
+        if (!IsBatch(row.planner)) gammas.insert(row.gamma);
     const bool sweep = gammas.size() > 1;
     for (const SeedRun& run : runs) {
       per_seed_.push_back(SeriesOf(run, sweep));
@@ -150,7 +150,7 @@ class SeedTable {
       if (planner_of_.at(label) != minuend) continue;
       for (const auto& [other, other_counts] : pair_counts_) {
         if (planner_of_.at(other) != subtrahend) continue;
-        if (minuend != "batch" && subtrahend != "batch" && gamma_of_.at(other) != gamma_of_.at(label)) continue;
+        if (!IsBatch(minuend) && !IsBatch(subtrahend) && gamma_of_.at(other) != gamma_of_.at(label)) continue;
         for (int pairs : counts) {
           if (!Complete(label, pairs) || !Complete(other, pairs)) continue;
           for (const char* metric : kMetrics) {

@@ -16,12 +16,14 @@ namespace scenic {
 std::vector<std::string> ExperimentPlannerNames() {
   std::vector<std::string> names;
   for (PlannerKind kind : AllPlannerKinds()) names.emplace_back(ToString(kind));
-  for (const char* baseline : {"batch", "nbv-direct", "random"}) names.emplace_back(baseline);
+  for (const char* baseline : {kBatchPlanner, "nbv-direct", "random"}) names.emplace_back(baseline);
   return names;
 }
 
+RunKind RunKindOf(const std::string& planner) { return planner == kBatchPlanner ? RunKind::kBatch : RunKind::kActive; }
+
 std::string RunLabel(const std::string& planner, double gamma, bool sweep) {
-  if (!sweep || planner == "batch") return planner;
+  if (!sweep || IsBatch(planner)) return planner;
   std::ostringstream label;
   label << planner << "_gamma" << gamma;
   return label.str();
@@ -112,14 +114,14 @@ std::vector<MetricsRow> RunExperiment(const TriangleMesh& scene, const Experimen
   if (world.truth.empty())
     throw std::runtime_error("the visible ground truth is empty: no dataset camera sees the scene's surface");
   const std::vector<Pose> start = options.start.empty() ? InitialPoses(world, options.agents) : options.start;
-  const bool has_batch = std::find(options.planners.begin(), options.planners.end(), "batch") != options.planners.end();
+  const bool has_batch = std::any_of(options.planners.begin(), options.planners.end(), IsBatch);
   if (has_batch) BatchPairs(world, options.batch_pairs);
   ExperimentOutputs outputs(world, options);
   bool batch_done = false;
   for (double gamma : options.gammas) {
     for (const std::string& planner : options.planners) {
-      if (planner == "batch" && batch_done) continue;  // batch does not depend on gamma
-      const bool batch = planner == "batch";
+      const bool batch = IsBatch(planner);
+      if (batch && batch_done) continue;  // batch does not depend on gamma
       Run run(world, options, planner, gamma, batch ? std::vector<Pose>{world.dataset.front()} : start);
       if (batch) {
         RunBatch(&run);

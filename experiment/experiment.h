@@ -25,9 +25,17 @@ namespace scenic {
 // NBV; random: a random reachable step).
 std::vector<std::string> ExperimentPlannerNames();
 
+// The two kinds of run a planner name makes: an active run (the agents' loop over the mission,
+// with any planner but batch) or the batch reconstruction of the dataset's route, which has no
+// agents, goals or gamma. kBatchPlanner is the batch baseline's one name.
+enum class RunKind { kActive, kBatch };
+inline constexpr const char* kBatchPlanner = "batch";
+RunKind RunKindOf(const std::string& planner);
+inline bool IsBatch(const std::string& planner) { return RunKindOf(planner) == RunKind::kBatch; }
+
 struct ExperimentOptions {
   std::string preset = "paper";  // the preset the other defaults came from (ApplyPreset)
-  std::vector<std::string> planners = {"scenic", "rrtstar", "prm", "batch"};
+  std::vector<std::string> planners = {"scenic", "rrtstar", "prm", kBatchPlanner};
   int agents = 2;
   int pairs = 150;             // stereo pairs per active run (the initial pair included)
   DatasetOptions dataset;      // the pose-dense dataset (section 4.1.1); fixed across run seeds

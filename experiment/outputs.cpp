@@ -51,7 +51,7 @@ int PairsToCoverage(const std::vector<MetricsRow>& rows, double level) {
 
 nlohmann::json RunJson(const Run& run, const ExperimentOptions& options) {
   const MetricsRow& last = run.rows.back();
-  const bool batch = run.planner == "batch";
+  const bool batch = IsBatch(run.planner);
   nlohmann::json result = {{"planner", run.planner}, {"gamma", run.gamma}, {"pairs", last.pairs},
                            {"coverage", last.coverage}, {"mean_error", last.mean_error},
                            {"outlier_ratio", last.outlier_ratio}, {"points", last.points},

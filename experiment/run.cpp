@@ -60,7 +60,7 @@ MissionOptions MissionFor(const ExperimentOptions& options, const PinholeCamera&
 
 Run::Run(const World& w, const ExperimentOptions& o, std::string name, double g, const std::vector<Pose>& start_poses)
     : world(w), options(o), planner(std::move(name)), label(RunLabel(planner, g, o.gammas.size() > 1)), gamma(g),
-      mission(MissionFor(o, w.camera, g), start_poses), target_pairs(planner == "batch" ? o.batch_pairs : o.pairs),
+      mission(MissionFor(o, w.camera, g), start_poses), target_pairs(IsBatch(planner) ? o.batch_pairs : o.pairs),
       first_covered(w.truth, o.inlier_threshold) {
   for (const Pose& p : start_poses) trajectories.push_back({p});
 }
@@ -139,8 +139,9 @@ double Run::Reconstruct(const Pose& left, const Pose& right, const char* kind) {
              << p->rotation.x() << ',' << p->rotation.y() << ',' << p->rotation.z();
   pair_log << '\n';
   KeepPairSample(result.points);
-  const int every = planner == "batch" ? std::max(options.metrics_every, options.batch_pairs / 20) : options.metrics_every;
-  if (pairs % every == 0 || pairs == target_pairs || (planner == "batch" && pairs == options.pairs)) Measure();
+  const bool batch = IsBatch(planner);
+  const int every = batch ? std::max(options.metrics_every, options.batch_pairs / 20) : options.metrics_every;
+  if (pairs % every == 0 || pairs == target_pairs || (batch && pairs == options.pairs)) Measure();
   return new_coverage;
 }
 

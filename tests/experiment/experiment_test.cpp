@@ -14,6 +14,17 @@ namespace {
 // The dataset: the requested count, every pose at least the clearance from the mesh and inside
 // the room, heights spread over the free height (not a few layers), pitch within the limit,
 // consecutive poses close together (smooth), every yaw represented.
+// Batch is the one planner name that makes a batch run; every other name an active one.
+TEST(RunKindTest, BatchIsTheOnlyBatchRunAndEveryOtherPlannerIsActive) {
+  const std::vector<std::string> names = ExperimentPlannerNames();
+  EXPECT_EQ(std::count(names.begin(), names.end(), std::string(kBatchPlanner)), 1);
+  for (const std::string& name : names)
+    EXPECT_EQ(RunKindOf(name), name == kBatchPlanner ? RunKind::kBatch : RunKind::kActive) << name;
+  EXPECT_EQ(RunKindOf("Batch"), RunKind::kActive);  // names are exact
+  EXPECT_EQ(RunLabel(kBatchPlanner, 0.3, true), "batch");  // batch has no gamma
+  EXPECT_EQ(RunLabel("scenic", 0.3, true), "scenic_gamma0.3");
+}
+
 TEST(DatasetTest, CountClearanceHeightsPitchAndSmoothness) {
   const TriangleMesh room = MakeDefaultRoom();
   const MeshSurface surface(room);
