@@ -204,105 +204,104 @@ void CheckExperimentConfig(const nlohmann::json& config, const std::string& sour
                                 ") nor a mesh file");
 }
 
-int RunExperimentCommand(const std::vector<std::string>& args) {
-  ExperimentOptions options;
-  options.world_cache = DefaultWorldCache();
-  SceneChoice scene;
-  int threads = 0;
-  std::vector<Option> table = MakeOptions(&options, &scene, &threads);
-  // First pass: the preset, --quick, --config and --help; the rest in order afterwards.
+namespace {
+
+// The command line's first pass: the preset, --quick, --config, --help and --seeds' own options;
+// every other option is kept in order, to be set after the preset and the config.
+struct CommandLine {
   std::string preset, config, seeds_text;
   int jobs = 2;
   bool quick = false, help = false, aggregate_only = false;
   std::vector<std::pair<std::string, std::string>> given;
   std::vector<std::string> child_args;  // what each --seeds process gets: all but --seeds, --jobs and --out
+  bool seed_given = false;              // --seed on the command line
+  bool seeds_given = false;             // --seeds on the command line
+};
+
+int ParseJobs(const std::string& value, const std::string& source) {
+  const int jobs = ParseInt("jobs", value);
+  if (jobs < 1 || jobs > 64) throw std::invalid_argument(source + "jobs must be in [1, 64]");
+  return jobs;
+}
+
+CommandLine ParseCommandLine(const std::vector<std::string>& args) {
+  CommandLine c;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a.rfind("--", 0) != 0) throw std::invalid_argument("unexpected argument '" + a + "'");
     const std::string name = a.substr(2);
     if (name == "aggregate-only") {
-      aggregate_only = true;
+      c.aggregate_only = true;
       continue;
     }
     if (name == "quick" || name == "help") {
-      (name == "quick" ? quick : help) = true;
-      child_args.push_back(a);
+      (name == "quick" ? c.quick : c.help) = true;
+      c.child_args.push_back(a);
       continue;
     }
     if (i + 1 >= args.size()) throw std::invalid_argument(a + " needs a value");
     const std::string& value = args[++i];
     if (name == "seeds") {
-      seeds_text = value;
+      c.seeds_text = value;
+      c.seeds_given = true;
       continue;
     }
     if (name == "jobs") {
-      jobs = ParseInt("jobs", value);
-      if (jobs < 1 || jobs > 64) throw std::invalid_argument("--jobs must be in [1, 64]");
+      c.jobs = ParseJobs(value, "--");
       continue;
     }
     if (name != "out") {
-      child_args.push_back(a);
-      child_args.push_back(value);
+      c.child_args.push_back(a);
+      c.child_args.push_back(value);
     }
-    if (name == "preset") preset = value;
-    else if (name == "config") config = value;
-    else given.emplace_back(name, value);
+    if (name == "preset") c.preset = value;
+    else if (name == "config") c.config = value;
+    else c.given.emplace_back(name, value);
+    c.seed_given |= name == "seed";
   }
-  const ConfigFile file = config.empty() ? ConfigFile{} : ParseConfig(ReadJsonFile(config), config);
-  ApplyPreset(!preset.empty() ? preset : !file.preset.empty() ? file.preset : "paper", &options);
-  if (quick || file.quick) ApplyQuick(&options);
+  return c;
+}
+
+// The preset, --quick, the config, then the command line's options (precedence in that order).
+void ApplyCommandLine(CommandLine& c, std::vector<Option>& table, ExperimentOptions* options) {
+  const ConfigFile file = c.config.empty() ? ConfigFile{} : ParseConfig(ReadJsonFile(c.config), c.config);
+  ApplyPreset(!c.preset.empty() ? c.preset : !file.preset.empty() ? file.preset : "paper", options);
+  if (c.quick || file.quick) ApplyQuick(options);
   for (const auto& [name, value] : file.entries) {
     // "seeds" and "jobs" in a config as on the command line; a --seed on the command line wins
     // (precedence), which is also how each --seeds process runs its one seed.
     if (name == "seeds") {
-      if (seeds_text.empty()) seeds_text = value;
+      if (c.seeds_text.empty()) c.seeds_text = value;
     } else if (name == "jobs") {
-      jobs = ParseInt("jobs", value);
-      if (jobs < 1 || jobs > 64) throw std::invalid_argument(config + ": jobs must be in [1, 64]");
+      c.jobs = ParseJobs(value, c.config + ": ");
     } else {
       Set(table, name, value);
     }
   }
-  bool seed_on_command_line = false;
-  for (const auto& [name, value] : given) seed_on_command_line |= name == "seed";
-  if (seed_on_command_line && !seeds_text.empty() &&
-      std::find(args.begin(), args.end(), "--seeds") == args.end())
-    seeds_text.clear();  // the config's seeds yield to the command line's one seed
-  for (const auto& [name, value] : given) Set(table, name, value);
-  if (help) {
-    std::cout << "usage: scenic experiment [--preset paper|ground] [--quick] [--config FILE.json] [options]\n"
-                 "  --preset NAME        paper (section 4.1.1, default) or ground (section 5)\n"
-                 "  --quick              a small run (under a minute) for tests\n"
-                 "  --config FILE        JSON object of options, e.g. {\"pairs\": 50, \"gamma\": [0, 0.7]}; it may hold\n"
-                 "                       \"preset\" and \"quick\": true as well\n"
-                 "  --seeds LIST         run each seed (1-5, or 1,3,7) as its own process into DIR/seed<k>/, then\n"
-                 "                       write DIR/aggregate.csv and aggregate.json (mean, 95 % CI, paired differences)\n"
-                 "  --jobs N             --seeds processes at a time (2)\n"
-                 "  --aggregate-only     with --seeds: aggregate the seed folders already in --out, run nothing\n"
-                 "options (current values, after the preset, --quick and the config):\n";
-    for (const Option& o : table)
-      std::cout << "  --" << std::left << std::setw(20) << (o.name + " " + o.argument) << " " << o.help << " ("
-                << o.current() << ")\n";
-    std::cout << "Writes metrics.csv, summary.json and PLY files to --out; scripts/plot_experiment.py DIR draws\n"
-                 "the figures (scripts/run does both).\n";
-    return 0;
-  }
-  options.Check();
-  if (aggregate_only && seeds_text.empty()) throw std::invalid_argument("--aggregate-only needs --seeds");
-  if (!seeds_text.empty()) {
-    if (seed_on_command_line) throw std::invalid_argument("--seed and --seeds exclude each other");
-    return RunSeeds(child_args, ParseSeeds(seeds_text), jobs, options.out, aggregate_only);
-  }
-  const TriangleMesh mesh = IsBuiltInScene(scene.name) ? MakeBuiltInScene(scene.name) : LoadMesh(scene.name, scene.mesh);
-  std::optional<tbb::global_control> thread_limit;
-  if (threads > 0) {  // TBB (ray casting, metrics) and OpenCV (image matching) alike
-    thread_limit.emplace(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
-    cv::setNumThreads(threads);
-  }
-  options.scene_name = scene.name;
-  const std::vector<MetricsRow> rows = RunExperiment(mesh, options);
-  if (const std::optional<std::uint64_t> house = HouseSceneSeed(scene.name))  // which room is where
-    WriteFileAtomically(options.out / "house_plan.json", HousePlanToJson(MakeHousePlan(*house)).dump(1) + "\n");
+  if (c.seed_given && !c.seeds_given) c.seeds_text.clear();  // the config's seeds yield to the command line's one seed
+  for (const auto& [name, value] : c.given) Set(table, name, value);
+}
+
+void PrintHelp(const std::vector<Option>& table) {
+  std::cout << "usage: scenic experiment [--preset paper|ground] [--quick] [--config FILE.json] [options]\n"
+               "  --preset NAME        paper (section 4.1.1, default) or ground (section 5)\n"
+               "  --quick              a small run (under a minute) for tests\n"
+               "  --config FILE        JSON object of options, e.g. {\"pairs\": 50, \"gamma\": [0, 0.7]}; it may hold\n"
+               "                       \"preset\" and \"quick\": true as well\n"
+               "  --seeds LIST         run each seed (1-5, or 1,3,7) as its own process into DIR/seed<k>/, then\n"
+               "                       write DIR/aggregate.csv and aggregate.json (mean, 95 % CI, paired differences)\n"
+               "  --jobs N             --seeds processes at a time (2)\n"
+               "  --aggregate-only     with --seeds: aggregate the seed folders already in --out, run nothing\n"
+               "options (current values, after the preset, --quick and the config):\n";
+  for (const Option& o : table)
+    std::cout << "  --" << std::left << std::setw(20) << (o.name + " " + o.argument) << " " << o.help << " ("
+              << o.current() << ")\n";
+  std::cout << "Writes metrics.csv, summary.json and PLY files to --out; scripts/plot_experiment.py DIR draws\n"
+               "the figures (scripts/run does both).\n";
+}
+
+// Each run's last row, as a table on stdout.
+void PrintResults(const std::vector<MetricsRow>& rows, const ExperimentOptions& options) {
   std::cout << std::left << std::setw(18) << "planner" << std::right << std::setw(7) << "pairs" << std::setw(10)
             << "coverage" << std::setw(12) << "mean_err_mm" << std::setw(10) << "outliers" << std::setw(9) << "points"
             << std::setw(9) << "path_m" << std::setw(9) << "seconds" << "\n";
@@ -320,7 +319,45 @@ int RunExperimentCommand(const std::vector<std::string>& args) {
               << std::setprecision(1) << std::setw(9) << r.path_length << std::setw(9) << r.seconds << "\n";
   }
   std::cout << "results in " << options.out.string() << " (metrics.csv, summary.json, *.ply)\n";
+}
+
+// One experiment in this process, on `threads` worker threads (0: all).
+int RunOne(ExperimentOptions& options, const SceneChoice& scene, int threads) {
+  const TriangleMesh mesh = IsBuiltInScene(scene.name) ? MakeBuiltInScene(scene.name) : LoadMesh(scene.name, scene.mesh);
+  std::optional<tbb::global_control> thread_limit;
+  if (threads > 0) {  // TBB (ray casting, metrics) and OpenCV (image matching) alike
+    thread_limit.emplace(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+    cv::setNumThreads(threads);
+  }
+  options.scene_name = scene.name;
+  const std::vector<MetricsRow> rows = RunExperiment(mesh, options);
+  if (const std::optional<std::uint64_t> house = HouseSceneSeed(scene.name))  // which room is where
+    WriteFileAtomically(options.out / "house_plan.json", HousePlanToJson(MakeHousePlan(*house)).dump(1) + "\n");
+  PrintResults(rows, options);
   return 0;
+}
+
+}  // namespace
+
+int RunExperimentCommand(const std::vector<std::string>& args) {
+  ExperimentOptions options;
+  options.world_cache = DefaultWorldCache();
+  SceneChoice scene;
+  int threads = 0;
+  std::vector<Option> table = MakeOptions(&options, &scene, &threads);
+  CommandLine c = ParseCommandLine(args);
+  ApplyCommandLine(c, table, &options);
+  if (c.help) {
+    PrintHelp(table);
+    return 0;
+  }
+  options.Check();
+  if (c.aggregate_only && c.seeds_text.empty()) throw std::invalid_argument("--aggregate-only needs --seeds");
+  if (!c.seeds_text.empty()) {
+    if (c.seed_given) throw std::invalid_argument("--seed and --seeds exclude each other");
+    return RunSeeds(c.child_args, ParseSeeds(c.seeds_text), c.jobs, options.out, c.aggregate_only);
+  }
+  return RunOne(options, scene, threads);
 }
 
 }  // namespace scenic::cli

@@ -81,31 +81,35 @@ std::function<std::string()> ShowOnOff(const bool* field) {
   return [field]() { return std::string(*field ? "on" : "off"); };
 }
 
-}  // namespace
+// Setters and current values of the table's plain fields.
+std::function<void(const std::string&)> Number(double* field) {
+  return [field](const std::string& v) { *field = ParseNumber("value", v); };
+}
+std::function<void(const std::string&)> Integer(int* field) {
+  return [field](const std::string& v) { *field = ParseInt("value", v); };
+}
+template <typename T>
+std::function<std::string()> Show(T* field) {
+  return [field]() { std::ostringstream s; s << *field; return s.str(); };
+}
+std::function<void(const std::string&)> Space(StateSpace* field) {
+  return [field](const std::string& v) { *field = StateSpaceFromString(v); };
+}
+std::function<std::string()> ShowSpace(StateSpace* field) {
+  return [field]() { return std::string(ToString(*field)); };
+}
 
-std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* threads) {
-  auto number = [](double* field) {
-    return [field](const std::string& v) { *field = ParseNumber("value", v); };
-  };
-  auto integer = [](int* field) {
-    return [field](const std::string& v) { *field = ParseInt("value", v); };
-  };
-  auto show = [](auto* field) {
-    return [field]() { std::ostringstream s; s << *field; return s.str(); };
-  };
-  auto space = [](StateSpace* field) {
-    return [field](const std::string& v) { *field = StateSpaceFromString(v); };
-  };
-  auto show_space = [](StateSpace* field) { return [field]() { return std::string(ToString(*field)); }; };
+// The run's planners and pairs, the dataset and the world.
+std::vector<Option> RunAndWorldOptions(ExperimentOptions* o) {
   return {
       {"planners", "LIST", "comma-separated of " + JoinText(ExperimentPlannerNames()),
        [o](const std::string& v) { o->planners = Split(v); },
        [o]() { return JoinText(o->planners); }},
-      {"pairs", "N", "stereo pairs per active planner", integer(&o->pairs), show(&o->pairs)},
-      {"agents", "N", "cameras (2 in the paper)", integer(&o->agents), show(&o->agents)},
-      {"batch-pairs", "N", "pairs of the batch baseline", integer(&o->batch_pairs), show(&o->batch_pairs)},
-      {"dataset-poses", "N", "poses of the dense dataset (evenly spaced along its route)", integer(&o->dataset.poses), show(&o->dataset.poses)},
-      {"dataset-sweeps", "N", "passes of the dataset route over the whole scene", integer(&o->dataset.sweeps), show(&o->dataset.sweeps)},
+      {"pairs", "N", "stereo pairs per active planner", Integer(&o->pairs), Show(&o->pairs)},
+      {"agents", "N", "cameras (2 in the paper)", Integer(&o->agents), Show(&o->agents)},
+      {"batch-pairs", "N", "pairs of the batch baseline", Integer(&o->batch_pairs), Show(&o->batch_pairs)},
+      {"dataset-poses", "N", "poses of the dense dataset (evenly spaced along its route)", Integer(&o->dataset.poses), Show(&o->dataset.poses)},
+      {"dataset-sweeps", "N", "passes of the dataset route over the whole scene", Integer(&o->dataset.sweeps), Show(&o->dataset.sweeps)},
       {"dataset-scaling", "on|off", "grow the dataset until random poses snap within 0.12 m / 20 deg (median)",
        SetOnOff(&o->dataset_scaling), ShowOnOff(&o->dataset_scaling)},
       {"bounds", "X0,Y0,Z0,X1,Y1,Z1", "the region to reconstruct and explore, metres in the scene's frame after --up (default: the mesh's box)",
@@ -125,16 +129,22 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
          }
          return ShowNumbers(v, 4);
        }},
-      {"snap-rotation-weight", "W", "metres per radian of the snap metric", number(&o->snap_rotation_weight), show(&o->snap_rotation_weight)},
-      {"visibility-cell", "M", "cell size of the visible surface (metres)", number(&o->visibility_cell), show(&o->visibility_cell)},
+      {"snap-rotation-weight", "W", "metres per radian of the snap metric", Number(&o->snap_rotation_weight), Show(&o->snap_rotation_weight)},
+      {"visibility-cell", "M", "cell size of the visible surface (metres)", Number(&o->visibility_cell), Show(&o->visibility_cell)},
       {"poses", "dataset|free", "snap planned poses to the dataset, or not",
        [o](const std::string& v) {
          if (v != "dataset" && v != "free") throw std::invalid_argument("must be dataset or free");
          o->snap_to_dataset = v == "dataset";
        },
        [o]() { return std::string(o->snap_to_dataset ? "dataset" : "free"); }},
-      {"particles", "N", "SMC particles per agent", integer(&o->particles), show(&o->particles)},
-      {"voxel-size", "M", "the map's voxel edge, metres", number(&o->resolution), show(&o->resolution)},
+  };
+}
+
+// The mission: the SMC goal, the costs, the planners, the sensor, the outputs' sampling.
+std::vector<Option> MissionOptionsOf(ExperimentOptions* o) {
+  return {
+      {"particles", "N", "SMC particles per agent", Integer(&o->particles), Show(&o->particles)},
+      {"voxel-size", "M", "the map's voxel edge, metres", Number(&o->resolution), Show(&o->resolution)},
       {"gamma", "G[,G...]", "NBV cost of unobserved rays; a list runs the figure-7 sweep",
        [o](const std::string& v) {
          o->gammas.clear();
@@ -142,22 +152,22 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
        },
        [o]() { return Join(o->gammas); }},
       {"lambda-unit", "U", "unit of lambda in eq. 2, m^2 (1: covariances in m^2, the paper's literal reading; 0: the squared voxel size)",
-       number(&o->lambda_unit), show(&o->lambda_unit)},
+       Number(&o->lambda_unit), Show(&o->lambda_unit)},
       {"min-covisible", "S", "least share of a collaborative mover's view its partner must be predicted to see (0: no check)",
-       number(&o->min_covisible_share), show(&o->min_covisible_share)},
+       Number(&o->min_covisible_share), Show(&o->min_covisible_share)},
       {"look-through", "M", "depth (m) before which the NBV cost's rays look through unobserved space (0: the first non-empty voxel)",
-       number(&o->look_through), show(&o->look_through)},
+       Number(&o->look_through), Show(&o->look_through)},
       {"never-sit", "on|off", "exclude a goal the agent has reached or sat at for more than 3 iterations, and estimate it again",
        SetOnOff(&o->never_sit), ShowOnOff(&o->never_sit)},
-      {"alpha", "A", "stereo baseline ratio of eq. 5", number(&o->alpha), show(&o->alpha)},
-      {"weight-baseline", "W", "sigma_1 of eq. 9", number(&o->weight_baseline), show(&o->weight_baseline)},
-      {"weight-vergence", "W", "sigma_2 of eq. 9", number(&o->weight_vergence), show(&o->weight_vergence)},
-      {"weight-intersection", "W", "sigma_3 of eq. 9", number(&o->weight_intersection), show(&o->weight_intersection)},
-      {"inlier-threshold", "D", "d_i of the metrics, metres", number(&o->inlier_threshold), show(&o->inlier_threshold)},
-      {"goal-space", "yaw|se2|se3", "state space of the SMC particles", space(&o->goal_space), show_space(&o->goal_space)},
-      {"plan-space", "yaw|se2|se3", "state space of the planners", space(&o->plan_space), show_space(&o->plan_space)},
-      {"camera-height", "H", "SE(2): fixed camera height, metres", number(&o->camera_height), show(&o->camera_height)},
-      {"step", "S", "planner step Delta_q, metres", number(&o->step), show(&o->step)},
+      {"alpha", "A", "stereo baseline ratio of eq. 5", Number(&o->alpha), Show(&o->alpha)},
+      {"weight-baseline", "W", "sigma_1 of eq. 9", Number(&o->weight_baseline), Show(&o->weight_baseline)},
+      {"weight-vergence", "W", "sigma_2 of eq. 9", Number(&o->weight_vergence), Show(&o->weight_vergence)},
+      {"weight-intersection", "W", "sigma_3 of eq. 9", Number(&o->weight_intersection), Show(&o->weight_intersection)},
+      {"inlier-threshold", "D", "d_i of the metrics, metres", Number(&o->inlier_threshold), Show(&o->inlier_threshold)},
+      {"goal-space", "yaw|se2|se3", "state space of the SMC particles", Space(&o->goal_space), ShowSpace(&o->goal_space)},
+      {"plan-space", "yaw|se2|se3", "state space of the planners", Space(&o->plan_space), ShowSpace(&o->plan_space)},
+      {"camera-height", "H", "SE(2): fixed camera height, metres", Number(&o->camera_height), Show(&o->camera_height)},
+      {"step", "S", "planner step Delta_q, metres", Number(&o->step), Show(&o->step)},
       {"gain", "NAME", "the SMC goal's view cost: " + ViewGainNames(),
        [o](const std::string& v) {
          const std::optional<ViewGain> gain = ParseViewGain(v);
@@ -165,13 +175,13 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
          o->gain = *gain;
        },
        [o]() { return std::string(ToString(o->gain)); }},
-      {"robot-radius", "R", "radius of each agent's body (navigability, cleared space), metres", number(&o->robot_radius),
-       show(&o->robot_radius)},
-      {"max-angle-step", "R", "largest rotation of one executed move, radians", number(&o->max_angle_step), show(&o->max_angle_step)},
-      {"plan-iterations", "N", "work budget of each planning call (the same seed gives the same run)", integer(&o->plan_iterations), show(&o->plan_iterations)},
-      {"baseline-rounds", "N", "RRT* and PRM: rounds of --plan-iterations while no path reaches the goal", integer(&o->baseline_budget_rounds),
-       show(&o->baseline_budget_rounds)},
-      {"plan-seconds", "T", "safety cap on each planning call (a capped call is machine-dependent)", number(&o->plan_seconds), show(&o->plan_seconds)},
+      {"robot-radius", "R", "radius of each agent's body (navigability, cleared space), metres", Number(&o->robot_radius),
+       Show(&o->robot_radius)},
+      {"max-angle-step", "R", "largest rotation of one executed move, radians", Number(&o->max_angle_step), Show(&o->max_angle_step)},
+      {"plan-iterations", "N", "work budget of each planning call (the same seed gives the same run)", Integer(&o->plan_iterations), Show(&o->plan_iterations)},
+      {"baseline-rounds", "N", "RRT* and PRM: rounds of --plan-iterations while no path reaches the goal", Integer(&o->baseline_budget_rounds),
+       Show(&o->baseline_budget_rounds)},
+      {"plan-seconds", "T", "safety cap on each planning call (a capped call is machine-dependent)", Number(&o->plan_seconds), Show(&o->plan_seconds)},
       {"sensor", "images|synthetic", "render and match, or the synthetic sensor",
        [o](const std::string& v) {
          if (v != "images" && v != "synthetic") throw std::invalid_argument("must be images or synthetic");
@@ -181,8 +191,8 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
       {"map-depths", "on|off", "the stereo disparity range from the map's depth in view, where it is known",
        SetOnOff(&o->map_depths), ShowOnOff(&o->map_depths)},
       {"feature-families", "N", "sweeping directions the plane sweep may take from the pair's sparse features (0: none)",
-       integer(&o->feature_families), show(&o->feature_families)},
-      {"metrics-every", "N", "pairs between metric rows", integer(&o->metrics_every), show(&o->metrics_every)},
+       Integer(&o->feature_families), Show(&o->feature_families)},
+      {"metrics-every", "N", "pairs between metric rows", Integer(&o->metrics_every), Show(&o->metrics_every)},
       {"particle-snapshots", "K[,K...]", "iterations whose particle sets are written as PLY",
        [o](const std::string& v) {
          o->particle_snapshots.clear();
@@ -193,9 +203,15 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
          for (int k : o->particle_snapshots) items.push_back(std::to_string(k));
          return JoinText(items);
        }},
+  };
+}
+
+// The scene and this process: threads, seed, output folder, world cache.
+std::vector<Option> SceneAndProcessOptions(ExperimentOptions* o, SceneChoice* scene, int* threads) {
+  return {
       {"scene", "NAME|MESH", "built-in scene (room, gallery, house, house:SEED) or an OBJ/PLY/OFF file (metres)",
        [scene](const std::string& v) { scene->name = v; }, [scene]() { return scene->name; }},
-      {"scale", "S", "scale of a --scene mesh", number(&scene->mesh.scale), show(&scene->mesh.scale)},
+      {"scale", "S", "scale of a --scene mesh", Number(&scene->mesh.scale), Show(&scene->mesh.scale)},
       {"up", "y|z", "up axis of a --scene mesh",
        [scene](const std::string& v) { scene->mesh.up = v.size() == 1 ? v[0] : '?'; },
        [scene]() { return std::string(1, scene->mesh.up); }},
@@ -204,8 +220,8 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
          *threads = ParseInt("threads", v);
          if (*threads < 0 || *threads > 1024) throw std::invalid_argument("must be in [0, 1024]");
        },
-       show(threads)},
-      {"seed", "S", "random seed", [o](const std::string& v) { o->seed = std::uint64_t(ParseInt("seed", v)); }, show(&o->seed)},
+       Show(threads)},
+      {"seed", "S", "random seed", [o](const std::string& v) { o->seed = std::uint64_t(ParseInt("seed", v)); }, Show(&o->seed)},
       {"out", "DIR", "output directory", [o](const std::string& v) { o->out = v; }, [o]() { return o->out.string(); }},
       {"cache", "DIR|off", "the world cache: dataset and ground truth kept per scene and options, reused by later runs",
        [o](const std::string& v) {
@@ -213,7 +229,17 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
          o->world_cache = v == "off" ? std::filesystem::path() : std::filesystem::path(v);
        },
        [o]() { return o->world_cache.empty() ? std::string("off") : o->world_cache.string(); }},
+
   };
+}
+
+}  // namespace
+
+std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* threads) {
+  std::vector<Option> table = RunAndWorldOptions(o);
+  for (const std::vector<Option>& group : {MissionOptionsOf(o), SceneAndProcessOptions(o, scene, threads)})
+    table.insert(table.end(), group.begin(), group.end());
+  return table;
 }
 
 void ApplyQuick(ExperimentOptions* o) {
