@@ -56,7 +56,7 @@ struct ExperimentOptions {
   double snap_rotation_weight = 0.2;
   int batch_pairs = 1000;      // the batch baseline: consecutive dataset pairs, subsampled
   double resolution = MissionOptions{}.resolution;  // the map's voxel edge (m)
-  int particles = 1000;        // SMC particles per agent
+  int particles = MissionOptions{}.particles;  // SMC particles per agent
   ViewGain gain = ViewGain::kPaper;  // the SMC goal's view cost (--gain paper|unobserved|entropy|rear-side)
   std::vector<double> gammas = {0.7};  // NBV cost of unobserved rays; several values = the figure-7 sweep
   double lambda_unit = MissionOptions{}.lambda_unit;  // the unit of lambda in eq. 2, m^2 (0: squared voxel)
@@ -70,12 +70,12 @@ struct ExperimentOptions {
   StateSpace goal_space = StateSpace::kYaw;   // SMC particles
   StateSpace plan_space = StateSpace::kSe3;   // planner trees and OMPL
   double camera_height = 1.0;  // SE(2): the fixed camera height (the dataset is flown at it)
-  double step = 0.3;           // Delta_q of the planners and of the execution rule (m)
-  double robot_radius = 0.2;   // the agents' bodies: navigability and the space cleared around them (m)
-  double max_angle_step = 0.5; // the execution rule's largest rotation per move (rad)
+  double step = MissionOptions{}.step;  // Delta_q of the planners and of the execution rule (m)
+  double robot_radius = MissionOptions{}.robot_radius;  // the agents' bodies: navigability and the space cleared around them (m)
+  double max_angle_step = MissionOptions{}.max_angle_step;  // the execution rule's largest rotation per move (rad)
   int baseline_budget_rounds = MissionOptions{}.baseline_budget_rounds;  // RRT*, PRM: rounds of plan_iterations until a path
-  int plan_iterations = 1500;  // work budget of each planning call (tree iterations; PRM: termination checks)
-  double plan_seconds = 30;    // a safety cap only: a call that hits it makes the run machine-dependent (counted in summary.json)
+  int plan_iterations = MissionOptions{}.plan_iterations;  // work budget of each planning call (tree iterations; PRM: termination checks)
+  double plan_seconds = MissionOptions{}.plan_seconds;  // a safety cap only: a call that hits it makes the run machine-dependent (counted in summary.json)
   bool synthetic_sensor = false;   // skip rendering and matching (fast sweeps)
   // The rectified stereo path searches the disparities of the depths the map already holds in the
   // left view (Mission::KnownDepths) instead of the camera's whole [near, far] (issue 13).

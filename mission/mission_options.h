@@ -49,14 +49,14 @@ struct MissionOptions {
   StateSpace goal_space = StateSpace::kYaw;  // SMC particles
   StateSpace plan_space = StateSpace::kSe3;  // planners and the execution rule
   double se2_height = 1.0;      // SE(2): the fixed camera height (m)
-  int particles = 1000;         // SMC particles per agent
-  double robot_radius = 0.2;    // navigability, and the body cleared around each agent (m)
+  int particles = SmcOptions{}.particles;  // SMC particles per agent
+  double robot_radius = NavigabilityOptions{}.robot_radius;  // navigability, and the body cleared around each agent (m)
   // The region the agents stay in (NavigabilityOptions::region: particles, trees and paths).
   // Default: anywhere in the map.
   std::optional<AlignedBox> region;
-  double step = 0.3;            // Delta_q of the planners, their goal tolerance and the execution rule (m)
-  double max_angle_step = 0.5;  // the execution rule's and the scenic planner's largest rotation (rad)
-  int plan_iterations = 1500;   // work budget of each planning call (the same seed gives the same path)
+  double step = ExecutionRule{}.step;  // Delta_q of the planners, their goal tolerance and the execution rule (m)
+  double max_angle_step = ExecutionRule{}.max_angle_step;  // the execution rule's and the scenic planner's largest rotation (rad)
+  int plan_iterations = PlanRequest{}.max_iterations;  // work budget of each planning call (the same seed gives the same path)
   // RRT* and PRM: rounds of that budget while no path reaches the goal (OmplPlannerOptions::
   // budget_rounds). The goal is in the reachable set the SMC drew it from, so a path exists.
   int baseline_budget_rounds = 1;

@@ -17,6 +17,7 @@
 #include "geometry/voxel_map.h"
 #include "planning/planner.h"
 #include "planning/state_space.h"
+#include "planning/execution.h"
 
 namespace scenic {
 class DenseStateGrid;
@@ -42,7 +43,7 @@ struct FrontierOptions {
   PinholeCamera camera;
   StateSpaceOptions state_space;
   NavigabilityOptions navigability;
-  double range = 0.3;               // RRT*'s range (Delta_q)
+  double range = ExecutionRule{}.step;  // RRT*'s range (Delta_q)
   std::uint64_t seed = 1;
   void Check() const;
 };

@@ -9,6 +9,7 @@
 #include "geometry/voxel_map.h"
 #include "planning/planner.h"
 #include "planning/state_space.h"
+#include "planning/execution.h"
 
 namespace scenic {
 
@@ -16,7 +17,7 @@ struct OmplPlannerOptions {
   enum class Algorithm { kRrtStar, kPrm };
   Algorithm algorithm = Algorithm::kRrtStar;
   bool stop_at_first_solution = true;  // else plan until the time / iteration budget
-  double range = 0.3;                  // RRT*: the longest extension (OMPL's "range"), metres
+  double range = ExecutionRule{}.step;  // RRT*: the longest extension (OMPL's "range", Delta_q), metres
   double rotation_weight = 0.2;        // weight of the yaw (SO(2)) or rotation component of distances
   StateSpaceOptions state_space;
   NavigabilityOptions navigability;

@@ -6,14 +6,17 @@
 #include <vector>
 
 #include "geometry/types.h"
+#include "planning/execution.h"
 
 namespace scenic {
 
 struct PlanRequest {
   Pose start;
   Pose goal;
-  double goal_tolerance = 0.3;  // the goal is reached within this PoseDistance (the Delta_q of Algorithm 1)
-  int max_iterations = 5000;    // planner iterations (tree extensions / roadmap growth rounds)
+  double goal_tolerance = ExecutionRule{}.step;  // the goal is reached within this PoseDistance (the Delta_q of Algorithm 1)
+  // Planner iterations (tree extensions / roadmap growth rounds): the work budget every caller
+  // defaults to (MissionOptions::plan_iterations reads it here).
+  int max_iterations = 1500;
   double time_budget = 1.0;     // seconds of wall time
 };
 

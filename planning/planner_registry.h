@@ -17,6 +17,7 @@
 #include "planning/scenic_planner.h"
 #include "planning/state_space.h"
 #include "planning/stereo_cost.h"
+#include "planning/execution.h"
 
 namespace scenic {
 
@@ -44,8 +45,8 @@ std::string PlannerKindNames(const char* separator = ", ");
 struct PlannerSettings {
   StateSpaceOptions state_space;
   NavigabilityOptions navigability;
-  double step = 0.3;            // Delta_q (m): the scenic step, RRT*'s range
-  double max_angle_step = 0.5;  // rad (scenic)
+  double step = ExecutionRule{}.step;                      // Delta_q (m): the scenic step, RRT*'s range
+  double max_angle_step = ExecutionRule{}.max_angle_step;  // rad (scenic)
   StereoCostOptions stereo;     // eq. 9 (scenic)
   TreeMode mode = TreeMode::kSfm;
   Pose other_agent;             // kCollaborative

@@ -13,6 +13,7 @@
 #include "planning/planner.h"
 #include "planning/state_space.h"
 #include "planning/stereo_cost.h"
+#include "planning/execution.h"
 
 namespace scenic {
 
@@ -24,8 +25,8 @@ enum class TreeMode {
 struct ScenicPlannerOptions {
   TreeMode mode = TreeMode::kSfm;
   Pose other_agent;              // kCollaborative: the other agent's last known pose
-  double step = 0.3;             // Delta_q: the largest position step of an extension (m)
-  double max_angle_step = 0.5;   // the largest rotation of an extension (rad)
+  double step = ExecutionRule{}.step;                      // Delta_q: the largest position step of an extension (m)
+  double max_angle_step = ExecutionRule{}.max_angle_step;  // the largest rotation of an extension (rad)
   double rotation_weight = 0.2;  // metres per radian in PoseDistance (eq. 10's |q_new - q_near|)
   double goal_bias = 0.1;        // probability of sampling the goal instead of the particle set
   double rewire_factor = 1.0;    // gamma of the shrinking rewire radius (below)

@@ -17,7 +17,7 @@
 namespace scenic {
 
 struct SmcOptions {
-  int particles = 2000;
+  int particles = 1000;  // per agent: MissionOptions and the experiment read this default
   // Resampling in three parts (section 3.2.1); the uniform part I_u is what remains.
   double keep_best_fraction = 0.05;   // I_p: the best particles, kept as they are
   double resample_fraction = 0.75;    // I_q: drawn by weight, then moved by gaussian noise

@@ -53,6 +53,7 @@ scenic_test(experiment study_test scenic_experiment)
 scenic_test(experiment house_scene_test scenic_experiment)
 scenic_test(experiment world_test scenic_experiment)
 scenic_test(experiment world_cache_test scenic_experiment)
+scenic_test(experiment defaults_test scenic_experiment)
 add_test(NAME cli/experiment_quick_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/experiment_quick_test.sh $<TARGET_FILE:scenic> ${PROJECT_SOURCE_DIR}/scripts/plot_experiment.py)
 # `scenic sweep` through Snakemake locally and on a real single-node Slurm cluster the test starts.
 add_test(NAME cli/sweep_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sweep_test.sh $<TARGET_FILE:scenic>)
