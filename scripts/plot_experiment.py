@@ -24,7 +24,8 @@ PANELS = [("coverage", "coverage (fraction of visible ground truth)", 1.0),
           ("mean_error", "mean error of inliers (mm)", 1000.0),
           ("outlier_ratio", "outlier ratio (fraction of points)", 1.0)]
 COLOURS = {"scenic": "tab:red", "rrtstar": "tab:blue", "prm": "tab:green", "batch": "tab:gray",
-           "nbv-direct": "tab:orange", "random": "tab:purple"}
+           "nbv-direct": "tab:orange", "random": "tab:purple", "rhnbv": "tab:brown", "frontier": "tab:cyan"}
+assert len(set(COLOURS.values())) == len(COLOURS), "every planner its own colour"
 
 
 def read_runs(path):
