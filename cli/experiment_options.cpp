@@ -159,6 +159,8 @@ std::vector<Option> MissionOptionsOf(ExperimentOptions* o) {
        Number(&o->look_through), Show(&o->look_through)},
       {"never-sit", "on|off", "exclude a goal the agent has reached or sat at for more than 3 iterations, and estimate it again",
        SetOnOff(&o->never_sit), ShowOnOff(&o->never_sit)},
+      {"nearest-tie", "on|off", "of SMC goals of equal cost, the one nearest the agent (off: the first in the particle set)",
+       SetOnOff(&o->nearest_tie), ShowOnOff(&o->nearest_tie)},
       {"alpha", "A", "stereo baseline ratio of eq. 5", Number(&o->alpha), Show(&o->alpha)},
       {"weight-baseline", "W", "sigma_1 of eq. 9", Number(&o->weight_baseline), Show(&o->weight_baseline)},
       {"weight-vergence", "W", "sigma_2 of eq. 9", Number(&o->weight_vergence), Show(&o->weight_vergence)},

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include <tbb/parallel_for.h>
+#include "geometry/option_check.h"
 
 namespace scenic {
 namespace {
@@ -54,20 +55,21 @@ std::vector<RoutePoint> RouteWaypoints(const AlignedBox& box, const DatasetOptio
 }  // namespace
 
 void DatasetOptions::Check() const {
-  auto positive = [](double v, const char* name) {
-    if (!(v > 0) || !std::isfinite(v)) throw std::invalid_argument(std::string("DatasetOptions.") + name + " must be positive");
+  const OptionCheckFailure fail("DatasetOptions");
+  auto positive = [&](double v, const char* name) {
+    if (!(v > 0) || !std::isfinite(v)) fail(name, v, "must be finite and positive");
   };
-  if (poses < 2) throw std::invalid_argument("DatasetOptions.poses must be >= 2");
-  if (sweeps < 1) throw std::invalid_argument("DatasetOptions.sweeps must be >= 1");
+  if (poses < 2) fail("poses", poses, "must be >= 2");
+  if (sweeps < 1) fail("sweeps", sweeps, "must be >= 1");
   positive(clearance, "clearance");
   positive(lane_spacing, "lane_spacing");
   positive(yaw_period, "yaw_period");
   positive(height_period, "height_period");
   positive(pitch_period, "pitch_period");
-  if (!(max_pitch >= 0 && max_pitch < M_PI / 2)) throw std::invalid_argument("DatasetOptions.max_pitch must be in [0, pi/2)");
-  if (!std::isfinite(height)) throw std::invalid_argument("DatasetOptions.height must be finite");
+  if (!(max_pitch >= 0 && max_pitch < M_PI / 2)) fail("max_pitch", max_pitch, "must be in [0, pi/2)");
+  if (!std::isfinite(height)) fail("height", height, "must be finite");
   if (region && !(region->min.allFinite() && region->max.allFinite() && (region->min.array() < region->max.array()).all()))
-    throw std::invalid_argument("DatasetOptions.region must be finite with min < max on every axis");
+    fail("region", BoxText(*region), "must be finite with min < max on every axis");
 }
 
 AlignedBox SceneRegion(const TriangleMesh& scene, const std::optional<AlignedBox>& region) {

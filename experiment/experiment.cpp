@@ -9,6 +9,7 @@
 #include "experiment/outputs.h"
 #include "experiment/run.h"
 #include "experiment/world.h"
+#include "geometry/option_check.h"
 #include "planning/planner_registry.h"
 
 namespace scenic {
@@ -30,53 +31,48 @@ std::string RunLabel(const std::string& planner, double gamma, bool sweep) {
 }
 
 void ExperimentOptions::Check() const {
-  if (preset != "paper" && preset != "ground") throw std::invalid_argument("ExperimentOptions.preset must be paper or ground");
-  if (planners.empty()) throw std::invalid_argument("ExperimentOptions.planners is empty");
+  const OptionCheckFailure fail("ExperimentOptions");
+  if (preset != "paper" && preset != "ground") fail("preset", preset, "must be paper or ground");
+  if (planners.empty()) fail("planners", "none", "must name at least one planner");
   const std::vector<std::string> known = ExperimentPlannerNames();
+  std::string list;
+  for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
   for (const auto& p : planners)
-    if (std::find(known.begin(), known.end(), p) == known.end()) {
-      std::string list;
-      for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
-      throw std::invalid_argument("ExperimentOptions.planners: unknown planner '" + p + "' (" + list + ")");
-    }
-  if (agents < 2 || agents > 8) throw std::invalid_argument("ExperimentOptions.agents must be in [2, 8]");
-  if (pairs < 2) throw std::invalid_argument("ExperimentOptions.pairs must be >= 2");
-  if (feature_families < 0) throw std::invalid_argument("ExperimentOptions.feature_families must be >= 0 (0: none)");
+    if (std::find(known.begin(), known.end(), p) == known.end()) fail("planners", "'" + p + "'", ("must each be one of " + list).c_str());
+  if (agents < 2 || agents > 8) fail("agents", agents, "must be in [2, 8]");
+  if (pairs < 2) fail("pairs", pairs, "must be >= 2");
+  if (feature_families < 0) fail("feature_families", feature_families, "must be >= 0 (0: none)");
   dataset.Check();
-  if (dataset.poses < 10) throw std::invalid_argument("ExperimentOptions.dataset.poses must be >= 10");
+  if (dataset.poses < 10) fail("dataset.poses", dataset.poses, "must be >= 10");
   if (!(snap_rotation_weight >= 0) || !std::isfinite(snap_rotation_weight))
-    throw std::invalid_argument("ExperimentOptions.snap_rotation_weight must be finite and >= 0");
-  if (!(max_angle_step > 0 && max_angle_step <= M_PI)) throw std::invalid_argument("ExperimentOptions.max_angle_step must be in (0, pi]");
-  if (plan_iterations < 1) throw std::invalid_argument("ExperimentOptions.plan_iterations must be >= 1");
-  if (!(visibility_cell > 0.001 && visibility_cell < 1)) throw std::invalid_argument("ExperimentOptions.visibility_cell must be in (0.001, 1) m");
-  if (batch_pairs < 1) throw std::invalid_argument("ExperimentOptions.batch_pairs must be >= 1");
-  if (particles < 10) throw std::invalid_argument("ExperimentOptions.particles must be >= 10");
-  if (gammas.empty()) throw std::invalid_argument("ExperimentOptions.gammas is empty");
+    fail("snap_rotation_weight", snap_rotation_weight, "must be finite and >= 0");
+  if (!(max_angle_step > 0 && max_angle_step <= M_PI)) fail("max_angle_step", max_angle_step, "must be in (0, pi]");
+  if (plan_iterations < 1) fail("plan_iterations", plan_iterations, "must be >= 1");
+  if (!(visibility_cell > 0.001 && visibility_cell < 1)) fail("visibility_cell", visibility_cell, "must be in (0.001, 1) m");
+  if (batch_pairs < 1) fail("batch_pairs", batch_pairs, "must be >= 1");
+  if (particles < 10) fail("particles", particles, "must be >= 10");
+  if (gammas.empty()) fail("gammas", "none", "must hold at least one gamma");
   for (double g : gammas)
-    if (!(g >= 0 && g <= 1)) throw std::invalid_argument("ExperimentOptions.gammas: each gamma must be in [0, 1]");
+    if (!(g >= 0 && g <= 1)) fail("gammas", g, "must each be in [0, 1]");
   if (!(min_covisible_share >= 0 && min_covisible_share <= 1))
-    throw std::invalid_argument("ExperimentOptions.min_covisible_share must be in [0, 1] (0: no check)");
-  if (!(lambda_unit >= 0 && lambda_unit <= 1e6))
-    throw std::invalid_argument("ExperimentOptions.lambda_unit must be in [0, 1e6] m^2 (0: the squared voxel size)");
-  if (!(alpha > 0.5 && std::isfinite(alpha))) throw std::invalid_argument("ExperimentOptions.alpha must be > 0.5");
+    fail("min_covisible_share", min_covisible_share, "must be in [0, 1] (0: no check)");
+  if (!(lambda_unit >= 0 && lambda_unit <= 1e6)) fail("lambda_unit", lambda_unit, "must be in [0, 1e6] m^2 (0: the squared voxel size)");
+  if (!(alpha > 0.5 && std::isfinite(alpha))) fail("alpha", alpha, "must be finite and > 0.5");
   for (double w : {weight_baseline, weight_vergence, weight_intersection})
-    if (!(w >= 0 && std::isfinite(w))) throw std::invalid_argument("ExperimentOptions.weight_*: must be finite and >= 0");
-  if (!(inlier_threshold > 0 && std::isfinite(inlier_threshold)))
-    throw std::invalid_argument("ExperimentOptions.inlier_threshold must be positive");
-  if (!std::isfinite(camera_height)) throw std::invalid_argument("ExperimentOptions.camera_height must be finite");
-  if (!(step > 0.01 && step < 5)) throw std::invalid_argument("ExperimentOptions.step must be in (0.01, 5) m");
-  if (!(robot_radius >= 0 && robot_radius <= 5)) throw std::invalid_argument("ExperimentOptions.robot_radius must be in [0, 5] m");
-  if (!(plan_seconds > 0 && plan_seconds <= 600)) throw std::invalid_argument("ExperimentOptions.plan_seconds must be in (0, 600]");
-  if (metrics_every < 1) throw std::invalid_argument("ExperimentOptions.metrics_every must be >= 1");
-  if (out.empty()) throw std::invalid_argument("ExperimentOptions.out is empty");
+    if (!(w >= 0 && std::isfinite(w))) fail("weight_*", w, "must be finite and >= 0");
+  if (!(inlier_threshold > 0 && std::isfinite(inlier_threshold))) fail("inlier_threshold", inlier_threshold, "must be finite and positive");
+  if (!std::isfinite(camera_height)) fail("camera_height", camera_height, "must be finite");
+  if (!(step > 0.01 && step < 5)) fail("step", step, "must be in (0.01, 5) m");
+  if (!(robot_radius >= 0 && robot_radius <= 5)) fail("robot_radius", robot_radius, "must be in [0, 5] m");
+  if (!(plan_seconds > 0 && plan_seconds <= 600)) fail("plan_seconds", plan_seconds, "must be in (0, 600]");
+  if (metrics_every < 1) fail("metrics_every", metrics_every, "must be >= 1");
+  if (out.empty()) fail("out", "\"\"", "must name a folder");
   if (bounds && !(bounds->min.allFinite() && bounds->max.allFinite() && (bounds->min.array() < bounds->max.array()).all()))
-    throw std::invalid_argument("ExperimentOptions.bounds must be finite with min < max on every axis");
+    fail("bounds", BoxText(*bounds), "must be finite with min < max on every axis");
   if (!start.empty() && int(start.size()) != agents)
-    throw std::invalid_argument("ExperimentOptions.start must give one pose per agent: " + std::to_string(agents) +
-                                " agents, " + std::to_string(start.size()) + " poses");
+    fail("start", std::to_string(start.size()) + " poses", ("must give one pose per agent (" + std::to_string(agents) + ")").c_str());
   for (const Pose& p : start)
-    if (!p.position.allFinite() || !p.rotation.coeffs().allFinite())
-      throw std::invalid_argument("ExperimentOptions.start: every pose must be finite");
+    if (!p.position.allFinite() || !p.rotation.coeffs().allFinite()) fail("start", "a non-finite pose", "must hold finite poses");
   // The fields it passes to the mission unchanged (look_through, baseline_budget_rounds, ...):
   // MissionOptions::Check, before the first run rather than at its mission.
   for (double g : gammas) MissionFor(*this, PinholeCamera{}, g).Check();

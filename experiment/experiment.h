@@ -65,6 +65,7 @@ struct ExperimentOptions {
   double min_covisible_share = MissionOptions{}.min_covisible_share;  // a collaborative pair's predicted overlap
   double look_through = MissionOptions{}.look_through;  // m: the cost's rays look through unobserved space before it
   bool never_sit = MissionOptions{}.never_sit;  // a reached or sat-at goal is excluded and estimated again
+  bool nearest_tie = MissionOptions{}.nearest_tie;  // of SMC goals of equal cost, the nearest
   double inlier_threshold = 0.05;  // d_i
   double visibility_cell = 0.05;   // m: cell size of the visible surface that point errors look up
   StateSpace goal_space = StateSpace::kYaw;   // SMC particles

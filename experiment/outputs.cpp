@@ -22,7 +22,7 @@ nlohmann::json ParametersJson(const ExperimentOptions& o) {
           {"max_angle_step", o.max_angle_step}, {"plan_iterations", o.plan_iterations},
           {"visibility_cell", o.visibility_cell},
           {"particles", o.particles}, {"gain", ToString(o.gain)}, {"gammas", o.gammas}, {"lambda_unit", o.lambda_unit},
-          {"min_covisible_share", o.min_covisible_share}, {"never_sit", o.never_sit}, {"look_through", o.look_through}, {"baseline_budget_rounds", o.baseline_budget_rounds}, {"alpha", o.alpha},
+          {"min_covisible_share", o.min_covisible_share}, {"never_sit", o.never_sit}, {"nearest_tie", o.nearest_tie}, {"look_through", o.look_through}, {"baseline_budget_rounds", o.baseline_budget_rounds}, {"alpha", o.alpha},
           {"weights", {o.weight_baseline, o.weight_vergence, o.weight_intersection}},
           {"inlier_threshold", o.inlier_threshold},
           {"goal_space", ToString(o.goal_space)}, {"plan_space", ToString(o.plan_space)},

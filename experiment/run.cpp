@@ -36,6 +36,7 @@ MissionOptions MissionFor(const ExperimentOptions& options, const PinholeCamera&
   m.lambda_unit = options.lambda_unit;
   m.min_covisible_share = options.min_covisible_share;
   m.never_sit = options.never_sit;
+  m.nearest_tie = options.nearest_tie;
   m.look_through = options.look_through;
   m.baseline_budget_rounds = options.baseline_budget_rounds;
   m.gain = options.gain;

@@ -13,6 +13,7 @@
 
 #include <CGAL/IO/polygon_soup_io.h>
 #include <CGAL/Simple_cartesian.h>
+#include "geometry/option_check.h"
 
 namespace scenic {
 
@@ -55,13 +56,9 @@ void TriangleMesh::Append(const TriangleMesh& other) {
 }
 
 void MeshLoadOptions::Check() const {
-  if (!std::isfinite(scale) || scale <= 0) {
-    std::ostringstream message;
-    message << "MeshLoadOptions.scale must be finite and positive, got " << scale;
-    throw std::invalid_argument(message.str());
-  }
-  if (up != 'z' && up != 'y')
-    throw std::invalid_argument(std::string("MeshLoadOptions.up must be 'y' or 'z', got '") + up + "'");
+  const OptionCheckFailure fail("MeshLoadOptions");
+  if (!std::isfinite(scale) || scale <= 0) fail("scale", scale, "must be finite and positive");
+  if (up != 'z' && up != 'y') fail("up", std::string("'") + up + "'", "must be 'y' or 'z'");
 }
 
 TriangleMesh LoadMesh(const std::filesystem::path& path, const MeshLoadOptions& options) {

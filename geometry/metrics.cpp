@@ -16,6 +16,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
+#include "geometry/option_check.h"
 
 namespace scenic {
 namespace {
@@ -33,11 +34,8 @@ Point3 ToPoint(const Eigen::Vector3d& p) { return {p.x(), p.y(), p.z()}; }
 }  // namespace
 
 void MetricsOptions::Check() const {
-  if (!std::isfinite(inlier_threshold) || inlier_threshold <= 0) {
-    std::ostringstream message;
-    message << "MetricsOptions.inlier_threshold must be finite and positive, got " << inlier_threshold;
-    throw std::invalid_argument(message.str());
-  }
+  const OptionCheckFailure fail("MetricsOptions");
+  if (!std::isfinite(inlier_threshold) || inlier_threshold <= 0) fail("inlier_threshold", inlier_threshold, "must be finite and positive");
 }
 
 struct MeshSurface::Impl {

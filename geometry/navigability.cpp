@@ -8,17 +8,15 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include "geometry/option_check.h"
 
 namespace scenic {
 
 void NavigabilityOptions::Check() const {
-  if (!std::isfinite(robot_radius) || robot_radius < 0) {
-    std::ostringstream message;
-    message << "NavigabilityOptions.robot_radius must be finite and >= 0, got " << robot_radius;
-    throw std::invalid_argument(message.str());
-  }
+  const OptionCheckFailure fail("NavigabilityOptions");
+  if (!std::isfinite(robot_radius) || robot_radius < 0) fail("robot_radius", robot_radius, "must be finite and >= 0");
   if (region && !(region->min.allFinite() && region->max.allFinite() && (region->min.array() < region->max.array()).all()))
-    throw std::invalid_argument("NavigabilityOptions.region must be finite with min < max on every axis");
+    fail("region", BoxText(*region), "must be finite with min < max on every axis");
 }
 
 Navigability::Navigability(const VoxelMap& map, const NavigabilityOptions& options)

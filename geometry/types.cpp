@@ -109,4 +109,10 @@ double PinholeCamera::HorizontalFov() const {
   return std::atan2(cx + 0.5, fx) + std::atan2(width - 0.5 - cx, fx);
 }
 
+std::string BoxText(const AlignedBox& box) {
+  std::ostringstream text;
+  text << box.min.x() << ',' << box.min.y() << ',' << box.min.z() << ',' << box.max.x() << ',' << box.max.y() << ',' << box.max.z();
+  return text.str();
+}
+
 }  // namespace scenic

@@ -5,6 +5,8 @@
 // coordinates (camera-to-world, "world_from_camera"). Quaternions are (w, x, y, z) at interfaces.
 #pragma once
 
+#include <string>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -75,6 +77,9 @@ struct AlignedBox {
   Eigen::Vector3d min = Eigen::Vector3d::Zero();
   Eigen::Vector3d max = Eigen::Vector3d::Zero();
 };
+
+// "xmin,ymin,zmin,xmax,ymax,zmax", as --bounds takes it (for error messages).
+std::string BoxText(const AlignedBox& box);
 
 // Whether `p` lies in the box, its faces included.
 inline bool Contains(const AlignedBox& box, const Eigen::Vector3d& p) {

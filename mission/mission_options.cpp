@@ -91,6 +91,7 @@ StateSpaceOptions MissionOptions::PlanSpace() const {
 SmcOptions MissionOptions::Smc(int agent) const {
   SmcOptions o;
   o.particles = particles;
+  o.nearest_tie = nearest_tie;
   o.state_space = GoalSpace();
   o.navigability = Body();
   o.seed = seed + 17 * std::uint64_t(agent);

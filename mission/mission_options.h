@@ -46,6 +46,8 @@ struct MissionOptions {
   // re-plans after every observation and never waits; without the rule an agent whose goal view
   // brought no change keeps the same goal on the same map and sits there (docs/exploration.md, "Never sit").
   bool never_sit = true;
+  // Of SMC particles of equal cost, the goal is the one nearest the agent (SmcOptions::nearest_tie).
+  bool nearest_tie = SmcOptions{}.nearest_tie;
   StateSpace goal_space = StateSpace::kYaw;  // SMC particles
   StateSpace plan_space = StateSpace::kSe3;  // planners and the execution rule
   double se2_height = 1.0;      // SE(2): the fixed camera height (m)

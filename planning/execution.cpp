@@ -3,13 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include "geometry/option_check.h"
 
 namespace scenic {
 
 void ExecutionRule::Check() const {
-  if (!(step > 0) || !std::isfinite(step)) throw std::invalid_argument("ExecutionRule.step must be finite and positive");
-  if (!(max_angle_step > 0) || !std::isfinite(max_angle_step))
-    throw std::invalid_argument("ExecutionRule.max_angle_step must be finite and positive");
+  const OptionCheckFailure fail("ExecutionRule");
+  if (!(step > 0) || !std::isfinite(step)) fail("step", step, "must be finite and positive");
+  if (!(max_angle_step > 0) || !std::isfinite(max_angle_step)) fail("max_angle_step", max_angle_step, "must be finite and positive");
 }
 
 Pose ClampMove(const StateSpaceOptions& space, const Pose& current, const Pose& target, const ExecutionRule& rule) {

@@ -25,6 +25,7 @@
 #include <ompl/base/spaces/SO3StateSpace.h>
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
+#include "geometry/option_check.h"
 
 namespace scenic {
 namespace ob = ompl::base;
@@ -216,12 +217,11 @@ ob::RealVectorBounds BoundsOf(const AlignedBox& box, int dimensions) {
 }  // namespace
 
 void OmplPlannerOptions::Check() const {
-  if (!(range > 0) || !std::isfinite(range)) throw std::invalid_argument("OmplPlannerOptions.range must be finite and positive");
+  const OptionCheckFailure fail("OmplPlannerOptions");
+  if (!(range > 0) || !std::isfinite(range)) fail("range", range, "must be finite and positive");
   if (budget_rounds < 1 || budget_rounds > kMaxBudgetRounds)
-    throw std::invalid_argument("OmplPlannerOptions.budget_rounds must be in [1, " + std::to_string(kMaxBudgetRounds) + "], got " +
-                                std::to_string(budget_rounds));
-  if (!(rotation_weight >= 0) || !std::isfinite(rotation_weight))
-    throw std::invalid_argument("OmplPlannerOptions.rotation_weight must be finite and >= 0");
+    fail("budget_rounds", budget_rounds, ("must be in [1, " + std::to_string(kMaxBudgetRounds) + "]").c_str());
+  if (!(rotation_weight >= 0) || !std::isfinite(rotation_weight)) fail("rotation_weight", rotation_weight, "must be finite and >= 0");
   state_space.Check();
   navigability.Check();
 }

@@ -85,13 +85,18 @@ void SmcGoalEstimator::ExcludeFromGoal(const Pose& view, double position_toleran
   if (!particles_.empty()) UpdateWeightsAndGoal();
 }
 
+bool SmcGoalEstimator::BetterGoal(const Particle& a, const Particle& b) const {
+  if (a.weight != b.weight || !options_.nearest_tie) return a.weight > b.weight;
+  return (a.pose.position - agent_position_).squaredNorm() < (b.pose.position - agent_position_).squaredNorm();
+}
+
 void SmcGoalEstimator::UpdateWeightsAndGoal() {
+  for (Particle& p : particles_) p.weight = ParticleWeight(p.cost);  // eq. 1
   std::size_t best = 0;
   std::optional<std::size_t> best_eligible;
   for (std::size_t i = 0; i < particles_.size(); ++i) {
-    particles_[i].weight = ParticleWeight(particles_[i].cost);  // eq. 1
-    if (particles_[i].weight > particles_[best].weight) best = i;
-    if (!excluded_.empty() && (!best_eligible || particles_[i].weight > particles_[*best_eligible].weight) &&
+    if (BetterGoal(particles_[i], particles_[best])) best = i;
+    if (!excluded_.empty() && (!best_eligible || BetterGoal(particles_[i], particles_[*best_eligible])) &&
         !Excluded(particles_[i].pose))
       best_eligible = i;
   }
@@ -292,6 +297,7 @@ SmcIterationReport SmcGoalEstimator::Iterate(const VoxelMap& map, const ViewCost
   const bool states_changed = map_changed && (changes == nullptr || !changes->state_changes.empty());
   if ((first || states_changed) && !UpdateReachable(map, agent_position, free_grid, &report)) return report;  // nothing changed
   report.reachable_voxels = reachable_.voxels.size();
+  agent_position_ = agent_position;
   ScoreCurrentSet(map, evaluator, first, map_changed, changes, &report);
   UpdateWeightsAndGoal();  // 3. weights (eq. 1) and the goal
   Resample(evaluator, &report);

@@ -28,6 +28,13 @@ struct SmcOptions {
   int max_redraws = 10;               // invalid noisy draws retried, then a uniform sample instead
   double planner_jitter_position = 0.05;  // SampleForPlanner: jitter on a drawn particle
   double planner_jitter_yaw = 0.05;
+  // Of particles of equal weight, the goal is the one nearest the agent (then the first in the
+  // set) instead of the first in the set. Section 3.2.1 takes "the particle with the highest
+  // weight" and says nothing of ties, yet with Sigma_p in m^2 every view whose rays all meet
+  // unobserved space costs exactly gamma, and most goals are such ties (docs/exploration.md):
+  // "the first in the set" is then whichever tied particle the stable I_p ordering kept first, an
+  // artefact that sends an agent across known space to a view no better than one beside it.
+  bool nearest_tie = false;
   StateSpaceOptions state_space;
   NavigabilityOptions navigability;   // which voxels are navigable (robot radius, unobserved)
   std::uint64_t seed = 1;
@@ -81,7 +88,8 @@ class SmcGoalEstimator {
   //     voxel are re-scored (the others keep their cost, which is exactly what a full re-scoring
   //     would give); without `changes` and with map_changed, all are re-scored;
   //  3. weights (eq. 1) and the goal: the particle of greatest weight (not excluded by
-  //     ExcludeFromGoal; of equal weights the first in the set). No extra local refinement:
+  //     ExcludeFromGoal; of equal weights the first in the set, or with options.nearest_tie the
+  //     one nearest `agent_position`, then the first). No extra local refinement:
   //     I_q already places noisy copies around the best particles every iteration, so the set
   //     hill-climbs towards the peaks by itself and a refinement would only spend rays twice;
   //  4. resampling into I_p, I_q, I_u, and scoring of the new particles, so that the set is
@@ -143,7 +151,10 @@ class SmcGoalEstimator {
     double position_tolerance = 0, angle_tolerance = 0;
   };
   bool Excluded(const Pose& pose) const;
+  // Whether particle a is a better goal than particle b (step 3 of Iterate).
+  bool BetterGoal(const Particle& a, const Particle& b) const;
   double resolution_ = 0;
+  Eigen::Vector3d agent_position_ = Eigen::Vector3d::Zero();  // at the last Iterate
   std::vector<ExcludedView> excluded_;
   std::vector<Particle> particles_;
   std::optional<Particle> goal_;

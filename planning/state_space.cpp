@@ -4,6 +4,7 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include "geometry/option_check.h"
 
 namespace scenic {
 
@@ -24,12 +25,9 @@ StateSpace StateSpaceFromString(const std::string& name) {
 }
 
 void StateSpaceOptions::Check() const {
-  if (!std::isfinite(se2_height)) throw std::invalid_argument("StateSpaceOptions.se2_height must be finite");
-  if (!(max_pitch >= 0 && max_pitch < M_PI / 2)) {
-    std::ostringstream message;
-    message << "StateSpaceOptions.max_pitch must be in [0, pi/2), got " << max_pitch;
-    throw std::invalid_argument(message.str());
-  }
+  const OptionCheckFailure fail("StateSpaceOptions");
+  if (!std::isfinite(se2_height)) fail("se2_height", se2_height, "must be finite");
+  if (!(max_pitch >= 0 && max_pitch < M_PI / 2)) fail("max_pitch", max_pitch, "must be in [0, pi/2)");
 }
 
 Pose RandomPose(const StateSpaceOptions& options, const Eigen::Vector3d& position, std::mt19937_64* rng) {

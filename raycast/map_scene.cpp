@@ -12,6 +12,7 @@
 #include <tbb/parallel_for.h>
 
 #include "raycast/map_scene_callbacks.h"
+#include "geometry/option_check.h"
 
 namespace scenic {
 namespace {
@@ -28,16 +29,10 @@ std::vector<std::uint64_t> Replace(const std::vector<std::uint64_t>& sorted, con
 }  // namespace
 
 void MapSceneOptions::Check() const {
-  if (!std::isfinite(lambda_unit) || lambda_unit < 0) {
-    std::ostringstream message;
-    message << "MapSceneOptions.lambda_unit must be finite and >= 0 (0: squared voxel size), got "
-            << lambda_unit;
-    throw std::invalid_argument(message.str());
-  }
-  if (chunk_voxels != 0 && (chunk_voxels < 2 || chunk_voxels > 1024 || !std::has_single_bit(unsigned(chunk_voxels)))) {
-    throw std::invalid_argument("MapSceneOptions.chunk_voxels must be 0 (one scene) or a power of two in [2, 1024], got " +
-                                std::to_string(chunk_voxels));
-  }
+  const OptionCheckFailure fail("MapSceneOptions");
+  if (!std::isfinite(lambda_unit) || lambda_unit < 0) fail("lambda_unit", lambda_unit, "must be finite and >= 0 (0: squared voxel size)");
+  if (chunk_voxels != 0 && (chunk_voxels < 2 || chunk_voxels > 1024 || !std::has_single_bit(unsigned(chunk_voxels))))
+    fail("chunk_voxels", chunk_voxels, "must be 0 (one scene) or a power of two in [2, 1024]");
 }
 
 MapScene::MapScene(const EmbreeDevice& device, const VoxelMap& map, const MapSceneOptions& options)

@@ -9,6 +9,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include "geometry/option_check.h"
 
 namespace scenic {
 namespace {
@@ -53,8 +54,9 @@ bool Sees(const MeshScene& scene, const Viewpoint& view, const Eigen::Vector3d& 
 }  // namespace
 
 void VisibilityOptions::Check() const {
-  if (!(cell_size > 0) || !std::isfinite(cell_size)) throw std::invalid_argument("VisibilityOptions.cell_size must be positive");
-  if (!(offset > 0) || !std::isfinite(offset)) throw std::invalid_argument("VisibilityOptions.offset must be positive");
+  const OptionCheckFailure fail("VisibilityOptions");
+  if (!(cell_size > 0) || !std::isfinite(cell_size)) fail("cell_size", cell_size, "must be finite and positive");
+  if (!(offset > 0) || !std::isfinite(offset)) fail("offset", offset, "must be finite and positive");
   camera.Check();
 }
 

@@ -161,6 +161,7 @@ SessionRequest ParseConfigure(const nlohmann::json& r) {
   o.lambda_unit = NumberOr(r, "lambda_unit", o.lambda_unit);
   o.min_covisible_share = NumberOr(r, "min_covisible_share", o.min_covisible_share);
   o.never_sit = BoolOr(r, "never_sit", o.never_sit);
+  o.nearest_tie = BoolOr(r, "nearest_tie", o.nearest_tie);
   o.look_through = NumberOr(r, "look_through", o.look_through);
   if (Field(r, "gain")) {
     const std::string name = StringOr(r, "gain", "");
@@ -176,7 +177,9 @@ SessionRequest ParseConfigure(const nlohmann::json& r) {
     o.weight_vergence = (*w)[1].get<double>();
     o.weight_intersection = (*w)[2].get<double>();
   }
-  o.goal_space = o.plan_space = ParseSpace("state_space", StringOr(r, "state_space", "yaw"));
+  // One space for goals and paths unless plan_space is given: a controller names the space its
+  // robot moves in once (the mission's own default for goals, MissionOptions::goal_space).
+  o.goal_space = o.plan_space = ParseSpace("state_space", StringOr(r, "state_space", ToString(o.goal_space)));
   if (Field(r, "plan_space")) o.plan_space = ParseSpace("plan_space", StringOr(r, "plan_space", ""));
   o.se2_height = NumberOr(r, "se2_height", o.se2_height);
   o.particles = IntOr(r, "particles", o.particles);
@@ -185,7 +188,7 @@ SessionRequest ParseConfigure(const nlohmann::json& r) {
   o.max_angle_step = NumberOr(r, "max_angle_step", o.max_angle_step);
   o.plan_iterations = IntOr(r, "plan_iterations", o.plan_iterations);
   o.baseline_budget_rounds = IntOr(r, "baseline_budget_rounds", o.baseline_budget_rounds);
-  const int seed = IntOr(r, "seed", 1);
+  const int seed = IntOr(r, "seed", int(o.seed));
   if (seed < 0) Invalid("seed must be >= 0");
   o.seed = std::uint64_t(seed);
   try {
@@ -201,7 +204,7 @@ nlohmann::json ConfigureJson(const SessionRequest& s) {
           {"state_space", ToString(s.options.goal_space)}, {"plan_space", ToString(s.options.plan_space)},
           {"particles", s.options.particles}, {"plan_iterations", s.options.plan_iterations},
           {"gain", ToString(s.options.gain)}, {"lambda_unit", s.options.lambda_unit},
-          {"min_covisible_share", s.options.min_covisible_share}, {"never_sit", s.options.never_sit}, {"look_through", s.options.look_through},
+          {"min_covisible_share", s.options.min_covisible_share}, {"never_sit", s.options.never_sit}, {"nearest_tie", s.options.nearest_tie}, {"look_through", s.options.look_through},
           {"baseline_budget_rounds", s.options.baseline_budget_rounds}};
 }
 

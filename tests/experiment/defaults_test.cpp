@@ -5,7 +5,11 @@
 // and then changed in one place fails here.
 #include <gtest/gtest.h>
 
+#include "experiment/dataset.h"
 #include "experiment/experiment.h"
+#include "geometry/mesh.h"
+#include "geometry/metrics.h"
+#include "geometry/navigability.h"
 #include "mission/mission_options.h"
 #include "planning/execution.h"
 #include "planning/frontier_planner.h"
@@ -14,6 +18,9 @@
 #include "planning/planner_registry.h"
 #include "planning/scenic_planner.h"
 #include "planning/smc_goal.h"
+#include "planning/state_space.h"
+#include "raycast/map_scene.h"
+#include "raycast/visibility.h"
 
 namespace scenic {
 namespace {
@@ -44,7 +51,44 @@ TEST(DefaultsTest, RotationStepRadiusBudgetCapAndParticlesAreOneValueEverywhere)
   EXPECT_EQ(ExperimentOptions{}.lambda_unit, MissionOptions{}.lambda_unit);
   EXPECT_EQ(ExperimentOptions{}.min_covisible_share, MissionOptions{}.min_covisible_share);
   EXPECT_EQ(ExperimentOptions{}.never_sit, MissionOptions{}.never_sit);
+  EXPECT_EQ(ExperimentOptions{}.nearest_tie, MissionOptions{}.nearest_tie);
+  EXPECT_EQ(MissionOptions{}.nearest_tie, SmcOptions{}.nearest_tie);
   EXPECT_EQ(ExperimentOptions{}.baseline_budget_rounds, MissionOptions{}.baseline_budget_rounds);
+}
+
+// One wording for every options struct's failure (geometry/option_check.h): "<Struct>.<field>
+// <rule>, got <value>", so a user reads which field broke which rule and what they gave.
+template <typename Options, typename Break>
+std::string CheckMessage(Break breaks) {
+  Options o;
+  breaks(&o);
+  try {
+    o.Check();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(DefaultsTest, EveryCheckNamesTheStructTheFieldAndTheValue) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {CheckMessage<ExperimentOptions>([](ExperimentOptions* o) { o->pairs = 1; }), "ExperimentOptions.pairs must be >= 2, got 1"},
+      {CheckMessage<ExperimentOptions>([](ExperimentOptions* o) { o->planners = {"scenic", "astar"}; }),
+       "ExperimentOptions.planners must each be one of "},
+      {CheckMessage<DatasetOptions>([](DatasetOptions* o) { o->lane_spacing = -1; }), "DatasetOptions.lane_spacing must be finite and positive, got -1"},
+      {CheckMessage<NavigabilityOptions>([](NavigabilityOptions* o) { o->region = AlignedBox{{0, 0, 0}, {1, -1, 1}}; }),
+       "NavigabilityOptions.region must be finite with min < max on every axis, got 0,0,0,1,-1,1"},
+      {CheckMessage<ExecutionRule>([](ExecutionRule* o) { o->step = 0; }), "ExecutionRule.step must be finite and positive, got 0"},
+      {CheckMessage<StateSpaceOptions>([](StateSpaceOptions* o) { o->max_pitch = 2; }), "StateSpaceOptions.max_pitch must be in [0, pi/2), got 2"},
+      {CheckMessage<MapSceneOptions>([](MapSceneOptions* o) { o->chunk_voxels = 3; }), "MapSceneOptions.chunk_voxels must be 0 (one scene) or a power of two in [2, 1024], got 3"},
+      {CheckMessage<MeshLoadOptions>([](MeshLoadOptions* o) { o->up = 'x'; }), "MeshLoadOptions.up must be 'y' or 'z', got 'x'"},
+      {CheckMessage<MetricsOptions>([](MetricsOptions* o) { o->inlier_threshold = 0; }), "MetricsOptions.inlier_threshold must be finite and positive, got 0"},
+      {CheckMessage<OmplPlannerOptions>([](OmplPlannerOptions* o) { o->budget_rounds = 0; }), "OmplPlannerOptions.budget_rounds must be in [1, "},
+      {CheckMessage<VisibilityOptions>([](VisibilityOptions* o) { o->offset = -0.5; }), "VisibilityOptions.offset must be finite and positive, got -0.5"},
+      {CheckMessage<SmcOptions>([](SmcOptions* o) { o->particles = 0; }), "SmcOptions.particles must be in [1, 1e7], got 0"},
+      {CheckMessage<MissionOptions>([](MissionOptions* o) { o->gamma = 2; }), "MissionOptions.gamma must be in [0, 1], got 2"},
+  };
+  for (const auto& [message, expected] : cases) EXPECT_EQ(message.substr(0, expected.size()), expected) << message;
 }
 
 }  // namespace

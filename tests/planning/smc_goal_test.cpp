@@ -235,6 +235,45 @@ TEST(SmcGoalTest, AnExcludedViewIsNeverTheGoalAgain) {
   EXPECT_EQ(smc.excluded_views(), 2u);
 }
 
+// Every view costs the same (a map whose every ray meets unobserved space costs exactly gamma):
+// the goal is then a tie. Without nearest_tie it is the first particle in the set; with it, the
+// particle nearest the agent, which the test finds by brute force over the set.
+class ConstantCost : public ViewCostEvaluator {
+ public:
+  std::vector<double> Evaluate(std::span<const Pose> poses) const override { return std::vector<double>(poses.size(), 0.7); }
+  std::size_t rays_per_view() const override { return 1; }
+  const PinholeCamera& camera() const override { return camera_; }
+
+ private:
+  PinholeCamera camera_;
+};
+
+TEST(SmcGoalTest, OfEqualCostsTheGoalIsTheFirstOrWithNearestTieTheNearest) {
+  const VoxelMap map = MakeRoom(60, 60, 40, [](int, int, int) { return Diagonal(0.02, 0.02, 0.05); },
+                                [](int, int, int) { return false; });
+  const ConstantCost cost;
+  const Eigen::Vector3d agent = Cell(10, 10, 20);
+  for (bool nearest : {false, true}) {
+    SmcOptions options = SmallOptions();
+    options.nearest_tie = nearest;
+    SmcGoalEstimator smc(options);
+    for (int iteration = 0; iteration < 3; ++iteration)
+      ASSERT_EQ(smc.Iterate(map, cost, agent, iteration == 0).status, SmcIterationReport::Status::kOk);
+    const std::vector<Particle>& set = smc.particles();
+    std::size_t expected = 0;
+    for (std::size_t i = 0; nearest && i < set.size(); ++i)
+      if ((set[i].pose.position - agent).norm() < (set[expected].pose.position - agent).norm()) expected = i;
+    const Eigen::Vector3d goal = smc.goal()->pose.position;  // moved to its voxel's centre
+    EXPECT_LE((goal - set[expected].pose.position).cwiseAbs().maxCoeff(), kRes / 2 + 1e-12) << "nearest_tie " << nearest;
+    EXPECT_EQ(smc.goal()->pose.rotation.coeffs(), set[expected].pose.rotation.coeffs());
+    if (nearest) {  // a hand check that "nearest" means something here: most particles lie farther
+      std::size_t farther = 0;
+      for (const Particle& p : set) farther += (p.pose.position - agent).norm() > (goal - agent).norm() + kRes;
+      EXPECT_GT(farther, set.size() * 9 / 10);
+    }
+  }
+}
+
 TEST(SmcGoalTest, StateSpacesAndBadInput) {
   const VoxelMap map = MakeRoom(40, 40, 40, [](int, int, int) { return Diagonal(0.01, 0.01, 0.02); },
                                 [](int, int, int) { return false; });
