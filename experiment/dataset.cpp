@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include <tbb/parallel_for.h>
+
 #include "geometry/option_check.h"
 
 namespace scenic {
@@ -68,7 +69,7 @@ void DatasetOptions::Check() const {
   positive(pitch_period, "pitch_period");
   if (!(max_pitch >= 0 && max_pitch < M_PI / 2)) fail("max_pitch", max_pitch, "must be in [0, pi/2)");
   if (!std::isfinite(height)) fail("height", height, "must be finite");
-  if (region && !(region->min.allFinite() && region->max.allFinite() && (region->min.array() < region->max.array()).all()))
+  if (region && !IsProperBox(*region))
     fail("region", BoxText(*region), "must be finite with min < max on every axis");
 }
 

@@ -35,10 +35,12 @@ void ExperimentOptions::Check() const {
   if (preset != "paper" && preset != "ground") fail("preset", preset, "must be paper or ground");
   if (planners.empty()) fail("planners", "none", "must name at least one planner");
   const std::vector<std::string> known = ExperimentPlannerNames();
-  std::string list;
-  for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
   for (const auto& p : planners)
-    if (std::find(known.begin(), known.end(), p) == known.end()) fail("planners", "'" + p + "'", ("must each be one of " + list).c_str());
+    if (std::find(known.begin(), known.end(), p) == known.end()) {
+      std::string list;
+      for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
+      fail("planners", "'" + p + "'", ("must each be one of " + list).c_str());
+    }
   if (agents < 2 || agents > 8) fail("agents", agents, "must be in [2, 8]");
   if (pairs < 2) fail("pairs", pairs, "must be >= 2");
   if (feature_families < 0) fail("feature_families", feature_families, "must be >= 0 (0: none)");
@@ -67,7 +69,7 @@ void ExperimentOptions::Check() const {
   if (!(plan_seconds > 0 && plan_seconds <= 600)) fail("plan_seconds", plan_seconds, "must be in (0, 600]");
   if (metrics_every < 1) fail("metrics_every", metrics_every, "must be >= 1");
   if (out.empty()) fail("out", "\"\"", "must name a folder");
-  if (bounds && !(bounds->min.allFinite() && bounds->max.allFinite() && (bounds->min.array() < bounds->max.array()).all()))
+  if (bounds && !IsProperBox(*bounds))
     fail("bounds", BoxText(*bounds), "must be finite with min < max on every axis");
   if (!start.empty() && int(start.size()) != agents)
     fail("start", std::to_string(start.size()) + " poses", ("must give one pose per agent (" + std::to_string(agents) + ")").c_str());

@@ -13,6 +13,7 @@
 
 #include <CGAL/IO/polygon_soup_io.h>
 #include <CGAL/Simple_cartesian.h>
+
 #include "geometry/option_check.h"
 
 namespace scenic {

@@ -8,6 +8,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+
 #include "geometry/option_check.h"
 
 namespace scenic {
@@ -15,7 +16,7 @@ namespace scenic {
 void NavigabilityOptions::Check() const {
   const OptionCheckFailure fail("NavigabilityOptions");
   if (!std::isfinite(robot_radius) || robot_radius < 0) fail("robot_radius", robot_radius, "must be finite and >= 0");
-  if (region && !(region->min.allFinite() && region->max.allFinite() && (region->min.array() < region->max.array()).all()))
+  if (region && !IsProperBox(*region))
     fail("region", BoxText(*region), "must be finite with min < max on every axis");
 }
 

@@ -81,6 +81,11 @@ struct AlignedBox {
 // "xmin,ymin,zmin,xmax,ymax,zmax", as --bounds takes it (for error messages).
 std::string BoxText(const AlignedBox& box);
 
+// Whether the box is finite with min < max on every axis (what a region or --bounds must be).
+inline bool IsProperBox(const AlignedBox& box) {
+  return box.min.allFinite() && box.max.allFinite() && (box.min.array() < box.max.array()).all();
+}
+
 // Whether `p` lies in the box, its faces included.
 inline bool Contains(const AlignedBox& box, const Eigen::Vector3d& p) {
   return (p.array() >= box.min.array()).all() && (p.array() <= box.max.array()).all();

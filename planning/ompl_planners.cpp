@@ -25,6 +25,7 @@
 #include <ompl/base/spaces/SO3StateSpace.h>
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
+
 #include "geometry/option_check.h"
 
 namespace scenic {

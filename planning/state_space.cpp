@@ -4,6 +4,7 @@
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+
 #include "geometry/option_check.h"
 
 namespace scenic {

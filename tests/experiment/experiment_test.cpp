@@ -11,9 +11,6 @@
 namespace scenic {
 namespace {
 
-// The dataset: the requested count, every pose at least the clearance from the mesh and inside
-// the room, heights spread over the free height (not a few layers), pitch within the limit,
-// consecutive poses close together (smooth), every yaw represented.
 // Batch is the one planner name that makes a batch run; every other name an active one.
 TEST(RunKindTest, BatchIsTheOnlyBatchRunAndEveryOtherPlannerIsActive) {
   const std::vector<std::string> names = ExperimentPlannerNames();
@@ -25,6 +22,9 @@ TEST(RunKindTest, BatchIsTheOnlyBatchRunAndEveryOtherPlannerIsActive) {
   EXPECT_EQ(RunLabel("scenic", 0.3, true), "scenic_gamma0.3");
 }
 
+// The dataset: the requested count, every pose at least the clearance from the mesh and inside
+// the room, heights spread over the free height (not a few layers), pitch within the limit,
+// consecutive poses close together (smooth), every yaw represented.
 TEST(DatasetTest, CountClearanceHeightsPitchAndSmoothness) {
   const TriangleMesh room = MakeDefaultRoom();
   const MeshSurface surface(room);

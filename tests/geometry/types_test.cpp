@@ -106,5 +106,15 @@ TEST(RayGeometryTest, ParallelAndZeroDirectionsHaveNoClosestPair) {
   EXPECT_TRUE(ClosestPointsOfLines({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1e-5, 0}).has_value());
 }
 
+// A region must be finite with min < max on every axis; BoxText writes it as --bounds takes it.
+TEST(AlignedBoxTest, ProperBoxAndItsText) {
+  EXPECT_TRUE(IsProperBox({{0, 0, 0}, {1, 2, 3}}));
+  EXPECT_FALSE(IsProperBox({{0, 0, 0}, {1, 0, 3}}));   // flat in y
+  EXPECT_FALSE(IsProperBox({{0, 0, 0}, {1, -1, 3}}));  // inverted in y
+  EXPECT_FALSE(IsProperBox({{0, 0, std::nan("")}, {1, 2, 3}}));
+  EXPECT_FALSE(IsProperBox({{0, 0, 0}, {1, 2, std::numeric_limits<double>::infinity()}}));
+  EXPECT_EQ(BoxText({{0, -0.5, 0}, {1, 2, 3.25}}), "0,-0.5,0,1,2,3.25");
+}
+
 }  // namespace
 }  // namespace scenic
