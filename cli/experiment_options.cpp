@@ -113,10 +113,10 @@ std::vector<Option> RunAndWorldOptions(ExperimentOptions* o) {
       {"dataset-scaling", "on|off", "grow the dataset until random poses snap within 0.12 m / 20 deg (median)",
        SetOnOff(&o->dataset_scaling), ShowOnOff(&o->dataset_scaling)},
       {"bounds", "X0,Y0,Z0,X1,Y1,Z1", "the region to reconstruct and explore, metres in the scene's frame after --up (default: the mesh's box)",
-       [o](const std::string& v) { o->bounds = ParseBounds(v); },
+       [o](const std::string& v) { o->mission.region = ParseBounds(v); },
        [o]() {
-         if (!o->bounds) return std::string("mesh");
-         const AlignedBox& b = *o->bounds;
+         if (!o->mission.region) return std::string("mesh");
+         const AlignedBox& b = *o->mission.region;
          return ShowNumbers({b.min.x(), b.min.y(), b.min.z(), b.max.x(), b.max.y(), b.max.z()}, 6);
        }},
       {"start", "X,Y,Z,YAW[;...]", "each agent's start pose, metres and degrees (default: the dataset pose nearest the centre)",
@@ -143,8 +143,8 @@ std::vector<Option> RunAndWorldOptions(ExperimentOptions* o) {
 // The mission: the SMC goal, the costs, the planners, the sensor, the outputs' sampling.
 std::vector<Option> MissionOptionsOf(ExperimentOptions* o) {
   return {
-      {"particles", "N", "SMC particles per agent", Integer(&o->particles), Show(&o->particles)},
-      {"voxel-size", "M", "the map's voxel edge, metres", Number(&o->resolution), Show(&o->resolution)},
+      {"particles", "N", "SMC particles per agent", Integer(&o->mission.particles), Show(&o->mission.particles)},
+      {"voxel-size", "M", "the map's voxel edge, metres", Number(&o->mission.resolution), Show(&o->mission.resolution)},
       {"gamma", "G[,G...]", "NBV cost of unobserved rays; a list runs the figure-7 sweep",
        [o](const std::string& v) {
          o->gammas.clear();
@@ -152,38 +152,38 @@ std::vector<Option> MissionOptionsOf(ExperimentOptions* o) {
        },
        [o]() { return Join(o->gammas); }},
       {"lambda-unit", "U", "unit of lambda in eq. 2, m^2 (1: covariances in m^2, the paper's literal reading; 0: the squared voxel size)",
-       Number(&o->lambda_unit), Show(&o->lambda_unit)},
+       Number(&o->mission.lambda_unit), Show(&o->mission.lambda_unit)},
       {"min-covisible", "S", "least share of a collaborative mover's view its partner must be predicted to see (0: no check)",
-       Number(&o->min_covisible_share), Show(&o->min_covisible_share)},
+       Number(&o->mission.min_covisible_share), Show(&o->mission.min_covisible_share)},
       {"look-through", "M", "depth (m) before which the NBV cost's rays look through unobserved space (0: the first non-empty voxel)",
-       Number(&o->look_through), Show(&o->look_through)},
+       Number(&o->mission.look_through), Show(&o->mission.look_through)},
       {"never-sit", "on|off", "exclude a goal the agent has reached or sat at for more than 3 iterations, and estimate it again",
-       SetOnOff(&o->never_sit), ShowOnOff(&o->never_sit)},
+       SetOnOff(&o->mission.never_sit), ShowOnOff(&o->mission.never_sit)},
       {"nearest-tie", "on|off", "of SMC goals of equal cost, the one nearest the agent (off: the first in the particle set)",
-       SetOnOff(&o->nearest_tie), ShowOnOff(&o->nearest_tie)},
-      {"alpha", "A", "stereo baseline ratio of eq. 5", Number(&o->alpha), Show(&o->alpha)},
-      {"weight-baseline", "W", "sigma_1 of eq. 9", Number(&o->weight_baseline), Show(&o->weight_baseline)},
-      {"weight-vergence", "W", "sigma_2 of eq. 9", Number(&o->weight_vergence), Show(&o->weight_vergence)},
-      {"weight-intersection", "W", "sigma_3 of eq. 9", Number(&o->weight_intersection), Show(&o->weight_intersection)},
+       SetOnOff(&o->mission.nearest_tie), ShowOnOff(&o->mission.nearest_tie)},
+      {"alpha", "A", "stereo baseline ratio of eq. 5", Number(&o->mission.alpha), Show(&o->mission.alpha)},
+      {"weight-baseline", "W", "sigma_1 of eq. 9", Number(&o->mission.weight_baseline), Show(&o->mission.weight_baseline)},
+      {"weight-vergence", "W", "sigma_2 of eq. 9", Number(&o->mission.weight_vergence), Show(&o->mission.weight_vergence)},
+      {"weight-intersection", "W", "sigma_3 of eq. 9", Number(&o->mission.weight_intersection), Show(&o->mission.weight_intersection)},
       {"inlier-threshold", "D", "d_i of the metrics, metres", Number(&o->inlier_threshold), Show(&o->inlier_threshold)},
-      {"goal-space", "yaw|se2|se3", "state space of the SMC particles", Space(&o->goal_space), ShowSpace(&o->goal_space)},
-      {"plan-space", "yaw|se2|se3", "state space of the planners", Space(&o->plan_space), ShowSpace(&o->plan_space)},
-      {"camera-height", "H", "SE(2): fixed camera height, metres", Number(&o->camera_height), Show(&o->camera_height)},
-      {"step", "S", "planner step Delta_q, metres", Number(&o->step), Show(&o->step)},
+      {"goal-space", "yaw|se2|se3", "state space of the SMC particles", Space(&o->mission.goal_space), ShowSpace(&o->mission.goal_space)},
+      {"plan-space", "yaw|se2|se3", "state space of the planners", Space(&o->mission.plan_space), ShowSpace(&o->mission.plan_space)},
+      {"camera-height", "H", "SE(2): fixed camera height, metres", Number(&o->mission.camera_height), Show(&o->mission.camera_height)},
+      {"step", "S", "planner step Delta_q, metres", Number(&o->mission.step), Show(&o->mission.step)},
       {"gain", "NAME", "the SMC goal's view cost: " + ViewGainNames(),
        [o](const std::string& v) {
          const std::optional<ViewGain> gain = ParseViewGain(v);
          if (!gain) throw std::invalid_argument("--gain must be one of " + ViewGainNames() + ", got " + v);
-         o->gain = *gain;
+         o->mission.gain = *gain;
        },
-       [o]() { return std::string(ToString(o->gain)); }},
-      {"robot-radius", "R", "radius of each agent's body (navigability, cleared space), metres", Number(&o->robot_radius),
-       Show(&o->robot_radius)},
-      {"max-angle-step", "R", "largest rotation of one executed move, radians", Number(&o->max_angle_step), Show(&o->max_angle_step)},
-      {"plan-iterations", "N", "work budget of each planning call (the same seed gives the same run)", Integer(&o->plan_iterations), Show(&o->plan_iterations)},
-      {"baseline-rounds", "N", "RRT* and PRM: rounds of --plan-iterations while no path reaches the goal", Integer(&o->baseline_budget_rounds),
-       Show(&o->baseline_budget_rounds)},
-      {"plan-seconds", "T", "safety cap on each planning call (a capped call is machine-dependent)", Number(&o->plan_seconds), Show(&o->plan_seconds)},
+       [o]() { return std::string(ToString(o->mission.gain)); }},
+      {"robot-radius", "R", "radius of each agent's body (navigability, cleared space), metres", Number(&o->mission.robot_radius),
+       Show(&o->mission.robot_radius)},
+      {"max-angle-step", "R", "largest rotation of one executed move, radians", Number(&o->mission.max_angle_step), Show(&o->mission.max_angle_step)},
+      {"plan-iterations", "N", "work budget of each planning call (the same seed gives the same run)", Integer(&o->mission.plan_iterations), Show(&o->mission.plan_iterations)},
+      {"baseline-rounds", "N", "RRT* and PRM: rounds of --plan-iterations while no path reaches the goal", Integer(&o->mission.baseline_budget_rounds),
+       Show(&o->mission.baseline_budget_rounds)},
+      {"plan-seconds", "T", "safety cap on each planning call (a capped call is machine-dependent)", Number(&o->mission.plan_seconds), Show(&o->mission.plan_seconds)},
       {"sensor", "images|synthetic", "render and match, or the synthetic sensor",
        [o](const std::string& v) {
          if (v != "images" && v != "synthetic") throw std::invalid_argument("must be images or synthetic");
@@ -223,7 +223,7 @@ std::vector<Option> SceneAndProcessOptions(ExperimentOptions* o, SceneChoice* sc
          if (*threads < 0 || *threads > 1024) throw std::invalid_argument("must be in [0, 1024]");
        },
        Show(threads)},
-      {"seed", "S", "random seed", [o](const std::string& v) { o->seed = std::uint64_t(ParseInt("seed", v)); }, Show(&o->seed)},
+      {"seed", "S", "random seed", [o](const std::string& v) { o->mission.seed = std::uint64_t(ParseInt("seed", v)); }, Show(&o->mission.seed)},
       {"out", "DIR", "output directory", [o](const std::string& v) { o->out = v; }, [o]() { return o->out.string(); }},
       {"cache", "DIR|off", "the world cache: dataset and ground truth kept per scene and options, reused by later runs",
        [o](const std::string& v) {
@@ -247,7 +247,7 @@ std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* t
 void ApplyQuick(ExperimentOptions* o) {
   o->pairs = 8;
   o->batch_pairs = 8;
-  o->particles = 200;
+  o->mission.particles = 200;
   o->synthetic_sensor = true;
   o->metrics_every = 2;
   o->particle_snapshots = {1};

@@ -41,7 +41,7 @@ struct Proposal {
 Proposal ProposeScenic(Run* run, const std::vector<Pose>& goals) {
   Mission& mission = run->mission;
   Proposal proposal(mission.agents());
-  const std::optional<CollaborationDecision> decision = mission.PlanJoint(run->options.plan_seconds, goals);
+  const std::optional<CollaborationDecision> decision = mission.PlanJoint(run->options.mission.plan_seconds, goals);
   if (!decision) {  // an agent's SMC found no free space yet: nobody moves this iteration
     proposal.why_still.assign(mission.agents(), "an agent has no SMC particles to plan with");
     return proposal;
@@ -52,7 +52,7 @@ Proposal ProposeScenic(Run* run, const std::vector<Pose>& goals) {
     const PlanResult& followed = int(i) == decision->partner ? sfm : decision->paths[i];
     proposal.plan[i] = int(i) == decision->partner ? "holds" : ToString(followed.status);
     proposal.path_cost[i] = followed.cost;
-    if (sfm.seconds >= run->options.plan_seconds) ++run->time_capped_plans;
+    if (sfm.seconds >= run->options.mission.plan_seconds) ++run->time_capped_plans;
     if (!sfm.Solved() && sfm.status != PlanResult::Status::kPartial)
       proposal.why_still[i] = std::string("its SfM plan: ") + ToString(sfm.status);
   }
@@ -75,9 +75,9 @@ Proposal ProposePaths(Run* run, PlannerKind kind, const std::vector<Pose>& goals
     query.agent = int(i);
     query.planner = kind;
     if (!explores) query.goal = goals[i];
-    query.seconds = run->options.plan_seconds;
+    query.seconds = run->options.mission.plan_seconds;
     const PlanResult result = *mission.Path(query);  // a goal is given or chosen: always a result
-    if (result.seconds >= run->options.plan_seconds) ++run->time_capped_plans;
+    if (result.seconds >= run->options.mission.plan_seconds) ++run->time_capped_plans;
     proposal.plan[i] = ToString(result.status);
     proposal.path_cost[i] = result.cost;
     if (result.path.size() < 2) {
@@ -101,10 +101,10 @@ Proposal ProposeBaseline(Run* run, const std::vector<Pose>& goals, int iteration
       proposal.first[i] = goals[i];
       continue;
     }
-    std::mt19937_64 rng(run->options.seed + 7919 * std::uint64_t(iteration) + i);
+    std::mt19937_64 rng(run->options.mission.seed + 7919 * std::uint64_t(iteration) + i);
     for (int attempt = 0; attempt < 50; ++attempt) {
       const Pose candidate = PerturbPose(mission.options().PlanSpace(), mission.AgentPose(int(i)),
-                                         run->options.step / std::sqrt(3.0), 0.5, 0.1, &rng);
+                                         run->options.mission.step / std::sqrt(3.0), 0.5, 0.1, &rng);
       if (mission.estimator(int(i)).Reachable(candidate.position)) {
         proposal.first[i] = candidate;
         break;

@@ -48,58 +48,43 @@ void ExperimentOptions::Check() const {
   if (dataset.poses < 10) fail("dataset.poses", dataset.poses, "must be >= 10");
   if (!(snap_rotation_weight >= 0) || !std::isfinite(snap_rotation_weight))
     fail("snap_rotation_weight", snap_rotation_weight, "must be finite and >= 0");
-  if (!(max_angle_step > 0 && max_angle_step <= M_PI)) fail("max_angle_step", max_angle_step, "must be in (0, pi]");
-  if (plan_iterations < 1) fail("plan_iterations", plan_iterations, "must be >= 1");
   if (!(visibility_cell > 0.001 && visibility_cell < 1)) fail("visibility_cell", visibility_cell, "must be in (0.001, 1) m");
   if (batch_pairs < 1) fail("batch_pairs", batch_pairs, "must be >= 1");
-  if (particles < 10) fail("particles", particles, "must be >= 10");
   if (gammas.empty()) fail("gammas", "none", "must hold at least one gamma");
   for (double g : gammas)
     if (!(g >= 0 && g <= 1)) fail("gammas", g, "must each be in [0, 1]");
-  if (!(min_covisible_share >= 0 && min_covisible_share <= 1))
-    fail("min_covisible_share", min_covisible_share, "must be in [0, 1] (0: no check)");
-  if (!(lambda_unit >= 0 && lambda_unit <= 1e6)) fail("lambda_unit", lambda_unit, "must be in [0, 1e6] m^2 (0: the squared voxel size)");
-  if (!(alpha > 0.5 && std::isfinite(alpha))) fail("alpha", alpha, "must be finite and > 0.5");
-  for (double w : {weight_baseline, weight_vergence, weight_intersection})
-    if (!(w >= 0 && std::isfinite(w))) fail("weight_*", w, "must be finite and >= 0");
   if (!(inlier_threshold > 0 && std::isfinite(inlier_threshold))) fail("inlier_threshold", inlier_threshold, "must be finite and positive");
-  if (!std::isfinite(camera_height)) fail("camera_height", camera_height, "must be finite");
-  if (!(step > 0.01 && step < 5)) fail("step", step, "must be in (0.01, 5) m");
-  if (!(robot_radius >= 0 && robot_radius <= 5)) fail("robot_radius", robot_radius, "must be in [0, 5] m");
-  if (!(plan_seconds > 0 && plan_seconds <= 600)) fail("plan_seconds", plan_seconds, "must be in (0, 600]");
   if (metrics_every < 1) fail("metrics_every", metrics_every, "must be >= 1");
   if (out.empty()) fail("out", "\"\"", "must name a folder");
-  if (bounds && !IsProperBox(*bounds))
-    fail("bounds", BoxText(*bounds), "must be finite with min < max on every axis");
   if (!start.empty() && int(start.size()) != agents)
     fail("start", std::to_string(start.size()) + " poses", ("must give one pose per agent (" + std::to_string(agents) + ")").c_str());
   for (const Pose& p : start)
     if (!p.position.allFinite() || !p.rotation.coeffs().allFinite()) fail("start", "a non-finite pose", "must hold finite poses");
-  // The fields it passes to the mission unchanged (look_through, baseline_budget_rounds, ...):
-  // MissionOptions::Check, before the first run rather than at its mission.
+  // The mission's own fields are checked by MissionOptions::Check, once per gamma (the camera is
+  // the world's, checked with the scene), before the first run rather than at its mission.
   for (double g : gammas) MissionFor(*this, PinholeCamera{}, g).Check();
 }
 
 void ApplyPreset(const std::string& name, ExperimentOptions* options) {
   if (name == "paper") {
-    options->goal_space = StateSpace::kYaw;
-    options->plan_space = StateSpace::kSe3;
-    options->alpha = 3.0;
+    options->mission.goal_space = StateSpace::kYaw;
+    options->mission.plan_space = StateSpace::kSe3;
+    options->mission.alpha = 3.0;
     options->gammas = {0.7};
     options->inlier_threshold = 0.05;
     options->agents = 2;
   } else if (name == "ground") {
-    options->goal_space = StateSpace::kSe2;
-    options->plan_space = StateSpace::kSe2;
-    options->camera_height = 0.5;
-    options->alpha = 7.0;
+    options->mission.goal_space = StateSpace::kSe2;
+    options->mission.plan_space = StateSpace::kSe2;
+    options->mission.camera_height = 0.5;
+    options->mission.alpha = 7.0;
     options->gammas = {0.7};
     options->inlier_threshold = 0.10;
     options->agents = 2;
   } else {
     throw std::invalid_argument("unknown preset '" + name + "' (paper, ground)");
   }
-  options->weight_baseline = options->weight_vergence = options->weight_intersection = 1.0;
+  options->mission.weight_baseline = options->mission.weight_vergence = options->mission.weight_intersection = 1.0;
   options->preset = name;
 }
 

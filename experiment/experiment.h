@@ -43,10 +43,6 @@ struct ExperimentOptions {
   // meets kSnapPositionTarget and kSnapRotationTarget (experiment/world.h) at the median, up to
   // kMaxDatasetPoses; summary.json says whether it did.
   bool dataset_scaling = true;
-  // The region to reconstruct and explore (--bounds), in the scene's frame after --up: the dataset,
-  // the ground truth, the agents (their navigability, so particles and paths) and the metrics stay
-  // inside it. Default: the mesh's bounding box, which must then close the free space.
-  std::optional<AlignedBox> bounds;
   // The agents' start poses (--start, one per agent; pitch 0): the initial pair is start[0],
   // start[1]. Default: the dataset pose nearest the region's centre and the next ones 0.25 m on.
   std::vector<Pose> start;
@@ -55,38 +51,26 @@ struct ExperimentOptions {
   // room and the gallery (see docs/results.md, the gains study).
   double snap_rotation_weight = 0.2;
   int batch_pairs = 1000;      // the batch baseline: consecutive dataset pairs, subsampled
-  double resolution = MissionOptions{}.resolution;  // the map's voxel edge (m)
-  int particles = MissionOptions{}.particles;  // SMC particles per agent
-  ViewGain gain = ViewGain::kPaper;  // the SMC goal's view cost (--gain paper|unobserved|entropy|rear-side)
+  // The mission every active run flies (mission/mission_options.h: the map, the costs, the SMC
+  // goal, the planners, the bodies, the seed), as the server's configure fills it too. Its
+  // `region` is the region to reconstruct and explore (--bounds), in the scene's frame after
+  // --up: the dataset, the ground truth, the agents (their navigability, so particles and paths)
+  // and the metrics stay inside it; default the mesh's bounding box, which must then close the
+  // free space. Its `camera` is the world's and its `gamma` each run's (gammas), set per run by
+  // MissionFor; the values held here are not read.
+  MissionOptions mission;
   std::vector<double> gammas = {0.7};  // NBV cost of unobserved rays; several values = the figure-7 sweep
-  double lambda_unit = MissionOptions{}.lambda_unit;  // the unit of lambda in eq. 2, m^2 (0: squared voxel)
-  double alpha = 3.0;          // eq. 5
-  double weight_baseline = 1.0, weight_vergence = 1.0, weight_intersection = 1.0;  // sigma_1..3 of eq. 9
-  double min_covisible_share = MissionOptions{}.min_covisible_share;  // a collaborative pair's predicted overlap
-  double look_through = MissionOptions{}.look_through;  // m: the cost's rays look through unobserved space before it
-  bool never_sit = MissionOptions{}.never_sit;  // a reached or sat-at goal is excluded and estimated again
-  bool nearest_tie = MissionOptions{}.nearest_tie;  // of SMC goals of equal cost, the nearest
   double inlier_threshold = 0.05;  // d_i
   double visibility_cell = 0.05;   // m: cell size of the visible surface that point errors look up
-  StateSpace goal_space = StateSpace::kYaw;   // SMC particles
-  StateSpace plan_space = StateSpace::kSe3;   // planner trees and OMPL
-  double camera_height = 1.0;  // SE(2): the fixed camera height (the dataset is flown at it)
-  double step = MissionOptions{}.step;  // Delta_q of the planners and of the execution rule (m)
-  double robot_radius = MissionOptions{}.robot_radius;  // the agents' bodies: navigability and the space cleared around them (m)
-  double max_angle_step = MissionOptions{}.max_angle_step;  // the execution rule's largest rotation per move (rad)
-  int baseline_budget_rounds = MissionOptions{}.baseline_budget_rounds;  // RRT*, PRM: rounds of plan_iterations until a path
-  int plan_iterations = MissionOptions{}.plan_iterations;  // work budget of each planning call (tree iterations; PRM: termination checks)
-  double plan_seconds = MissionOptions{}.plan_seconds;  // a safety cap only: a call that hits it makes the run machine-dependent (counted in summary.json)
   bool synthetic_sensor = false;   // skip rendering and matching (fast sweeps)
   // The rectified stereo path searches the disparities of the depths the map already holds in the
-  // left view (Mission::KnownDepths) instead of the camera's whole [near, far] (issue 13).
+  // left view (Mission::KnownDepths) instead of the camera's whole [near, far].
   bool map_depths = true;
-  // The plane sweep's sweeping directions from the pair's sparse features (PlaneSweepOptions; issue
-  // 13): how many feature planes it may add. 0 sweeps what it swept before them.
+  // The plane sweep's sweeping directions from the pair's sparse features (PlaneSweepOptions):
+  // how many feature planes it may add. 0 sweeps what it swept before them.
   int feature_families = PlaneSweepOptions{}.feature_families;
   int metrics_every = 10;          // pairs between metric rows of the active runs
   std::vector<int> particle_snapshots = {1, 10, 50};  // iterations whose particle sets are written
-  std::uint64_t seed = 1;
   std::string scene_name;      // what summary.json calls the scene (the CLI's --scene); informational
   std::filesystem::path out = "results";
   // The folder of the world cache (experiment/world_cache.h; the CLI's --cache, by default

@@ -19,19 +19,19 @@ nlohmann::json ParametersJson(const ExperimentOptions& o) {
   return {{"preset", o.preset}, {"agents", o.agents}, {"pairs", o.pairs},
           {"dataset_poses", o.dataset.poses}, {"dataset_sweeps", o.dataset.sweeps},
           {"snap_rotation_weight", o.snap_rotation_weight}, {"batch_pairs", o.batch_pairs},
-          {"max_angle_step", o.max_angle_step}, {"plan_iterations", o.plan_iterations},
+          {"max_angle_step", o.mission.max_angle_step}, {"plan_iterations", o.mission.plan_iterations},
           {"visibility_cell", o.visibility_cell},
-          {"particles", o.particles}, {"gain", ToString(o.gain)}, {"gammas", o.gammas}, {"lambda_unit", o.lambda_unit},
-          {"min_covisible_share", o.min_covisible_share}, {"never_sit", o.never_sit}, {"nearest_tie", o.nearest_tie}, {"look_through", o.look_through}, {"baseline_budget_rounds", o.baseline_budget_rounds}, {"alpha", o.alpha},
-          {"weights", {o.weight_baseline, o.weight_vergence, o.weight_intersection}},
+          {"particles", o.mission.particles}, {"gain", ToString(o.mission.gain)}, {"gammas", o.gammas}, {"lambda_unit", o.mission.lambda_unit},
+          {"min_covisible_share", o.mission.min_covisible_share}, {"never_sit", o.mission.never_sit}, {"nearest_tie", o.mission.nearest_tie}, {"look_through", o.mission.look_through}, {"baseline_budget_rounds", o.mission.baseline_budget_rounds}, {"alpha", o.mission.alpha},
+          {"weights", {o.mission.weight_baseline, o.mission.weight_vergence, o.mission.weight_intersection}},
           {"inlier_threshold", o.inlier_threshold},
-          {"goal_space", ToString(o.goal_space)}, {"plan_space", ToString(o.plan_space)},
-          {"camera_height", o.camera_height}, {"step", o.step}, {"robot_radius", o.robot_radius},
-          {"plan_seconds", o.plan_seconds},
+          {"goal_space", ToString(o.mission.goal_space)}, {"plan_space", ToString(o.mission.plan_space)},
+          {"camera_height", o.mission.camera_height}, {"step", o.mission.step}, {"robot_radius", o.mission.robot_radius},
+          {"plan_seconds", o.mission.plan_seconds},
           {"sensor", o.synthetic_sensor ? "synthetic" : "images"}, {"map_depths", o.map_depths},
           {"feature_families", o.feature_families},
           {"poses", o.snap_to_dataset ? "dataset" : "free"}, {"dataset_scaling", o.dataset_scaling},
-          {"voxel_size", o.resolution}};
+          {"voxel_size", o.mission.resolution}};
 }
 
 // The agents' start poses as given (--start): x, y, z, yaw in degrees; null when chosen by default.
@@ -103,11 +103,11 @@ ExperimentOutputs::ExperimentOutputs(const World& world, const ExperimentOptions
                          {"snap_targets", {{"position_median_m", kSnapPositionTarget},
                                            {"rotation_median_deg", kSnapRotationTarget * 180 / M_PI}}}};
   auto xyz = [](const Eigen::Vector3d& p) { return nlohmann::json::array({p.x(), p.y(), p.z()}); };
-  summary_["region"] = {{"min", xyz(world.region.min)}, {"max", xyz(world.region.max)}, {"given", options.bounds.has_value()}};
+  summary_["region"] = {{"min", xyz(world.region.min)}, {"max", xyz(world.region.max)}, {"given", options.mission.region.has_value()}};
   // Meshes are read without their texture coordinates: every scene, built-in or loaded, is
   // rendered with the renderer's procedural solid texture (raycast/renderer.h).
   summary_["texture"] = "procedural";
-  summary_["seed"] = options.seed;
+  summary_["seed"] = options.mission.seed;
   summary_["scene"] = options.scene_name;
   summary_["parameters"] = ParametersJson(options);
   summary_["parameters"]["start"] = StartJson(options);

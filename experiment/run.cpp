@@ -30,32 +30,9 @@ double Seconds(Clock::time_point since) { return std::chrono::duration<double>(C
 }  // namespace
 
 MissionOptions MissionFor(const ExperimentOptions& options, const PinholeCamera& camera, double gamma) {
-  MissionOptions m;
+  MissionOptions m = options.mission;
   m.camera = camera;
   m.gamma = gamma;
-  m.lambda_unit = options.lambda_unit;
-  m.min_covisible_share = options.min_covisible_share;
-  m.never_sit = options.never_sit;
-  m.nearest_tie = options.nearest_tie;
-  m.look_through = options.look_through;
-  m.baseline_budget_rounds = options.baseline_budget_rounds;
-  m.gain = options.gain;
-  m.alpha = options.alpha;
-  m.weight_baseline = options.weight_baseline;
-  m.weight_vergence = options.weight_vergence;
-  m.weight_intersection = options.weight_intersection;
-  m.goal_space = options.goal_space;
-  m.plan_space = options.plan_space;
-  m.se2_height = options.camera_height;
-  m.particles = options.particles;
-  m.robot_radius = options.robot_radius;
-  m.step = options.step;
-  m.max_angle_step = options.max_angle_step;
-  m.plan_iterations = options.plan_iterations;
-  m.plan_seconds = options.plan_seconds;
-  m.seed = options.seed;
-  m.region = options.bounds;
-  m.resolution = options.resolution;
   return m;
 }
 
@@ -88,7 +65,7 @@ double Run::Reconstruct(const Pose& left, const Pose& right, const char* kind) {
   ReconstructionResult result;
   if (options.synthetic_sensor) {
     result = SimulatePair({a.width, a.height, a.depth}, {b.width, b.height, b.depth}, left, right, world.camera,
-                          ReconstructionOptions{}, options.seed + std::uint64_t(pairs));
+                          ReconstructionOptions{}, options.mission.seed + std::uint64_t(pairs));
   } else {
     ReconstructionOptions reconstruction;
     if (options.map_depths) {
@@ -174,7 +151,7 @@ std::vector<Eigen::Vector3d> Run::Points() const {
 
 void Run::Measure() {
   std::vector<Eigen::Vector3d> points = Points();
-  if (options.bounds)  // the metrics judge the region only (the map and its PLY keep every point)
+  if (options.mission.region)  // the metrics judge the region only (the map and its PLY keep every point)
     points.erase(std::remove_if(points.begin(), points.end(), [this](const Eigen::Vector3d& p) { return !world.InRegion(p); }),
                  points.end());
   MetricsOptions metrics_options;

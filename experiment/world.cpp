@@ -15,9 +15,9 @@ namespace scenic {
 
 DatasetOptions DatasetFor(const ExperimentOptions& options) {
   DatasetOptions d = options.dataset;
-  if (options.goal_space == StateSpace::kSe2 || options.plan_space == StateSpace::kSe2) {
+  if (options.mission.goal_space == StateSpace::kSe2 || options.mission.plan_space == StateSpace::kSe2) {
     d.fixed_height = true;
-    d.height = options.camera_height;
+    d.height = options.mission.camera_height;
   }
   return d;
 }
@@ -86,10 +86,10 @@ void CheckStartPoses(const ExperimentOptions& options, const MeshSurface& surfac
 void CheckReachable(const ExperimentOptions& options, const ReachableSpace& reachable, double clearance) {
   if (reachable.nodes.empty()) {
     std::ostringstream text;
-    text << "the scene has no free space " << clearance << " m from its mesh" << (options.bounds ? " inside --bounds" : "");
+    text << "the scene has no free space " << clearance << " m from its mesh" << (options.mission.region ? " inside --bounds" : "");
     throw std::invalid_argument(text.str());
   }
-  if (reachable.open_at && !options.bounds)
+  if (reachable.open_at && !options.mission.region)
     throw std::invalid_argument("the scene is not closed: its free space reaches the mesh's bounding box at " +
                                 Where(*reachable.open_at) +
                                 ", where rays leave the scene; give --bounds xmin,ymin,zmin,xmax,ymax,zmax for the region to explore");
@@ -126,10 +126,10 @@ void ScaleDataset(const TriangleMesh& mesh, const MeshSurface& surface, const Ex
 }  // namespace
 
 World::World(const TriangleMesh& m, const ExperimentOptions& options)
-    : mesh(m), region(SceneRegion(m, options.bounds)), render_scene(device, m), surface(m), dataset_options(DatasetFor(options)) {
+    : mesh(m), region(SceneRegion(m, options.mission.region)), render_scene(device, m), surface(m), dataset_options(DatasetFor(options)) {
   const auto t0 = std::chrono::steady_clock::now();
   DatasetOptions& d = dataset_options;
-  d.region = options.bounds;
+  d.region = options.mission.region;
   camera.far = 8.0;
   CheckStartPoses(options, surface, region, d);
   const std::string key = options.world_cache.empty() ? std::string() : WorldCacheKey(m, options);
@@ -149,7 +149,7 @@ World::World(const TriangleMesh& m, const ExperimentOptions& options)
   if (!hit) {
     // The samples depend on the dataset seed, not the run seed: every seed scores against one truth.
     std::vector<Eigen::Vector3d> samples = SampleSurface(m, 400.0, d.seed);
-    if (options.bounds)
+    if (options.mission.region)
       samples.erase(std::remove_if(samples.begin(), samples.end(), [this](const Eigen::Vector3d& p) { return !InRegion(p); }),
                     samples.end());
     mesh_samples = samples.size();
@@ -169,12 +169,12 @@ World::World(const TriangleMesh& m, const ExperimentOptions& options)
 void World::BuildDataset(const ExperimentOptions& options) {
   DatasetOptions& d = dataset_options;
   if (!options.start.empty()) {  // the start's free space first: a wrong scene fails before the dataset
-    reachable = FindReachableSpace(mesh, surface, options.start.front().position, d.clearance, 0.1, options.bounds);
+    reachable = FindReachableSpace(mesh, surface, options.start.front().position, d.clearance, 0.1, options.mission.region);
     CheckReachable(options, reachable, d.clearance);
   }
   dataset = MakeDataset(mesh, surface, d);
   if (options.start.empty()) {
-    reachable = FindReachableSpace(mesh, surface, dataset[CentralPose(region, dataset)].position, d.clearance, 0.1, options.bounds);
+    reachable = FindReachableSpace(mesh, surface, dataset[CentralPose(region, dataset)].position, d.clearance, 0.1, options.mission.region);
     CheckReachable(options, reachable, d.clearance);
   }
   ScaleDataset(mesh, surface, options, reachable, &d, &dataset, &random_snapping);

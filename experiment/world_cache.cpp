@@ -170,10 +170,10 @@ std::string WorldCacheKey(const TriangleMesh& mesh, const ExperimentOptions& opt
       << " pitch_period " << d.pitch_period << " fixed_height " << d.fixed_height << " height " << d.height << " seed "
       << d.seed << '\n';
   key << "bounds ";
-  if (options.bounds) {
-    Put(key, options.bounds->min);
+  if (options.mission.region) {
+    Put(key, options.mission.region->min);
     key << ' ';
-    Put(key, options.bounds->max);
+    Put(key, options.mission.region->max);
   } else {
     key << "none";
   }

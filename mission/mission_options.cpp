@@ -22,7 +22,7 @@ void MissionOptions::Check() const {
     if (!(w >= 0 && w < 1e6)) fail("weight_*", w, "must be finite and >= 0");
   if (!(min_covisible_share >= 0 && min_covisible_share <= 1))
     fail("min_covisible_share", min_covisible_share, "must be in [0, 1] (0: no check)");
-  if (!std::isfinite(se2_height)) fail("se2_height", se2_height, "must be finite");
+  if (!std::isfinite(camera_height)) fail("camera_height", camera_height, "must be finite");
   if (particles < 10 || particles > 100000) fail("particles", particles, "must be in [10, 100000]");
   if (!(robot_radius >= 0 && robot_radius <= 5)) fail("robot_radius", robot_radius, "must be in [0, 5] m");
   Body().Check();  // the region
@@ -77,14 +77,14 @@ NavigabilityOptions MissionOptions::Body() const {
 StateSpaceOptions MissionOptions::GoalSpace() const {
   StateSpaceOptions o;
   o.space = goal_space;
-  o.se2_height = se2_height;
+  o.se2_height = camera_height;
   return o;
 }
 
 StateSpaceOptions MissionOptions::PlanSpace() const {
   StateSpaceOptions o;
   o.space = plan_space;
-  o.se2_height = se2_height;
+  o.se2_height = camera_height;
   return o;
 }
 

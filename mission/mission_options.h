@@ -50,7 +50,9 @@ struct MissionOptions {
   bool nearest_tie = SmcOptions{}.nearest_tie;
   StateSpace goal_space = StateSpace::kYaw;  // SMC particles
   StateSpace plan_space = StateSpace::kSe3;  // planners and the execution rule
-  double se2_height = 1.0;      // SE(2): the fixed camera height (m)
+  // SE(2): the fixed camera height (m); the experiment's --camera-height and configure's
+  // camera_height (StateSpaceOptions::se2_height inside the planners).
+  double camera_height = StateSpaceOptions{}.se2_height;
   int particles = SmcOptions{}.particles;  // SMC particles per agent
   double robot_radius = NavigabilityOptions{}.robot_radius;  // navigability, and the body cleared around each agent (m)
   // The region the agents stay in (NavigabilityOptions::region: particles, trees and paths).

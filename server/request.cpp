@@ -181,7 +181,10 @@ SessionRequest ParseConfigure(const nlohmann::json& r) {
   // robot moves in once (the mission's own default for goals, MissionOptions::goal_space).
   o.goal_space = o.plan_space = ParseSpace("state_space", StringOr(r, "state_space", ToString(o.goal_space)));
   if (Field(r, "plan_space")) o.plan_space = ParseSpace("plan_space", StringOr(r, "plan_space", ""));
-  o.se2_height = NumberOr(r, "se2_height", o.se2_height);
+  // One name for one field, the experiment's --camera-height. The old name is refused, not
+  // ignored, so that a client still sending it does not silently fly at the default height.
+  if (Field(r, "se2_height")) Invalid("se2_height is now camera_height (as the experiment's --camera-height)");
+  o.camera_height = NumberOr(r, "camera_height", o.camera_height);
   o.particles = IntOr(r, "particles", o.particles);
   o.robot_radius = NumberOr(r, "robot_radius", o.robot_radius);
   o.step = NumberOr(r, "step", o.step);
@@ -202,7 +205,7 @@ SessionRequest ParseConfigure(const nlohmann::json& r) {
 nlohmann::json ConfigureJson(const SessionRequest& s) {
   return {{"session", s.name}, {"agents", s.agents.size()}, {"resolution", s.options.resolution},
           {"state_space", ToString(s.options.goal_space)}, {"plan_space", ToString(s.options.plan_space)},
-          {"particles", s.options.particles}, {"plan_iterations", s.options.plan_iterations},
+          {"camera_height", s.options.camera_height}, {"particles", s.options.particles}, {"plan_iterations", s.options.plan_iterations},
           {"gain", ToString(s.options.gain)}, {"lambda_unit", s.options.lambda_unit},
           {"min_covisible_share", s.options.min_covisible_share}, {"never_sit", s.options.never_sit}, {"nearest_tie", s.options.nearest_tie}, {"look_through", s.options.look_through},
           {"baseline_budget_rounds", s.options.baseline_budget_rounds}};

@@ -7,6 +7,7 @@
 
 #include "experiment/dataset.h"
 #include "experiment/experiment.h"
+#include "experiment/run.h"
 #include "geometry/mesh.h"
 #include "geometry/metrics.h"
 #include "geometry/navigability.h"
@@ -29,31 +30,41 @@ TEST(DefaultsTest, DeltaQIsOneValueEverywhere) {
   const double dq = ExecutionRule{}.step;
   EXPECT_EQ(dq, 0.3);  // the paper's value (section 4.1.1)
   for (double carried : {PlanRequest{}.goal_tolerance, PlannerSettings{}.step, ScenicPlannerOptions{}.step,
-                         OmplPlannerOptions{}.range, FrontierOptions{}.range, MissionOptions{}.step, ExperimentOptions{}.step})
+                         OmplPlannerOptions{}.range, FrontierOptions{}.range, MissionOptions{}.step})
     EXPECT_EQ(carried, dq);
   EXPECT_EQ(MissionOptions{}.Execution().step, dq);
+}
+
+// The experiment holds the mission it flies instead of mirroring its fields: a run's mission is
+// the experiment's with only the camera and gamma set, so no mission default can be stated twice.
+TEST(DefaultsTest, TheExperimentFliesItsOwnMissionOptions) {
+  ExperimentOptions o;
+  o.mission.particles = 321;
+  o.mission.look_through = 0.4;
+  o.mission.camera_height = 0.8;
+  PinholeCamera camera;
+  camera.far = 6;
+  const MissionOptions m = MissionFor(o, camera, 0.3);
+  EXPECT_EQ(m.particles, 321);
+  EXPECT_EQ(m.look_through, 0.4);
+  EXPECT_EQ(m.camera_height, 0.8);
+  EXPECT_EQ(m.GoalSpace().se2_height, 0.8);
+  EXPECT_EQ(m.camera.far, 6);
+  EXPECT_EQ(m.gamma, 0.3);
 }
 
 TEST(DefaultsTest, RotationStepRadiusBudgetCapAndParticlesAreOneValueEverywhere) {
   const double angle = ExecutionRule{}.max_angle_step;
   for (double carried : {PlannerSettings{}.max_angle_step, ScenicPlannerOptions{}.max_angle_step,
-                         MissionOptions{}.max_angle_step, ExperimentOptions{}.max_angle_step})
+                         MissionOptions{}.max_angle_step})
     EXPECT_EQ(carried, angle);
   EXPECT_EQ(MissionOptions{}.robot_radius, NavigabilityOptions{}.robot_radius);
-  EXPECT_EQ(ExperimentOptions{}.robot_radius, NavigabilityOptions{}.robot_radius);
   EXPECT_EQ(MissionOptions{}.plan_iterations, PlanRequest{}.max_iterations);
-  EXPECT_EQ(ExperimentOptions{}.plan_iterations, PlanRequest{}.max_iterations);
   EXPECT_EQ(PlanRequest{}.max_iterations, 1500);
-  EXPECT_EQ(ExperimentOptions{}.plan_seconds, MissionOptions{}.plan_seconds);
   EXPECT_EQ(MissionOptions{}.particles, SmcOptions{}.particles);
-  EXPECT_EQ(ExperimentOptions{}.particles, SmcOptions{}.particles);
-  EXPECT_EQ(ExperimentOptions{}.resolution, MissionOptions{}.resolution);
-  EXPECT_EQ(ExperimentOptions{}.lambda_unit, MissionOptions{}.lambda_unit);
-  EXPECT_EQ(ExperimentOptions{}.min_covisible_share, MissionOptions{}.min_covisible_share);
-  EXPECT_EQ(ExperimentOptions{}.never_sit, MissionOptions{}.never_sit);
-  EXPECT_EQ(ExperimentOptions{}.nearest_tie, MissionOptions{}.nearest_tie);
   EXPECT_EQ(MissionOptions{}.nearest_tie, SmcOptions{}.nearest_tie);
-  EXPECT_EQ(ExperimentOptions{}.baseline_budget_rounds, MissionOptions{}.baseline_budget_rounds);
+  EXPECT_EQ(MissionOptions{}.camera_height, StateSpaceOptions{}.se2_height);
+  EXPECT_EQ(MissionOptions{}.min_covisible_share, CollaborationOptions{}.min_covisible_share);
 }
 
 // One wording for every options struct's failure (geometry/option_check.h): "<Struct>.<field>
@@ -75,6 +86,9 @@ TEST(DefaultsTest, EveryCheckNamesTheStructTheFieldAndTheValue) {
       {CheckMessage<ExperimentOptions>([](ExperimentOptions* o) { o->pairs = 1; }), "ExperimentOptions.pairs must be >= 2, got 1"},
       {CheckMessage<ExperimentOptions>([](ExperimentOptions* o) { o->planners = {"scenic", "astar"}; }),
        "ExperimentOptions.planners must each be one of "},
+      // A mission field of the experiment is checked where it is declared, and named so.
+      {CheckMessage<ExperimentOptions>([](ExperimentOptions* o) { o->mission.particles = 5; }),
+       "MissionOptions.particles must be in [10, 100000], got 5"},
       {CheckMessage<DatasetOptions>([](DatasetOptions* o) { o->lane_spacing = -1; }), "DatasetOptions.lane_spacing must be finite and positive, got -1"},
       {CheckMessage<NavigabilityOptions>([](NavigabilityOptions* o) { o->region = AlignedBox{{0, 0, 0}, {1, -1, 1}}; }),
        "NavigabilityOptions.region must be finite with min < max on every axis, got 0,0,0,1,-1,1"},

@@ -111,14 +111,14 @@ TEST(SnapErrorsTest, QuantilesOfHandComputedLists) {
 TEST(ExperimentOptionsTest, PresetsAndChecks) {
   ExperimentOptions o;
   ApplyPreset("ground", &o);
-  EXPECT_EQ(o.goal_space, StateSpace::kSe2);
-  EXPECT_EQ(o.plan_space, StateSpace::kSe2);
-  EXPECT_EQ(o.alpha, 7.0);
+  EXPECT_EQ(o.mission.goal_space, StateSpace::kSe2);
+  EXPECT_EQ(o.mission.plan_space, StateSpace::kSe2);
+  EXPECT_EQ(o.mission.alpha, 7.0);
   EXPECT_EQ(o.inlier_threshold, 0.10);
   ApplyPreset("paper", &o);
-  EXPECT_EQ(o.goal_space, StateSpace::kYaw);
-  EXPECT_EQ(o.plan_space, StateSpace::kSe3);
-  EXPECT_EQ(o.alpha, 3.0);
+  EXPECT_EQ(o.mission.goal_space, StateSpace::kYaw);
+  EXPECT_EQ(o.mission.plan_space, StateSpace::kSe3);
+  EXPECT_EQ(o.mission.alpha, 3.0);
   EXPECT_EQ(o.gammas, std::vector<double>{0.7});
   EXPECT_NO_THROW(o.Check());
   EXPECT_THROW(ApplyPreset("moon", &o), std::invalid_argument);

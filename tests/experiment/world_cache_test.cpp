@@ -66,7 +66,7 @@ void ExpectSameWorld(const World& a, const World& b) {
 TEST_F(WorldCacheTest, ALoadedWorldEqualsTheComputedOneAndScoresTheSame) {
   const TriangleMesh room = MakeDefaultRoom();
   ExperimentOptions o = Small();
-  o.bounds = AlignedBox{{-1, -1, -1}, {3.0, 2.5, 5}};  // a region: its reachable space is cached too
+  o.mission.region = AlignedBox{{-1, -1, -1}, {3.0, 2.5, 5}};  // a region: its reachable space is cached too
   const World built(room, o);
   EXPECT_EQ(built.cache, "built");
   const World loaded(room, o);
@@ -90,15 +90,15 @@ TEST_F(WorldCacheTest, TheKeyFollowsTheMeshAndEveryOptionThatShapesTheWorld) {
   std::vector<ExperimentOptions> shaping(8, base);
   shaping[0].dataset.poses = 4001;
   shaping[1].dataset.seed = 2;
-  shaping[2].bounds = AlignedBox{{0, 0, 0}, {3, 2, 2}};
+  shaping[2].mission.region = AlignedBox{{0, 0, 0}, {3, 2, 2}};
   shaping[3].start = {Pose::FromPositionYawPitch({1, 1, 1}, 0), Pose::FromPositionYawPitch({1.3, 1, 1}, 0)};
   shaping[4].dataset_scaling = true;
   shaping[5].snap_to_dataset = false;
-  shaping[6].goal_space = StateSpace::kSe2;  // a ground dataset at the camera height
+  shaping[6].mission.goal_space = StateSpace::kSe2;  // a ground dataset at the camera height
   shaping[7].visibility_cell = 0.1;
   for (std::size_t i = 0; i < shaping.size(); ++i) EXPECT_NE(WorldCacheKey(room, shaping[i]), key) << i;
   ExperimentOptions not_shaping = base;
-  not_shaping.seed = 9;
+  not_shaping.mission.seed = 9;
   not_shaping.pairs = 3;
   not_shaping.planners = {"rrtstar"};
   not_shaping.out = "elsewhere";

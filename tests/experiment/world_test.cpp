@@ -35,7 +35,7 @@ bool Inside(const AlignedBox& box, const Eigen::Vector3d& p) {
 TEST(WorldTest, BoundsKeepDatasetTruthReachableSpaceAndAgentsInside) {
   const TriangleMesh room = MakeDefaultRoom();
   ExperimentOptions o = Small();
-  o.bounds = AlignedBox{{-1, -1, -1}, {3.0, 2.5, 5}};  // the room's quarter at x < 3, y < 2.5
+  o.mission.region = AlignedBox{{-1, -1, -1}, {3.0, 2.5, 5}};  // the room's quarter at x < 3, y < 2.5
   const World world(room, o);
   const AlignedBox expected{{-0.1, -0.1, -0.1}, {3.0, 2.5, 2.8}};
   EXPECT_LT((world.region.min - expected.min).norm() + (world.region.max - expected.max).norm(), 1e-6);
@@ -58,7 +58,7 @@ TEST(WorldTest, BoundsKeepDatasetTruthReachableSpaceAndAgentsInside) {
 
 TEST(WorldTest, RefusesARegionOutsideTheMesh) {
   ExperimentOptions o = Small();
-  o.bounds = AlignedBox{{10, 10, 0}, {12, 12, 2}};
+  o.mission.region = AlignedBox{{10, 10, 0}, {12, 12, 2}};
   EXPECT_NE(WorldError(MakeDefaultRoom(), o).find("does not overlap"), std::string::npos);
 }
 
@@ -100,11 +100,11 @@ TEST(WorldTest, RefusesAnOpenMeshUnlessARegionIsGiven) {
   EXPECT_NE(error.find("the scene is not closed"), std::string::npos) << error;
   EXPECT_NE(error.find("--bounds"), std::string::npos) << error;
   // With a region the box closes it: the world builds, and everything it holds is inside.
-  o.bounds = AlignedBox{{0, 0, -0.2}, {6, 5, 2.5}};
+  o.mission.region = AlignedBox{{0, 0, -0.2}, {6, 5, 2.5}};
   const World world(open, o);
   ASSERT_FALSE(world.truth.empty());
-  for (const Eigen::Vector3d& p : world.truth) ASSERT_TRUE(Inside(*o.bounds, p)) << p.transpose();
-  for (const Pose& p : world.dataset) ASSERT_TRUE(Inside(*o.bounds, p.position)) << p.position.transpose();
+  for (const Eigen::Vector3d& p : world.truth) ASSERT_TRUE(Inside(*o.mission.region, p)) << p.transpose();
+  for (const Pose& p : world.dataset) ASSERT_TRUE(Inside(*o.mission.region, p.position)) << p.position.transpose();
 }
 
 TEST(WorldTest, RefusesAMeshWithNoFreeSpace) {

@@ -85,7 +85,7 @@ def test_every_op(server):
     r = configure(c)
     check(r["agents"] == 2 and r["session"] == "default", f"configure {r}")
     check(r["lambda_unit"] == 1 and r["min_covisible_share"] == 0.3 and r["never_sit"] is True
-          and r["look_through"] == 0 and r["nearest_tie"] is False, f"configure's defaults {r}")
+          and r["look_through"] == 0 and r["nearest_tie"] is False and r["camera_height"] == 1.0, f"configure's defaults {r}")
     points, covs = wall_points()
     o = c.call("observe_points", points=points, covariances=covs, origin=[3, 2.5, 1.2])
     check(o["points_accepted"] == len(points) and o["voxels_changed"] > 1000, f"observe_points {o}")
@@ -167,6 +167,7 @@ def test_error_codes(server):
         ('{"op": "configure", "agents": [{"position": [0, 0, 0], "quaternion": [1, 0, 0, 0]}], "never_sit": 1}', "invalid_field"),
         ('{"op": "configure", "agents": [{"position": [0, 0, 0], "quaternion": [1, 0, 0, 0]}], "look_through": -1}', "invalid_field"),
         ('{"op": "configure", "agents": [{"position": [0, 0, 0], "quaternion": [1, 0, 0, 0]}], "nearest_tie": "yes"}', "invalid_field"),
+        ('{"op": "configure", "agents": [{"position": [0, 0, 0], "quaternion": [1, 0, 0, 0]}], "se2_height": 1.2}', "invalid_field"),
         ('{"op": "configure", "agents": [{"position": [0, 0, 0], "quaternion": [1, 0, 0, 0]}], "baseline_budget_rounds": 0}', "invalid_field"),
         ('{"op": "map_stats", "session": "nobody"}', "not_configured"),
         ('{"op": "cost", "poses": [], "time_budget": -1}', "invalid_field"),
