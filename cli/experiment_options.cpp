@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "cli/args.h"
+#include "mission/mission_option_table.h"
 
 namespace scenic::cli {
 std::vector<std::string> Split(const std::string& list) {
@@ -140,50 +141,84 @@ std::vector<Option> RunAndWorldOptions(ExperimentOptions* o) {
   };
 }
 
-// The mission: the SMC goal, the costs, the planners, the sensor, the outputs' sampling.
+// The command line's name of a mission option: its declared name with dashes.
+std::string CommandLineName(const std::string& name) {
+  std::string dashed = name;
+  for (char& c : dashed)
+    if (c == '_') c = '-';
+  return dashed;
+}
+
+// A mission option's setter and current value in text, by the kind of its member.
+struct MissionText {
+  MissionOptions* o;
+  std::string name;
+  std::function<void(const std::string&)> Setter(double MissionOptions::*m) const {
+    return [o = o, m, n = name](const std::string& v) { o->*m = ParseNumber(n, v); };
+  }
+  std::function<void(const std::string&)> Setter(int MissionOptions::*m) const {
+    return [o = o, m, n = name](const std::string& v) { o->*m = ParseInt(n, v); };
+  }
+  std::function<void(const std::string&)> Setter(std::uint64_t MissionOptions::*m) const {
+    return [o = o, m, n = name](const std::string& v) { o->*m = ParseCount(n, v); };
+  }
+  std::function<void(const std::string&)> Setter(bool MissionOptions::*m) const { return SetOnOff(&(o->*m)); }
+  std::function<void(const std::string&)> Setter(StateSpace MissionOptions::*m) const { return Space(&(o->*m)); }
+  std::function<void(const std::string&)> Setter(ViewGain MissionOptions::*m) const {
+    return [o = o, m](const std::string& v) {
+      const std::optional<ViewGain> gain = ParseViewGain(v);
+      if (!gain) throw std::invalid_argument("must be one of " + ViewGainNames() + ", got " + v);
+      o->*m = *gain;
+    };
+  }
+  template <typename T>
+  std::function<std::string()> Shower(T MissionOptions::*m) const { return Show(&(o->*m)); }
+  std::function<std::string()> Shower(bool MissionOptions::*m) const { return ShowOnOff(&(o->*m)); }
+  std::function<std::string()> Shower(StateSpace MissionOptions::*m) const { return ShowSpace(&(o->*m)); }
+  std::function<std::string()> Shower(ViewGain MissionOptions::*m) const {
+    return [o = o, m]() { return std::string(ToString(o->*m)); };
+  }
+};
+
+// The help line of a mission option: its help, then the values it takes and what a special value
+// means ("in [0, 1], 0: no check").
+std::string MissionHelp(const MissionOptionField& field) {
+  std::string help = field.help;
+  std::string rule = field.range ? field.range->Rule() : "";
+  for (const std::string& lead : {std::string("must be "), std::string("finite and "), std::string("finite")})
+    if (rule.rfind(lead, 0) == 0) rule = rule.substr(lead.size());
+  if (!rule.empty()) help += "; " + rule;
+  if (!field.note.empty()) help += (rule.empty() ? "; " : ", ") + field.note;
+  return help;
+}
+
+// The mission, every option as mission/mission_option_table.h declares it, but gamma: the
+// experiment takes a list of them (one run each, the figure-7 sweep).
 std::vector<Option> MissionOptionsOf(ExperimentOptions* o) {
+  std::vector<Option> table;
+  for (const MissionOptionField& field : MissionOptionFields()) {
+    const std::string name = CommandLineName(field.name);
+    if (field.name == "gamma") {
+      table.push_back({"gamma", "G[,G...]", "NBV cost of unobserved rays (eq. 4); a list runs the figure-7 sweep",
+                       [o](const std::string& v) {
+                         o->gammas.clear();
+                         for (const std::string& g : Split(v)) o->gammas.push_back(ParseNumber("gamma", g));
+                       },
+                       [o]() { return Join(o->gammas); }});
+      continue;
+    }
+    const MissionText text{&o->mission, name};
+    table.push_back({name, field.argument, MissionHelp(field),
+                     std::visit([&text](auto m) { return text.Setter(m); }, field.member),
+                     std::visit([&text](auto m) { return text.Shower(m); }, field.member)});
+  }
+  return table;
+}
+
+// The experiment's own: the metrics, the sensor, the outputs' sampling.
+std::vector<Option> ExperimentOwnOptions(ExperimentOptions* o) {
   return {
-      {"particles", "N", "SMC particles per agent", Integer(&o->mission.particles), Show(&o->mission.particles)},
-      {"voxel-size", "M", "the map's voxel edge, metres", Number(&o->mission.resolution), Show(&o->mission.resolution)},
-      {"gamma", "G[,G...]", "NBV cost of unobserved rays; a list runs the figure-7 sweep",
-       [o](const std::string& v) {
-         o->gammas.clear();
-         for (const std::string& g : Split(v)) o->gammas.push_back(ParseNumber("gamma", g));
-       },
-       [o]() { return Join(o->gammas); }},
-      {"lambda-unit", "U", "unit of lambda in eq. 2, m^2 (1: covariances in m^2, the paper's literal reading; 0: the squared voxel size)",
-       Number(&o->mission.lambda_unit), Show(&o->mission.lambda_unit)},
-      {"min-covisible", "S", "least share of a collaborative mover's view its partner must be predicted to see (0: no check)",
-       Number(&o->mission.min_covisible_share), Show(&o->mission.min_covisible_share)},
-      {"look-through", "M", "depth (m) before which the NBV cost's rays look through unobserved space (0: the first non-empty voxel)",
-       Number(&o->mission.look_through), Show(&o->mission.look_through)},
-      {"never-sit", "on|off", "exclude a goal the agent has reached or sat at for more than 3 iterations, and estimate it again",
-       SetOnOff(&o->mission.never_sit), ShowOnOff(&o->mission.never_sit)},
-      {"nearest-tie", "on|off", "of SMC goals of equal cost, the one nearest the agent (off: the first in the particle set)",
-       SetOnOff(&o->mission.nearest_tie), ShowOnOff(&o->mission.nearest_tie)},
-      {"alpha", "A", "stereo baseline ratio of eq. 5", Number(&o->mission.alpha), Show(&o->mission.alpha)},
-      {"weight-baseline", "W", "sigma_1 of eq. 9", Number(&o->mission.weight_baseline), Show(&o->mission.weight_baseline)},
-      {"weight-vergence", "W", "sigma_2 of eq. 9", Number(&o->mission.weight_vergence), Show(&o->mission.weight_vergence)},
-      {"weight-intersection", "W", "sigma_3 of eq. 9", Number(&o->mission.weight_intersection), Show(&o->mission.weight_intersection)},
       {"inlier-threshold", "D", "d_i of the metrics, metres", Number(&o->inlier_threshold), Show(&o->inlier_threshold)},
-      {"goal-space", "yaw|se2|se3", "state space of the SMC particles", Space(&o->mission.goal_space), ShowSpace(&o->mission.goal_space)},
-      {"plan-space", "yaw|se2|se3", "state space of the planners", Space(&o->mission.plan_space), ShowSpace(&o->mission.plan_space)},
-      {"camera-height", "H", "SE(2): fixed camera height, metres", Number(&o->mission.camera_height), Show(&o->mission.camera_height)},
-      {"step", "S", "planner step Delta_q, metres", Number(&o->mission.step), Show(&o->mission.step)},
-      {"gain", "NAME", "the SMC goal's view cost: " + ViewGainNames(),
-       [o](const std::string& v) {
-         const std::optional<ViewGain> gain = ParseViewGain(v);
-         if (!gain) throw std::invalid_argument("--gain must be one of " + ViewGainNames() + ", got " + v);
-         o->mission.gain = *gain;
-       },
-       [o]() { return std::string(ToString(o->mission.gain)); }},
-      {"robot-radius", "R", "radius of each agent's body (navigability, cleared space), metres", Number(&o->mission.robot_radius),
-       Show(&o->mission.robot_radius)},
-      {"max-angle-step", "R", "largest rotation of one executed move, radians", Number(&o->mission.max_angle_step), Show(&o->mission.max_angle_step)},
-      {"plan-iterations", "N", "work budget of each planning call (the same seed gives the same run)", Integer(&o->mission.plan_iterations), Show(&o->mission.plan_iterations)},
-      {"baseline-rounds", "N", "RRT* and PRM: rounds of --plan-iterations while no path reaches the goal", Integer(&o->mission.baseline_budget_rounds),
-       Show(&o->mission.baseline_budget_rounds)},
-      {"plan-seconds", "T", "safety cap on each planning call (a capped call is machine-dependent)", Number(&o->mission.plan_seconds), Show(&o->mission.plan_seconds)},
       {"sensor", "images|synthetic", "render and match, or the synthetic sensor",
        [o](const std::string& v) {
          if (v != "images" && v != "synthetic") throw std::invalid_argument("must be images or synthetic");
@@ -223,7 +258,6 @@ std::vector<Option> SceneAndProcessOptions(ExperimentOptions* o, SceneChoice* sc
          if (*threads < 0 || *threads > 1024) throw std::invalid_argument("must be in [0, 1024]");
        },
        Show(threads)},
-      {"seed", "S", "random seed", [o](const std::string& v) { o->mission.seed = std::uint64_t(ParseInt("seed", v)); }, Show(&o->mission.seed)},
       {"out", "DIR", "output directory", [o](const std::string& v) { o->out = v; }, [o]() { return o->out.string(); }},
       {"cache", "DIR|off", "the world cache: dataset and ground truth kept per scene and options, reused by later runs",
        [o](const std::string& v) {
@@ -239,7 +273,7 @@ std::vector<Option> SceneAndProcessOptions(ExperimentOptions* o, SceneChoice* sc
 
 std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* threads) {
   std::vector<Option> table = RunAndWorldOptions(o);
-  for (const std::vector<Option>& group : {MissionOptionsOf(o), SceneAndProcessOptions(o, scene, threads)})
+  for (const std::vector<Option>& group : {MissionOptionsOf(o), ExperimentOwnOptions(o), SceneAndProcessOptions(o, scene, threads)})
     table.insert(table.end(), group.begin(), group.end());
   return table;
 }
@@ -263,6 +297,12 @@ void Set(std::vector<Option>& options, const std::string& name, const std::strin
       }
       return;
     }
+  // Renamed when every mission option took its declared name (mission/mission_option_table.h):
+  // refused with the new name rather than read as unknown.
+  static const std::pair<const char*, const char*> renamed[] = {
+      {"voxel-size", "resolution"}, {"min-covisible", "min-covisible-share"}, {"baseline-rounds", "baseline-budget-rounds"}};
+  for (const auto& [old_name, new_name] : renamed)
+    if (name == old_name) throw std::invalid_argument("--" + name + " is now --" + new_name);
   throw std::invalid_argument("unknown option --" + name + " (see scenic experiment --help)");
 }
 

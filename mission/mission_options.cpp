@@ -4,32 +4,27 @@
 #include <string>
 
 #include "geometry/option_check.h"
+#include "mission/mission_option_table.h"
 #include "planning/ompl_planners.h"
 
 namespace scenic {
 
 void MissionOptions::Check() const {
   const OptionCheckFailure fail("MissionOptions");
-  if (!(resolution >= 0.005 && resolution <= 1.0)) fail("resolution", resolution, "must be in [0.005, 1] m");
+  // Every number's range, as declared beside its name and help (mission_option_table.h).
+  for (const MissionOptionField& field : MissionOptionFields()) {
+    if (!field.range) continue;
+    const double value = NumericValue(field, *this);
+    if (!field.range->Contains(value)) {
+      const std::string rule = field.range->Rule() + (field.note.empty() ? "" : " (" + field.note + ")");
+      fail(field.name, value, rule.c_str());
+    }
+  }
+  // What the components check of the options they are given: the camera, the cost (look_through
+  // with gamma) and the body's region.
   camera.Check();
-  if (!(gamma >= 0 && gamma <= 1)) fail("gamma", gamma, "must be in [0, 1]");
-  if (baseline_budget_rounds < 1 || baseline_budget_rounds > OmplPlannerOptions::kMaxBudgetRounds)
-    fail("baseline_budget_rounds", baseline_budget_rounds, ("must be in [1, " + std::to_string(OmplPlannerOptions::kMaxBudgetRounds) + "]").c_str());
-  Cost().Check();  // look_through (and gamma) as the cost evaluator takes them
-  if (!(lambda_unit >= 0 && lambda_unit <= 1e6)) fail("lambda_unit", lambda_unit, "must be in [0, 1e6] m^2 (0: the squared voxel size)");
-  if (!(alpha > 0.5 && alpha < 100)) fail("alpha", alpha, "must be in (0.5, 100)");
-  for (double w : {weight_baseline, weight_vergence, weight_intersection})
-    if (!(w >= 0 && w < 1e6)) fail("weight_*", w, "must be finite and >= 0");
-  if (!(min_covisible_share >= 0 && min_covisible_share <= 1))
-    fail("min_covisible_share", min_covisible_share, "must be in [0, 1] (0: no check)");
-  if (!std::isfinite(camera_height)) fail("camera_height", camera_height, "must be finite");
-  if (particles < 10 || particles > 100000) fail("particles", particles, "must be in [10, 100000]");
-  if (!(robot_radius >= 0 && robot_radius <= 5)) fail("robot_radius", robot_radius, "must be in [0, 5] m");
-  Body().Check();  // the region
-  if (!(step > 0.01 && step <= 5)) fail("step", step, "must be in (0.01, 5] m");
-  if (!(max_angle_step > 0 && max_angle_step <= M_PI)) fail("max_angle_step", max_angle_step, "must be in (0, pi]");
-  if (plan_iterations < 1) fail("plan_iterations", plan_iterations, "must be >= 1");
-  if (!(plan_seconds > 0 && plan_seconds <= 600)) fail("plan_seconds", plan_seconds, "must be in (0, 600]");
+  Cost().Check();
+  Body().Check();
 }
 
 VoxelMapOptions MissionOptions::Map() const {

@@ -5,6 +5,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "io/json_io.h"
+#include "mission/mission_option_table.h"
 
 namespace scenic::server {
 namespace {
@@ -23,6 +24,63 @@ GrayImage FromMat(const cv::Mat& image) {
   for (int v = 0; v < image.rows; ++v)
     std::copy(image.ptr(v), image.ptr(v) + image.cols, gray.pixels.begin() + std::ptrdiff_t(v) * image.cols);
   return gray;
+}
+
+
+// A configure field's value as its member's kind takes it (mission/mission_option_table.h); the
+// ranges are MissionOptions::Check's, after every field is read.
+struct MissionJson {
+  const MissionOptionField& field;
+  const nlohmann::json& value;
+  MissionOptions* o;
+  std::string Where() const { return "field \"" + field.name + "\""; }
+  void operator()(double MissionOptions::*m) const {
+    if (!value.is_number()) Invalid(Where() + " must be a number");
+    o->*m = value.get<double>();
+  }
+  void operator()(int MissionOptions::*m) const { o->*m = Integer(); }
+  void operator()(std::uint64_t MissionOptions::*m) const {
+    const int v = Integer();
+    if (v < 0) Invalid(Where() + " must be >= 0");
+    o->*m = std::uint64_t(v);
+  }
+  void operator()(bool MissionOptions::*m) const {
+    if (!value.is_boolean()) Invalid(Where() + " must be true or false");
+    o->*m = value.get<bool>();
+  }
+  void operator()(StateSpace MissionOptions::*m) const { o->*m = ParseSpace(field.name, Text()); }
+  void operator()(ViewGain MissionOptions::*m) const {
+    const std::optional<ViewGain> gain = ParseViewGain(Text());
+    if (!gain) Invalid(field.name + " must be one of " + ViewGainNames() + ", got \"" + Text() + "\"");
+    o->*m = *gain;
+  }
+  int Integer() const {
+    if (!value.is_number_integer() && !value.is_number_unsigned()) Invalid(Where() + " must be an integer");
+    const long long v = value.get<long long>();
+    if (v < -1'000'000'000 || v > 1'000'000'000) Invalid(Where() + " is out of range");
+    return int(v);
+  }
+  std::string Text() const {
+    if (!value.is_string()) Invalid(Where() + " must be a string");
+    return value.get<std::string>();
+  }
+};
+
+void SetMissionOption(const MissionOptionField& field, const nlohmann::json& value, MissionOptions* o) {
+  std::visit(MissionJson{field, value, o}, field.member);
+}
+
+nlohmann::json MissionOptionJson(const MissionOptionField& field, const MissionOptions& o) {
+  struct Visitor {
+    const MissionOptions& o;
+    nlohmann::json operator()(double MissionOptions::*m) const { return o.*m; }
+    nlohmann::json operator()(int MissionOptions::*m) const { return o.*m; }
+    nlohmann::json operator()(std::uint64_t MissionOptions::*m) const { return o.*m; }
+    nlohmann::json operator()(bool MissionOptions::*m) const { return o.*m; }
+    nlohmann::json operator()(StateSpace MissionOptions::*m) const { return ToString(o.*m); }
+    nlohmann::json operator()(ViewGain MissionOptions::*m) const { return ToString(o.*m); }
+  };
+  return std::visit(Visitor{o}, field.member);
 }
 
 }  // namespace
@@ -155,45 +213,15 @@ SessionRequest ParseConfigure(const nlohmann::json& r) {
     }
   }
   s.agents = ParsePoses(Required(r, "agents"), "agents");  // their number: Mission's check
-  o.resolution = NumberOr(r, "resolution", o.resolution);
-  o.alpha = NumberOr(r, "alpha", o.alpha);
-  o.gamma = NumberOr(r, "gamma", o.gamma);
-  o.lambda_unit = NumberOr(r, "lambda_unit", o.lambda_unit);
-  o.min_covisible_share = NumberOr(r, "min_covisible_share", o.min_covisible_share);
-  o.never_sit = BoolOr(r, "never_sit", o.never_sit);
-  o.nearest_tie = BoolOr(r, "nearest_tie", o.nearest_tie);
-  o.look_through = NumberOr(r, "look_through", o.look_through);
-  if (Field(r, "gain")) {
-    const std::string name = StringOr(r, "gain", "");
-    const std::optional<ViewGain> gain = ParseViewGain(name);
-    if (!gain) Invalid("gain must be one of " + ViewGainNames() + ", got \"" + name + "\"");
-    o.gain = *gain;
-  }
-  if (const nlohmann::json* w = Field(r, "weights")) {
-    if (!w->is_array() || w->size() != 3) Invalid("weights must be [baseline, vergence, intersection]");
-    for (const auto& v : *w)
-      if (!v.is_number()) Invalid("weights must be numbers");
-    o.weight_baseline = (*w)[0].get<double>();
-    o.weight_vergence = (*w)[1].get<double>();
-    o.weight_intersection = (*w)[2].get<double>();
-  }
-  // One space for goals and paths unless plan_space is given: a controller names the space its
+  // One space for goals and paths unless one of them is given: a controller names the space its
   // robot moves in once (the mission's own default for goals, MissionOptions::goal_space).
   o.goal_space = o.plan_space = ParseSpace("state_space", StringOr(r, "state_space", ToString(o.goal_space)));
-  if (Field(r, "plan_space")) o.plan_space = ParseSpace("plan_space", StringOr(r, "plan_space", ""));
-  // One name for one field, the experiment's --camera-height. The old name is refused, not
-  // ignored, so that a client still sending it does not silently fly at the default height.
+  // Renamed when every option took the name mission/mission_option_table.h declares: refused with
+  // the new name, not ignored, so a client still sending one does not silently get the default.
   if (Field(r, "se2_height")) Invalid("se2_height is now camera_height (as the experiment's --camera-height)");
-  o.camera_height = NumberOr(r, "camera_height", o.camera_height);
-  o.particles = IntOr(r, "particles", o.particles);
-  o.robot_radius = NumberOr(r, "robot_radius", o.robot_radius);
-  o.step = NumberOr(r, "step", o.step);
-  o.max_angle_step = NumberOr(r, "max_angle_step", o.max_angle_step);
-  o.plan_iterations = IntOr(r, "plan_iterations", o.plan_iterations);
-  o.baseline_budget_rounds = IntOr(r, "baseline_budget_rounds", o.baseline_budget_rounds);
-  const int seed = IntOr(r, "seed", int(o.seed));
-  if (seed < 0) Invalid("seed must be >= 0");
-  o.seed = std::uint64_t(seed);
+  if (Field(r, "weights")) Invalid("weights is now weight_baseline, weight_vergence and weight_intersection");
+  for (const MissionOptionField& field : MissionOptionFields())
+    if (const nlohmann::json* value = Field(r, field.name.c_str())) SetMissionOption(field, *value, &o);
   try {
     o.Check();
   } catch (const std::invalid_argument& e) {
@@ -203,12 +231,10 @@ SessionRequest ParseConfigure(const nlohmann::json& r) {
 }
 
 nlohmann::json ConfigureJson(const SessionRequest& s) {
-  return {{"session", s.name}, {"agents", s.agents.size()}, {"resolution", s.options.resolution},
-          {"state_space", ToString(s.options.goal_space)}, {"plan_space", ToString(s.options.plan_space)},
-          {"camera_height", s.options.camera_height}, {"particles", s.options.particles}, {"plan_iterations", s.options.plan_iterations},
-          {"gain", ToString(s.options.gain)}, {"lambda_unit", s.options.lambda_unit},
-          {"min_covisible_share", s.options.min_covisible_share}, {"never_sit", s.options.never_sit}, {"nearest_tie", s.options.nearest_tie}, {"look_through", s.options.look_through},
-          {"baseline_budget_rounds", s.options.baseline_budget_rounds}};
+  nlohmann::json reply = {{"session", s.name}, {"agents", s.agents.size()},
+                          {"state_space", ToString(s.options.goal_space)}};
+  for (const MissionOptionField& field : MissionOptionFields()) reply[field.name] = MissionOptionJson(field, s.options);
+  return reply;
 }
 
 GrayImage DecodeImage(const std::vector<unsigned char>& bytes, const std::string& where) {

@@ -86,6 +86,26 @@ def test_every_op(server):
     check(r["agents"] == 2 and r["session"] == "default", f"configure {r}")
     check(r["lambda_unit"] == 1 and r["min_covisible_share"] == 0.3 and r["never_sit"] is True
           and r["look_through"] == 0 and r["nearest_tie"] is False and r["camera_height"] == 1.0, f"configure's defaults {r}")
+    # One name per option: every mission option configure returns is the experiment's option of the
+    # same name with dashes (both surfaces read mission/mission_option_table.h), and its default
+    # there is the default here (the session's spaces aside, a controller names one for both; and
+    # what configure() above sets).
+    usage = subprocess.run([SCENIC, "experiment", "--help"], capture_output=True, text=True, timeout=30).stdout
+    options = {}
+    for line in usage.splitlines():
+        words = line.split()
+        if words and words[0].startswith("--") and line.rstrip().endswith(")"):
+            options[words[0][2:]] = line.rstrip().rsplit("(", 1)[1][:-1]
+    for key, value in r.items():
+        if key in ("session", "agents", "state_space", "goal_space", "plan_space", "particles", "seed"):
+            continue
+        dashed = key.replace("_", "-")
+        check(dashed in options, f"configure's {key} is not the experiment's --{dashed}")
+        shown = {True: "on", False: "off"}.get(value, value) if isinstance(value, bool) else value
+        if isinstance(shown, (int, float)) and not isinstance(shown, bool):
+            check(float(options[dashed]) == float(shown), f"--{dashed} defaults to {options[dashed]}, configure's {key} to {value}")
+        else:
+            check(options[dashed] == str(shown), f"--{dashed} defaults to {options[dashed]}, configure's {key} to {value}")
     points, covs = wall_points()
     o = c.call("observe_points", points=points, covariances=covs, origin=[3, 2.5, 1.2])
     check(o["points_accepted"] == len(points) and o["voxels_changed"] > 1000, f"observe_points {o}")
