@@ -34,26 +34,21 @@ struct DemoOptions {
 
 DemoOptions ParseDemoArgs(const std::vector<std::string>& args) {
   DemoOptions options;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string option = args[i];  // value() advances i
-    auto value = [&]() -> const std::string& {
-      if (i + 1 >= args.size()) throw std::invalid_argument(args[i] + " needs a value");
-      return args[++i];
-    };
-    if (args[i] == "--out") options.out = value();
-    else if (args[i] == "--scans") options.scans = ParseInt(option, value());
-    else if (args[i] == "--rays") options.rays_per_scan = ParseInt(option, value());
-    else if (args[i] == "--seed") options.seed = ParseCount(option, value());
-    else if (args[i] == "--help") {
-      std::cout << "usage: scenic demo [--out DIR] [--scans N] [--rays N] [--seed S]\n";
-      std::exit(0);
-    } else {
-      throw std::invalid_argument("unknown option " + args[i]);
-    }
+  std::vector<Option> table = {
+      {"out", "DIR", "output folder", SetPath(&options.out), [&options] { return options.out.string(); }},
+      {"scans", "N", "depth scans of the room", SetInteger(&options.scans, OptionRange::Closed(1, 1000)), Show(&options.scans)},
+      {"rays", "N", "rays per scan", SetInteger(&options.rays_per_scan, OptionRange::Closed(1, 1e7)), Show(&options.rays_per_scan)},
+      {"seed", "S", "random seed", [&options](const std::string& v) {
+         std::size_t seed = 0;
+         SetCount(&seed)(v);
+         options.seed = seed;
+       }, Show(&options.seed)},
+  };
+  if (!ParseArguments(table, "demo", args)) {
+    std::cout << "usage: scenic demo [--out DIR] [--scans N] [--rays N] [--seed S]\n";
+    PrintOptions(std::cout, table);
+    std::exit(0);
   }
-  if (options.scans < 1 || options.scans > 1000) throw std::invalid_argument("--scans must be in [1, 1000]");
-  if (options.rays_per_scan < 1 || options.rays_per_scan > 10000000)
-    throw std::invalid_argument("--rays must be in [1, 1e7]");
   return options;
 }
 

@@ -188,7 +188,7 @@ void CheckExperimentConfig(const nlohmann::json& config, const std::string& sour
   for (const auto& [name, value] : file.entries) {
     if (name == "seeds" || name == "jobs") throw std::invalid_argument(source + ": " + name + " is not a key of one run");
     try {
-      Set(table, name, value);
+      SetExperimentOption(table, name, value);
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument(source + ": " + e.what());
     }
@@ -275,11 +275,11 @@ void ApplyCommandLine(CommandLine& c, std::vector<Option>& table, ExperimentOpti
     } else if (name == "jobs") {
       c.jobs = ParseJobs(value, c.config + ": ");
     } else {
-      Set(table, name, value);
+      SetExperimentOption(table, name, value);
     }
   }
   if (c.seed_given && !c.seeds_given) c.seeds_text.clear();  // the config's seeds yield to the command line's one seed
-  for (const auto& [name, value] : c.given) Set(table, name, value);
+  for (const auto& [name, value] : c.given) SetExperimentOption(table, name, value);
 }
 
 void PrintHelp(const std::vector<Option>& table) {
@@ -293,9 +293,7 @@ void PrintHelp(const std::vector<Option>& table) {
                "  --jobs N             --seeds processes at a time (2)\n"
                "  --aggregate-only     with --seeds: aggregate the seed folders already in --out, run nothing\n"
                "options (current values, after the preset, --quick and the config):\n";
-  for (const Option& o : table)
-    std::cout << "  --" << std::left << std::setw(20) << (o.name + " " + o.argument) << " " << o.help << " ("
-              << o.current() << ")\n";
+  PrintOptions(std::cout, table);
   std::cout << "Writes metrics.csv, summary.json and PLY files to --out; scripts/plot_experiment.py DIR draws\n"
                "the figures (scripts/run does both).\n";
 }

@@ -71,28 +71,6 @@ std::string ShowNumbers(const std::vector<double>& v, std::size_t group) {
   return s.str();
 }
 
-// An on|off option's setter and current value.
-std::function<void(const std::string&)> SetOnOff(bool* field) {
-  return [field](const std::string& v) {
-    if (v != "on" && v != "off") throw std::invalid_argument("must be on or off");
-    *field = v == "on";
-  };
-}
-std::function<std::string()> ShowOnOff(const bool* field) {
-  return [field]() { return std::string(*field ? "on" : "off"); };
-}
-
-// Setters and current values of the table's plain fields.
-std::function<void(const std::string&)> Number(double* field) {
-  return [field](const std::string& v) { *field = ParseNumber("value", v); };
-}
-std::function<void(const std::string&)> Integer(int* field) {
-  return [field](const std::string& v) { *field = ParseInt("value", v); };
-}
-template <typename T>
-std::function<std::string()> Show(T* field) {
-  return [field]() { std::ostringstream s; s << *field; return s.str(); };
-}
 std::function<void(const std::string&)> Space(StateSpace* field) {
   return [field](const std::string& v) { *field = StateSpaceFromString(v); };
 }
@@ -106,11 +84,11 @@ std::vector<Option> RunAndWorldOptions(ExperimentOptions* o) {
       {"planners", "LIST", "comma-separated of " + JoinText(ExperimentPlannerNames()),
        [o](const std::string& v) { o->planners = Split(v); },
        [o]() { return JoinText(o->planners); }},
-      {"pairs", "N", "stereo pairs per active planner", Integer(&o->pairs), Show(&o->pairs)},
-      {"agents", "N", "cameras (2 in the paper)", Integer(&o->agents), Show(&o->agents)},
-      {"batch-pairs", "N", "pairs of the batch baseline", Integer(&o->batch_pairs), Show(&o->batch_pairs)},
-      {"dataset-poses", "N", "poses of the dense dataset (evenly spaced along its route)", Integer(&o->dataset.poses), Show(&o->dataset.poses)},
-      {"dataset-sweeps", "N", "passes of the dataset route over the whole scene", Integer(&o->dataset.sweeps), Show(&o->dataset.sweeps)},
+      {"pairs", "N", "stereo pairs per active planner", SetInteger(&o->pairs), Show(&o->pairs)},
+      {"agents", "N", "cameras (2 in the paper)", SetInteger(&o->agents), Show(&o->agents)},
+      {"batch-pairs", "N", "pairs of the batch baseline", SetInteger(&o->batch_pairs), Show(&o->batch_pairs)},
+      {"dataset-poses", "N", "poses of the dense dataset (evenly spaced along its route)", SetInteger(&o->dataset.poses), Show(&o->dataset.poses)},
+      {"dataset-sweeps", "N", "passes of the dataset route over the whole scene", SetInteger(&o->dataset.sweeps), Show(&o->dataset.sweeps)},
       {"dataset-scaling", "on|off", "grow the dataset until random poses snap within 0.12 m / 20 deg (median)",
        SetOnOff(&o->dataset_scaling), ShowOnOff(&o->dataset_scaling)},
       {"bounds", "X0,Y0,Z0,X1,Y1,Z1", "the region to reconstruct and explore, metres in the scene's frame after --up (default: the mesh's box)",
@@ -130,8 +108,8 @@ std::vector<Option> RunAndWorldOptions(ExperimentOptions* o) {
          }
          return ShowNumbers(v, 4);
        }},
-      {"snap-rotation-weight", "W", "metres per radian of the snap metric", Number(&o->snap_rotation_weight), Show(&o->snap_rotation_weight)},
-      {"visibility-cell", "M", "cell size of the visible surface (metres)", Number(&o->visibility_cell), Show(&o->visibility_cell)},
+      {"snap-rotation-weight", "W", "metres per radian of the snap metric", SetNumber(&o->snap_rotation_weight), Show(&o->snap_rotation_weight)},
+      {"visibility-cell", "M", "cell size of the visible surface (metres)", SetNumber(&o->visibility_cell), Show(&o->visibility_cell)},
       {"poses", "dataset|free", "snap planned poses to the dataset, or not",
        [o](const std::string& v) {
          if (v != "dataset" && v != "free") throw std::invalid_argument("must be dataset or free");
@@ -152,15 +130,15 @@ std::string CommandLineName(const std::string& name) {
 // A mission option's setter and current value in text, by the kind of its member.
 struct MissionText {
   MissionOptions* o;
-  std::string name;
-  std::function<void(const std::string&)> Setter(double MissionOptions::*m) const {
-    return [o = o, m, n = name](const std::string& v) { o->*m = ParseNumber(n, v); };
-  }
-  std::function<void(const std::string&)> Setter(int MissionOptions::*m) const {
-    return [o = o, m, n = name](const std::string& v) { o->*m = ParseInt(n, v); };
-  }
+  std::optional<OptionRange> range;  // the declared one: refused when parsed, as every command's are
+  std::function<void(const std::string&)> Setter(double MissionOptions::*m) const { return SetNumber(&(o->*m), range); }
+  std::function<void(const std::string&)> Setter(int MissionOptions::*m) const { return SetInteger(&(o->*m), range); }
   std::function<void(const std::string&)> Setter(std::uint64_t MissionOptions::*m) const {
-    return [o = o, m, n = name](const std::string& v) { o->*m = ParseCount(n, v); };
+    return [field = &(o->*m), range = range](const std::string& v) {
+      std::size_t count = 0;
+      SetCount(&count, range)(v);
+      *field = count;
+    };
   }
   std::function<void(const std::string&)> Setter(bool MissionOptions::*m) const { return SetOnOff(&(o->*m)); }
   std::function<void(const std::string&)> Setter(StateSpace MissionOptions::*m) const { return Space(&(o->*m)); }
@@ -207,7 +185,7 @@ std::vector<Option> MissionOptionsOf(ExperimentOptions* o) {
                        [o]() { return Join(o->gammas); }});
       continue;
     }
-    const MissionText text{&o->mission, name};
+    const MissionText text{&o->mission, field.range};
     table.push_back({name, field.argument, MissionHelp(field),
                      std::visit([&text](auto m) { return text.Setter(m); }, field.member),
                      std::visit([&text](auto m) { return text.Shower(m); }, field.member)});
@@ -218,7 +196,7 @@ std::vector<Option> MissionOptionsOf(ExperimentOptions* o) {
 // The experiment's own: the metrics, the sensor, the outputs' sampling.
 std::vector<Option> ExperimentOwnOptions(ExperimentOptions* o) {
   return {
-      {"inlier-threshold", "D", "d_i of the metrics, metres", Number(&o->inlier_threshold), Show(&o->inlier_threshold)},
+      {"inlier-threshold", "D", "d_i of the metrics, metres", SetNumber(&o->inlier_threshold), Show(&o->inlier_threshold)},
       {"sensor", "images|synthetic", "render and match, or the synthetic sensor",
        [o](const std::string& v) {
          if (v != "images" && v != "synthetic") throw std::invalid_argument("must be images or synthetic");
@@ -228,8 +206,8 @@ std::vector<Option> ExperimentOwnOptions(ExperimentOptions* o) {
       {"map-depths", "on|off", "the stereo disparity range from the map's depth in view, where it is known",
        SetOnOff(&o->map_depths), ShowOnOff(&o->map_depths)},
       {"feature-families", "N", "sweeping directions the plane sweep may take from the pair's sparse features (0: none)",
-       Integer(&o->feature_families), Show(&o->feature_families)},
-      {"metrics-every", "N", "pairs between metric rows", Integer(&o->metrics_every), Show(&o->metrics_every)},
+       SetInteger(&o->feature_families), Show(&o->feature_families)},
+      {"metrics-every", "N", "pairs between metric rows", SetInteger(&o->metrics_every), Show(&o->metrics_every)},
       {"particle-snapshots", "K[,K...]", "iterations whose particle sets are written as PLY",
        [o](const std::string& v) {
          o->particle_snapshots.clear();
@@ -248,7 +226,7 @@ std::vector<Option> SceneAndProcessOptions(ExperimentOptions* o, SceneChoice* sc
   return {
       {"scene", "NAME|MESH", "built-in scene (room, gallery, house, house:SEED) or an OBJ/PLY/OFF file (metres)",
        [scene](const std::string& v) { scene->name = v; }, [scene]() { return scene->name; }},
-      {"scale", "S", "scale of a --scene mesh", Number(&scene->mesh.scale), Show(&scene->mesh.scale)},
+      {"scale", "S", "scale of a --scene mesh", SetNumber(&scene->mesh.scale), Show(&scene->mesh.scale)},
       {"up", "y|z", "up axis of a --scene mesh",
        [scene](const std::string& v) { scene->mesh.up = v.size() == 1 ? v[0] : '?'; },
        [scene]() { return std::string(1, scene->mesh.up); }},
@@ -287,23 +265,14 @@ void ApplyQuick(ExperimentOptions* o) {
   o->particle_snapshots = {1};
 }
 
-void Set(std::vector<Option>& options, const std::string& name, const std::string& value) {
-  for (Option& option : options)
-    if (option.name == name) {
-      try {
-        option.set(value);
-      } catch (const std::exception& e) {
-        throw std::invalid_argument("--" + name + ": " + e.what());
-      }
-      return;
-    }
+void SetExperimentOption(std::vector<Option>& table, const std::string& name, const std::string& value) {
   // Renamed when every mission option took its declared name (mission/mission_option_table.h):
   // refused with the new name rather than read as unknown.
   static const std::pair<const char*, const char*> renamed[] = {
       {"voxel-size", "resolution"}, {"min-covisible", "min-covisible-share"}, {"baseline-rounds", "baseline-budget-rounds"}};
   for (const auto& [old_name, new_name] : renamed)
     if (name == old_name) throw std::invalid_argument("--" + name + " is now --" + new_name);
-  throw std::invalid_argument("unknown option --" + name + " (see scenic experiment --help)");
+  Set(table, "experiment", name, value);
 }
 
 }  // namespace scenic::cli

@@ -1,11 +1,12 @@
-// The experiment's options as the command line and JSON configs name them: one table (name,
-// argument, help, setter, current value) that parsing, configs, study checks and --help share.
+// The experiment's options as the command line and JSON configs name them: one table (cli/args.h)
+// that parsing, configs, study checks and --help share; its mission options are those
+// mission/mission_option_table.h declares.
 #pragma once
 
-#include <functional>
 #include <string>
 #include <vector>
 
+#include "cli/args.h"
 #include "experiment/experiment.h"
 #include "geometry/mesh.h"
 
@@ -16,12 +17,6 @@ struct SceneChoice {
   MeshLoadOptions mesh;
 };
 
-struct Option {
-  std::string name, argument, help;
-  std::function<void(const std::string&)> set;
-  std::function<std::string()> current;
-};
-
 // Comma-separated items, empty ones dropped; and joined back.
 std::vector<std::string> Split(const std::string& list);
 std::string JoinText(const std::vector<std::string>& items);
@@ -30,7 +25,7 @@ std::string JoinText(const std::vector<std::string>& items);
 std::vector<Option> MakeOptions(ExperimentOptions* o, SceneChoice* scene, int* threads);
 // --quick: a small run for tests (8 pairs, synthetic sensor, 200 particles).
 void ApplyQuick(ExperimentOptions* o);
-// Sets option `name` from its text; std::invalid_argument naming it for a bad value or name.
-void Set(std::vector<Option>& options, const std::string& name, const std::string& value);
+// Set (cli/args.h) on the experiment's table; an option's old name is refused with its new one.
+void SetExperimentOption(std::vector<Option>& table, const std::string& name, const std::string& value);
 
 }  // namespace scenic::cli

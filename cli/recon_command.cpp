@@ -17,6 +17,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "cli/args.h"
 #include "cli/commands.h"
 #include "geometry/file_io.h"
 #include "io/json_io.h"
@@ -52,25 +53,21 @@ void WritePly(const ReconstructionResult& result, const std::filesystem::path& p
 int RunRecon(const std::vector<std::string>& args) {
   std::string pair_path, out_path, map_path;
   ReconstructionOptions options;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    auto value = [&]() -> const std::string& {
-      if (i + 1 >= args.size()) throw std::invalid_argument(args[i] + " needs a value");
-      return args[++i];
-    };
-    if (args[i] == "--pair") pair_path = value();
-    else if (args[i] == "--out") out_path = value();
-    else if (args[i] == "--map") map_path = value();
-    else if (args[i] == "--matcher") options.matcher = ParseMatcher(value());
-    else if (args[i] == "--help") {
-      std::cout << "usage: scenic recon --pair PAIR.json --out POINTS.ply [--map MAP] [--matcher auto|dis|sgbm|both|sweep]\n"
-                   "  --matcher: DIS optical flow, the rectified semi-global matcher, both (a pixel both match\n"
-                   "             keeps the match only if they agree), the plane sweep (any relative pose),\n"
-                   "             or auto (chosen by the pair's geometry;\n"
-                   "             the report says which ran and why). Default auto.\n";
-      return 0;
-    } else {
-      throw std::invalid_argument("unknown option " + args[i]);
-    }
+  std::vector<Option> table = {
+      {"pair", "PAIR.json", "the pair: its two images, their poses and the camera", SetText(&pair_path)},
+      {"out", "POINTS.ply", "the points with their covariances", SetText(&out_path)},
+      {"map", "MAP", "also integrate the points into this map file (created if missing)", SetText(&map_path)},
+      {"matcher", "auto|dis|sgbm|both|sweep",
+       "DIS optical flow, the rectified semi-global matcher, both (a pixel both match keeps the match only if they "
+       "agree), the plane sweep (any relative pose), or auto (chosen by the pair's geometry; the report says which ran "
+       "and why)",
+       [&options](const std::string& v) { options.matcher = ParseMatcher(v); },
+       [&options] { return ToString(options.matcher); }},
+  };
+  if (!ParseArguments(table, "recon", args)) {
+    std::cout << "usage: scenic recon --pair PAIR.json --out POINTS.ply [--map MAP] [--matcher auto|dis|sgbm|both|sweep]\n";
+    PrintOptions(std::cout, table);
+    return 0;
   }
   if (pair_path.empty()) throw std::invalid_argument("--pair is required");
   if (out_path.empty()) throw std::invalid_argument("--out is required");

@@ -47,30 +47,22 @@ int RunRender(const std::vector<std::string>& args) {
   std::string scene_path, camera_path, pose_path, out_path, depth_path;
   MeshLoadOptions mesh_options;
   RenderOptions render_options;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string option = args[i];  // value() advances i
-    auto value = [&]() -> const std::string& {
-      if (i + 1 >= args.size()) throw std::invalid_argument(args[i] + " needs a value");
-      return args[++i];
-    };
-    if (args[i] == "--scene") scene_path = value();
-    else if (args[i] == "--camera") camera_path = value();
-    else if (args[i] == "--pose") pose_path = value();
-    else if (args[i] == "--out") out_path = value();
-    else if (args[i] == "--depth") depth_path = value();
-    else if (args[i] == "--scale") mesh_options.scale = ParseNumber(option, value());
-    else if (args[i] == "--up") {
-      const std::string& up = value();  // once: each call consumes an argument
-      mesh_options.up = up.empty() ? '?' : up[0];
-    }
-    else if (args[i] == "--seed") render_options.texture_seed = ParseCount(option, value());
-    else if (args[i] == "--help") {
-      std::cout << "usage: scenic render [--scene NAME|MESH] --camera CAMERA.json --pose POSE.json --out IMAGE.png\n"
-                   "                     [--depth DEPTH.tiff] [--scale S] [--up y|z] [--seed N]\n";
-      return 0;
-    } else {
-      throw std::invalid_argument("unknown option " + args[i]);
-    }
+  std::vector<Option> table = {
+      {"scene", "NAME|MESH", "a built-in scene or an OBJ/PLY/OFF file (default: the room)", SetText(&scene_path)},
+      {"camera", "CAMERA.json", "the camera's intrinsics", SetText(&camera_path)},
+      {"pose", "POSE.json", "the camera's pose", SetText(&pose_path)},
+      {"out", "IMAGE.png", "the rendered image", SetText(&out_path)},
+      {"depth", "DEPTH.tiff", "also the depth along the optical axis, float metres", SetText(&depth_path)},
+      {"scale", "S", "scale of a --scene mesh", SetNumber(&mesh_options.scale), Show(&mesh_options.scale)},
+      {"up", "y|z", "up axis of a --scene mesh", [&mesh_options](const std::string& v) { mesh_options.up = v.size() == 1 ? v[0] : '?'; },
+       [&mesh_options] { return std::string(1, mesh_options.up); }},
+      {"seed", "N", "the texture's seed", SetCount(&render_options.texture_seed), Show(&render_options.texture_seed)},
+  };
+  if (!ParseArguments(table, "render", args)) {
+    std::cout << "usage: scenic render [--scene NAME|MESH] --camera CAMERA.json --pose POSE.json --out IMAGE.png\n"
+                 "                     [--depth DEPTH.tiff] [--scale S] [--up y|z] [--seed N]\n";
+    PrintOptions(std::cout, table);
+    return 0;
   }
   if (camera_path.empty()) throw std::invalid_argument("--camera is required");
   if (pose_path.empty()) throw std::invalid_argument("--pose is required");

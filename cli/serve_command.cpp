@@ -10,47 +10,41 @@
 
 namespace scenic::cli {
 
+namespace {
+
+// The table over the server's options; their ranges are ServerOptions::Check's.
+std::vector<Option> ServeOptions(server::ServerOptions* o) {
+  return {
+      {"bind", "ADDRESS", "the address to listen on", SetText(&o->bind), Show(&o->bind)},
+      {"port", "N", "TCP port (0 picks a free port, printed on stdout)", SetInteger(&o->port), Show(&o->port)},
+      {"token", "SECRET", "connections must send {\"op\": \"auth\", \"token\": SECRET} first", SetText(&o->token)},
+      {"data-root", "DIR", "directory of save_map/load_map files and image paths (default: file ops off)", SetPath(&o->data_root)},
+      {"autosave", "FILE", "save the default session's map here on SIGINT/SIGTERM", SetPath(&o->autosave)},
+      {"max-line-bytes", "N", "longest request line", SetCount(&o->max_line_bytes), Show(&o->max_line_bytes)},
+      {"idle-timeout", "S", "seconds before a connection without a complete line closes", SetNumber(&o->idle_timeout),
+       Show(&o->idle_timeout)},
+      {"request-budget", "S", "default time budget of a request", SetNumber(&o->request_budget), Show(&o->request_budget)},
+      {"max-request-budget", "S", "the most a request may ask for", SetNumber(&o->max_request_budget), Show(&o->max_request_budget)},
+      {"max-connections", "N", "connections at a time", SetInteger(&o->max_connections), Show(&o->max_connections)},
+      {"threads", "N", "worker threads (0: hardware threads)", SetInteger(&o->threads), Show(&o->threads)},
+      {"max-poses", "N", "poses per cost request", SetCount(&o->max_poses), Show(&o->max_poses)},
+      {"compute-threads", "N", "TBB threads for ray casting inside a request (0: TBB's)", SetInteger(&o->compute_threads),
+       Show(&o->compute_threads)},
+      {"http-port", "N", "also serve the live view at http://BIND:N/ and the protocol over WebSocket at /ws (0 picks a free port; -1: off)",
+       SetInteger(&o->http_port), Show(&o->http_port)},
+  };
+}
+
+}  // namespace
+
 int RunServe(const std::vector<std::string>& args) {
   server::ServerOptions o;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "--help") {
-      std::cout << "usage: scenic serve [options]\n"
-                   "  --bind ADDRESS        (default 127.0.0.1)\n"
-                   "  --port N              (default 7878; 0 picks a free port, printed on stdout)\n"
-                   "  --token SECRET        connections must send {\"op\": \"auth\", \"token\": SECRET} first\n"
-                   "  --data-root DIR       directory of save_map/load_map files and image paths (default: file ops off)\n"
-                   "  --autosave FILE       save the default session's map here on SIGINT/SIGTERM\n"
-                   "  --max-line-bytes N    (default 67108864)\n"
-                   "  --idle-timeout S      seconds before a connection without a complete line closes (default 30)\n"
-                   "  --request-budget S    default time budget of a request (default 5)\n"
-                   "  --max-request-budget S  (default 60)\n"
-                   "  --max-connections N   (default 64)\n"
-                   "  --threads N           worker threads (default: hardware threads)\n"
-                   "  --max-poses N         poses per cost request (default 200000)\n"
-                   "  --compute-threads N   TBB threads for ray casting inside a request (default: TBB's)\n"
-                   "  --http-port N         also serve the live view at http://BIND:N/ and the protocol over\n"
-                   "                        WebSocket at /ws (0 picks a free port; default: off)\n"
-                   "Protocol: docs/protocol.md\n";
-      return 0;
-    }
-    if (i + 1 >= args.size()) throw std::invalid_argument(a + " needs a value");
-    const std::string& v = args[++i];
-    if (a == "--bind") o.bind = v;
-    else if (a == "--port") o.port = ParseInt(a, v);
-    else if (a == "--token") o.token = v;
-    else if (a == "--data-root") o.data_root = v;
-    else if (a == "--autosave") o.autosave = v;
-    else if (a == "--max-line-bytes") o.max_line_bytes = ParseCount(a, v);
-    else if (a == "--idle-timeout") o.idle_timeout = ParseNumber(a, v);
-    else if (a == "--request-budget") o.request_budget = ParseNumber(a, v);
-    else if (a == "--max-request-budget") o.max_request_budget = ParseNumber(a, v);
-    else if (a == "--max-connections") o.max_connections = ParseInt(a, v);
-    else if (a == "--threads") o.threads = ParseInt(a, v);
-    else if (a == "--compute-threads") o.compute_threads = ParseInt(a, v);
-    else if (a == "--max-poses") o.max_poses = ParseCount(a, v);
-    else if (a == "--http-port") o.http_port = ParseInt(a, v);
-    else throw std::invalid_argument("unknown option " + a);
+  std::vector<Option> table = ServeOptions(&o);
+  if (!ParseArguments(table, "serve", args)) {
+    std::cout << "usage: scenic serve [options]\n";
+    PrintOptions(std::cout, table);
+    std::cout << "Protocol: docs/protocol.md\n";
+    return 0;
   }
   if (o.http_port >= 0) o.viewer_dir = Installed("viewer");
   return server::RunServer(o, [&o](int port, int http_port) {

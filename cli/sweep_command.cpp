@@ -9,6 +9,7 @@
 #include <iostream>
 #include <sstream>
 #include <stdexcept>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -36,48 +37,42 @@ struct SweepArgs {
   std::string cache;                // the runs' world cache: a folder, "off", or empty for DIR/world_cache
 };
 
-void PrintHelp() {
+std::vector<Option> SweepOptions(SweepArgs* a) {
+  return {
+      {"config", "FILE", "the study: {\"base\": {...}, \"grid\": {\"scene\": [...], \"seed\": [...]}, ...}", SetText(&a->config)},
+      {"out", "DIR", "the study's folder (created; reused by a later sweep of the same study)", SetPath(&a->out)},
+      {"cores", "N", "local: cores for all runs together", SetInteger(&a->cores, OptionRange::Closed(1, 4096)), Show(&a->cores)},
+      {"slurm", "", "submit each run with sbatch (Snakemake's Slurm executor); resources per run from the study's \"resources\"",
+       SetSwitch(&a->slurm)},
+      {"jobs", "N", "--slurm: runs queued at a time", SetInteger(&a->jobs, OptionRange::Closed(1, 100000)), Show(&a->jobs)},
+      {"dry-run", "", "show what would run, run nothing", SetSwitch(&a->dry_run)},
+      {"aggregate-only", "", "aggregate the runs already in DIR (the workflow's last step)", SetSwitch(&a->aggregate_only)},
+      {"unlock", "", "release DIR after an interrupted sweep (Snakemake's lock), run nothing", SetSwitch(&a->unlock)},
+      {"cache", "DIR|off", "the world cache the runs share: each scene's dataset and ground truth computed once (default: "
+       "DIR/world_cache, on Slurm a shared filesystem)", SetText(&a->cache)},
+      {"snakefile", "FILE", "another workflow (default: the one installed with scenic)", SetPath(&a->snakefile)},
+  };
+}
+
+void PrintHelp(const std::vector<Option>& table) {
   std::cout << "usage: scenic sweep --config STUDY.json --out DIR [--cores N] [--slurm [--jobs N]] [--dry-run | --unlock]\n"
                "       scenic sweep --aggregate-only --out DIR\n"
                "Runs every experiment of a study (a grid of runs, see docs/experiment.md, \"Studies\") through the\n"
                "Snakemake workflow, each into DIR/runs/<name>/ with its log, then writes DIR/aggregate.csv,\n"
-               "aggregate.json, claims.md and the figures. Re-running runs only what is missing or failed.\n"
-               "  --config FILE      the study: {\"base\": {...}, \"grid\": {\"scene\": [...], \"seed\": [...]}, ...}\n"
-               "  --out DIR          the study's folder (created; reused by a later sweep of the same study)\n"
-               "  --cores N          local: cores for all runs together (default: this machine's)\n"
-               "  --slurm            submit each run with sbatch (Snakemake's Slurm executor); resources per\n"
-               "                     run from the study's \"resources\"\n"
-               "  --jobs N           --slurm: runs queued at a time (100)\n"
-               "  --dry-run          show what would run, run nothing\n"
-               "  --aggregate-only   aggregate the runs already in DIR (the workflow's last step)\n"
-               "  --unlock           release DIR after an interrupted sweep (Snakemake's lock), run nothing\n"
-               "  --cache DIR|off    the world cache the runs share: each scene's dataset and ground truth\n"
-               "                     computed once (default: DIR/world_cache, on Slurm a shared filesystem)\n"
-               "  --snakefile FILE   another workflow (default: the one installed with scenic)\n";
+               "aggregate.json, claims.md and the figures. Re-running runs only what is missing or failed.\n";
+  PrintOptions(std::cout, table);
 }
 
-SweepArgs ParseSweepArgs(const std::vector<std::string>& args) {
+// The arguments; std::nullopt when --help was given (and printed).
+std::optional<SweepArgs> ParseSweepArgs(const std::vector<std::string>& args) {
   SweepArgs a;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& name = args[i];
-    if (name == "--slurm") { a.slurm = true; continue; }
-    if (name == "--dry-run") { a.dry_run = true; continue; }
-    if (name == "--aggregate-only") { a.aggregate_only = true; continue; }
-    if (name == "--unlock") { a.unlock = true; continue; }
-    if (i + 1 >= args.size()) throw std::invalid_argument(name + " needs a value (see scenic sweep --help)");
-    const std::string& value = args[++i];
-    if (name == "--config") a.config = value;
-    else if (name == "--out") a.out = value;
-    else if (name == "--cores") a.cores = ParseInt("--cores", value);
-    else if (name == "--jobs") a.jobs = ParseInt("--jobs", value);
-    else if (name == "--snakefile") a.snakefile = value;
-    else if (name == "--cache") a.cache = value;
-    else throw std::invalid_argument("unknown option " + name + " (see scenic sweep --help)");
+  std::vector<Option> table = SweepOptions(&a);
+  if (!ParseArguments(table, "sweep", args)) {
+    PrintHelp(table);
+    return std::nullopt;
   }
   if (a.out.empty()) throw std::invalid_argument("--out DIR is required");
   if (a.config.empty() && !a.aggregate_only) throw std::invalid_argument("--config STUDY.json is required");
-  if (a.cores < 1 || a.cores > 4096) throw std::invalid_argument("--cores must be in [1, 4096]");
-  if (a.jobs < 1 || a.jobs > 100000) throw std::invalid_argument("--jobs must be in [1, 100000]");
   if (a.cache.empty()) a.cache = (std::filesystem::absolute(a.out) / "world_cache").string();
   else if (a.cache != "off") a.cache = std::filesystem::absolute(a.cache).string();
   return a;
@@ -171,12 +166,9 @@ void ReportFailedRuns(const Study& study, const std::filesystem::path& out) {
 }  // namespace
 
 int RunSweep(const std::vector<std::string>& args) {
-  for (const std::string& a : args)
-    if (a == "--help" || a == "-h") {
-      PrintHelp();
-      return 0;
-    }
-  const SweepArgs a = ParseSweepArgs(args);
+  const std::optional<SweepArgs> parsed = ParseSweepArgs(args);
+  if (!parsed) return 0;
+  const SweepArgs& a = *parsed;
   if (a.aggregate_only) {
     const nlohmann::json manifest = ReadJsonFile(a.out / "study.json");
     if (!manifest.is_object() || !manifest.contains("spec") || !manifest.contains("name"))

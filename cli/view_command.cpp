@@ -49,68 +49,63 @@ const char* kUsage =
     "       scenic view RESULTS_DIR --screenshot OUT.png [--planner P] [--pair K] [--size WxH]\n"
     "Serves the viewer of an experiment's results on 127.0.0.1 until interrupted (Ctrl-C): the\n"
     "reconstruction by error, the ground truth, the map's voxels, the trajectories with a pair\n"
-    "slider, the particles and goals, the curves of metrics.csv, one planner at a time.\n"
-    "  --port N          (default 7879; 0 picks a free port)\n"
-    "  --open            open the page in the desktop's browser (xdg-open)\n"
-    "  --screenshot OUT  write the page's 3D view as a PNG with a headless Chromium, then exit\n"
-    "  --planner P       the planner shown (default: scenic, else the first the results hold)\n"
-    "  --pair K          the state after pair K (default: the last)\n"
-    "  --size WxH        the picture's size in pixels (default 1280x800)\n"
-    "  --layers LIST     the layers shown, comma-separated, of truth, reconstruction, pairs (the\n"
-    "                    points of pairs <= K), occupied, frontier, trajectories, cameras, current,\n"
-    "                    goals, particles (default: truth,pairs,trajectories,cameras,current,goals,particles)\n"
-    "  --cut Z           hide everything above height Z (m): a closed room's ceiling hides the rest\n"
-    "  --timeout S       seconds the picture may take (default 120)\n"
-    "  --browser PATH    the Chromium to use (default: $SCENIC_BROWSER, else chromium-headless-shell or\n"
-    "                    chromium on PATH)\n";
+    "slider, the particles and goals, the curves of metrics.csv, one planner at a time.\n";
 
-ViewArgs ParseViewArgs(const std::vector<std::string>& args) {
+// "WxH", each in [64, 8192].
+std::function<void(const std::string&)> SetSize(int* width, int* height) {
+  return [width, height](const std::string& v) {
+    const std::size_t x = v.find('x');
+    if (x == std::string::npos) throw std::invalid_argument("must be WxH, e.g. 1280x800, got '" + v + "'");
+    SetInteger(width, OptionRange::Closed(64, 8192))(v.substr(0, x));
+    SetInteger(height, OptionRange::Closed(64, 8192))(v.substr(x + 1));
+  };
+}
+
+std::vector<Option> ViewOptions(ViewArgs* a) {
+  return {
+      {"port", "N", "the page's port (0 picks a free port)", SetInteger(&a->port, OptionRange::Closed(0, 65535)), Show(&a->port)},
+      {"open", "", "open the page in the desktop's browser (xdg-open)", SetSwitch(&a->open)},
+      {"screenshot", "OUT", "write the page's 3D view as a PNG with a headless Chromium, then exit", SetPath(&a->screenshot)},
+      {"planner", "P", "the planner shown (default: scenic, else the first the results hold)", SetText(&a->planner)},
+      {"pair", "K", "the state after pair K (default: the last)", SetInteger(&a->pair, OptionRange::AtLeast(0))},
+      {"size", "WxH", "the picture's size in pixels, each side in [64, 8192]", SetSize(&a->width, &a->height),
+       [a] { return std::to_string(a->width) + "x" + std::to_string(a->height); }},
+      {"layers", "LIST", "the layers shown, comma-separated, of truth, reconstruction, pairs (the points of pairs <= K), "
+       "occupied, frontier, trajectories, cameras, current, goals, particles (default: truth,pairs,trajectories,cameras,"
+       "current,goals,particles)", SetText(&a->layers)},
+      {"cut", "Z", "hide everything above height Z (m): a closed room's ceiling hides the rest",
+       [a](const std::string& v) {
+         double z = 0;
+         SetNumber(&z, OptionRange::Finite())(v);
+         a->cut = z;
+       }},
+      {"timeout", "S", "seconds the picture may take", SetNumber(&a->timeout, OptionRange::Above(0)), Show(&a->timeout)},
+      {"browser", "PATH", "the Chromium to use (default: $SCENIC_BROWSER, else chromium-headless-shell or chromium on PATH)",
+       SetText(&a->browser)},
+  };
+}
+
+// The arguments; std::nullopt when --help was given (and printed).
+std::optional<ViewArgs> ParseViewArgs(const std::vector<std::string>& args) {
   ViewArgs a;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& o = args[i];
-    if (o == "--open") {
-      a.open = true;
-      continue;
-    }
-    if (o.rfind("--", 0) != 0) {
-      if (!a.results.empty()) throw std::invalid_argument("one results folder only (also given: " + o + ")");
-      a.results = o;
-      continue;
-    }
-    if (i + 1 >= args.size()) throw std::invalid_argument(o + " needs a value");
-    const std::string& v = args[++i];
-    if (o == "--port") a.port = ParseInt(o, v);
-    else if (o == "--screenshot") a.screenshot = v;
-    else if (o == "--planner") a.planner = v;
-    else if (o == "--pair") a.pair = ParseInt(o, v);
-    else if (o == "--timeout") a.timeout = ParseNumber(o, v);
-    else if (o == "--browser") a.browser = v;
-    else if (o == "--layers") a.layers = v;
-    else if (o == "--cut") a.cut = ParseNumber(o, v);
-    else if (o == "--size") {
-      const std::size_t x = v.find('x');
-      if (x == std::string::npos) throw std::invalid_argument("--size must be WxH, e.g. 1280x800");
-      a.width = ParseInt(o, v.substr(0, x));
-      a.height = ParseInt(o, v.substr(x + 1));
-    } else {
-      throw std::invalid_argument("unknown option " + o);
-    }
+  std::vector<Option> table = ViewOptions(&a);
+  std::vector<std::string> folders;
+  if (!ParseArguments(table, "view", args, &folders)) {
+    std::cout << kUsage;
+    PrintOptions(std::cout, table);
+    return std::nullopt;
   }
+  if (folders.size() > 1) throw std::invalid_argument("one results folder only (also given: " + folders[1] + ")");
+  if (!folders.empty()) a.results = folders.front();
   if (a.results.empty()) throw std::invalid_argument("give the results folder (scenic view RESULTS_DIR)");
   if (!std::filesystem::is_regular_file(a.results / "summary.json")) {
     const bool seeds = std::filesystem::is_regular_file(a.results / "seed1" / "summary.json");
     throw std::invalid_argument(a.results.string() + " is not an experiment's results folder (no summary.json)" +
                                 (seeds ? ": it holds --seeds runs, view one of them, e.g. " + (a.results / "seed1").string() : ""));
   }
-  if (a.port < 0 || a.port > 65535) throw std::invalid_argument("--port must be in [0, 65535]");
-  if (a.width < 64 || a.width > 8192 || a.height < 64 || a.height > 8192)
-    throw std::invalid_argument("--size must be between 64x64 and 8192x8192");
-  if (!(a.timeout > 0)) throw std::invalid_argument("--timeout must be positive");
-  if (a.pair < -1) throw std::invalid_argument("--pair must be >= 0");
   if (!a.layers.empty() && !std::regex_match(a.layers, std::regex("[a-z]+(,[a-z]+)*")))
     throw std::invalid_argument("--layers: layer names, comma-separated (truth, reconstruction, pairs, occupied, frontier, "
                                 "trajectories, cameras, current, goals, particles)");
-  if (a.cut && !std::isfinite(*a.cut)) throw std::invalid_argument("--cut must be a finite height");
   if (a.screenshot.empty() && (!a.planner.empty() || a.pair != -1 || !a.layers.empty() || a.cut))
     throw std::invalid_argument(
         "--planner, --pair, --layers and --cut choose a --screenshot's view (the page has a control for each)");
@@ -239,11 +234,9 @@ int Screenshot(const ViewArgs& a, server::HttpOptions options) {
 }  // namespace
 
 int RunView(const std::vector<std::string>& args) {
-  if (std::find(args.begin(), args.end(), "--help") != args.end()) {
-    std::cout << kUsage;
-    return 0;
-  }
-  const ViewArgs a = ParseViewArgs(args);
+  const std::optional<ViewArgs> parsed = ParseViewArgs(args);
+  if (!parsed) return 0;
+  const ViewArgs& a = *parsed;
   const std::filesystem::path viewer = Installed("viewer");
   if (!std::filesystem::is_regular_file(viewer / "vendor" / "three.module.js"))
     throw std::runtime_error("the viewer's three.js is missing (" + (viewer / "vendor").string() +

@@ -2,82 +2,52 @@
 
 #include <cmath>
 #include <limits>
-#include <sstream>
 
 #include "planning/ompl_planners.h"
 
 namespace scenic {
 namespace {
 
-constexpr double kInf = 1e300;
-
-OptionRange Closed(double min, double max) { return {min, max, false, false}; }
-OptionRange AtLeast(double min) { return {min, kInf, false, false}; }
-OptionRange LeftOpen(double min, double max) { return {min, max, true, false}; }
-OptionRange Open(double min, double max) { return {min, max, true, true}; }
-OptionRange Finite() { return {}; }
-
 std::vector<MissionOptionField> MakeFields() {
   using M = MissionOptions;
+  using R = OptionRange;
   return {
-      {"resolution", "M", "the map's voxel edge (m)", &M::resolution, Closed(0.005, 1), ""},
-      {"gamma", "G", "NBV cost of rays into unobserved space (eq. 4)", &M::gamma, Closed(0, 1), ""},
+      {"resolution", "M", "the map's voxel edge (m)", &M::resolution, R::Closed(0.005, 1), ""},
+      {"gamma", "G", "NBV cost of rays into unobserved space (eq. 4)", &M::gamma, R::Closed(0, 1), ""},
       {"lambda_unit", "U", "unit of lambda in eq. 2, m^2 (1: covariances in m^2, the paper's literal reading)",
-       &M::lambda_unit, Closed(0, 1e6), "0: the squared voxel size"},
+       &M::lambda_unit, R::Closed(0, 1e6), "0: the squared voxel size"},
       {"look_through", "M", "depth (m) before which the NBV cost's rays look through unobserved space", &M::look_through,
-       AtLeast(0), "0: the first non-empty voxel"},
+       R::AtLeast(0), "0: the first non-empty voxel"},
       {"gain", "NAME", "the SMC goal's view cost: " + ViewGainNames(), &M::gain, std::nullopt, ""},
-      {"alpha", "A", "stereo baseline ratio of eq. 5", &M::alpha, Open(0.5, 100), ""},
-      {"weight_baseline", "W", "sigma_1 of eq. 9", &M::weight_baseline, OptionRange{0, 1e6, false, true}, ""},
-      {"weight_vergence", "W", "sigma_2 of eq. 9", &M::weight_vergence, OptionRange{0, 1e6, false, true}, ""},
-      {"weight_intersection", "W", "sigma_3 of eq. 9", &M::weight_intersection, OptionRange{0, 1e6, false, true}, ""},
+      {"alpha", "A", "stereo baseline ratio of eq. 5", &M::alpha, R::Open(0.5, 100), ""},
+      {"weight_baseline", "W", "sigma_1 of eq. 9", &M::weight_baseline, R::RightOpen(0, 1e6), ""},
+      {"weight_vergence", "W", "sigma_2 of eq. 9", &M::weight_vergence, R::RightOpen(0, 1e6), ""},
+      {"weight_intersection", "W", "sigma_3 of eq. 9", &M::weight_intersection, R::RightOpen(0, 1e6), ""},
       {"min_covisible_share", "S", "least share of a collaborative mover's view its partner must be predicted to see",
-       &M::min_covisible_share, Closed(0, 1), "0: no check"},
+       &M::min_covisible_share, R::Closed(0, 1), "0: no check"},
       {"never_sit", "on|off", "exclude a goal the agent has reached or sat at for more than 3 iterations, and estimate it again",
        &M::never_sit, std::nullopt, ""},
       {"nearest_tie", "on|off", "of SMC goals of equal cost, the one nearest the agent (off: the first in the particle set)",
        &M::nearest_tie, std::nullopt, ""},
       {"goal_space", "yaw|se2|se3", "state space of the SMC particles", &M::goal_space, std::nullopt, ""},
       {"plan_space", "yaw|se2|se3", "state space of the planners and the execution rule", &M::plan_space, std::nullopt, ""},
-      {"camera_height", "H", "SE(2): the fixed camera height (m)", &M::camera_height, Finite(), ""},
-      {"particles", "N", "SMC particles per agent", &M::particles, Closed(10, 100000), ""},
+      {"camera_height", "H", "SE(2): the fixed camera height (m)", &M::camera_height, R::Finite(), ""},
+      {"particles", "N", "SMC particles per agent", &M::particles, R::Closed(10, 100000), ""},
       {"robot_radius", "R", "radius of each agent's body: navigability and the space cleared around it (m)",
-       &M::robot_radius, Closed(0, 5), ""},
-      {"step", "S", "Delta_q of the planners, their goal tolerance and the execution rule (m)", &M::step, LeftOpen(0.01, 5), ""},
-      {"max_angle_step", "R", "largest rotation of one executed move (rad)", &M::max_angle_step, LeftOpen(0, M_PI), ""},
+       &M::robot_radius, R::Closed(0, 5), ""},
+      {"step", "S", "Delta_q of the planners, their goal tolerance and the execution rule (m)", &M::step, R::LeftOpen(0.01, 5), ""},
+      {"max_angle_step", "R", "largest rotation of one executed move (rad)", &M::max_angle_step, R::LeftOpen(0, M_PI), ""},
       {"plan_iterations", "N", "work budget of each planning call (the same seed gives the same path)", &M::plan_iterations,
-       AtLeast(1), ""},
+       R::AtLeast(1), ""},
       {"baseline_budget_rounds", "N", "RRT* and PRM: rounds of plan_iterations while no path reaches the goal",
-       &M::baseline_budget_rounds, Closed(1, OmplPlannerOptions::kMaxBudgetRounds), ""},
+       &M::baseline_budget_rounds, R::Closed(1, OmplPlannerOptions::kMaxBudgetRounds), ""},
       {"plan_seconds", "T", "wall-time cap of each planning call (a capped call is machine-dependent)", &M::plan_seconds,
-       LeftOpen(0, 600), ""},
+       R::LeftOpen(0, 600), ""},
       {"seed", "S", "random seed (the same seed gives the same run)", &M::seed, std::nullopt, ""},
   };
 }
 
-std::string Number(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-
 }  // namespace
-
-bool OptionRange::Contains(double v) const {
-  if (std::isnan(v) || std::isinf(v)) return false;
-  const bool above = min_open ? v > min : v >= min;
-  const bool below = max_open ? v < max : v <= max;
-  return above && below;
-}
-
-std::string OptionRange::Rule() const {
-  const bool low = min > -kInf, high = max < kInf;
-  if (low && high)
-    return "must be in " + std::string(min_open ? "(" : "[") + Number(min) + ", " + Number(max) + (max_open ? ")" : "]");
-  if (low) return std::string("must be finite and ") + (min_open ? "> " : ">= ") + Number(min);
-  if (high) return std::string("must be finite and ") + (max_open ? "< " : "<= ") + Number(max);
-  return "must be finite";
-}
 
 const std::vector<MissionOptionField>& MissionOptionFields() {
   static const std::vector<MissionOptionField> fields = MakeFields();

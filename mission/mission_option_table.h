@@ -16,6 +16,7 @@
 #include <variant>
 #include <vector>
 
+#include "geometry/option_check.h"
 #include "mission/mission_options.h"
 
 namespace scenic {
@@ -24,15 +25,6 @@ namespace scenic {
 using MissionMember = std::variant<double MissionOptions::*, int MissionOptions::*, bool MissionOptions::*,
                                    std::uint64_t MissionOptions::*, StateSpace MissionOptions::*,
                                    ViewGain MissionOptions::*>;
-
-// The interval a number or integer must lie in; either end may be open or infinite.
-struct OptionRange {
-  double min = -1e300, max = 1e300;
-  bool min_open = false, max_open = false;
-  bool Contains(double value) const;  // false for NaN
-  // "must be in [0, 1]", "must be >= 1", "must be finite" (infinite ends are not written).
-  std::string Rule() const;
-};
 
 struct MissionOptionField {
   std::string name;      // the member's name (configure's key; the command line's with dashes)

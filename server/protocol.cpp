@@ -1,6 +1,7 @@
 #include "server/protocol.h"
 
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 
 #include "scenic/version.h"
@@ -9,20 +10,27 @@
 namespace scenic::server {
 
 void ServerOptions::Check() const {
-  if (port < 0 || port > 65535) throw std::invalid_argument("--port must be in [0, 65535]");
-  if (max_line_bytes < 1024) throw std::invalid_argument("--max-line-bytes must be at least 1024");
-  if (!(idle_timeout > 0)) throw std::invalid_argument("--idle-timeout must be positive");
-  if (!(request_budget > 0) || !(max_request_budget >= request_budget))
-    throw std::invalid_argument("--request-budget must be positive and at most --max-request-budget");
-  if (max_connections < 1) throw std::invalid_argument("--max-connections must be >= 1");
-  if (threads < 0) throw std::invalid_argument("--threads must be >= 0");
-  if (compute_threads < 0) throw std::invalid_argument("--compute-threads must be >= 0");
-  if (http_port < -1 || http_port > 65535) throw std::invalid_argument("--http-port must be in [0, 65535]");
+  // Named by the command-line option a user types (`scenic serve`), with the rule and the value.
+  auto fail = [](const char* option, const char* rule, const auto& value) {
+    std::ostringstream message;
+    message << "--" << option << ": " << rule << ", got " << value;
+    throw std::invalid_argument(message.str());
+  };
+  if (port < 0 || port > 65535) fail("port", "must be in [0, 65535]", port);
+  if (max_line_bytes < 1024) fail("max-line-bytes", "must be >= 1024", max_line_bytes);
+  if (!(idle_timeout > 0)) fail("idle-timeout", "must be positive", idle_timeout);
+  if (!(request_budget > 0)) fail("request-budget", "must be positive", request_budget);
+  if (!(max_request_budget >= request_budget))
+    fail("max-request-budget", ("must be at least --request-budget (" + std::to_string(request_budget) + ")").c_str(), max_request_budget);
+  if (max_connections < 1) fail("max-connections", "must be >= 1", max_connections);
+  if (threads < 0) fail("threads", "must be >= 0 (0: hardware threads)", threads);
+  if (compute_threads < 0) fail("compute-threads", "must be >= 0 (0: TBB's)", compute_threads);
+  if (http_port < -1 || http_port > 65535) fail("http-port", "must be in [0, 65535] (-1: off)", http_port);
   if (http_port >= 0 && !std::filesystem::is_regular_file(viewer_dir / "index.html"))
     throw std::invalid_argument("the viewer's page is missing (" + (viewer_dir / "index.html").string() +
                                 "): build with the viewer's packages (scripts/setup installs them)");
   if (!data_root.empty() && !std::filesystem::is_directory(data_root))
-    throw std::invalid_argument("--data-root " + data_root.string() + " is not a directory");
+    fail("data-root", "must be a directory", data_root.string());
 }
 
 Protocol::Protocol(const ServerOptions& options) : options_(options) { options_.Check(); }

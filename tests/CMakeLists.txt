@@ -78,6 +78,7 @@ add_test(NAME viewer/data_test COMMAND node --test ${PROJECT_SOURCE_DIR}/viewer/
 add_test(NAME viewer/browser_test COMMAND node --test ${PROJECT_SOURCE_DIR}/viewer/test/browser_test.js)
 set_tests_properties(viewer/browser_test PROPERTIES TIMEOUT 900 ENVIRONMENT "SCENIC=$<TARGET_FILE:scenic>")
 add_test(NAME cli/view_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/view_test.py $<TARGET_FILE:scenic>)
+add_test(NAME cli/arguments_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/arguments_test.sh $<TARGET_FILE:scenic>)
 add_test(NAME cli/install_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/install_test.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(cli/view_test PROPERTIES TIMEOUT 600)
 

@@ -133,11 +133,11 @@ PY
 if "$scenic" experiment --quick --feature-families -1 --out "$dir/bad" > /dev/null 2> "$dir/bad.err"; then fail "--feature-families -1 accepted"; fi
 grep -q "feature_families" "$dir/bad.err" || fail "the error does not name feature_families"
 [ ! -e "$dir/bad" ] || fail "a rejected run wrote $dir/bad"
-# A renamed option is refused with its new name; a mission option's range failure names its field.
+# A renamed option is refused with its new name; a value out of its declared range names the option, the range and the value.
 if "$scenic" experiment --quick --voxel-size 0.1 --out "$dir/bad" > /dev/null 2> "$dir/bad.err"; then fail "--voxel-size accepted"; fi
 grep -q -- "--voxel-size is now --resolution" "$dir/bad.err" || fail "the old name's error does not give the new one"
 if "$scenic" experiment --quick --particles 5 --out "$dir/bad" > /dev/null 2> "$dir/bad.err"; then fail "--particles 5 accepted"; fi
-grep -q "MissionOptions.particles must be in \[10, 100000\], got 5" "$dir/bad.err" || fail "the range error does not name particles: $(cat "$dir/bad.err")"
+grep -q -- "--particles: must be in \[10, 100000\], got 5" "$dir/bad.err" || fail "the range error does not name --particles: $(cat "$dir/bad.err")"
 [ ! -e "$dir/bad" ] || fail "a rejected run wrote $dir/bad"
 "$scenic" experiment --quick --planners prm --out "$dir/prm_alone" > /dev/null 2>&1 || fail "prm alone failed"
 "$scenic" experiment --quick --planners prm --out "$dir/prm_again" > /dev/null 2>&1 || fail "prm again failed"
