@@ -224,7 +224,7 @@ std::vector<Option> ExperimentOwnOptions(ExperimentOptions* o) {
 // The scene and this process: threads, seed, output folder, world cache.
 std::vector<Option> SceneAndProcessOptions(ExperimentOptions* o, SceneChoice* scene, int* threads) {
   return {
-      {"scene", "NAME|MESH", "built-in scene (room, gallery, house, house:SEED) or an OBJ/PLY/OFF file (metres)",
+      {"scene", "NAME|MESH", "built-in scene (" + BuiltInSceneList() + ") or an OBJ/PLY/OFF file (metres)",
        [scene](const std::string& v) { scene->name = v; }, [scene]() { return scene->name; }},
       {"scale", "S", "scale of a --scene mesh", SetNumber(&scene->mesh.scale), Show(&scene->mesh.scale)},
       {"up", "y|z", "up axis of a --scene mesh",

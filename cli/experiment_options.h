@@ -9,11 +9,12 @@
 #include "cli/args.h"
 #include "experiment/experiment.h"
 #include "geometry/mesh.h"
+#include "geometry/scenes.h"
 
 namespace scenic::cli {
 
 struct SceneChoice {
-  std::string name = "room";  // a built-in scene (geometry/scenes.h) or a mesh file
+  std::string name = kDefaultScene;  // a built-in scene (geometry/scenes.h) or a mesh file
   MeshLoadOptions mesh;
 };
 

@@ -44,11 +44,12 @@ void WriteImageAtomically(const cv::Mat& image, const std::filesystem::path& pat
 }  // namespace
 
 int RunRender(const std::vector<std::string>& args) {
-  std::string scene_path, camera_path, pose_path, out_path, depth_path;
+  std::string scene_path = kDefaultScene, camera_path, pose_path, out_path, depth_path;
   MeshLoadOptions mesh_options;
   RenderOptions render_options;
   std::vector<Option> table = {
-      {"scene", "NAME|MESH", "a built-in scene or an OBJ/PLY/OFF file (default: the room)", SetText(&scene_path)},
+      {"scene", "NAME|MESH", "a built-in scene (" + BuiltInSceneList() + ") or an OBJ/PLY/OFF file", SetText(&scene_path),
+       Show(&scene_path)},
       {"camera", "CAMERA.json", "the camera's intrinsics", SetText(&camera_path)},
       {"pose", "POSE.json", "the camera's pose", SetText(&pose_path)},
       {"out", "IMAGE.png", "the rendered image", SetText(&out_path)},
@@ -70,9 +71,7 @@ int RunRender(const std::vector<std::string>& args) {
   // Everything is read and checked before anything is written.
   const PinholeCamera camera = CameraFromJson(ReadJsonFile(camera_path), camera_path);
   const Pose pose = PoseFromJson(ReadJsonFile(pose_path), pose_path);
-  const TriangleMesh mesh = scene_path.empty()            ? MakeDefaultRoom()
-                            : IsBuiltInScene(scene_path) ? MakeBuiltInScene(scene_path)
-                                                         : LoadMesh(scene_path, mesh_options);
+  const TriangleMesh mesh = IsBuiltInScene(scene_path) ? MakeBuiltInScene(scene_path) : LoadMesh(scene_path, mesh_options);
   const EmbreeDevice device;
   const MeshScene scene(device, mesh);
   const RenderedImage image = Render(scene, pose, camera, render_options);

@@ -95,7 +95,7 @@ Study ReadStudy(const std::filesystem::path& path) {
   Study study = ParseStudy(spec, path.stem().string());
   for (const StudyRun& run : study.runs) {
     // Runs execute in DIR, not here: a relative mesh path would name another file there.
-    const std::string scene = run.config.value("scene", std::string("room"));
+    const std::string scene = run.config.value("scene", std::string(kDefaultScene));
     if (!IsBuiltInScene(scene) && std::filesystem::path(scene).is_relative())
       throw std::invalid_argument("study run " + run.name + ": scene '" + scene + "' is neither a built-in scene (" +
                                   BuiltInSceneList() + ") nor an absolute mesh path (runs execute in the study's folder)");

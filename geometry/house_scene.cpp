@@ -209,8 +209,21 @@ TriangleMesh MakeHouseMesh(const HousePlan& plan) {
 
 TriangleMesh MakeHouseScene(std::uint64_t seed) { return MakeHouseMesh(MakeHousePlan(seed)); }
 
+const std::vector<BuiltInScene>& BuiltInScenes() {
+  static const std::vector<BuiltInScene> scenes = {
+      {kDefaultScene, "the furnished 6 x 5 x 2.7 m room of the paper's evaluation", MakeDefaultRoom},
+      {"gallery", "a 10 x 6 m hall in three partitions", MakeGalleryScene},
+      {"house", "a 20 x 15 m house of 6-10 rooms off a corridor (house:SEED: other layouts)", [] { return MakeHouseScene(1); }},
+  };
+  return scenes;
+}
+
 const std::vector<std::string>& BuiltInSceneNames() {
-  static const std::vector<std::string> names = {"room", "gallery", "house"};
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for (const BuiltInScene& scene : BuiltInScenes()) n.push_back(scene.name);
+    return n;
+  }();
   return names;
 }
 
@@ -232,11 +245,20 @@ std::string BuiltInSceneList() {
   return list + "house:SEED";
 }
 
-bool IsBuiltInScene(const std::string& name) { return name == "room" || name == "gallery" || HouseSceneSeed(name).has_value(); }
+namespace {
+
+const BuiltInScene* FindBuiltInScene(const std::string& name) {
+  for (const BuiltInScene& scene : BuiltInScenes())
+    if (scene.name == name) return &scene;
+  return nullptr;
+}
+
+}  // namespace
+
+bool IsBuiltInScene(const std::string& name) { return FindBuiltInScene(name) || HouseSceneSeed(name).has_value(); }
 
 TriangleMesh MakeBuiltInScene(const std::string& name) {
-  if (name == "room") return MakeDefaultRoom();
-  if (name == "gallery") return MakeGalleryScene();
+  if (const BuiltInScene* scene = FindBuiltInScene(name)) return scene->make();
   if (const std::optional<std::uint64_t> seed = HouseSceneSeed(name)) return MakeHouseScene(*seed);
   throw std::invalid_argument("unknown built-in scene '" + name + "' (" + BuiltInSceneList() + " with SEED >= 1)");
 }

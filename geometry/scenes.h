@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -72,7 +73,16 @@ TriangleMesh MakeHouseScene(std::uint64_t seed = 1);
 
 // ---- the registry of built-in scenes: one list for the CLI, the sweep and the stereo grid -------
 
-// The built-in names: room, gallery, house (house:SEED gives other layouts of the house).
+struct BuiltInScene {
+  std::string name;
+  std::string description;  // one line, for --help and the docs
+  std::function<TriangleMesh()> make;
+};
+// The scene a command uses when none is named (the experiment, a study's run, the renderer).
+inline constexpr const char* kDefaultScene = "room";
+// room (the default), gallery, house; house:SEED gives other layouts of the house (HouseSceneSeed).
+const std::vector<BuiltInScene>& BuiltInScenes();
+// Their names, in that order.
 const std::vector<std::string>& BuiltInSceneNames();
 // Whether `name` is a built-in scene (one of BuiltInSceneNames, or house:SEED with SEED >= 1).
 bool IsBuiltInScene(const std::string& name);

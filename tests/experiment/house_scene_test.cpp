@@ -130,6 +130,11 @@ TEST(SceneRegistryTest, NamesTheBuiltInScenes) {
   EXPECT_THROW(MakeBuiltInScene("house:0"), std::invalid_argument);
   EXPECT_EQ(MakeBuiltInScene("house:1").vertices, MakeBuiltInScene("house").vertices);
   EXPECT_EQ(MakeBuiltInScene("room").vertices, MakeDefaultRoom().vertices);
+  EXPECT_EQ(MakeBuiltInScene("gallery").vertices, MakeGalleryScene().vertices);
+  // One registry: the names, the default and the descriptions come from the same list.
+  ASSERT_EQ(BuiltInScenes().size(), BuiltInSceneNames().size());
+  EXPECT_EQ(BuiltInScenes().front().name, kDefaultScene);
+  for (const BuiltInScene& scene : BuiltInScenes()) EXPECT_FALSE(scene.description.empty()) << scene.name;
 }
 
 }  // namespace
