@@ -86,6 +86,31 @@ RunOrder OrderIntoRuns(const std::vector<std::pair<std::uint64_t, HitKind>>& box
   return order;
 }
 
+// A chunk's boxes (occupied, then frontier; each ascending) in the order FillChunk lays them out:
+// with `runs`, in runs along the axis that gives the fewest (*axis); without, each box its own run.
+RunOrder ChunkOrder(const std::vector<std::uint64_t>& occupied, const std::vector<std::uint64_t>& frontier, bool runs,
+                    int* axis) {
+  std::vector<std::pair<std::uint64_t, HitKind>> boxes;
+  boxes.reserve(occupied.size() + frontier.size());
+  for (std::uint64_t k : occupied) boxes.emplace_back(k, HitKind::kOccupied);
+  for (std::uint64_t k : frontier) boxes.emplace_back(k, HitKind::kFrontier);
+  RunOrder order;
+  *axis = 0;
+  if (!runs) {
+    order.boxes = std::move(boxes);
+    order.lengths.assign(order.boxes.size(), 1);
+    return order;
+  }
+  for (int a = 0; a < 3; ++a) {
+    RunOrder candidate = OrderIntoRuns(boxes, a);
+    if (a == 0 || candidate.lengths.size() < order.lengths.size()) {
+      order = std::move(candidate);
+      *axis = a;
+    }
+  }
+  return order;
+}
+
 }  // namespace
 
 // One chunk's boxes from its occupied and frontier keys (each ascending), with the points' scaled
@@ -93,24 +118,8 @@ RunOrder OrderIntoRuns(const std::vector<std::pair<std::uint64_t, HitKind>>& box
 // order (occupied, then frontier), each box its own run: the one-scene oracle layout.
 std::shared_ptr<const MapScene::Chunk> MapScene::FillChunk(const VoxelMap& map, const Generation& generation,
                                                             const ChunkKeys& keys, bool runs) {
-  std::vector<std::pair<std::uint64_t, HitKind>> boxes;
-  boxes.reserve(keys.occupied.size() + keys.frontier.size());
-  for (std::uint64_t k : keys.occupied) boxes.emplace_back(k, HitKind::kOccupied);
-  for (std::uint64_t k : keys.frontier) boxes.emplace_back(k, HitKind::kFrontier);
-  RunOrder order;
   int axis = 0;
-  if (runs) {
-    for (int a = 0; a < 3; ++a) {
-      RunOrder candidate = OrderIntoRuns(boxes, a);
-      if (a == 0 || candidate.lengths.size() < order.lengths.size()) {
-        order = std::move(candidate);
-        axis = a;
-      }
-    }
-  } else {
-    order.boxes = std::move(boxes);
-    order.lengths.assign(order.boxes.size(), 1);
-  }
+  const RunOrder order = ChunkOrder(keys.occupied, keys.frontier, runs, &axis);
 
   auto chunk = std::make_shared<Chunk>();
   const float size = float(generation.resolution);
