@@ -211,9 +211,9 @@ TriangleMesh MakeHouseScene(std::uint64_t seed) { return MakeHouseMesh(MakeHouse
 
 const std::vector<BuiltInScene>& BuiltInScenes() {
   static const std::vector<BuiltInScene> scenes = {
-      {kDefaultScene, "the furnished 6 x 5 x 2.7 m room of the paper's evaluation", MakeDefaultRoom},
-      {"gallery", "a 10 x 6 m hall in three partitions", MakeGalleryScene},
-      {"house", "a 20 x 15 m house of 6-10 rooms off a corridor (house:SEED: other layouts)", [] { return MakeHouseScene(1); }},
+      {kDefaultScene, "a furnished room of 6 x 5 x 2.7 m", MakeDefaultRoom},
+      {"gallery", "a hall of 8 x 4 x 3 m split by two partition walls with openings", MakeGalleryScene},
+      {"house", "a house of 20 x 15 x 3 m, 6-10 rooms off a corridor (house:SEED: other layouts)", [] { return MakeHouseScene(1); }},
   };
   return scenes;
 }
