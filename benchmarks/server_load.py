@@ -51,6 +51,7 @@ def run_load(port, clients, seconds):
     setup.call("goal", agent=1)
     latencies = {"cost": [], "goal": [], "observe_points": []}
     goals_iterated = [0]
+    goal_timings = []  # (client-side latency, the reply's own timing)
     errors = []
     stop = time.time() + seconds
     lock = threading.Lock()
@@ -70,8 +71,9 @@ def run_load(port, clients, seconds):
                         latencies[op].append(dt)
                         if not reply.get("ok"):
                             errors.append(reply.get("error"))
-                        elif op == "goal" and reply["result"]["iterated"]:
-                            goals_iterated[0] += 1
+                        elif op == "goal":
+                            goals_iterated[0] += bool(reply["result"]["iterated"])
+                            goal_timings.append((dt, reply["result"].get("timing", {})))
                     i += 1
         except Exception as e:  # noqa: BLE001
             with lock:
@@ -105,11 +107,34 @@ def run_load(port, clients, seconds):
     setup.close()
     result = {"clients": clients, "seconds": round(elapsed, 2), "errors": len(errors), "first_errors": errors[:3],
               "goal_iterated_fraction": round(goals_iterated[0] / max(1, len(latencies["goal"])), 3)}
+    result["goal_decomposition"] = decompose(goal_timings)
     for op, values in latencies.items():
         result[op] = {"requests": len(values), "per_second": round(len(values) / elapsed, 1),
                       "p50_ms": round(1000 * percentile(values, 0.5), 1) if values else None,
                       "p99_ms": round(1000 * percentile(values, 0.99), 1) if values else None}
     return result
+
+
+def decompose(timings):
+    """Where the goal latency went, from the replies' own timing: the mean of each part over the
+    slowest 1 % of goals (at least 5) and over the middle ones (p40-p60). 'outside' is the client's
+    latency less the server's handler and its queue: the socket, the line read and the reply."""
+    if not timings:
+        return None
+    ordered = sorted(timings, key=lambda t: t[0])
+    parts = ["queued_ms", "lock_ms", "scene_ms", "smc_ms", "handler_ms"]
+
+    def mean_of(group):
+        out = {"goals": len(group), "latency_ms": round(1000 * sum(t[0] for t in group) / len(group), 1)}
+        for part in parts:
+            out[part] = round(sum(t[1].get(part, 0) for t in group) / len(group), 1)
+        out["outside_ms"] = round(out["latency_ms"] - out["handler_ms"] - out["queued_ms"], 1)
+        out["iterated_share"] = round(sum(1 for t in group if t[1].get("smc_ms", 0) > 0) / len(group), 3)
+        return out
+
+    slowest = ordered[-max(5, len(ordered) // 100):]
+    middle = ordered[int(0.4 * len(ordered)):max(int(0.4 * len(ordered)) + 1, int(0.6 * len(ordered)))]
+    return {"slowest_1pct": mean_of(slowest), "median_band": mean_of(middle)}
 
 
 class Watcher(threading.Thread):
@@ -208,6 +233,12 @@ def main():
                   f"({r['goal']['per_second']}/s); cost p50 {r['cost']['p50_ms']} ms p99 {r['cost']['p99_ms']} ms "
                   f"({r['cost']['per_second']}/s); observe_points p99 {r['observe_points']['p99_ms']} ms; "
                   f"goals that ran an SMC iteration {r['goal_iterated_fraction']:.0%}; errors {r['errors']}", file=sys.stderr)
+            slow = (r["goal_decomposition"] or {}).get("slowest_1pct")
+            if slow:
+                print(f"  slowest 1 % of goals ({slow['goals']}, mean {slow['latency_ms']} ms): queued {slow['queued_ms']}, "
+                      f"locks {slow['lock_ms']}, scene {slow['scene_ms']}, SMC {slow['smc_ms']}, "
+                      f"handler {slow['handler_ms']}, outside the handler {slow['outside_ms']} ms; "
+                      f"{slow['iterated_share']:.0%} iterated", file=sys.stderr)
         summary = {"benchmark": "server_load", "cpus": os.cpu_count(), "server_args": args.server_args,
                    "live_page": args.live_page, "watcher": args.watcher, "live_page_session": args.live_page_session if args.live_page else None,
                    "results": results}

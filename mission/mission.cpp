@@ -198,8 +198,10 @@ bool Mission::GoalSpent(const Agent& agent, const Pose& pose, const ExecutionRul
 
 GoalUpdate Mission::Goal(int agent_index, bool force) {
   Agent& agent = At(agent_index);
+  const auto start = std::chrono::steady_clock::now();
   SyncScene();
   GoalUpdate update;
+  update.scene_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const bool changed = agent.seen_version != version_;
   const Pose pose = AgentPose(agent_index);
   const ExecutionRule rule = options_.Execution();
@@ -218,7 +220,9 @@ GoalUpdate Mission::Goal(int agent_index, bool force) {
     const bool exact_changes = options_.gain != ViewGain::kEntropy;
     const IntegrationReport* changes = first || !exact_changes ? nullptr : agent.pending.Exact();
     const ViewCostEvaluator& cost = gain_evaluator_ ? static_cast<const ViewCostEvaluator&>(*gain_evaluator_) : *evaluator_;
+    const auto iterate = std::chrono::steady_clock::now();
     update.report = agent.smc->Iterate(map_, cost, pose.position, changed, changes, free_grid_.get());
+    update.smc_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - iterate).count();
     update.iterated = true;
     ++agent.iterations;
     agent.seen_version = version_;

@@ -43,6 +43,9 @@ struct GoalUpdate {
   bool iterated = false;             // false: the map had not changed and the last goal stands
   SmcIterationReport report;         // of the iteration (when iterated)
   std::optional<Particle> goal;      // nullopt: no goal (report.status says why)
+  // Where the call's time went (a server's latency decomposition): bringing the ray-casting scene
+  // up to the map, and the SMC iteration (0 when not iterated).
+  double scene_seconds = 0, smc_seconds = 0;
 };
 
 // One path query of one agent.

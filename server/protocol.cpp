@@ -123,7 +123,7 @@ std::string Protocol::HandleLine(const std::string& line, ConnectionState* conne
     if (!(budget > 0) || budget > options_.max_request_budget)
       return ErrorReply(id, "invalid_field", "time_budget must be in (0, " + std::to_string(options_.max_request_budget) + "] s");
     const auto deadline = received + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(budget));
-    nlohmann::json result = Handle(op, request, connection, deadline);
+    nlohmann::json result = Handle(op, request, connection, deadline, received);
     return nlohmann::json{{"id", id}, {"ok", true}, {"result", std::move(result)}}.dump(-1, ' ', false,
                                                                                       nlohmann::json::error_handler_t::replace);
   } catch (const RequestError& e) {
@@ -169,10 +169,10 @@ std::vector<std::string> Protocol::Ops() {
 }
 
 nlohmann::json Protocol::Handle(const std::string& op, const nlohmann::json& request, ConnectionState* connection,
-                                Deadline deadline) {
+                                Deadline deadline, std::chrono::steady_clock::time_point received) {
   const auto it = Table().find(op);
   if (it == Table().end()) throw RequestError("unknown_op", "unknown op \"" + op + "\"");
-  return (this->*(it->second))(Call{request, connection, deadline});
+  return (this->*(it->second))(Call{request, connection, deadline, received});
 }
 
 nlohmann::json Protocol::Auth(const Call& call) {
@@ -251,7 +251,19 @@ nlohmann::json Protocol::Goal(const Call& call) {
   const std::shared_ptr<Session> session = SessionOf(r);
   const int agent = IntOr(r, "agent", 0);
   if (const nlohmann::json* pose = Field(r, "pose")) session->SetAgentPose(agent, ParsePose(*pose, "pose"));
-  return GoalJson(session->Goal(agent, BoolOr(r, "refine", false), call.deadline));
+  const auto start = std::chrono::steady_clock::now();
+  const GoalResult goal = session->Goal(agent, BoolOr(r, "refine", false), call.deadline);
+  nlohmann::json result = GoalJson(goal);
+  // Where this reply's latency went, for the load test's decomposition of the p99: queued before a
+  // worker took the request, waiting for the locks, the scene update, the SMC iteration, and the
+  // whole handler (the rest of it: the goal's bookkeeping).
+  const auto ms = [](double seconds) { return std::round(seconds * 1e4) / 10; };
+  result["timing"] = {{"queued_ms", ms(std::chrono::duration<double>(start - call.received).count())},
+                      {"lock_ms", ms(goal.lock_seconds)},
+                      {"scene_ms", ms(goal.scene_seconds)},
+                      {"smc_ms", ms(goal.smc_seconds)},
+                      {"handler_ms", ms(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count())}};
+  return result;
 }
 
 nlohmann::json Protocol::Path(const Call& call) {

@@ -64,8 +64,9 @@ class Protocol {
   // One op's result for a parsed request object, without the reply envelope. Throws what
   // HandleLine turns into error replies: RequestError (its code), TimeoutError,
   // PreconditionError, std::invalid_argument ("invalid_field").
+  // `received`: when the request arrived (a goal reply's timing counts the wait from it).
   nlohmann::json Handle(const std::string& op, const nlohmann::json& request, ConnectionState* connection,
-                        Deadline deadline);
+                        Deadline deadline, std::chrono::steady_clock::time_point received = std::chrono::steady_clock::now());
 
   // The events a watching connection is owed since its last call (none if it does not watch):
   // {"event": "map_changed", "session", "version"} when the map version moved, {"event":
@@ -84,6 +85,7 @@ class Protocol {
     const nlohmann::json& request;
     ConnectionState* connection;
     Deadline deadline;
+    std::chrono::steady_clock::time_point received;  // when the request's line was read
   };
   using Handler = nlohmann::json (Protocol::*)(const Call&);
   static const std::map<std::string, Handler>& Table();

@@ -1,6 +1,7 @@
 #include "server/session.h"
 
 #include <algorithm>
+#include <chrono>
 #include <iterator>
 #include <sstream>
 #include <string>
@@ -115,8 +116,10 @@ ObservationResult Session::ObserveImages(const GrayImage& left, const GrayImage&
 GoalResult Session::Goal(int agent, bool force, Deadline deadline) {
   mission_.AgentPose(agent);  // a bad index is an invalid field, not a timeout
   RequireTime(deadline, "goal");
+  const auto waiting = std::chrono::steady_clock::now();
   std::shared_lock map_lock(map_mutex_);
   const std::unique_lock agent_lock = LockAgent(agent);
+  const double lock_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - waiting).count();
   const GoalUpdate update = mission_.Goal(agent, force);
   if (!update.goal) throw PreconditionError(NoGoalReason(agent, update.report.status));
   if (update.iterated) ++activity_;
@@ -124,6 +127,9 @@ GoalResult Session::Goal(int agent, bool force, Deadline deadline) {
   result.goal = *update.goal;
   result.report = update.report;
   result.iterated = update.iterated;
+  result.lock_seconds = lock_seconds;
+  result.scene_seconds = update.scene_seconds;
+  result.smc_seconds = update.smc_seconds;
   const auto& particles = mission_.estimator(agent).particles();
   result.particles = particles.size();
   for (const Particle& p : particles) {

@@ -50,6 +50,9 @@ struct GoalResult {
   std::size_t particles = 0;
   double best_weight = 0, mean_weight = 0;
   Eigen::Vector3d particle_mean = Eigen::Vector3d::Zero();
+  // Where the call's time went: waiting for the map's and the agent's locks (a writer holds the
+  // map while it integrates an observation), the scene update, the SMC iteration.
+  double lock_seconds = 0, scene_seconds = 0, smc_seconds = 0;
 };
 
 // What `snapshot` returns: the map's state for a viewer, at one map version, within size limits.

@@ -113,6 +113,11 @@ def test_every_op(server):
     check(0 <= g["cost"] <= 1 and g["iterated"] and g["particles"]["count"] == 300, f"goal {g}")
     g2 = c.call("goal", agent=0)
     check(not g2["iterated"] and g2["pose"] == g["pose"], "goal without a map change returns the same goal")
+    # The reply's timing: every part present and non-negative, an iteration's SMC time inside the
+    # handler's, none when it did not iterate.
+    t, t2 = g["timing"], g2["timing"]
+    check(all(t[k] >= 0 and t2[k] >= 0 for k in ("queued_ms", "lock_ms", "scene_ms", "smc_ms", "handler_ms"))
+          and 0 < t["smc_ms"] <= t["handler_ms"] and t2["smc_ms"] == 0, f"goal timing {t}, {t2}")
     c.call("goal", agent=1)
     for planner in ("scenic", "rrtstar", "prm"):
         p = c.call("path", agent=0, planner=planner, time_budget=2 * SLOW)
