@@ -10,6 +10,7 @@
 #include "benchmarks/ratio_summary.h"
 
 #include <benchmark/benchmark.h>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "geometry/scenes.h"
@@ -159,8 +160,52 @@ void BM_SweepFamilies(benchmark::State& state) {
   for (auto _ : state) report = ReconstructPair(p.left, p.right, p.left_pose, p.right_pose, p.camera, options).report;
   state.counters["points"] = double(report.kept);
   state.counters["families"] = double(report.sweep_families);
+  state.counters["planes"] = double(report.sweep_planes);
+  // The sweep's matching time per plane it swept (every family's planes together).
+  state.counters["matching_ms_per_plane"] = report.sweep_planes > 0 ? 1000 * report.seconds_matching / report.sweep_planes : 0;
 }
 BENCHMARK(BM_SweepFamilies)->ArgName("families")->DenseRange(0, 2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The peer of the rectified path's matcher: OpenCV's StereoSGBM alone (3-way, the same block,
+// penalties, uniqueness and speckle settings) on the same pair, rectified, over the disparities
+// the rectified path searched there: the floor of semi-global matching on this machine's cores.
+// variant 0 = SGBM alone; 1 = the rectified path's disparity step (ComputeRectifiedDisparity:
+// rectification, SGBM on its canvas, the saturation rule); the rectified path end to end (its
+// checks, triangulation, integration) is BM_PairByMatcher/matcher:2.
+void BM_SgbmPeer(benchmark::State& state) {
+  const RoomPair& p = Pair();
+  ReconstructionOptions options;
+  options.matcher = ReconstructionOptions::Matcher::kSgbm;
+  const ReconstructionReport searched = ReconstructPair(p.left, p.right, p.left_pose, p.right_pose, p.camera, options).report;
+  std::string why;
+  const std::optional<StereoRectification> rectification = RectifyPair(p.left_pose, p.right_pose, p.camera, &why);
+  if (!rectification) {
+    state.SkipWithError(("the benchmark pair cannot be rectified: " + why).c_str());
+    return;
+  }
+  const SgbmOptions& sgbm = options.sgbm;
+  const int min_disparity = int(std::floor(searched.min_disparity));
+  const int span = std::max(16, 16 * int(std::ceil((searched.max_disparity - min_disparity + 1) / 16.0)));
+  const int block = sgbm.block_size;
+  for (auto _ : state) {
+    if (state.range(0) == 0) {
+      const auto [ra, rb] = RectifyImages(p.left, p.right, *rectification, p.camera);
+      cv::Ptr<cv::StereoSGBM> matcher = cv::StereoSGBM::create(min_disparity, span, block, 8 * block * block, 32 * block * block,
+                                                               sgbm.left_right_max_diff, 0, sgbm.uniqueness_ratio,
+                                                               sgbm.speckle_window, sgbm.speckle_range,
+                                                               cv::StereoSGBM::MODE_SGBM_3WAY);
+      cv::Mat disparity;
+      matcher->compute(opencv::AsMat(ra), opencv::AsMat(rb), disparity);
+      benchmark::DoNotOptimize(disparity.data);
+    } else {
+      // The camera's whole depth range, as the rectified path searches it without the map's depths.
+      benchmark::DoNotOptimize(ComputeRectifiedDisparity(p.left, p.right, *rectification, p.camera, p.camera.near,
+                                                         p.camera.far, sgbm));
+    }
+  }
+  state.counters["disparities"] = span;
+}
+BENCHMARK(BM_SgbmPeer)->ArgName("variant")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The uniqueness check alone (UniqueAlongRow, one thread) on the rectified path's matches of the
 // benchmark pair at the pipeline's sampling grid: the cost of one check (the budget runs it on
