@@ -84,10 +84,10 @@ std::vector<Option> RunAndWorldOptions(ExperimentOptions* o) {
       {"planners", "LIST", "comma-separated of " + JoinText(ExperimentPlannerNames()),
        [o](const std::string& v) { o->planners = Split(v); },
        [o]() { return JoinText(o->planners); }},
-      {"pairs", "N", "stereo pairs per active planner", SetInteger(&o->pairs), Show(&o->pairs)},
-      {"agents", "N", "cameras (2 in the paper)", SetInteger(&o->agents), Show(&o->agents)},
-      {"batch-pairs", "N", "pairs of the batch baseline", SetInteger(&o->batch_pairs), Show(&o->batch_pairs)},
-      {"dataset-poses", "N", "poses of the dense dataset (evenly spaced along its route)", SetInteger(&o->dataset.poses), Show(&o->dataset.poses)},
+      {"pairs", "N", "stereo pairs per active planner", SetInteger(&o->pairs, ExperimentRanges::kPairs), Show(&o->pairs)},
+      {"agents", "N", "cameras (2 in the paper)", SetInteger(&o->agents, ExperimentRanges::kAgents), Show(&o->agents)},
+      {"batch-pairs", "N", "pairs of the batch baseline", SetInteger(&o->batch_pairs, ExperimentRanges::kBatchPairs), Show(&o->batch_pairs)},
+      {"dataset-poses", "N", "poses of the dense dataset (evenly spaced along its route)", SetInteger(&o->dataset.poses, ExperimentRanges::kDatasetPoses), Show(&o->dataset.poses)},
       {"dataset-sweeps", "N", "passes of the dataset route over the whole scene", SetInteger(&o->dataset.sweeps), Show(&o->dataset.sweeps)},
       {"dataset-scaling", "on|off", "grow the dataset until random poses snap within 0.12 m / 20 deg (median)",
        SetOnOff(&o->dataset_scaling), ShowOnOff(&o->dataset_scaling)},
@@ -108,8 +108,8 @@ std::vector<Option> RunAndWorldOptions(ExperimentOptions* o) {
          }
          return ShowNumbers(v, 4);
        }},
-      {"snap-rotation-weight", "W", "metres per radian of the snap metric", SetNumber(&o->snap_rotation_weight), Show(&o->snap_rotation_weight)},
-      {"visibility-cell", "M", "cell size of the visible surface (metres)", SetNumber(&o->visibility_cell), Show(&o->visibility_cell)},
+      {"snap-rotation-weight", "W", "metres per radian of the snap metric", SetNumber(&o->snap_rotation_weight, ExperimentRanges::kSnapRotationWeight), Show(&o->snap_rotation_weight)},
+      {"visibility-cell", "M", "cell size of the visible surface (metres)", SetNumber(&o->visibility_cell, ExperimentRanges::kVisibilityCell), Show(&o->visibility_cell)},
       {"poses", "dataset|free", "snap planned poses to the dataset, or not",
        [o](const std::string& v) {
          if (v != "dataset" && v != "free") throw std::invalid_argument("must be dataset or free");
@@ -180,7 +180,11 @@ std::vector<Option> MissionOptionsOf(ExperimentOptions* o) {
       table.push_back({"gamma", "G[,G...]", "NBV cost of unobserved rays (eq. 4); a list runs the figure-7 sweep",
                        [o](const std::string& v) {
                          o->gammas.clear();
-                         for (const std::string& g : Split(v)) o->gammas.push_back(ParseNumber("gamma", g));
+                         for (const std::string& g : Split(v)) {
+                           double gamma = 0;
+                           SetNumber(&gamma, ExperimentRanges::kGamma)(g);
+                           o->gammas.push_back(gamma);
+                         }
                        },
                        [o]() { return Join(o->gammas); }});
       continue;
@@ -196,7 +200,7 @@ std::vector<Option> MissionOptionsOf(ExperimentOptions* o) {
 // The experiment's own: the metrics, the sensor, the outputs' sampling.
 std::vector<Option> ExperimentOwnOptions(ExperimentOptions* o) {
   return {
-      {"inlier-threshold", "D", "d_i of the metrics, metres", SetNumber(&o->inlier_threshold), Show(&o->inlier_threshold)},
+      {"inlier-threshold", "D", "d_i of the metrics, metres", SetNumber(&o->inlier_threshold, ExperimentRanges::kInlierThreshold), Show(&o->inlier_threshold)},
       {"sensor", "images|synthetic", "render and match, or the synthetic sensor",
        [o](const std::string& v) {
          if (v != "images" && v != "synthetic") throw std::invalid_argument("must be images or synthetic");
@@ -206,8 +210,8 @@ std::vector<Option> ExperimentOwnOptions(ExperimentOptions* o) {
       {"map-depths", "on|off", "the stereo disparity range from the map's depth in view, where it is known",
        SetOnOff(&o->map_depths), ShowOnOff(&o->map_depths)},
       {"feature-families", "N", "sweeping directions the plane sweep may take from the pair's sparse features (0: none)",
-       SetInteger(&o->feature_families), Show(&o->feature_families)},
-      {"metrics-every", "N", "pairs between metric rows", SetInteger(&o->metrics_every), Show(&o->metrics_every)},
+       SetInteger(&o->feature_families, ExperimentRanges::kFeatureFamilies), Show(&o->feature_families)},
+      {"metrics-every", "N", "pairs between metric rows", SetInteger(&o->metrics_every, ExperimentRanges::kMetricsEvery), Show(&o->metrics_every)},
       {"particle-snapshots", "K[,K...]", "iterations whose particle sets are written as PLY",
        [o](const std::string& v) {
          o->particle_snapshots.clear();

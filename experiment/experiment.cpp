@@ -41,20 +41,19 @@ void ExperimentOptions::Check() const {
       for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
       fail("planners", "'" + p + "'", ("must each be one of " + list).c_str());
     }
-  if (agents < 2 || agents > 8) fail("agents", agents, "must be in [2, 8]");
-  if (pairs < 2) fail("pairs", pairs, "must be >= 2");
-  if (feature_families < 0) fail("feature_families", feature_families, "must be >= 0 (0: none)");
+  using R = ExperimentRanges;
+  fail.Range("agents", agents, R::kAgents);
+  fail.Range("pairs", pairs, R::kPairs);
+  fail.Range("feature_families", feature_families, R::kFeatureFamilies);
   dataset.Check();
-  if (dataset.poses < 10) fail("dataset.poses", dataset.poses, "must be >= 10");
-  if (!(snap_rotation_weight >= 0) || !std::isfinite(snap_rotation_weight))
-    fail("snap_rotation_weight", snap_rotation_weight, "must be finite and >= 0");
-  if (!(visibility_cell > 0.001 && visibility_cell < 1)) fail("visibility_cell", visibility_cell, "must be in (0.001, 1) m");
-  if (batch_pairs < 1) fail("batch_pairs", batch_pairs, "must be >= 1");
+  fail.Range("dataset.poses", dataset.poses, R::kDatasetPoses);
+  fail.Range("snap_rotation_weight", snap_rotation_weight, R::kSnapRotationWeight);
+  fail.Range("visibility_cell", visibility_cell, R::kVisibilityCell);
+  fail.Range("batch_pairs", batch_pairs, R::kBatchPairs);
   if (gammas.empty()) fail("gammas", "none", "must hold at least one gamma");
-  for (double g : gammas)
-    if (!(g >= 0 && g <= 1)) fail("gammas", g, "must each be in [0, 1]");
-  if (!(inlier_threshold > 0 && std::isfinite(inlier_threshold))) fail("inlier_threshold", inlier_threshold, "must be finite and positive");
-  if (metrics_every < 1) fail("metrics_every", metrics_every, "must be >= 1");
+  for (double g : gammas) fail.Range("gammas", g, R::kGamma);
+  fail.Range("inlier_threshold", inlier_threshold, R::kInlierThreshold);
+  fail.Range("metrics_every", metrics_every, R::kMetricsEvery);
   if (out.empty()) fail("out", "\"\"", "must name a folder");
   if (!start.empty() && int(start.size()) != agents)
     fail("start", std::to_string(start.size()) + " poses", ("must give one pose per agent (" + std::to_string(agents) + ")").c_str());

@@ -12,6 +12,7 @@
 #include "experiment/dataset.h"
 #include "geometry/mesh.h"
 #include "geometry/metrics.h"
+#include "geometry/option_check.h"
 #include "geometry/types.h"
 #include "mission/mission_options.h"
 #include "planning/state_space.h"
@@ -32,6 +33,22 @@ enum class RunKind { kActive, kBatch };
 inline constexpr const char* kBatchPlanner = "batch";
 RunKind RunKindOf(const std::string& planner);
 inline bool IsBatch(const std::string& planner) { return RunKindOf(planner) == RunKind::kBatch; }
+
+// The ranges of the experiment's own numbers, declared once: ExperimentOptions::Check enforces
+// them, and the command line refuses a value outside them as it parses it and shows them in
+// --help. (The mission's are in mission/mission_option_table.h.)
+struct ExperimentRanges {
+  static constexpr OptionRange kAgents = OptionRange::Closed(2, 8);
+  static constexpr OptionRange kPairs = OptionRange::AtLeast(2);
+  static constexpr OptionRange kBatchPairs = OptionRange::AtLeast(1);
+  static constexpr OptionRange kDatasetPoses = OptionRange::AtLeast(10);
+  static constexpr OptionRange kSnapRotationWeight = OptionRange::AtLeast(0);
+  static constexpr OptionRange kVisibilityCell = OptionRange::Open(0.001, 1);
+  static constexpr OptionRange kGamma = OptionRange::Closed(0, 1);
+  static constexpr OptionRange kInlierThreshold = OptionRange::Above(0);
+  static constexpr OptionRange kFeatureFamilies = OptionRange::AtLeast(0);
+  static constexpr OptionRange kMetricsEvery = OptionRange::AtLeast(1);
+};
 
 struct ExperimentOptions {
   std::string preset = "paper";  // the preset the other defaults came from (ApplyPreset)

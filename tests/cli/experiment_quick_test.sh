@@ -131,7 +131,7 @@ PY
 # timing columns), for every planner, whatever ran before it in the process.
 # An impossible option: a clear error naming the field, and no output folder.
 if "$scenic" experiment --quick --feature-families -1 --out "$dir/bad" > /dev/null 2> "$dir/bad.err"; then fail "--feature-families -1 accepted"; fi
-grep -q "feature_families" "$dir/bad.err" || fail "the error does not name feature_families"
+grep -q -- "--feature-families: must be >= 0, got -1" "$dir/bad.err" || fail "the error does not name --feature-families: $(cat "$dir/bad.err")"
 [ ! -e "$dir/bad" ] || fail "a rejected run wrote $dir/bad"
 # A renamed option is refused with its new name; a value out of its declared range names the option, the range and the value.
 if "$scenic" experiment --quick --voxel-size 0.1 --out "$dir/bad" > /dev/null 2> "$dir/bad.err"; then fail "--voxel-size accepted"; fi

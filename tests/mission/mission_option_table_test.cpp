@@ -56,7 +56,9 @@ TEST(MissionOptionTableTest, RangeRulesReadAsTheyCheck) {
   EXPECT_FALSE(unit.Contains(std::nan("")));
   EXPECT_FALSE(OptionRange{}.Contains(INFINITY));
   EXPECT_EQ(OptionRange{}.Rule(), "must be finite");
-  EXPECT_EQ((OptionRange{1, 1e300, false, false}.Rule()), "must be finite and >= 1");
+  EXPECT_EQ((OptionRange{1, 1e300, false, false}.Rule()), "must be >= 1");
+  EXPECT_EQ(OptionRange::Above(0).Rule(), "must be > 0");
+  EXPECT_FALSE(OptionRange::AtLeast(0).Contains(INFINITY));
 }
 
 // Every declared range is what Check enforces: the default lies inside it, and a value just past
