@@ -13,6 +13,7 @@
 #include <tbb/global_control.h>
 
 #include "server/http_server.h"
+#include "server/request_queue.h"
 
 namespace scenic::server {
 namespace {
@@ -96,6 +97,7 @@ class Server {
   const ServerOptions& options() const { return options_; }
   asio::io_context& io() { return io_; }
   asio::thread_pool& workers() { return workers_; }
+  RequestQueue& queue() { return queue_; }
   bool stopping() const { return stopping_; }
 
   void Closed(Connection* c) {
@@ -163,6 +165,7 @@ class Server {
   tcp::acceptor acceptor_;
   asio::signal_set signals_;
   asio::thread_pool workers_;
+  RequestQueue queue_;
   std::map<Connection*, std::weak_ptr<Connection>> connections_;  // I/O thread only
   bool stopping_ = false, finished_ = false;
   int exit_status_ = 0;
@@ -216,9 +219,16 @@ void Connection::OnLine(const boost::system::error_code& error, std::size_t byte
   }
   busy_ = true;
   const Clock::time_point received = Clock::now();
-  asio::post(server_.workers(), [self = shared_from_this(), line = std::move(line), received]() mutable {
-    std::string reply = self->server_.protocol().HandleLine(line, &self->state_, received);
-    asio::post(self->server_.io(), [self, reply = std::move(reply)]() mutable { self->Write(std::move(reply), false); });
+  const bool urgent = IsUrgentRequest(line);
+  server_.queue().Push(
+      [self = shared_from_this(), line = std::move(line), received]() mutable {
+        std::string reply = self->server_.protocol().HandleLine(line, &self->state_, received);
+        asio::post(self->server_.io(), [self, reply = std::move(reply)]() mutable { self->Write(std::move(reply), false); });
+      },
+      urgent);
+  // One worker turn per queued request; the turn takes whichever request goes first (RequestQueue).
+  asio::post(server_.workers(), [&queue = server_.queue()] {
+    if (RequestQueue::Job job = queue.Pop()) job();
   });
 }
 

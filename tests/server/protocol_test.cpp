@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "server/request.h"
+#include "server/request_queue.h"
 
 namespace scenic::server {
 namespace {
@@ -223,6 +224,27 @@ TEST(ProtocolTest, WatchNeedsAPushTransportAndReportsEachKindOfChange) {
   ASSERT_TRUE(Reply(&protocol, RoomObservation())["ok"].get<bool>());
   EXPECT_TRUE(protocol.WatchEvents(&ws).empty());
   EXPECT_EQ(ReplyOn(&protocol, &ws, {{"op", "watch"}, {"session", "nope"}})["error"]["code"], "not_configured");
+}
+
+// The workers take the ops a robot waits on first, oldest first within each lane; the op is read
+// from the line without parsing it, and a line it cannot read is not urgent.
+TEST(RequestQueueTest, GoalsPathsAndJointPlansGoFirstInArrivalOrder) {
+  EXPECT_TRUE(IsUrgentRequest(R"({"id": 1, "op": "goal", "agent": 0})"));
+  EXPECT_TRUE(IsUrgentRequest(R"({"op":"path"})"));
+  EXPECT_TRUE(IsUrgentRequest(R"({"op" :  "plan_joint", "time_budget": 2})"));
+  for (const char* other : {R"({"op": "cost", "poses": []})", R"({"op": "goals"})", R"({"op": 3})", R"({"op": "go)",
+                            R"({"session": "goal"})", "not json", ""})
+    EXPECT_FALSE(IsUrgentRequest(other)) << other;
+  RequestQueue queue;
+  std::vector<std::string> order;
+  const auto job = [&order](std::string name) { return [&order, name] { order.push_back(name); }; };
+  queue.Push(job("cost 1"), false);
+  queue.Push(job("goal 1"), true);
+  queue.Push(job("cost 2"), false);
+  queue.Push(job("path 1"), true);
+  for (int i = 0; i < 4; ++i) queue.Pop()();
+  EXPECT_EQ(order, (std::vector<std::string>{"goal 1", "path 1", "cost 1", "cost 2"}));
+  EXPECT_FALSE(bool(queue.Pop()));
 }
 
 }  // namespace
