@@ -177,12 +177,12 @@ std::vector<Option> MissionOptionsOf(ExperimentOptions* o) {
   for (const MissionOptionField& field : MissionOptionFields()) {
     const std::string name = CommandLineName(field.name);
     if (field.name == "gamma") {
-      table.push_back({"gamma", "G[,G...]", "NBV cost of unobserved rays (eq. 4); a list runs the figure-7 sweep",
-                       [o](const std::string& v) {
+      table.push_back({"gamma", "G[,G...]", MissionHelp(field) + "; a list runs the figure-7 sweep",
+                       [o, range = field.range](const std::string& v) {
                          o->gammas.clear();
                          for (const std::string& g : Split(v)) {
                            double gamma = 0;
-                           SetNumber(&gamma, ExperimentRanges::kGamma)(g);
+                           SetNumber(&gamma, range)(g);
                            o->gammas.push_back(gamma);
                          }
                        },

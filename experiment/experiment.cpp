@@ -10,6 +10,7 @@
 #include "experiment/run.h"
 #include "experiment/world.h"
 #include "geometry/option_check.h"
+#include "mission/mission_option_table.h"
 #include "planning/planner_registry.h"
 
 namespace scenic {
@@ -51,7 +52,8 @@ void ExperimentOptions::Check() const {
   fail.Range("visibility_cell", visibility_cell, R::kVisibilityCell);
   fail.Range("batch_pairs", batch_pairs, R::kBatchPairs);
   if (gammas.empty()) fail("gammas", "none", "must hold at least one gamma");
-  for (double g : gammas) fail.Range("gammas", g, R::kGamma);
+  // Each is a mission's gamma: the range mission/mission_option_table.h declares for it.
+  for (double g : gammas) fail.Range("gammas", g, *FindMissionOption("gamma")->range);
   fail.Range("inlier_threshold", inlier_threshold, R::kInlierThreshold);
   fail.Range("metrics_every", metrics_every, R::kMetricsEvery);
   if (out.empty()) fail("out", "\"\"", "must name a folder");

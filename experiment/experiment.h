@@ -44,7 +44,6 @@ struct ExperimentRanges {
   static constexpr OptionRange kDatasetPoses = OptionRange::AtLeast(10);
   static constexpr OptionRange kSnapRotationWeight = OptionRange::AtLeast(0);
   static constexpr OptionRange kVisibilityCell = OptionRange::Open(0.001, 1);
-  static constexpr OptionRange kGamma = OptionRange::Closed(0, 1);
   static constexpr OptionRange kInlierThreshold = OptionRange::Above(0);
   static constexpr OptionRange kFeatureFamilies = OptionRange::AtLeast(0);
   static constexpr OptionRange kMetricsEvery = OptionRange::AtLeast(1);
