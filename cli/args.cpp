@@ -149,12 +149,13 @@ bool ParseArguments(std::vector<Option>& table, const std::string& command, cons
     }
     const std::string name = a.substr(2);
     const auto option = std::find_if(table.begin(), table.end(), [&](const Option& o) { return o.name == name; });
-    if (option != table.end() && option->argument.empty()) {
+    if (option == table.end()) throw std::invalid_argument("unknown option " + a + " (see scenic " + command + " --help)");
+    if (option->argument.empty()) {
       option->set("");
       continue;
     }
-    if (option != table.end() && i + 1 >= args.size()) throw std::invalid_argument(a + " needs a value");
-    Set(table, command, name, option == table.end() ? "" : args[++i]);
+    if (i + 1 >= args.size()) throw std::invalid_argument(a + " needs a value");
+    Set(table, command, name, args[++i]);
   }
   return true;
 }

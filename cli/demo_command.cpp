@@ -38,11 +38,7 @@ DemoOptions ParseDemoArgs(const std::vector<std::string>& args) {
       {"out", "DIR", "output folder", SetPath(&options.out), [&options] { return options.out.string(); }},
       {"scans", "N", "depth scans of the room", SetInteger(&options.scans, OptionRange::Closed(1, 1000)), Show(&options.scans)},
       {"rays", "N", "rays per scan", SetInteger(&options.rays_per_scan, OptionRange::Closed(1, 1e7)), Show(&options.rays_per_scan)},
-      {"seed", "S", "random seed", [&options](const std::string& v) {
-         std::size_t seed = 0;
-         SetCount(&seed)(v);
-         options.seed = seed;
-       }, Show(&options.seed)},
+      {"seed", "S", "random seed", SetCount(&options.seed), Show(&options.seed)},
   };
   if (!ParseArguments(table, "demo", args)) {
     std::cout << "usage: scenic demo [--out DIR] [--scans N] [--rays N] [--seed S]\n";

@@ -133,13 +133,7 @@ struct MissionText {
   std::optional<OptionRange> range;  // the declared one: refused when parsed, as every command's are
   std::function<void(const std::string&)> Setter(double MissionOptions::*m) const { return SetNumber(&(o->*m), range); }
   std::function<void(const std::string&)> Setter(int MissionOptions::*m) const { return SetInteger(&(o->*m), range); }
-  std::function<void(const std::string&)> Setter(std::uint64_t MissionOptions::*m) const {
-    return [field = &(o->*m), range = range](const std::string& v) {
-      std::size_t count = 0;
-      SetCount(&count, range)(v);
-      *field = count;
-    };
-  }
+  std::function<void(const std::string&)> Setter(std::uint64_t MissionOptions::*m) const { return SetCount(&(o->*m), range); }
   std::function<void(const std::string&)> Setter(bool MissionOptions::*m) const { return SetOnOff(&(o->*m)); }
   std::function<void(const std::string&)> Setter(StateSpace MissionOptions::*m) const { return Space(&(o->*m)); }
   std::function<void(const std::string&)> Setter(ViewGain MissionOptions::*m) const {
@@ -162,9 +156,9 @@ struct MissionText {
 // means ("in [0, 1], 0: no check").
 std::string MissionHelp(const MissionOptionField& field) {
   std::string help = field.help;
-  std::string rule = field.range ? field.range->Rule() : "";
-  for (const std::string& lead : {std::string("must be "), std::string("finite and "), std::string("finite")})
-    if (rule.rfind(lead, 0) == 0) rule = rule.substr(lead.size());
+  // The rule without its "must be "; "finite" alone says nothing a number does not.
+  std::string rule = field.range ? field.range->Rule().substr(std::string("must be ").size()) : "";
+  if (rule == "finite") rule.clear();
   if (!rule.empty()) help += "; " + rule;
   if (!field.note.empty()) help += (rule.empty() ? "; " : ", ") + field.note;
   return help;

@@ -10,7 +10,6 @@
 #include "experiment/run.h"
 #include "experiment/world.h"
 #include "geometry/option_check.h"
-#include "mission/mission_option_table.h"
 #include "planning/planner_registry.h"
 
 namespace scenic {
@@ -52,8 +51,6 @@ void ExperimentOptions::Check() const {
   fail.Range("visibility_cell", visibility_cell, R::kVisibilityCell);
   fail.Range("batch_pairs", batch_pairs, R::kBatchPairs);
   if (gammas.empty()) fail("gammas", "none", "must hold at least one gamma");
-  // Each is a mission's gamma: the range mission/mission_option_table.h declares for it.
-  for (double g : gammas) fail.Range("gammas", g, *FindMissionOption("gamma")->range);
   fail.Range("inlier_threshold", inlier_threshold, R::kInlierThreshold);
   fail.Range("metrics_every", metrics_every, R::kMetricsEvery);
   if (out.empty()) fail("out", "\"\"", "must name a folder");
@@ -61,8 +58,9 @@ void ExperimentOptions::Check() const {
     fail("start", std::to_string(start.size()) + " poses", ("must give one pose per agent (" + std::to_string(agents) + ")").c_str());
   for (const Pose& p : start)
     if (!p.position.allFinite() || !p.rotation.coeffs().allFinite()) fail("start", "a non-finite pose", "must hold finite poses");
-  // The mission's own fields are checked by MissionOptions::Check, once per gamma (the camera is
-  // the world's, checked with the scene), before the first run rather than at its mission.
+  // The mission's own fields, each gamma among them, are checked by MissionOptions::Check, once
+  // per gamma (the camera is the world's, checked with the scene), before the first run rather
+  // than at its mission.
   for (double g : gammas) MissionFor(*this, PinholeCamera{}, g).Check();
 }
 

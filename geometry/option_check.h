@@ -52,14 +52,13 @@ class OptionCheckFailure {
     message << struct_name_ << '.' << field << ' ' << rule << ", got " << value;
     throw std::invalid_argument(message.str());
   }
-  // Throws unless `value` lies in `range`: "<Struct>.<field> must be in [a, b], got v".
-  void Range(const std::string& field, double value, const OptionRange& range) const {
-    if (!range.Contains(value)) (*this)(field, value, range.Rule().c_str());
+  // Throws unless `value` lies in `range`: "<Struct>.<field> must be in [a, b] (note), got v".
+  void Range(const std::string& field, double value, const OptionRange& range, const std::string& note = "") const {
+    if (!range.Contains(value)) (*this)(field, value, (range.Rule() + (note.empty() ? "" : " (" + note + ")")).c_str());
   }
 
  private:
   const char* struct_name_;
 };
-
 
 }  // namespace scenic

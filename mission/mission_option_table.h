@@ -31,8 +31,8 @@ struct MissionOptionField {
   std::string argument;  // how --help shows the value: "M", "N", "on|off", "yaw|se2|se3", ...
   std::string help;      // one line
   MissionMember member;
-  // Numbers and integers: the values MissionOptions::Check accepts. None: checked by the
-  // component that owns the field (named in the help), or any value of the kind.
+  // Numbers and integers: the values MissionOptions::Check accepts. None: any value of the kind
+  // (switches, choices, the seed).
   std::optional<OptionRange> range;
   std::string note;  // what a special value means, for the help and the failure ("0: no check")
 };
@@ -44,8 +44,7 @@ const std::vector<MissionOptionField>& MissionOptionFields();
 // The field called `name`, or nullptr.
 const MissionOptionField* FindMissionOption(const std::string& name);
 
-// The field's value in `o` as a number, for the range check and for numeric replies (NaN for
-// switches and choices).
+// The field's value in `o` as a number, for the range check (NaN for switches and choices).
 double NumericValue(const MissionOptionField& field, const MissionOptions& o);
 
 }  // namespace scenic

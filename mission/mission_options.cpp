@@ -12,14 +12,8 @@ namespace scenic {
 void MissionOptions::Check() const {
   const OptionCheckFailure fail("MissionOptions");
   // Every number's range, as declared beside its name and help (mission_option_table.h).
-  for (const MissionOptionField& field : MissionOptionFields()) {
-    if (!field.range) continue;
-    const double value = NumericValue(field, *this);
-    if (!field.range->Contains(value)) {
-      const std::string rule = field.range->Rule() + (field.note.empty() ? "" : " (" + field.note + ")");
-      fail(field.name, value, rule.c_str());
-    }
-  }
+  for (const MissionOptionField& field : MissionOptionFields())
+    if (field.range) fail.Range(field.name, NumericValue(field, *this), *field.range, field.note);
   // What the components check of the options they are given: the camera, the cost (look_through
   // with gamma) and the body's region.
   camera.Check();

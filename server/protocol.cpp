@@ -6,7 +6,6 @@
 
 #include "scenic/version.h"
 #include "server/request.h"
-#include "server/request_queue.h"
 
 namespace scenic::server {
 
@@ -162,24 +161,6 @@ const std::map<std::string, Protocol::Handler>& Protocol::Table() {
       {"watch", &Protocol::Watch},
   };
   return table;
-}
-
-bool IsUrgentRequest(std::string_view line) {
-  const std::size_t key = line.find("\"op\"");
-  if (key == std::string_view::npos) return false;
-  std::size_t i = key + 4;
-  const auto skip_blanks = [&] {
-    while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
-  };
-  skip_blanks();
-  if (i >= line.size() || line[i] != ':') return false;
-  ++i;
-  skip_blanks();
-  if (i >= line.size() || line[i] != '"') return false;
-  const std::size_t end = line.find('"', i + 1);
-  if (end == std::string_view::npos) return false;
-  const std::string_view op = line.substr(i + 1, end - i - 1);
-  return op == "goal" || op == "path" || op == "plan_joint";
 }
 
 std::vector<std::string> Protocol::Ops() {

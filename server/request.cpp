@@ -27,48 +27,29 @@ GrayImage FromMat(const cv::Mat& image) {
 }
 
 
-// A configure field's value as its member's kind takes it (mission/mission_option_table.h); the
-// ranges are MissionOptions::Check's, after every field is read.
+// A configure field, read as its member's kind takes it (mission/mission_option_table.h) by the
+// request's own readers (NumberOr, IntOr, BoolOr, StringOr); the ranges are MissionOptions::Check's,
+// after every field is read.
 struct MissionJson {
-  const MissionOptionField& field;
-  const nlohmann::json& value;
+  const nlohmann::json& request;
+  const char* name;
   MissionOptions* o;
-  std::string Where() const { return "field \"" + field.name + "\""; }
-  void operator()(double MissionOptions::*m) const {
-    if (!value.is_number()) Invalid(Where() + " must be a number");
-    o->*m = value.get<double>();
-  }
-  void operator()(int MissionOptions::*m) const { o->*m = Integer(); }
+  void operator()(double MissionOptions::*m) const { o->*m = NumberOr(request, name, o->*m); }
+  void operator()(int MissionOptions::*m) const { o->*m = IntOr(request, name, o->*m); }
   void operator()(std::uint64_t MissionOptions::*m) const {
-    const int v = Integer();
-    if (v < 0) Invalid(Where() + " must be >= 0");
+    const int v = IntOr(request, name, 0);
+    if (v < 0) Invalid(std::string("field \"") + name + "\" must be >= 0");
     o->*m = std::uint64_t(v);
   }
-  void operator()(bool MissionOptions::*m) const {
-    if (!value.is_boolean()) Invalid(Where() + " must be true or false");
-    o->*m = value.get<bool>();
-  }
-  void operator()(StateSpace MissionOptions::*m) const { o->*m = ParseSpace(field.name, Text()); }
+  void operator()(bool MissionOptions::*m) const { o->*m = BoolOr(request, name, o->*m); }
+  void operator()(StateSpace MissionOptions::*m) const { o->*m = ParseSpace(name, StringOr(request, name, "")); }
   void operator()(ViewGain MissionOptions::*m) const {
-    const std::optional<ViewGain> gain = ParseViewGain(Text());
-    if (!gain) Invalid(field.name + " must be one of " + ViewGainNames() + ", got \"" + Text() + "\"");
+    const std::string text = StringOr(request, name, "");
+    const std::optional<ViewGain> gain = ParseViewGain(text);
+    if (!gain) Invalid(std::string(name) + " must be one of " + ViewGainNames() + ", got \"" + text + "\"");
     o->*m = *gain;
   }
-  int Integer() const {
-    if (!value.is_number_integer() && !value.is_number_unsigned()) Invalid(Where() + " must be an integer");
-    const long long v = value.get<long long>();
-    if (v < -1'000'000'000 || v > 1'000'000'000) Invalid(Where() + " is out of range");
-    return int(v);
-  }
-  std::string Text() const {
-    if (!value.is_string()) Invalid(Where() + " must be a string");
-    return value.get<std::string>();
-  }
 };
-
-void SetMissionOption(const MissionOptionField& field, const nlohmann::json& value, MissionOptions* o) {
-  std::visit(MissionJson{field, value, o}, field.member);
-}
 
 nlohmann::json MissionOptionJson(const MissionOptionField& field, const MissionOptions& o) {
   struct Visitor {
@@ -221,7 +202,7 @@ SessionRequest ParseConfigure(const nlohmann::json& r) {
   if (Field(r, "se2_height")) Invalid("se2_height is now camera_height (as the experiment's --camera-height)");
   if (Field(r, "weights")) Invalid("weights is now weight_baseline, weight_vergence and weight_intersection");
   for (const MissionOptionField& field : MissionOptionFields())
-    if (const nlohmann::json* value = Field(r, field.name.c_str())) SetMissionOption(field, *value, &o);
+    if (Field(r, field.name.c_str())) std::visit(MissionJson{r, field.name.c_str(), &o}, field.member);
   try {
     o.Check();
   } catch (const std::invalid_argument& e) {

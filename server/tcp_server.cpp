@@ -246,6 +246,24 @@ void Connection::Write(std::string reply, bool close_after) {
 
 }  // namespace
 
+bool IsUrgentRequest(std::string_view line) {
+  const std::size_t key = line.find("\"op\"");
+  if (key == std::string_view::npos) return false;
+  std::size_t i = key + 4;
+  const auto skip_blanks = [&] {
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+  };
+  skip_blanks();
+  if (i >= line.size() || line[i] != ':') return false;
+  ++i;
+  skip_blanks();
+  if (i >= line.size() || line[i] != '"') return false;
+  const std::size_t end = line.find('"', i + 1);
+  if (end == std::string_view::npos) return false;
+  const std::string_view op = line.substr(i + 1, end - i - 1);
+  return op == "goal" || op == "path" || op == "plan_joint";
+}
+
 int RunServer(const ServerOptions& options, const std::function<void(int, int)>& on_listening) {
   options.Check();
   std::optional<tbb::global_control> compute;  // e.g. 1 under ThreadSanitizer: TBB's own scheduler is not instrumented

@@ -80,9 +80,11 @@ TEST(MissionOptionTableTest, CheckEnforcesEveryDeclaredRangeAndTheDefaultsLieIns
       EXPECT_EQ(CheckFailure(o).rfind("MissionOptions." + f.name + " must be", 0), 0u) << f.name << " at " << end << ": " << CheckFailure(o);
       ++ends;
     }
-    MissionOptions o;
-    SetNumber(f, std::nan(""), &o);
-    if (!integer) EXPECT_NE(CheckFailure(o), "") << f.name << " took NaN";
+    if (!integer) {  // (a NaN has no integer to be cast to)
+      MissionOptions o;
+      SetNumber(f, std::nan(""), &o);
+      EXPECT_NE(CheckFailure(o), "") << f.name << " took NaN";
+    }
   }
   EXPECT_GE(ends, 25);
 }
