@@ -30,6 +30,8 @@ std::vector<Option> ServeOptions(server::ServerOptions* o) {
       {"max-poses", "N", "poses per cost request", SetCount(&o->max_poses), Show(&o->max_poses)},
       {"compute-threads", "N", "TBB threads for ray casting inside a request (0: TBB's)", SetInteger(&o->compute_threads),
        Show(&o->compute_threads)},
+      {"yield-ms", "MS", "how long other requests give way to goal, path and plan_joint requests queued or running (0: they are only taken first)",
+       SetNumber(&o->yield_ms), Show(&o->yield_ms)},
       {"http-port", "N", "also serve the live view at http://BIND:N/ and the protocol over WebSocket at /ws (0 picks a free port; -1: off)",
        SetInteger(&o->http_port), Show(&o->http_port)},
   };

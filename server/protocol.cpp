@@ -25,6 +25,7 @@ void ServerOptions::Check() const {
   if (max_connections < 1) fail("max-connections", "must be >= 1", max_connections);
   if (threads < 0) fail("threads", "must be >= 0 (0: hardware threads)", threads);
   if (compute_threads < 0) fail("compute-threads", "must be >= 0 (0: TBB's)", compute_threads);
+  if (!(yield_ms >= 0 && yield_ms <= 60000)) fail("yield-ms", "must be in [0, 60000]", yield_ms);
   if (http_port < -1 || http_port > 65535) fail("http-port", "must be in [0, 65535] (-1: off)", http_port);
   if (http_port >= 0 && !std::filesystem::is_regular_file(viewer_dir / "index.html"))
     throw std::invalid_argument("the viewer's page is missing (" + (viewer_dir / "index.html").string() +

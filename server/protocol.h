@@ -31,6 +31,9 @@ struct ServerOptions {
   int max_connections = 64;
   int threads = 0;                          // query worker threads; 0 = hardware threads
   int compute_threads = 0;                  // TBB threads inside a query (ray casting); 0 = TBB's default
+  // How long (ms) a request other than goal, path and plan_joint gives way to those queued or
+  // running before it starts anyway (server/request_queue.h); 0: the priority lanes only.
+  double yield_ms = 250;
   std::size_t max_poses = 200000;           // per cost request
   std::filesystem::path autosave;           // on SIGINT/SIGTERM, save the default session's map here
   int http_port = -1;                       // >= 0: the live view and WebSocket transport (0: any free port)

@@ -134,6 +134,10 @@ class Session {
   mutable WriterFirstSharedMutex map_mutex_;  // observations are not starved by overlapping queries
   Mission mission_;
   std::vector<std::unique_ptr<std::mutex>> agent_mutexes_;
+  // The agents' goal updates (SMC iterations) one at a time, each on every core: two side by side
+  // took ~136 ms each on the load test's map against ~74 ms alone (2 cores), so one after the other
+  // the first is answered in half the time and the second no later. Taken after the agent's lock.
+  std::mutex iteration_mutex_;
   std::atomic<std::uint64_t> version_{1};  // one per accepted observation or load (the protocol's map_version)
   std::atomic<std::uint64_t> activity_{0};
   mutable std::mutex paths_mutex_;

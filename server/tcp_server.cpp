@@ -50,7 +50,8 @@ class Server {
  public:
   Server(const ServerOptions& options)
       : options_(options), protocol_(options), acceptor_(io_), signals_(io_, SIGINT, SIGTERM),
-        workers_(options.threads > 0 ? std::size_t(options.threads) : std::max(2u, std::thread::hardware_concurrency())) {}
+        workers_(options.threads > 0 ? std::size_t(options.threads) : std::max(2u, std::thread::hardware_concurrency())),
+        queue_(std::chrono::duration_cast<RequestQueue::Clock::duration>(std::chrono::duration<double, std::milli>(options.yield_ms))) {}
 
   int Run(const std::function<void(int, int)>& on_listening) {
     const tcp::endpoint endpoint(asio::ip::make_address(options_.bind), static_cast<unsigned short>(options_.port));
@@ -227,9 +228,7 @@ void Connection::OnLine(const boost::system::error_code& error, std::size_t byte
       },
       urgent);
   // One worker turn per queued request; the turn takes whichever request goes first (RequestQueue).
-  asio::post(server_.workers(), [&queue = server_.queue()] {
-    if (RequestQueue::Job job = queue.Pop()) job();
-  });
+  asio::post(server_.workers(), [&queue = server_.queue()] { queue.RunNext(); });
 }
 
 void Connection::Write(std::string reply, bool close_after) {

@@ -25,6 +25,7 @@ refused serve "--port: '1e20' is not an integer" --port 1e20
 refused experiment "--pairs: '2.5' is not an integer" --pairs 2.5
 refused demo "--scans: 'many' is not a number" --scans many
 refused serve "--port: must be in [0, 65535], got 70000" --port 70000
+refused serve "--yield-ms: must be in [0, 60000], got -1" --yield-ms -1
 refused sweep "--cores: must be in [1, 4096], got 0" --out /tmp/none --config none.json --cores 0
 refused view "--size: must be in [64, 8192], got 10" . --size 10x10
 refused demo "--rays: must be in [1, 1e+07], got 0" --rays 0

@@ -6,7 +6,12 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <future>
+#include <mutex>
 #include <set>
+#include <string>
+#include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -242,9 +247,47 @@ TEST(RequestQueueTest, GoalsPathsAndJointPlansGoFirstInArrivalOrder) {
   queue.Push(job("goal 1"), true);
   queue.Push(job("cost 2"), false);
   queue.Push(job("path 1"), true);
-  for (int i = 0; i < 4; ++i) queue.Pop()();
+  for (int i = 0; i < 4; ++i) EXPECT_TRUE(queue.RunNext());
   EXPECT_EQ(order, (std::vector<std::string>{"goal 1", "path 1", "cost 1", "cost 2"}));
-  EXPECT_FALSE(bool(queue.Pop()));
+  EXPECT_FALSE(queue.RunNext());
+}
+
+// Another request taken while a goal runs waits for it to finish (within the bound), then starts;
+// with a bound it waits no longer than the bound; with none it starts at once.
+TEST(RequestQueueTest, OtherRequestsWaitForTheUrgentOnesRunningWithinTheBound) {
+  using namespace std::chrono_literals;
+  for (const auto bound : {RequestQueue::Clock::duration(10s), RequestQueue::Clock::duration(50ms), RequestQueue::Clock::duration(0)}) {
+    RequestQueue queue(bound);
+    std::mutex m;
+    std::vector<std::string> order;
+    const auto note = [&](const char* what) {
+      std::lock_guard lock(m);
+      order.push_back(what);
+    };
+    std::promise<void> goal_started, release_goal;
+    std::shared_future<void> released = release_goal.get_future().share();
+    queue.Push([&] {
+      goal_started.set_value();
+      if (released.wait_for(20s) != std::future_status::ready) note("goal timed out");
+      note("goal done");
+    }, true);
+    std::thread urgent([&] { queue.RunNext(); });
+    goal_started.get_future().wait();
+    queue.Push([&] { note("cost ran"); }, false);
+    const auto start = RequestQueue::Clock::now();
+    std::thread other([&] { queue.RunNext(); });
+    std::this_thread::sleep_for(1s);  // far longer than the short bound, far shorter than the long one
+    release_goal.set_value();
+    urgent.join();
+    other.join();
+    const double waited_s = std::chrono::duration<double>(RequestQueue::Clock::now() - start).count();
+    if (bound == RequestQueue::Clock::duration(10s)) {
+      EXPECT_EQ(order, (std::vector<std::string>{"goal done", "cost ran"}));
+      EXPECT_LT(waited_s, 5.0);  // woken by the goal's end, not by the bound
+    } else {
+      EXPECT_EQ(order, (std::vector<std::string>{"cost ran", "goal done"})) << "bound " << bound.count();
+    }
+  }
 }
 
 }  // namespace
