@@ -205,6 +205,8 @@ std::vector<Option> ExperimentOwnOptions(ExperimentOptions* o) {
        SetOnOff(&o->map_depths), ShowOnOff(&o->map_depths)},
       {"feature-families", "N", "sweeping directions the plane sweep may take from the pair's sparse features (0: none)",
        SetInteger(&o->feature_families, ExperimentRanges::kFeatureFamilies), Show(&o->feature_families)},
+      {"other-families", "on|off", "the plane sweep's families besides the fronto-parallel one where it leaves the point budget unmet",
+       SetOnOff(&o->other_families), ShowOnOff(&o->other_families)},
       {"metrics-every", "N", "pairs between metric rows", SetInteger(&o->metrics_every, ExperimentRanges::kMetricsEvery), Show(&o->metrics_every)},
       {"particle-snapshots", "K[,K...]", "iterations whose particle sets are written as PLY",
        [o](const std::string& v) {

@@ -85,6 +85,10 @@ struct ExperimentOptions {
   // The plane sweep's sweeping directions from the pair's sparse features (PlaneSweepOptions):
   // how many feature planes it may add. 0 sweeps what it swept before them.
   int feature_families = PlaneSweepOptions{}.feature_families;
+  // Whether the plane sweep may take families besides the fronto-parallel one (the world's
+  // horizontal planes, the feature planes, the matches' dominant normals) where the fronto-parallel
+  // family leaves the point budget unmet. off: the fronto-parallel family only.
+  bool other_families = true;
   int metrics_every = 10;          // pairs between metric rows of the active runs
   std::vector<int> particle_snapshots = {1, 10, 50};  // iterations whose particle sets are written
   std::string scene_name;      // what summary.json calls the scene (the CLI's --scene); informational

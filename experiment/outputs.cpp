@@ -29,7 +29,7 @@ nlohmann::json ParametersJson(const ExperimentOptions& o) {
           {"camera_height", o.mission.camera_height}, {"step", o.mission.step}, {"robot_radius", o.mission.robot_radius},
           {"plan_seconds", o.mission.plan_seconds},
           {"sensor", o.synthetic_sensor ? "synthetic" : "images"}, {"map_depths", o.map_depths},
-          {"feature_families", o.feature_families},
+          {"feature_families", o.feature_families}, {"other_families", o.other_families},
           {"poses", o.snap_to_dataset ? "dataset" : "free"}, {"dataset_scaling", o.dataset_scaling},
           {"voxel_size", o.mission.resolution}};
 }
@@ -139,7 +139,7 @@ void ExperimentOutputs::Write(const std::filesystem::path& out) const {
                       "planner,gamma,pair,baseline_m,rotation_deg,baseline_to_axis_deg,matched,kept,"
                       "rejected_small_angle,rejected_forward_backward,degenerate,short_baseline,matcher,covisible_fraction,"
                       "recall,rejected_low_texture,rejected_no_disparity,rejected_disagreement,rejected_photometric,"
-                      "rejected_occlusion_edge,rejected_ambiguous,rejected_reprojection,map_depths,true_plane_windows,"
+                      "rejected_occlusion_edge,rejected_ambiguous,rejected_reprojection,map_depths,sweep_families,true_plane_windows,"
                       "true_plane_passing_share,scale_change_median,matcher_reason,kind,new_coverage,stereo_cost,stereo_degenerate,"
                       "left_x,left_y,left_z,left_qw,left_qx,left_qy,left_qz,right_x,right_y,right_z,right_qw,right_qx,right_qy,"
                       "right_qz\n" +

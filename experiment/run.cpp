@@ -73,6 +73,11 @@ double Run::Reconstruct(const Pose& left, const Pose& right, const char* kind) {
       reconstruction = mission.PairReconstructionOptions(left);
     }
     reconstruction.sweep.feature_families = options.feature_families;
+    if (!options.other_families) {
+      reconstruction.sweep.world_normals.clear();
+      reconstruction.sweep.feature_families = 0;
+      reconstruction.sweep.estimated_families = 0;
+    }
     result = ReconstructPair({a.width, a.height, a.gray}, {b.width, b.height, b.gray}, left, right, world.camera,
                              reconstruction);
   }
@@ -108,7 +113,7 @@ double Run::Reconstruct(const Pose& left, const Pose& right, const char* kind) {
            << covisible.Fraction() << ',' << covisible.Recall(r) << ',' << r.rejected_low_texture << ','
            << r.rejected_no_disparity << ',' << r.rejected_disagreement << ',' << r.rejected_photometric << ','
            << r.rejected_occlusion_edge << ',' << r.rejected_ambiguous << ',' << r.rejected_reprojection << ','
-           << r.searched_known_depths << ',' << true_plane.windows << ','
+           << r.searched_known_depths << ',' << r.sweep_families << ',' << true_plane.windows << ','
            << (true_plane.windows ? true_plane.PassingShare() : NAN) << ','
            << true_plane.median_scale_change << ',' << CsvField(r.matcher_reason) << ',' << kind << ',' << new_coverage << ','
            << stereo.total << ',' << stereo.degenerate;
