@@ -205,8 +205,11 @@ std::vector<Option> ExperimentOwnOptions(ExperimentOptions* o) {
        SetOnOff(&o->map_depths), ShowOnOff(&o->map_depths)},
       {"feature-families", "N", "sweeping directions the plane sweep may take from the pair's sparse features (0: none)",
        SetInteger(&o->feature_families, ExperimentRanges::kFeatureFamilies), Show(&o->feature_families)},
-      {"other-families", "on|off", "the plane sweep's families besides the fronto-parallel one where it leaves the point budget unmet",
-       SetOnOff(&o->other_families), ShowOnOff(&o->other_families)},
+      {"sweep-families", "all|found|fronto-parallel",
+       "the plane sweep's families where the fronto-parallel one leaves the point budget unmet: the world's horizontal planes, "
+       "then the pair's feature planes and its matches' dominant normals (all); those found in the pair (found); none",
+       [o](const std::string& v) { o->sweep_families = ParseSweepFamilies(v); },
+       [o]() { return SweepFamiliesName(o->sweep_families); }},
       {"metrics-every", "N", "pairs between metric rows", SetInteger(&o->metrics_every, ExperimentRanges::kMetricsEvery), Show(&o->metrics_every)},
       {"particle-snapshots", "K[,K...]", "iterations whose particle sets are written as PLY",
        [o](const std::string& v) {

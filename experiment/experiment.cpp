@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "experiment/outputs.h"
 #include "experiment/run.h"
@@ -22,6 +23,25 @@ std::vector<std::string> ExperimentPlannerNames() {
 }
 
 RunKind RunKindOf(const std::string& planner) { return planner == kBatchPlanner ? RunKind::kBatch : RunKind::kActive; }
+
+namespace {
+const std::pair<ExperimentOptions::SweepFamilies, const char*> kSweepFamilyNames[] = {
+    {ExperimentOptions::SweepFamilies::kAll, "all"},
+    {ExperimentOptions::SweepFamilies::kFound, "found"},
+    {ExperimentOptions::SweepFamilies::kFrontoParallel, "fronto-parallel"}};
+}  // namespace
+
+std::string SweepFamiliesName(ExperimentOptions::SweepFamilies families) {
+  for (const auto& [value, name] : kSweepFamilyNames)
+    if (value == families) return name;
+  throw std::logic_error("SweepFamiliesName: unknown value");
+}
+
+ExperimentOptions::SweepFamilies ParseSweepFamilies(const std::string& name) {
+  for (const auto& [value, text] : kSweepFamilyNames)
+    if (name == text) return value;
+  throw std::invalid_argument("must be all, found or fronto-parallel, got '" + name + "'");
+}
 
 std::string RunLabel(const std::string& planner, double gamma, bool sweep) {
   if (!sweep || IsBatch(planner)) return planner;

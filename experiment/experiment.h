@@ -85,10 +85,12 @@ struct ExperimentOptions {
   // The plane sweep's sweeping directions from the pair's sparse features (PlaneSweepOptions):
   // how many feature planes it may add. 0 sweeps what it swept before them.
   int feature_families = PlaneSweepOptions{}.feature_families;
-  // Whether the plane sweep may take families besides the fronto-parallel one (the world's
-  // horizontal planes, the feature planes, the matches' dominant normals) where the fronto-parallel
-  // family leaves the point budget unmet. off: the fronto-parallel family only.
-  bool other_families = true;
+  // Which families of planes the plane sweep may take where the fronto-parallel one leaves the
+  // point budget unmet (PlaneSweepOptions): kAll, the world's horizontal planes, then the pair's
+  // feature planes, then its matches' dominant normals; kFound, the last two only (the families
+  // found in the pair); kFrontoParallel, none.
+  enum class SweepFamilies { kAll, kFound, kFrontoParallel };
+  SweepFamilies sweep_families = SweepFamilies::kAll;
   int metrics_every = 10;          // pairs between metric rows of the active runs
   std::vector<int> particle_snapshots = {1, 10, 50};  // iterations whose particle sets are written
   std::string scene_name;      // what summary.json calls the scene (the CLI's --scene); informational
@@ -118,6 +120,11 @@ struct MetricsRow {
   int short_pairs = 0;     // pairs so far with a baseline under 6 cm
   double particle_spread = 0;  // RMS spread of the SMC particles (mean over agents), m
 };
+
+// The command line's names of ExperimentOptions::SweepFamilies: "all", "found", "fronto-parallel"
+// (ParseSweepFamilies throws std::invalid_argument for another).
+std::string SweepFamiliesName(ExperimentOptions::SweepFamilies families);
+ExperimentOptions::SweepFamilies ParseSweepFamilies(const std::string& name);
 
 // The name of one run in the outputs: the planner, with _gamma<g> in a gamma sweep (batch: never).
 std::string RunLabel(const std::string& planner, double gamma, bool sweep);

@@ -29,7 +29,7 @@ nlohmann::json ParametersJson(const ExperimentOptions& o) {
           {"camera_height", o.mission.camera_height}, {"step", o.mission.step}, {"robot_radius", o.mission.robot_radius},
           {"plan_seconds", o.mission.plan_seconds},
           {"sensor", o.synthetic_sensor ? "synthetic" : "images"}, {"map_depths", o.map_depths},
-          {"feature_families", o.feature_families}, {"other_families", o.other_families},
+          {"feature_families", o.feature_families}, {"sweep_families", SweepFamiliesName(o.sweep_families)},
           {"poses", o.snap_to_dataset ? "dataset" : "free"}, {"dataset_scaling", o.dataset_scaling},
           {"voxel_size", o.mission.resolution}};
 }

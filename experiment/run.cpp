@@ -73,8 +73,8 @@ double Run::Reconstruct(const Pose& left, const Pose& right, const char* kind) {
       reconstruction = mission.PairReconstructionOptions(left);
     }
     reconstruction.sweep.feature_families = options.feature_families;
-    if (!options.other_families) {
-      reconstruction.sweep.world_normals.clear();
+    if (options.sweep_families != ExperimentOptions::SweepFamilies::kAll) reconstruction.sweep.world_normals.clear();
+    if (options.sweep_families == ExperimentOptions::SweepFamilies::kFrontoParallel) {
       reconstruction.sweep.feature_families = 0;
       reconstruction.sweep.estimated_families = 0;
     }

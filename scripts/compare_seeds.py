@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Two settings of the experiment side by side over the same seeds: for each planner, each metric of
 pair_failures.py (the share of pairs under 100 points, the median recall, the share of co-visible
->= 30 % pairs under 1,000 points, the final coverage and outlier ratio) as the mean over the seeds
+>= 30 % pairs under 1,000 points, the final coverage, outlier ratio and mean inlier error in metres) as the mean over the seeds
 of A and of B, and the paired difference B - A with its 95 % confidence interval (Student t, seed
 by seed). A difference whose interval excludes 0 is marked *. Then, per seed, the first pair at
 which the two runs differ (its points kept, or its baseline): before it the runs are the same.
@@ -25,7 +25,7 @@ from pair_failures import run_values  # noqa: E402  (one definition of the per-r
 T_975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145,
          2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048,
          2.045, 2.042]
-KEYS = ["under_100", "median_recall", "covisible_under_1000", "coverage", "outlier_ratio"]
+KEYS = ["under_100", "median_recall", "covisible_under_1000", "coverage", "outlier_ratio", "mean_error"]
 
 
 def seeds(folder):

@@ -50,6 +50,7 @@ def run_values(run_dir):
             "refused_by_the_views": refused_by_the_views(failing),
             "coverage": float(last["coverage"]),
             "outlier_ratio": float(last["outlier_ratio"]),
+            "mean_error": float(last["mean_error"]),
         }
     return out
 

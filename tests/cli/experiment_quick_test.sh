@@ -127,12 +127,14 @@ g = s["ground_truth"]
 assert 0.3 < g["visible_fraction"] < 0.7 and g["visible_samples"] == len(truth), g
 assert s["dataset"]["random_snapping"]["poses"] == 10000, s["dataset"]
 PY
-# The image sensor: pairs.csv counts the plane sweep's families per pair; with --other-families off
-# every sweep takes the fronto-parallel family alone, while the default takes more on some pairs.
-for v in on off; do
-  "$scenic" experiment --quick --sensor images --pairs 6 --planners scenic --other-families $v --out "$dir/families_$v" > /dev/null 2>&1 || fail "--other-families $v failed"
+# The image sensor: pairs.csv counts the plane sweep's families per pair; with --sweep-families
+# fronto-parallel every sweep takes that family alone, while the default takes more on some pairs.
+for v in all fronto-parallel; do
+  "$scenic" experiment --quick --sensor images --pairs 6 --planners scenic --sweep-families $v --out "$dir/families_$v" > /dev/null 2>&1 || fail "--sweep-families $v failed"
 done
-$py - "$dir/families_on" "$dir/families_off" <<'PY' || fail "--other-families off swept other families"
+if "$scenic" experiment --quick --sweep-families some --out "$dir/bad" > /dev/null 2> "$dir/bad.err"; then fail "--sweep-families some accepted"; fi
+grep -q -- "--sweep-families: must be all, found or fronto-parallel, got 'some'" "$dir/bad.err" || fail "the error does not name --sweep-families: $(cat "$dir/bad.err")"
+$py - "$dir/families_all" "$dir/families_fronto-parallel" <<'PY' || fail "--sweep-families fronto-parallel swept other families"
 import csv, json, os, sys
 def families(run):
     rows = list(csv.DictReader(open(os.path.join(run, "pairs.csv"))))
@@ -140,8 +142,8 @@ def families(run):
     return [int(r["sweep_families"]) for r in rows if r["matcher"] == "sweep"], json.load(open(os.path.join(run, "summary.json")))["parameters"]
 on, p_on = families(sys.argv[1])
 off, p_off = families(sys.argv[2])
-assert max(on) > 1 and p_on["other_families"] is True, (on, p_on)
-assert off and set(off) == {1} and p_off["other_families"] is False, (off, p_off)
+assert max(on) > 1 and p_on["sweep_families"] == "all", (on, p_on)
+assert off and set(off) == {1} and p_off["sweep_families"] == "fronto-parallel", (off, p_off)
 PY
 # Reproducible: the same seed gives the same pairs byte for byte and the same metrics (but the
 # timing columns), for every planner, whatever ran before it in the process.

@@ -15,7 +15,7 @@ def write_run(study, name, header, rows):
     with open(os.path.join(run, "pairs.csv"), "w") as f:
         f.write(header + "".join(r + "\n" for r in rows))
     with open(os.path.join(run, "metrics.csv"), "w") as f:
-        f.write("planner,pairs,coverage,outlier_ratio\nscenic,4,0.3,0.05\n")
+        f.write("planner,pairs,coverage,outlier_ratio,mean_error\nscenic,4,0.3,0.05,0.01\n")
 
 
 def cell(output, column):
