@@ -89,6 +89,8 @@ add_test(NAME scripts/pair_failures_test COMMAND /usr/bin/python3 ${CMAKE_CURREN
          ${PROJECT_SOURCE_DIR}/scripts/pair_failures.py)
 add_test(NAME scripts/plateaus_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/plateaus_test.py
          ${PROJECT_SOURCE_DIR}/scripts/plateaus.py)
+add_test(NAME scripts/loop_time_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/loop_time_test.py
+         $<TARGET_FILE:scenic> ${PROJECT_SOURCE_DIR}/benchmarks/loop_time.py)
 
 # The build itself: an include against the stage order fails to compile.
 add_test(NAME cmake/stage_order_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cmake/stage_order_test.py ${CMAKE_BINARY_DIR})
