@@ -12,13 +12,12 @@ sensing and integration of one iteration of both agents, the evaluation excluded
 stages apart (the first iteration's sensing also holds the initial pair's). Reports JSON (stdout, and --out FILE): per
 binary the rounds' values and their median; the candidate's median over the baseline's (a ratio:
 these machines' speed varies by up to 2x from day to day, only same-run ratios compare); whether
-every run of both gave the same pairs.csv byte for byte (a refactor must; a change that moves
-results then needs scripts/compare_seeds.py); and whether the candidate meets the 0.5 s target.
+every run of both gave the same pairs.csv rows (on the columns all runs have; a refactor must;
+a change that moves results then needs scripts/compare_seeds.py); and whether the candidate meets the 0.5 s target.
 Progress on stderr.
 """
 import argparse
 import csv
-import filecmp
 import json
 import os
 import shlex
@@ -50,6 +49,19 @@ def run_once(binary, folder, options, cache):
             "wall_s": round(wall, 1)}
 
 
+def SamePairs(folders):
+    """Whether every run's pairs.csv holds the same rows, compared on the columns all of them have (a
+    newer build may add one), and the columns some lack."""
+    tables = []
+    for folder in folders:
+        with open(os.path.join(folder, "pairs.csv")) as f:
+            tables.append(list(csv.DictReader(f)))
+    columns = [set(t[0]) if t else set() for t in tables]
+    shared = set.intersection(*columns)
+    rows = [[tuple(r[c] for c in sorted(shared)) for r in t] for t in tables]
+    return all(r == rows[0] for r in rows[1:]), sorted(set.union(*columns) - shared)
+
+
 def main(argv):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("baseline")
@@ -76,8 +88,7 @@ def main(argv):
                 results[name].append(run_once(binary, folder, options, cache))
                 print("[loop_time]   %.3f s per iteration" % results[name][-1]["loop_s"], file=sys.stderr)
                 folders.append(folder)
-        identical = all(filecmp.cmp(os.path.join(folders[0], "pairs.csv"), os.path.join(f, "pairs.csv"), shallow=False)
-                        for f in folders[1:])
+        identical, columns_only_in_one = SamePairs(folders)
     medians = {name: {key: statistics.median(r[key] for r in runs) for key in runs[0]} for name, runs in results.items()}
     report = {
         "benchmark": "loop_time", "planner": options.planner, "scene": options.scene, "pairs": options.pairs,
@@ -85,7 +96,7 @@ def main(argv):
         "rounds": results, "median": medians,
         "candidate_over_baseline": {key: round(medians["candidate"][key] / medians["baseline"][key], 3)
                                     for key in ("loop_s", "smc_s", "sensor_s") if medians["baseline"][key] > 0},
-        "identical_pairs": identical,
+        "identical_pairs": identical, "columns_not_compared": columns_only_in_one,
         "target_s": TARGET_SECONDS, "candidate_meets_target": medians["candidate"]["loop_s"] <= TARGET_SECONDS,
     }
     text = json.dumps(report, indent=1)

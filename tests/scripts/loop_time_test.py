@@ -23,7 +23,7 @@ def main():
         assert min(r["loop_s"] for r in runs) <= report["median"][side]["loop_s"] <= max(r["loop_s"] for r in runs)
     ratio = report["candidate_over_baseline"]["loop_s"]
     assert abs(ratio - report["median"]["candidate"]["loop_s"] / report["median"]["baseline"]["loop_s"]) < 0.01, report
-    assert report["identical_pairs"] is True, report
+    assert report["identical_pairs"] is True and report["columns_not_compared"] == [], report
     assert report["candidate_meets_target"] == (report["median"]["candidate"]["loop_s"] <= report["target_s"]), report
     assert "round 2 of 2: candidate" in done.stderr, done.stderr
     bad = subprocess.run([sys.executable, SCRIPT, SCENIC, SCENIC, "--rounds", "0"], capture_output=True, text=True)
