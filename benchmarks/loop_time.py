@@ -29,6 +29,7 @@ import time
 
 TARGET_SECONDS = 0.5  # issue 38: one two-agent iteration of the room, scenic, seed 1, 150 pairs
 STAGES = ["iteration_seconds", "smc_seconds", "plan_seconds", "sensor_seconds", "scene_seconds"]
+SENSING_PARTS = ["matching_seconds", "triangulation_seconds"]  # where a build's timing.csv has them
 
 
 def run_once(binary, folder, options, cache):
@@ -43,7 +44,8 @@ def run_once(binary, folder, options, cache):
         rows = [r for r in csv.DictReader(f) if r["planner"] == options.planner]
     if not rows:
         sys.exit("loop_time: %s wrote no timing rows for %s" % (folder, options.planner))
-    per_iteration = {stage: sum(float(r[stage]) for r in rows) / len(rows) for stage in STAGES}
+    stages = STAGES + [part for part in SENSING_PARTS if part in rows[0]]
+    per_iteration = {stage: sum(float(r[stage]) for r in rows) / len(rows) for stage in stages}
     return {"iterations": len(rows), "loop_s": round(per_iteration.pop("iteration_seconds"), 4),
             **{stage.replace("_seconds", "_s"): round(v, 4) for stage, v in per_iteration.items()},
             "wall_s": round(wall, 1)}
@@ -90,12 +92,13 @@ def main(argv):
                 folders.append(folder)
         identical, columns_only_in_one = SamePairs(folders)
     medians = {name: {key: statistics.median(r[key] for r in runs) for key in runs[0]} for name, runs in results.items()}
+    shared = [key for key in ("loop_s", "smc_s", "sensor_s", "matching_s", "triangulation_s")
+              if key in medians["baseline"] and key in medians["candidate"] and medians["baseline"][key] > 0]
     report = {
         "benchmark": "loop_time", "planner": options.planner, "scene": options.scene, "pairs": options.pairs,
         "seed": options.seed, "args": options.args, "cpus": os.cpu_count(),
         "rounds": results, "median": medians,
-        "candidate_over_baseline": {key: round(medians["candidate"][key] / medians["baseline"][key], 3)
-                                    for key in ("loop_s", "smc_s", "sensor_s") if medians["baseline"][key] > 0},
+        "candidate_over_baseline": {key: round(medians["candidate"][key] / medians["baseline"][key], 3) for key in shared},
         "identical_pairs": identical, "columns_not_compared": columns_only_in_one,
         "target_s": TARGET_SECONDS, "candidate_meets_target": medians["candidate"]["loop_s"] <= TARGET_SECONDS,
     }

@@ -83,6 +83,8 @@ double Run::Reconstruct(const Pose& left, const Pose& right, const char* kind) {
   }
   mission.ObservePair(result, left, right);
   sensor_seconds += Seconds(t0);
+  matching_seconds += result.report.seconds_matching;
+  triangulation_seconds += result.report.seconds_triangulation;
   // The evaluation, outside the sensing clock. What the pair could give at all (issue 13): its
   // co-visible share, from the rendered depth.
   ReconstructionOptions covisibility_rule;
@@ -264,7 +266,8 @@ double ResidentMegabytes(bool peak) {
 }
 
 std::string TimingCsvHeader() {
-  return "planner,gamma,iteration,pairs,iteration_seconds,smc_seconds,plan_seconds,sensor_seconds,scene_seconds,"
+  return "planner,gamma,iteration,pairs,iteration_seconds,smc_seconds,plan_seconds,sensor_seconds,matching_seconds,"
+         "triangulation_seconds,scene_seconds,"
          "particles,occupied_voxels,empty_voxels,frontier_voxels,scene_boxes,scene_primitives,rss_mb,peak_rss_mb\n";
 }
 
@@ -273,13 +276,16 @@ void LogTiming(Run* run, int iteration, double iteration_seconds) {
   const double scene = m.scene_seconds();
   run->timing_log << run->planner << ',' << run->gamma << ',' << iteration << ',' << run->pairs << ',' << iteration_seconds
                   << ',' << run->smc_seconds - run->smc_logged << ',' << run->plan_seconds - run->plan_logged << ','
-                  << run->sensor_seconds - run->sensor_logged << ',' << scene - run->scene_seconds_logged << ','
+                  << run->sensor_seconds - run->sensor_logged << ',' << run->matching_seconds - run->matching_logged << ','
+                  << run->triangulation_seconds - run->triangulation_logged << ',' << scene - run->scene_seconds_logged << ','
                   << m.options().particles << ',' << m.map().NumOccupied() << ',' << m.map().NumEmpty() << ','
                   << m.map().NumFrontier() << ',' << m.scene_boxes() << ',' << m.scene_primitives() << ','
                   << ResidentMegabytes(false) << ',' << ResidentMegabytes(true) << '\n';
   run->smc_logged = run->smc_seconds;
   run->plan_logged = run->plan_seconds;
   run->sensor_logged = run->sensor_seconds;
+  run->matching_logged = run->matching_seconds;
+  run->triangulation_logged = run->triangulation_seconds;
   run->scene_seconds_logged = scene;
 }
 

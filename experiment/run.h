@@ -61,6 +61,7 @@ class Run {
   std::string stop_reason = "done";
   double spread = 0;
   double smc_seconds = 0, plan_seconds = 0, sensor_seconds = 0;
+  double matching_seconds = 0, triangulation_seconds = 0;  // of sensing: ReconstructionReport's clocks
   std::vector<double> snap_position, snap_rotation;  // per snapped move, its errors
   std::vector<std::vector<Pose>> trajectories;       // per agent, every pose it took
   std::vector<MetricsRow> rows;
@@ -68,6 +69,7 @@ class Run {
   std::ostringstream iteration_log;                  // iterations.csv rows (experiment/trace.h)
   std::ostringstream timing_log;                     // timing.csv rows (LogTiming): machine-dependent
   double scene_seconds_logged = 0, smc_logged = 0, plan_logged = 0, sensor_logged = 0;
+  double matching_logged = 0, triangulation_logged = 0;
   CoverageTracker first_covered;                     // the samples some pair of this run has covered
   static constexpr std::size_t kPairSamplePoints = 500;  // per pair, for the viewer
   std::vector<Eigen::Vector3d> pair_samples;         // of every pair's points, at most kPairSamplePoints

@@ -144,6 +144,11 @@ on, p_on = families(sys.argv[1])
 off, p_off = families(sys.argv[2])
 assert max(on) > 1 and p_on["sweep_families"] == "all", (on, p_on)
 assert off and set(off) == {1} and p_off["sweep_families"] == "fronto-parallel", (off, p_off)
+# timing.csv splits the sensing: the matchers' and the triangulation's seconds lie within it.
+timing = list(csv.DictReader(open(os.path.join(sys.argv[1], "timing.csv"))))
+assert timing and any(float(t["matching_seconds"]) > 0 for t in timing), timing
+for t in timing:
+    assert 0 <= float(t["matching_seconds"]) + float(t["triangulation_seconds"]) <= float(t["sensor_seconds"]) + 1e-3, t
 PY
 # Reproducible: the same seed gives the same pairs byte for byte and the same metrics (but the
 # timing columns), for every planner, whatever ran before it in the process.
