@@ -92,13 +92,13 @@ def main(argv):
                 folders.append(folder)
         identical, columns_only_in_one = SamePairs(folders)
     medians = {name: {key: statistics.median(r[key] for r in runs) for key in runs[0]} for name, runs in results.items()}
-    shared = [key for key in ("loop_s", "smc_s", "sensor_s", "matching_s", "triangulation_s")
-              if key in medians["baseline"] and key in medians["candidate"] and medians["baseline"][key] > 0]
+    timed = [key for key in medians["baseline"]  # every stage both builds report, but the counts
+             if key not in ("iterations", "wall_s") and key in medians["candidate"] and medians["baseline"][key] > 0]
     report = {
         "benchmark": "loop_time", "planner": options.planner, "scene": options.scene, "pairs": options.pairs,
         "seed": options.seed, "args": options.args, "cpus": os.cpu_count(),
         "rounds": results, "median": medians,
-        "candidate_over_baseline": {key: round(medians["candidate"][key] / medians["baseline"][key], 3) for key in shared},
+        "candidate_over_baseline": {key: round(medians["candidate"][key] / medians["baseline"][key], 3) for key in timed},
         "identical_pairs": identical, "columns_not_compared": columns_only_in_one,
         "target_s": TARGET_SECONDS, "candidate_meets_target": medians["candidate"]["loop_s"] <= TARGET_SECONDS,
     }

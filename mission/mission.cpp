@@ -196,6 +196,12 @@ bool Mission::GoalSpent(const Agent& agent, const Pose& pose, const ExecutionRul
   return WithinView(pose, agent.goal->pose, rule.step / 2, rule.max_angle_step) || agent.still_iterations >= 3;
 }
 
+bool Mission::GoalIterates(int agent_index, bool force) const {
+  const Agent& agent = At(agent_index);
+  return agent.seen_version != version_ || force || !agent.goal ||
+         (options_.never_sit && GoalSpent(agent, AgentPose(agent_index), options_.Execution()));
+}
+
 GoalUpdate Mission::Goal(int agent_index, bool force) {
   Agent& agent = At(agent_index);
   const auto start = std::chrono::steady_clock::now();
@@ -203,14 +209,14 @@ GoalUpdate Mission::Goal(int agent_index, bool force) {
   GoalUpdate update;
   update.scene_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const bool changed = agent.seen_version != version_;
+  const bool iterate = GoalIterates(agent_index, force);  // before the never-sit rule excludes a goal
   const Pose pose = AgentPose(agent_index);
   const ExecutionRule rule = options_.Execution();
-  const bool spent = options_.never_sit && GoalSpent(agent, pose, rule);
-  if (spent) {
+  if (options_.never_sit && GoalSpent(agent, pose, rule)) {
     agent.smc->ExcludeFromGoal(agent.goal->pose, rule.step / 2, rule.max_angle_step);
     agent.still_iterations = -1;  // the new goal gets its own three iterations
   }
-  if (changed || force || spent || !agent.goal) {
+  if (iterate) {
     const bool sat = agent.still_iterations >= 0 && (pose.position - agent.still_at.position).norm() <= rule.step / 2;
     agent.still_iterations = sat ? agent.still_iterations + 1 : 0;
     if (!sat) agent.still_at = pose;

@@ -135,6 +135,10 @@ class Mission {
   // has reached or sat at is first excluded and the goal estimated again (an iteration even on an
   // unchanged map).
   GoalUpdate Goal(int agent, bool force);
+  // Whether Goal(agent, force) would run an SMC iteration now (the map changed since the agent's
+  // last, force, no goal yet, or the never-sit rule), changing nothing: a caller may hold a lock
+  // only around the updates that iterate.
+  bool GoalIterates(int agent, bool force) const;
   // A path from the query's start to its goal. nullopt when the agent has no goal (and the query
   // gives none) or, for the scenic planner, no particles to sample yet. Exploration planners
   // (rhnbv, frontier) need no goal: they choose their own and end their path there; rhnbv keeps

@@ -119,7 +119,8 @@ GoalResult Session::Goal(int agent, bool force, Deadline deadline) {
   const auto waiting = std::chrono::steady_clock::now();
   std::shared_lock map_lock(map_mutex_);
   const std::unique_lock agent_lock = LockAgent(agent);
-  const std::lock_guard iteration_lock(iteration_mutex_);
+  std::unique_lock iteration_lock(iteration_mutex_, std::defer_lock);  // only an update that iterates waits
+  if (mission_.GoalIterates(agent, force)) iteration_lock.lock();
   const double lock_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - waiting).count();
   const GoalUpdate update = mission_.Goal(agent, force);
   if (!update.goal) throw PreconditionError(NoGoalReason(agent, update.report.status));

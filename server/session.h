@@ -136,7 +136,9 @@ class Session {
   std::vector<std::unique_ptr<std::mutex>> agent_mutexes_;
   // The agents' goal updates (SMC iterations) one at a time, each on every core: two side by side
   // took ~136 ms each on the load test's map against ~74 ms alone (2 cores), so one after the other
-  // the first is answered in half the time and the second no later. Taken after the agent's lock.
+  // the first is answered in half the time and the second no later. Taken after the agent's lock,
+  // and only by an update that iterates (Mission::GoalIterates): one that returns the last goal
+  // waits for nobody's.
   std::mutex iteration_mutex_;
   std::atomic<std::uint64_t> version_{1};  // one per accepted observation or load (the protocol's map_version)
   std::atomic<std::uint64_t> activity_{0};

@@ -142,14 +142,20 @@ TEST(MissionTest, QueriesBeforeGoalsReturnNoResultAndRoundsCountSmcIterations) {
   EXPECT_EQ(mission.round(), 0);
   EXPECT_FALSE(mission.Path(PathQuery{}).has_value());   // no goal yet
   EXPECT_FALSE(mission.PlanJoint(1.0).has_value());
+  EXPECT_TRUE(mission.GoalIterates(0, false));         // no goal yet
   mission.Goal(0, false);
   EXPECT_EQ(mission.round(), 1);
+  EXPECT_FALSE(mission.GoalIterates(0, false));        // says what Goal does next, and changes nothing
+  EXPECT_TRUE(mission.GoalIterates(0, true));
   const GoalUpdate again = mission.Goal(0, false);      // the map has not changed: the last goal stands
   EXPECT_FALSE(again.iterated);
   EXPECT_EQ(mission.round(), 1);
   mission.Goal(1, false);
   EXPECT_EQ(mission.round(), 1);  // one round: each agent iterated once
   EXPECT_TRUE(mission.Path(PathQuery{}).has_value());
+  mission.ObservePoints(room.points, room.covariances, room.origins);  // a change: both iterate again
+  EXPECT_TRUE(mission.GoalIterates(0, false));
+  EXPECT_TRUE(mission.Goal(0, false).iterated);
 }
 
 // The never-sit rule: an agent put at its goal gets a new goal on the same map (the reached view
@@ -164,7 +170,9 @@ TEST(MissionTest, AnAgentNeverSits) {
     mission.ObservePoints(room.points, room.covariances, room.origins);
     const Particle first = *mission.Goal(0, false).goal;
     mission.SetAgentPose(0, first.pose);
+    const bool predicted = mission.GoalIterates(0, false);
     const GoalUpdate update = mission.Goal(0, false);
+    EXPECT_EQ(predicted, update.iterated) << "never_sit " << never_sit;
     ASSERT_TRUE(update.goal.has_value());
     const bool same = (update.goal->pose.position - first.pose.position).norm() <= options.step / 2 &&
                       update.goal->pose.rotation.angularDistance(first.pose.rotation) <= options.max_angle_step;
