@@ -22,7 +22,7 @@ nlohmann::json ParametersJson(const ExperimentOptions& o) {
           {"max_angle_step", o.mission.max_angle_step}, {"plan_iterations", o.mission.plan_iterations},
           {"visibility_cell", o.visibility_cell},
           {"particles", o.mission.particles}, {"gain", ToString(o.mission.gain)}, {"gammas", o.gammas}, {"lambda_unit", o.mission.lambda_unit},
-          {"min_covisible_share", o.mission.min_covisible_share}, {"never_sit", o.mission.never_sit}, {"nearest_tie", o.mission.nearest_tie}, {"look_through", o.mission.look_through}, {"baseline_budget_rounds", o.mission.baseline_budget_rounds}, {"alpha", o.mission.alpha},
+          {"min_covisible_share", o.mission.min_covisible_share}, {"never_sit", o.mission.never_sit}, {"nearest_tie", o.mission.nearest_tie}, {"random_tie", o.mission.random_tie}, {"look_through", o.mission.look_through}, {"baseline_budget_rounds", o.mission.baseline_budget_rounds}, {"alpha", o.mission.alpha},
           {"weights", {o.mission.weight_baseline, o.mission.weight_vergence, o.mission.weight_intersection}},
           {"inlier_threshold", o.inlier_threshold},
           {"goal_space", ToString(o.mission.goal_space)}, {"plan_space", ToString(o.mission.plan_space)},

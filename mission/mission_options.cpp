@@ -15,10 +15,11 @@ void MissionOptions::Check() const {
   for (const MissionOptionField& field : MissionOptionFields())
     if (field.range) fail.Range(field.name, NumericValue(field, *this), *field.range, field.note);
   // What the components check of the options they are given: the camera, the cost (look_through
-  // with gamma) and the body's region.
+  // with gamma), the body's region and the SMC's (one rule for ties).
   camera.Check();
   Cost().Check();
   Body().Check();
+  Smc(0).Check();
 }
 
 VoxelMapOptions MissionOptions::Map() const {
@@ -81,6 +82,7 @@ SmcOptions MissionOptions::Smc(int agent) const {
   SmcOptions o;
   o.particles = particles;
   o.nearest_tie = nearest_tie;
+  o.random_tie = random_tie;
   o.state_space = GoalSpace();
   o.navigability = Body();
   o.seed = seed + 17 * std::uint64_t(agent);

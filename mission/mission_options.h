@@ -48,6 +48,9 @@ struct MissionOptions {
   bool never_sit = true;
   // Of SMC particles of equal cost, the goal is the one nearest the agent (SmcOptions::nearest_tie).
   bool nearest_tie = SmcOptions{}.nearest_tie;
+  // Of SMC particles of equal cost, a new goal is drawn at random among them and kept while it
+  // ties (SmcOptions::random_tie). At most one of the two tie rules.
+  bool random_tie = SmcOptions{}.random_tie;
   StateSpace goal_space = StateSpace::kYaw;  // SMC particles
   StateSpace plan_space = StateSpace::kSe3;  // planners and the execution rule
   // SE(2): the fixed camera height (m); the experiment's --camera-height and configure's

@@ -34,11 +34,13 @@ void SmcOptions::Check() const {
   if (max_redraws < 0) fail("max_redraws", max_redraws, "must be >= 0");
   if (!(planner_jitter_position >= 0)) fail("planner_jitter_position", planner_jitter_position, "must be >= 0");
   if (!(planner_jitter_yaw >= 0)) fail("planner_jitter_yaw", planner_jitter_yaw, "must be >= 0");
+  if (nearest_tie && random_tie) fail("random_tie", "on", "must be off when nearest_tie is on (one rule for ties)");
   state_space.Check();
   navigability.Check();
 }
 
-SmcGoalEstimator::SmcGoalEstimator(const SmcOptions& options) : options_(options), rng_(options.seed) {
+SmcGoalEstimator::SmcGoalEstimator(const SmcOptions& options)
+    : options_(options), rng_(options.seed), tie_rng_(options.seed ^ 0x7469655f72756c65ULL) {  // "tie_rule"
   options_.Check();
 }
 
@@ -90,6 +92,20 @@ bool SmcGoalEstimator::BetterGoal(const Particle& a, const Particle& b) const {
   return (a.pose.position - agent_position_).squaredNorm() < (b.pose.position - agent_position_).squaredNorm();
 }
 
+// SmcOptions::random_tie: of the particles that tie with `best` (the eligible ones only, when
+// some are eligible), the last goal if it is one of them, else one drawn uniformly.
+std::size_t SmcGoalEstimator::TiedGoal(std::size_t best, bool among_eligible) {
+  const double weight = particles_[best].weight;
+  const auto tied = [&](std::size_t i) {
+    return particles_[i].weight == weight && (!among_eligible || !Excluded(particles_[i].pose));
+  };
+  if (goal_index_ && *goal_index_ < particles_.size() && tied(*goal_index_)) return *goal_index_;
+  std::vector<std::size_t> ties;
+  for (std::size_t i = 0; i < particles_.size(); ++i)
+    if (tied(i)) ties.push_back(i);
+  return ties[std::uniform_int_distribution<std::size_t>(0, ties.size() - 1)(tie_rng_)];
+}
+
 void SmcGoalEstimator::UpdateWeightsAndGoal() {
   for (Particle& p : particles_) p.weight = ParticleWeight(p.cost);  // eq. 1
   std::size_t best = 0;
@@ -101,6 +117,8 @@ void SmcGoalEstimator::UpdateWeightsAndGoal() {
       best_eligible = i;
   }
   if (best_eligible) best = *best_eligible;
+  if (options_.random_tie && !particles_.empty()) best = TiedGoal(best, best_eligible.has_value());
+  goal_index_ = particles_.empty() ? std::nullopt : std::optional<std::size_t>(best);
   goal_ = particles_.empty() ? std::nullopt : std::optional<Particle>(particles_[best]);
   // Report the goal at its voxel's centre: reachability certifies voxel centres (clearance from
   // every obstacle), while a particle anywhere inside its voxel may lie up to half a voxel diagonal
@@ -238,6 +256,10 @@ void SmcGoalEstimator::Resample(const ViewCostEvaluator& evaluator, SmcIteration
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(),
                    [&](std::size_t a, std::size_t b) { return particles_[a].weight > particles_[b].weight; });
+  if (options_.random_tie && goal_index_) {  // the goal is kept, first in I_p (n_p may be 0: then it is not)
+    const auto at = std::find(order.begin(), order.end(), *goal_index_);
+    if (at != order.end()) std::rotate(order.begin(), at, at + 1);
+  }
   const auto n_p = std::size_t(std::llround(options_.keep_best_fraction * double(n)));
   const auto n_q = std::min(n - n_p, std::size_t(std::llround(options_.resample_fraction * double(n))));
   const std::size_t n_u = n - n_p - n_q;
@@ -267,6 +289,7 @@ void SmcGoalEstimator::Resample(const ViewCostEvaluator& evaluator, SmcIteration
   }
   for (std::size_t k = 0; k < n_u; ++k) next.push_back(Particle{UniformPose(), 0, 0});
   particles_.swap(next);
+  if (goal_index_) goal_index_ = options_.random_tie && n_p > 0 ? std::optional<std::size_t>(0) : std::nullopt;
   std::vector<std::size_t> fresh(n - n_p);
   std::iota(fresh.begin(), fresh.end(), n_p);
   Score(evaluator, fresh, report);

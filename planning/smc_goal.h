@@ -35,6 +35,16 @@ struct SmcOptions {
   // "the first in the set" is then whichever tied particle the stable I_p ordering kept first, an
   // artefact that sends an agent across known space to a view no better than one beside it.
   bool nearest_tie = false;
+  // Of particles of equal weight, a new goal is drawn uniformly at random among them (from its own
+  // generator, seeded by `seed`, so the resampling's draws stay what they were), and a goal that
+  // is still among them is kept, and kept in I_p. The first in the set is the oldest tied particle
+  // (the stable I_p ordering keeps the earliest tied ones at the front for as long as they tie),
+  // so the goal stays where the map was when the ties began: in the gallery, at iteration 50 of
+  // seed 1, 252 of an agent's 375 best particles lay beyond the partition and its goal was a view
+  // in the first part of the hall (docs/exploration.md). Drawn at random, each tied particle is
+  // equally "the particle with the highest weight"; kept while it ties, an agent does not turn
+  // from one goal to an equal one every iteration. At most one of nearest_tie and random_tie.
+  bool random_tie = false;
   StateSpaceOptions state_space;
   NavigabilityOptions navigability;   // which voxels are navigable (robot radius, unobserved)
   std::uint64_t seed = 1;
@@ -89,7 +99,8 @@ class SmcGoalEstimator {
   //     would give); without `changes` and with map_changed, all are re-scored;
   //  3. weights (eq. 1) and the goal: the particle of greatest weight (not excluded by
   //     ExcludeFromGoal; of equal weights the first in the set, or with options.nearest_tie the
-  //     one nearest `agent_position`, then the first). No extra local refinement:
+  //     one nearest `agent_position`, then the first, or with options.random_tie the last goal
+  //     while it is one of them, else one of them at random). No extra local refinement:
   //     I_q already places noisy copies around the best particles every iteration, so the set
   //     hill-climbs towards the peaks by itself and a refinement would only spend rays twice;
   //  4. resampling into I_p, I_q, I_u, and scoring of the new particles, so that the set is
@@ -153,11 +164,16 @@ class SmcGoalEstimator {
   bool Excluded(const Pose& pose) const;
   // Whether particle a is a better goal than particle b (step 3 of Iterate).
   bool BetterGoal(const Particle& a, const Particle& b) const;
+  std::size_t TiedGoal(std::size_t best, bool among_eligible);
   double resolution_ = 0;
   Eigen::Vector3d agent_position_ = Eigen::Vector3d::Zero();  // at the last Iterate
   std::vector<ExcludedView> excluded_;
   std::vector<Particle> particles_;
   std::optional<Particle> goal_;
+  // random_tie: the goal's index in particles_ (kept at the front of I_p by Resample), and the
+  // generator of the tie draws.
+  std::optional<std::size_t> goal_index_;
+  std::mt19937_64 tie_rng_;
 };
 
 }  // namespace scenic

@@ -63,6 +63,7 @@ TEST(DefaultsTest, RotationStepRadiusBudgetCapAndParticlesAreOneValueEverywhere)
   EXPECT_EQ(PlanRequest{}.max_iterations, 1500);
   EXPECT_EQ(MissionOptions{}.particles, SmcOptions{}.particles);
   EXPECT_EQ(MissionOptions{}.nearest_tie, SmcOptions{}.nearest_tie);
+  EXPECT_EQ(MissionOptions{}.random_tie, SmcOptions{}.random_tie);
   EXPECT_EQ(MissionOptions{}.camera_height, StateSpaceOptions{}.se2_height);
   EXPECT_EQ(MissionOptions{}.min_covisible_share, CollaborationOptions{}.min_covisible_share);
 }

@@ -89,8 +89,9 @@ TEST(MissionOptionTableTest, CheckEnforcesEveryDeclaredRangeAndTheDefaultsLieIns
   EXPECT_GE(ends, 25);
 }
 
-// A value of every declared field, other than its default, that Check accepts.
-MissionOptions EveryFieldChanged() {
+// A value of every declared field, other than its default, that Check accepts. The two tie rules
+// exclude each other, so one set changes nearest_tie and the other random_tie.
+MissionOptions EveryFieldChanged(bool random_tie) {
   MissionOptions o;
   o.resolution = 0.1;
   o.gamma = 0.4;
@@ -103,7 +104,7 @@ MissionOptions EveryFieldChanged() {
   o.weight_intersection = 4;
   o.min_covisible_share = 0.2;
   o.never_sit = !o.never_sit;
-  o.nearest_tie = !o.nearest_tie;
+  (random_tie ? o.random_tie : o.nearest_tie) = true;
   o.goal_space = StateSpace::kSe2;
   o.plan_space = StateSpace::kYaw;
   o.camera_height = 0.7;
@@ -119,23 +120,31 @@ MissionOptions EveryFieldChanged() {
 }
 
 TEST(MissionOptionTableTest, ConfigureReadsAndReturnsEveryDeclaredField) {
-  const MissionOptions changed = EveryFieldChanged();
-  ASSERT_EQ(CheckFailure(changed), "");
-  nlohmann::json request = {{"op", "configure"},
-                            {"agents", {{{"position", {1, 1, 1}}, {"quaternion", {1, 0, 0, 0}}}}}};
-  server::SessionRequest as_sent;
-  as_sent.options = changed;
-  const nlohmann::json every = server::ConfigureJson(as_sent);
-  for (const MissionOptionField& f : MissionOptionFields()) {
-    ASSERT_TRUE(every.contains(f.name)) << f.name << " missing from configure's reply";
-    request[f.name] = every[f.name];
+  std::set<std::string> changed_somewhere;
+  for (bool random_tie : {false, true}) {
+    const MissionOptions changed = EveryFieldChanged(random_tie);
+    ASSERT_EQ(CheckFailure(changed), "");
+    nlohmann::json request = {{"op", "configure"},
+                              {"agents", {{{"position", {1, 1, 1}}, {"quaternion", {1, 0, 0, 0}}}}}};
+    server::SessionRequest as_sent;
+    as_sent.options = changed;
+    const nlohmann::json every = server::ConfigureJson(as_sent);
+    for (const MissionOptionField& f : MissionOptionFields()) {
+      ASSERT_TRUE(every.contains(f.name)) << f.name << " missing from configure's reply";
+      request[f.name] = every[f.name];
+    }
+    const server::SessionRequest parsed = server::ParseConfigure(request);
+    for (const MissionOptionField& f : MissionOptionFields()) {
+      const MissionOptions defaults;
+      if (server::ConfigureJson({"", defaults, {}})[f.name] != every[f.name]) changed_somewhere.insert(f.name);
+      EXPECT_EQ(server::ConfigureJson({"", parsed.options, {}})[f.name], every[f.name]) << f.name << " not read by configure";
+    }
   }
-  const server::SessionRequest parsed = server::ParseConfigure(request);
-  for (const MissionOptionField& f : MissionOptionFields()) {
-    const MissionOptions defaults;
-    EXPECT_NE(server::ConfigureJson({"", defaults, {}})[f.name], every[f.name]) << f.name << " was not changed by the test";
-    EXPECT_EQ(server::ConfigureJson({"", parsed.options, {}})[f.name], every[f.name]) << f.name << " not read by configure";
-  }
+  for (const MissionOptionField& f : MissionOptionFields())
+    EXPECT_TRUE(changed_somewhere.count(f.name)) << f.name << " was not changed by the test";
+  MissionOptions both;
+  both.nearest_tie = both.random_tie = true;
+  EXPECT_NE(CheckFailure(both).find("random_tie"), std::string::npos) << CheckFailure(both);
 }
 
 TEST(MissionOptionTableTest, ConfigureRefusesTheOldNamesAndBadKinds) {

@@ -286,6 +286,14 @@ TEST(MissionOptionsTest, CheckNamesTheFieldAndSeedsFollowTheRound) {
   o.baseline_budget_rounds = 3;
   EXPECT_EQ(o.Cost().look_through, 0.5);
   EXPECT_EQ(o.Planner(PlannerKind::kPrm, 1, 0).budget_rounds, 3);
+  // And the SMC's tie rules, of which Check allows one.
+  o.random_tie = true;
+  EXPECT_TRUE(o.Smc(1).random_tie);
+  EXPECT_NO_THROW(o.Check());
+  o.nearest_tie = true;
+  EXPECT_TRUE(o.Smc(0).nearest_tie);
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o.nearest_tie = o.random_tie = false;
   o.baseline_budget_rounds = 0;
   EXPECT_THROW(o.Check(), std::invalid_argument);
   for (double bad : {-1.0, double(NAN)}) {

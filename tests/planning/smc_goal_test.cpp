@@ -308,5 +308,78 @@ TEST(SmcGoalTest, StateSpacesAndBadInput) {
     EXPECT_EQ(again.particles()[i].pose.position, flying.particles()[i].pose.position);
 }
 
+
+// Views in the half x < split cost 0.7 and the others 0.9, until `everywhere`: then every view
+// costs 0.7 (a new region of the map has become as good as the old one).
+class HalfThenEverywhere : public ViewCostEvaluator {
+ public:
+  explicit HalfThenEverywhere(double split) : split_(split) {}
+  std::vector<double> Evaluate(std::span<const Pose> poses) const override {
+    std::vector<double> costs;
+    for (const Pose& p : poses) costs.push_back(everywhere || p.position.x() < split_ ? 0.7 : 0.9);
+    return costs;
+  }
+  std::size_t rays_per_view() const override { return 1; }
+  const PinholeCamera& camera() const override { return camera_; }
+  bool everywhere = false;
+
+ private:
+  double split_;
+  PinholeCamera camera_;
+};
+
+// SmcOptions::random_tie, hand-built: the best views tie in the half x < split for three
+// iterations, then everywhere. The goal that still ties is kept through the change; once it is
+// excluded, the first in the set is again one of the old half's (the oldest tied particles lead
+// I_p), while random_tie draws it among all the ties, so over seeds some land in the new half.
+TEST(SmcGoalTest, WithRandomTieANewGoalIsDrawnAmongTheTiesAndAGoalThatTiesIsKept) {
+  const VoxelMap map = MakeRoom(60, 60, 40, [](int, int, int) { return Diagonal(0.02, 0.02, 0.05); },
+                                [](int, int, int) { return false; });
+  const Eigen::Vector3d agent = Cell(10, 10, 20);
+  const double split = Cell(30, 0, 0).x();
+  int new_half[2] = {0, 0};
+  const int seeds = 40;
+  for (bool random : {false, true}) {
+    for (int seed = 1; seed <= seeds; ++seed) {
+      HalfThenEverywhere cost(split);
+      SmcOptions options = SmallOptions();
+      options.random_tie = random;
+      options.seed = std::uint64_t(seed);
+      SmcGoalEstimator smc(options);
+      for (int iteration = 0; iteration < 3; ++iteration)
+        ASSERT_EQ(smc.Iterate(map, cost, agent, iteration == 0).status, SmcIterationReport::Status::kOk);
+      const Particle before = *smc.goal();
+      ASSERT_LT(before.pose.position.x(), split + kRes);
+      EXPECT_EQ(before.weight, 1 - 0.7);
+      if (random) {  // the goal leads I_p
+        EXPECT_LE((smc.particles()[0].pose.position - before.pose.position).cwiseAbs().maxCoeff(), kRes / 2 + 1e-12);
+      }
+      cost.everywhere = true;
+      ASSERT_EQ(smc.Iterate(map, cost, agent, true).status, SmcIterationReport::Status::kOk);
+      if (random) {  // still tied: kept
+        EXPECT_EQ(smc.goal()->pose.position, before.pose.position) << "seed " << seed;
+        EXPECT_EQ(smc.goal()->pose.rotation.coeffs(), before.pose.rotation.coeffs());
+      }
+      smc.ExcludeFromGoal(smc.goal()->pose, kRes, 0.01);  // the particle lies within its voxel of the goal
+      const Particle after = *smc.goal();
+      EXPECT_EQ(after.weight, 1 - 0.7);
+      EXPECT_GT((after.pose.position - before.pose.position).norm() + after.pose.rotation.angularDistance(before.pose.rotation), 0.0);
+      new_half[random] += after.pose.position.x() > split + kRes;
+    }
+  }
+  EXPECT_EQ(new_half[0], 0) << "the first in the set is an old tied particle";
+  // The set holds ~22 % of its particles in the new half after one iteration there (I_u and the
+  // noisy copies); a uniform draw lands there with that chance: under 3 of 40 has p < 0.01.
+  EXPECT_GE(new_half[1], 3) << "random_tie draws among all the ties";
+  SmcOptions both = SmallOptions();
+  both.nearest_tie = both.random_tie = true;
+  try {
+    both.Check();
+    ADD_FAILURE() << "two tie rules accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("random_tie"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace scenic
