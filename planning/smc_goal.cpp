@@ -213,6 +213,7 @@ void SmcGoalEstimator::ScoreCurrentSet(const VoxelMap& map, const ViewCostEvalua
                                        bool map_changed, const IntegrationReport* changes, SmcIterationReport* report) {
   const std::size_t n = std::size_t(options_.particles);
   if (first) {
+    goal_index_.reset();  // a new set: no particle is the last goal
     particles_.assign(n, Particle{});
     for (Particle& p : particles_) p.pose = UniformPose();
     std::vector<std::size_t> all(n);
@@ -230,6 +231,7 @@ void SmcGoalEstimator::ScoreCurrentSet(const VoxelMap& map, const ViewCostEvalua
   std::vector<bool> marked(n, false);
   for (std::size_t i = 0; i < n; ++i) {
     if (!Valid(particles_[i].pose)) {
+      if (goal_index_ == i) goal_index_.reset();  // the last goal is gone, not the fresh particle
       particles_[i].pose = UniformPose();
       marked[i] = true;
       ++report->redrawn;
