@@ -226,9 +226,9 @@ GoalUpdate Mission::Goal(int agent_index, bool force) {
     const bool exact_changes = options_.gain != ViewGain::kEntropy;
     const IntegrationReport* changes = first || !exact_changes ? nullptr : agent.pending.Exact();
     const ViewCostEvaluator& cost = gain_evaluator_ ? static_cast<const ViewCostEvaluator&>(*gain_evaluator_) : *evaluator_;
-    const auto iterate = std::chrono::steady_clock::now();
+    const auto smc_start = std::chrono::steady_clock::now();
     update.report = agent.smc->Iterate(map_, cost, pose.position, changed, changes, free_grid_.get());
-    update.smc_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - iterate).count();
+    update.smc_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - smc_start).count();
     update.iterated = true;
     ++agent.iterations;
     agent.seen_version = version_;

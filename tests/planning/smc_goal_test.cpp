@@ -1,6 +1,7 @@
 #include "planning/smc_goal.h"
 
 #include <cmath>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -237,21 +238,29 @@ TEST(SmcGoalTest, AnExcludedViewIsNeverTheGoalAgain) {
 
 // Every view costs the same (a map whose every ray meets unobserved space costs exactly gamma):
 // the goal is then a tie. Without nearest_tie it is the first particle in the set; with it, the
-// particle nearest the agent, which the test finds by brute force over the set.
-class ConstantCost : public ViewCostEvaluator {
+// particle nearest the agent, which the test finds by brute force over the set. SplitCost: views
+// with x < split cost 0.7 and the others 0.9 (with no split, every view 0.7).
+class SplitCost : public ViewCostEvaluator {
  public:
-  std::vector<double> Evaluate(std::span<const Pose> poses) const override { return std::vector<double>(poses.size(), 0.7); }
+  explicit SplitCost(double split = std::numeric_limits<double>::infinity()) : split_(split) {}
+  std::vector<double> Evaluate(std::span<const Pose> poses) const override {
+    std::vector<double> costs;
+    for (const Pose& p : poses) costs.push_back(everywhere || p.position.x() < split_ ? 0.7 : 0.9);
+    return costs;
+  }
   std::size_t rays_per_view() const override { return 1; }
   const PinholeCamera& camera() const override { return camera_; }
+  bool everywhere = false;  // every view costs 0.7 (a new region has become as good as the old one)
 
  private:
+  double split_;
   PinholeCamera camera_;
 };
 
 TEST(SmcGoalTest, OfEqualCostsTheGoalIsTheFirstOrWithNearestTieTheNearest) {
   const VoxelMap map = MakeRoom(60, 60, 40, [](int, int, int) { return Diagonal(0.02, 0.02, 0.05); },
                                 [](int, int, int) { return false; });
-  const ConstantCost cost;
+  const SplitCost cost;
   const Eigen::Vector3d agent = Cell(10, 10, 20);
   for (bool nearest : {false, true}) {
     SmcOptions options = SmallOptions();
@@ -309,25 +318,6 @@ TEST(SmcGoalTest, StateSpacesAndBadInput) {
 }
 
 
-// Views in the half x < split cost 0.7 and the others 0.9, until `everywhere`: then every view
-// costs 0.7 (a new region of the map has become as good as the old one).
-class HalfThenEverywhere : public ViewCostEvaluator {
- public:
-  explicit HalfThenEverywhere(double split) : split_(split) {}
-  std::vector<double> Evaluate(std::span<const Pose> poses) const override {
-    std::vector<double> costs;
-    for (const Pose& p : poses) costs.push_back(everywhere || p.position.x() < split_ ? 0.7 : 0.9);
-    return costs;
-  }
-  std::size_t rays_per_view() const override { return 1; }
-  const PinholeCamera& camera() const override { return camera_; }
-  bool everywhere = false;
-
- private:
-  double split_;
-  PinholeCamera camera_;
-};
-
 // SmcOptions::random_tie, hand-built: the best views tie in the half x < split for three
 // iterations, then everywhere. The goal that still ties is kept through the change; once it is
 // excluded, the first in the set is again one of the old half's (the oldest tied particles lead
@@ -341,7 +331,7 @@ TEST(SmcGoalTest, WithRandomTieANewGoalIsDrawnAmongTheTiesAndAGoalThatTiesIsKept
   const int seeds = 40;
   for (bool random : {false, true}) {
     for (int seed = 1; seed <= seeds; ++seed) {
-      HalfThenEverywhere cost(split);
+      SplitCost cost(split);
       SmcOptions options = SmallOptions();
       options.random_tie = random;
       options.seed = std::uint64_t(seed);
